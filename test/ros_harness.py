@@ -1,0 +1,143 @@
+"""Starting the installed node executables as real processes, and a test node to talk to them.
+
+Every test that starts nodes goes through `NodeProcess` (resolved through the ament index, the
+same lookup `ros2 run dob_control <exe>` does) and `GraphProbe` (a real rclpy node on the
+session's private domain). Nothing here sleeps a fixed time to wait for discovery: it polls the
+ROS graph. Time-outs bound the waiting only; no test asserts on wall-clock time.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+from ament_index_python.packages import get_package_prefix
+
+PACKAGE = 'dob_control'
+_STARTED: list['NodeProcess'] = []
+
+
+def executable_path(exe: str) -> Path:
+    """Where `ros2 run dob_control <exe>` finds the executable (prefix/lib/<package>/<exe>)."""
+    path = Path(get_package_prefix(PACKAGE)) / 'lib' / PACKAGE / exe
+    if not os.access(path, os.X_OK):
+        raise FileNotFoundError(f'{path} is not an executable; run `make setup`')
+    return path
+
+
+class NodeProcess:
+    """One installed executable started as its own process, stopped by its PID."""
+
+    def __init__(self, exe: str, *args: str, params: dict | None = None,
+                 log_dir: Path | None = None, ros_args: list[str] | None = None):
+        cmd = [str(executable_path(exe)), *args, '--ros-args']
+        for name, value in (params or {}).items():
+            cmd += ['-p', f'{name}:={_param_literal(value)}']
+        cmd += list(ros_args or [])
+        self.cmd = cmd
+        log_dir = Path(log_dir or os.environ.get('DOB_TEST_LOG_DIR', '/tmp'))
+        log_dir.mkdir(parents=True, exist_ok=True)
+        self.log_path = log_dir / f'{exe}-{os.getpid()}-{len(_STARTED)}.log'
+        self._log = open(self.log_path, 'wb')
+        self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, start_new_session=True)
+        _STARTED.append(self)
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def log(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text(errors='replace')
+
+    def stop(self, timeout: float = 10.0) -> int | None:
+        """SIGINT (a clean shutdown, as Ctrl-C), then SIGKILL if it does not end."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout)
+        self._log.close()
+        return self.proc.returncode
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait(10)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.stop()
+
+
+def stop_all() -> None:
+    """Stop every process this test session started (also after a failure)."""
+    while _STARTED:
+        _STARTED.pop().stop()
+
+
+def _param_literal(value) -> str:
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, (list, tuple)):
+        return '[' + ','.join(_param_literal(v) for v in value) + ']'
+    if isinstance(value, str):
+        return value
+    return repr(value)
+
+
+class GraphProbe:
+    """A real rclpy node on the test's domain, spun by hand so tests control every step."""
+
+    def __init__(self, name: str = 'test_probe'):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_once(self, timeout: float = 0.01) -> None:
+        self.executor.spin_once(timeout_sec=timeout)
+
+    def spin_until(self, predicate, timeout: float, what: str = 'condition'):
+        """Spin until predicate() is truthy; raise TimeoutError naming `what` otherwise."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            result = predicate()
+            if result:
+                return result
+            self.spin_once(0.01)
+        raise TimeoutError(f'timed out after {timeout} s waiting for {what}')
+
+    def wait_for_node(self, full_name: str, timeout: float = 30.0) -> None:
+        """Poll the graph until a node called `full_name` (e.g. '/robot_emulator') is seen."""
+        def seen():
+            names = self.node.get_node_names_and_namespaces()
+            return any((ns.rstrip('/') + '/' + n) == full_name for n, ns in names)
+        self.spin_until(seen, timeout, f'node {full_name} in the graph')
+
+    def wait_for_subscriber(self, publisher, timeout: float = 30.0) -> None:
+        self.spin_until(lambda: publisher.get_subscription_count() > 0, timeout,
+                        f'a subscriber on {publisher.topic_name}')
+
+    def wait_for_publisher(self, topic: str, timeout: float = 30.0) -> None:
+        self.spin_until(lambda: self.node.count_publishers(topic) > 0, timeout,
+                        f'a publisher on {topic}')
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.shutdown(context=self.context)
