@@ -15,7 +15,7 @@ def test_flat_spectrum_on_the_band_and_nothing_elsewhere():
     for row in spec:                       # every measured period is the same, flat on the band
         np.testing.assert_allclose(np.abs(row[lines]), m.line_amplitude, rtol=1e-9)
         assert np.abs(np.delete(row, lines)).max() < 1e-12 * m.line_amplitude
-    np.testing.assert_allclose(spec, spec[0][None, :], atol=1e-12 * m.line_amplitude)
+    np.testing.assert_allclose(spec, np.broadcast_to(spec[0], spec.shape), atol=1e-12 * m.line_amplitude)
 
 
 def test_crest_factor_is_low_compared_with_zero_phases():
