@@ -1,2 +1,54 @@
-def main():
-    print("not yet")
+"""`dob-analyze`: offline analysis of the DOB method and of recorded experiments.
+
+Each verb is a small class in its own module (the ros2cli pattern): ``name``, ``help``,
+``add_arguments(parser)`` and ``main(args) -> int``. Shared logic lives in the library
+modules of ``dob_control``, not here.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# (module, class) of every verb, in the order --help lists them.
+VERBS = [
+    ('dob_control.cli.step', 'StepVerb'),
+    ('dob_control.cli.report', 'ReportVerb'),
+]
+
+
+class CliError(Exception):
+    """A user error: printed as one line, exit status 2, nothing written."""
+
+
+def _load_verbs():
+    return [getattr(importlib.import_module(mod), cls)() for mod, cls in VERBS]
+
+
+def build_parser(verbs) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='dob-analyze',
+        description='Analysis of task-space DOB control around a position-controlled '
+                    'robot: step characteristics, robust stability, identification and '
+                    'closed-loop experiment results (SPEC sections 2-4).')
+    sub = parser.add_subparsers(dest='verb', metavar='VERB', required=True)
+    for verb in verbs:
+        p = sub.add_parser(verb.name, help=verb.help, description=verb.__doc__,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        verb.add_arguments(p)
+        p.set_defaults(_verb=verb)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser(_load_verbs())
+    args = parser.parse_args(argv)
+    try:
+        return int(args._verb.main(args) or 0)
+    except CliError as err:
+        print(f'dob-analyze {args.verb}: error: {err}', file=sys.stderr)
+        return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,452 @@
+"""MCAP recordings that standard ROS 2 tools read (SPEC 6), written and read without a graph.
+
+Writing (`Recorder`):
+
+- ROS 2 profile, ``cdr`` message encoding, ``ros2msg`` schemas holding the *full* concatenated
+  definition (the message's ``.msg`` text, then each nested type after a line of 80 ``=`` and
+  ``MSG: pkg/Type``, the rosbag2 layout), so rosbag2, Foxglove and mcap-ros2-support decode
+  every message without having the message packages installed.
+- Messages are serialised with ``rclpy.serialization.serialize_message`` (the same CDR the
+  middleware puts on the wire), not by a hand-written encoder.
+- Chunked and compressed (zstd if ``zstandard`` is importable, else lz4, else none).
+- Crash-safe: the file is written through an *unbuffered* stream, and a chunk is closed and
+  written out when it reaches ``chunk_size`` bytes or is ``flush_interval_s`` old (wall time).
+  A process killed with SIGKILL therefore leaves a file whose every completed chunk (with the
+  schemas and channels it needs, which precede it) is on disk; only the open chunk is lost.
+  Such a file has no summary section; read it sequentially (`read_messages` does; with the
+  ``mcap`` package, ``mcap.reader.NonSeekingReader`` or ``StreamReader``, stopping at
+  ``mcap.exceptions.EndOfFile``).
+- `Recorder.close` (also on ``with`` exit, and what the nodes call on Ctrl-C) writes the last
+  chunk, the summary and the footer: a finalised file that seeking readers index directly.
+- The experiment's settings go in an MCAP *metadata* record (by convention named
+  ``experiment``); string keys, values JSON-encoded unless already strings.
+
+Reading (`read_messages`, `read_metadata`, `read_experiment`) yields typed rclpy message
+objects (deserialised with ``rclpy.serialization``) from finalised and truncated files alike.
+Only ``rclpy.serialization`` and message classes are used: no context, node or graph.
+"""
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Iterator
+
+from mcap.exceptions import EndOfFile, McapError
+from mcap.records import Channel, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType, Writer
+
+ROS2_PROFILE = 'ros2'
+SCHEMA_ENCODING = 'ros2msg'
+MESSAGE_ENCODING = 'cdr'
+EXPERIMENT_METADATA = 'experiment'
+LIBRARY = 'dob_control.recording'
+
+_PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
+               'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
+_IDL_TO_MSG = {'boolean': 'bool', 'octet': 'byte', 'float': 'float32', 'double': 'float64',
+               'long double': 'float64', 'char': 'char', 'wchar': 'char', 'int8': 'int8',
+               'uint8': 'uint8', 'int16': 'int16', 'uint16': 'uint16', 'int32': 'int32',
+               'uint32': 'uint32', 'int64': 'int64', 'uint64': 'uint64', 'string': 'string',
+               'wstring': 'wstring'}
+
+
+def best_compression() -> CompressionType:
+    """zstd when ``zstandard`` is installed, else lz4 when ``lz4`` is, else none."""
+    try:
+        import zstandard  # noqa: F401
+        return CompressionType.ZSTD
+    except ImportError:
+        pass
+    try:
+        import lz4.frame  # noqa: F401
+        return CompressionType.LZ4
+    except ImportError:
+        return CompressionType.NONE
+
+
+# ---------------------------------------------------------------------------------------------
+# message types and their definitions
+# ---------------------------------------------------------------------------------------------
+
+def type_name(msg_or_class) -> str:
+    """``'geometry_msgs/msg/PoseStamped'`` for a message instance or class."""
+    cls = msg_or_class if isinstance(msg_or_class, type) else type(msg_or_class)
+    pkg = cls.__module__.split('.')[0]
+    return f'{pkg}/msg/{cls.__name__}'
+
+
+def message_class(name: str):
+    """The Python class of ``'pkg/msg/Type'`` (``'pkg/Type'`` accepted)."""
+    parts = name.split('/')
+    if len(parts) == 2:
+        parts = [parts[0], 'msg', parts[1]]
+    if len(parts) != 3:
+        raise ValueError(f'not a ROS message type name: {name!r}')
+    module = importlib.import_module(f'{parts[0]}.{parts[1]}')
+    return getattr(module, parts[2])
+
+
+def _short(name: str) -> str:
+    parts = name.split('/')
+    return f'{parts[0]}/{parts[-1]}'
+
+
+def _msg_file_text(pkg: str, name: str) -> str | None:
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        path = Path(get_package_share_directory(pkg)) / 'msg' / f'{name}.msg'
+    except Exception:  # noqa: BLE001 - package not in the ament index
+        return None
+    return path.read_text() if path.is_file() else None
+
+
+def _text_from_class(cls) -> str:
+    """A ``.msg`` text regenerated from the class's field types (fallback, no comments)."""
+    lines = []
+    for field, idl in cls.get_fields_and_field_types().items():
+        suffix = ''
+        if idl.startswith('sequence<'):
+            inner = idl[len('sequence<'):-1]
+            if ',' in inner:
+                inner, bound = (x.strip() for x in inner.split(','))
+                suffix = f'[<={bound}]'
+            else:
+                suffix = '[]'
+            idl = inner
+        elif idl.endswith(']'):
+            idl, size = idl[:-1].split('[')
+            suffix = f'[{size}]'
+        bound = ''
+        for s in ('string<', 'wstring<'):
+            if idl.startswith(s):
+                bound = '<=' + idl[len(s):-1]
+                idl = s[:-1]
+        base = _IDL_TO_MSG.get(idl, idl)
+        lines.append(f'{base}{bound}{suffix} {field}')
+    return '\n'.join(lines) + '\n'
+
+
+def _field_types(text: str, pkg: str) -> list[str]:
+    """Non-primitive field types referenced by a ``.msg`` text, as ``pkg/Type``."""
+    found = []
+    for raw in text.splitlines():
+        line = raw.split('#', 1)[0].strip()
+        if not line:
+            continue
+        parts = line.split()
+        if len(parts) < 2 or '=' in parts[1] or '=' in line.split(None, 1)[1].split()[0]:
+            continue
+        ftype = parts[0].split('[', 1)[0].split('<=', 1)[0]
+        if ftype in _PRIMITIVES:
+            continue
+        if ftype == 'Header':
+            ftype = 'std_msgs/Header'
+        elif '/' not in ftype:
+            ftype = f'{pkg}/{ftype}'
+        found.append(_short(ftype))
+    return found
+
+
+def _definition_text(name: str) -> str:
+    pkg, _, tname = _short(name).partition('/')
+    text = _msg_file_text(pkg, tname)
+    if text is None:
+        text = _text_from_class(message_class(name))
+    return text
+
+
+def message_definition(msg_or_class_or_name) -> str:
+    """The full ``ros2msg`` definition: the type's text, then every nested type once."""
+    name = (msg_or_class_or_name if isinstance(msg_or_class_or_name, str)
+            else type_name(msg_or_class_or_name))
+    main = _definition_text(name)
+    seen = {_short(name)}
+    order = []
+    queue = _field_types(main, _short(name).split('/')[0])
+    while queue:
+        dep = queue.pop(0)
+        if dep in seen:
+            continue
+        seen.add(dep)
+        order.append(dep)
+        text = _definition_text(dep)
+        queue.extend(_field_types(text, dep.split('/')[0]))
+    out = main.rstrip('\n') + '\n'
+    for dep in order:
+        out += '=' * 80 + f'\nMSG: {dep}\n' + _definition_text(dep).rstrip('\n') + '\n'
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# writing
+# ---------------------------------------------------------------------------------------------
+
+class _UnbufferedFile:
+    """What the mcap writer needs of a stream (write/tell/flush/close), with every write going
+    straight to the kernel, so a killed process loses nothing it has written."""
+
+    def __init__(self, path: Path):
+        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self._pos = 0
+        self.bytes_written = 0
+
+    def write(self, data) -> int:
+        view = memoryview(data)
+        while view:
+            n = os.write(self._fd, view)
+            view = view[n:]
+        self._pos += len(data)
+        self.bytes_written = self._pos
+        return len(data)
+
+    def tell(self) -> int:
+        return self._pos
+
+    def flush(self) -> None:
+        pass
+
+    def fsync(self) -> None:
+        os.fsync(self._fd)
+
+    def close(self) -> None:
+        if self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
+
+
+def _metadata_values(values: dict) -> dict[str, str]:
+    return {str(k): v if isinstance(v, str) else json.dumps(v) for k, v in values.items()}
+
+
+class Recorder:
+    """Write ROS messages to an MCAP file (see the module docstring).
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file; its directory is created.
+    chunk_size : int
+        Uncompressed bytes after which a chunk is closed and written (default 256 KiB).
+    flush_interval_s : float
+        A chunk is also closed when it is this old (wall clock), which bounds what a crash can
+        lose; ``0`` disables.
+    compression : CompressionType or str or None
+        ``'zstd'``, ``'lz4'``, ``'none'``; default: the best installed.
+    metadata : dict, optional
+        Written at once as the ``experiment`` metadata record.
+    """
+
+    def __init__(self, path, *, chunk_size: int = 256 * 1024, flush_interval_s: float = 1.0,
+                 compression=None, metadata: dict | None = None):
+        from rclpy.serialization import serialize_message
+        self._serialize = serialize_message
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if compression is None:
+            compression = best_compression()
+        elif isinstance(compression, str):
+            compression = CompressionType[compression.upper()]
+        self.compression = compression
+        self._stream = _UnbufferedFile(self.path)
+        self._writer = Writer(self._stream, chunk_size=chunk_size, compression=compression)
+        self._writer.start(profile=ROS2_PROFILE, library=LIBRARY)
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, tuple[int, str]] = {}
+        self._flush_interval = float(flush_interval_s)
+        self._last_flush = time.monotonic()
+        self._pending = 0
+        self.message_count = 0
+        self.messages_on_disk = 0
+        """Messages in chunks already written to the file (what a crash now would keep)."""
+        self.closed = False
+        if metadata:
+            self.add_metadata(EXPERIMENT_METADATA, metadata)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def channel(self, topic: str, msg_type) -> int:
+        """Register ``topic`` with its type (class, instance or ``'pkg/msg/Type'``)."""
+        name = msg_type if isinstance(msg_type, str) else type_name(msg_type)
+        known = self._channels.get(topic)
+        if known:
+            if known[1] != name:
+                raise ValueError(f'topic {topic} is recorded as {known[1]}, not {name}')
+            return known[0]
+        schema_id = self._schemas.get(name)
+        if schema_id is None:
+            schema_id = self._writer.register_schema(
+                name, SCHEMA_ENCODING, message_definition(name).encode())
+            self._schemas[name] = schema_id
+        cid = self._writer.register_channel(topic, MESSAGE_ENCODING, schema_id)
+        self._channels[topic] = (cid, name)
+        return cid
+
+    def write(self, topic: str, msg, log_time_ns: int | None = None,
+              publish_time_ns: int | None = None) -> None:
+        """Serialise and append ``msg`` on ``topic`` at ``log_time_ns`` (default: now)."""
+        self.write_serialized(topic, type(msg), self._serialize(msg), log_time_ns,
+                              publish_time_ns)
+
+    def write_serialized(self, topic: str, msg_type, data: bytes, log_time_ns=None,
+                         publish_time_ns=None) -> None:
+        """Append already CDR-serialised bytes (e.g. from a raw subscription)."""
+        if self.closed:
+            raise RuntimeError(f'recording {self.path} is closed')
+        known = self._channels.get(topic)
+        cid = known[0] if known else self.channel(topic, msg_type)
+        if log_time_ns is None:
+            log_time_ns = time.time_ns()
+        before = self._stream.bytes_written
+        self._writer.add_message(channel_id=cid, log_time=int(log_time_ns), data=data,
+                                 publish_time=int(log_time_ns if publish_time_ns is None
+                                                  else publish_time_ns),
+                                 sequence=self.message_count & 0xFFFFFFFF)
+        self.message_count += 1
+        if self._stream.bytes_written != before:  # a chunk was closed and is on disk
+            self.messages_on_disk = self.message_count
+        self._pending += 1
+        if self._flush_interval > 0 and self._pending % 64 == 0:
+            now = time.monotonic()
+            if now - self._last_flush >= self._flush_interval:
+                self.flush()
+
+    def add_metadata(self, name: str, values: dict) -> None:
+        """Write a metadata record (non-string values are JSON-encoded)."""
+        self._writer.add_metadata(name, _metadata_values(values))
+
+    def flush(self) -> None:
+        """Close the open chunk and write it out now."""
+        self._writer.flush()
+        self.messages_on_disk = self.message_count
+        self._pending = 0
+        self._last_flush = time.monotonic()
+
+    @property
+    def bytes_written(self) -> int:
+        return self._stream.bytes_written
+
+    def close(self) -> None:
+        """Write the last chunk, the summary and the footer. Idempotent."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self._writer.finish()
+            self._stream.fsync()
+        finally:
+            self._stream.close()
+
+
+# ---------------------------------------------------------------------------------------------
+# reading
+# ---------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class RecordedMessage:
+    topic: str
+    log_time_ns: int
+    message: Any
+    publish_time_ns: int = 0
+
+    def __iter__(self):  # unpack as (topic, log_time_ns, message)
+        return iter((self.topic, self.log_time_ns, self.message))
+
+
+@dataclass
+class _ReadState:
+    truncated: bool = False
+
+
+def iter_raw(path, topics: Iterable[str] | None = None,
+             state: _ReadState | None = None) -> Iterator[tuple[Channel, Schema, Message]]:
+    """Every message record of ``path`` in file order as ``(channel, schema, message)``,
+    undecoded. A truncated file (no footer, e.g. a killed recorder) yields what its complete
+    records hold and sets ``state.truncated``."""
+    wanted = set(topics) if topics is not None else None
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    with open(path, 'rb') as f:
+        reader = StreamReader(f, record_size_limit=None)
+        try:
+            for rec in reader.records:
+                if isinstance(rec, Message):
+                    ch = channels[rec.channel_id]
+                    if wanted is None or ch.topic in wanted:
+                        yield ch, schemas.get(ch.schema_id), rec
+                elif isinstance(rec, Schema):
+                    schemas[rec.id] = rec
+                elif isinstance(rec, Channel):
+                    channels[rec.id] = rec
+        except EndOfFile:  # no footer: the file ends inside (or right after) a record
+            if state is not None:
+                state.truncated = True
+
+
+def read_messages(path, topics: Iterable[str] | None = None,
+                  state: _ReadState | None = None) -> Iterator[RecordedMessage]:
+    """Typed messages of ``path`` (optionally only ``topics``), in file order (which is log
+    time order for files this module writes)."""
+    from rclpy.serialization import deserialize_message
+    classes: dict[int, Any] = {}
+    for ch, schema, rec in iter_raw(path, topics, state):
+        cls = classes.get(ch.id)
+        if cls is None:
+            if ch.message_encoding != MESSAGE_ENCODING or schema is None:
+                raise McapError(f'{path}: channel {ch.topic} is not CDR with a schema')
+            cls = classes[ch.id] = message_class(schema.name)
+        yield RecordedMessage(ch.topic, rec.log_time, deserialize_message(rec.data, cls),
+                              rec.publish_time)
+
+
+def read_metadata(path) -> dict[str, dict[str, str]]:
+    """All metadata records of ``path``, by name (raw string values)."""
+    out: dict[str, dict[str, str]] = {}
+    with open(path, 'rb') as f:
+        try:
+            for rec in StreamReader(f, record_size_limit=None).records:
+                if isinstance(rec, Metadata):
+                    out.setdefault(rec.name, {}).update(rec.metadata)
+        except EndOfFile:
+            pass
+    return out
+
+
+def decode_metadata_values(values: dict[str, str]) -> dict[str, Any]:
+    """JSON-decode metadata values where they are JSON, keep the others as strings."""
+    out = {}
+    for k, v in values.items():
+        try:
+            out[k] = json.loads(v)
+        except (ValueError, TypeError):
+            out[k] = v
+    return out
+
+
+def read_experiment(path) -> dict[str, Any]:
+    """The ``experiment`` metadata of ``path``, values JSON-decoded ({} if absent)."""
+    return decode_metadata_values(read_metadata(path).get(EXPERIMENT_METADATA, {}))
+
+
+def topic_types(path) -> dict[str, str]:
+    """``{topic: 'pkg/msg/Type'}`` of the channels in ``path``."""
+    schemas: dict[int, str] = {}
+    out: dict[str, str] = {}
+    with open(path, 'rb') as f:
+        try:
+            for rec in StreamReader(f, record_size_limit=None).records:
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = rec.name
+                elif isinstance(rec, Channel):
+                    out[rec.topic] = schemas.get(rec.schema_id, '')
+        except EndOfFile:
+            pass
+    return out
