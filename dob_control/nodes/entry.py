@@ -1,0 +1,55 @@
+"""The shared `main()` of every node executable: --help, rclpy start-up and clean shutdown.
+
+`ros2 run dob_control <exe> --help` prints what the node does and its parameters without
+starting ROS; everything after ``--ros-args`` goes to rclpy as usual. Ctrl-C (SIGINT) and an
+external shutdown end the node cleanly, running its ``close()`` if it has one (recorders
+finalise their files there).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def parameter_epilog(parameters) -> str:
+    """Format ``(name, default, unit, description)`` rows for --help."""
+    if not parameters:
+        return ''
+    width = max(len(p[0]) for p in parameters)
+    lines = ['parameters (set with --ros-args -p NAME:=VALUE, --params-file FILE, or at run '
+             'time with ros2 param set):']
+    for name, default, unit, text in parameters:
+        unit = f' [{unit}]' if unit else ''
+        lines.append(f'  {name:<{width}}  {text}{unit} (default: {default})')
+    return '\n'.join(lines)
+
+
+def run_node(node_factory, prog: str, description: str, parameters=(), argv=None) -> int:
+    """Parse --help, start rclpy, spin the node made by `node_factory()`, shut down cleanly."""
+    argv = list(sys.argv if argv is None else argv)
+    from rclpy.utilities import remove_ros_args
+    parser = argparse.ArgumentParser(
+        prog=prog, description=description, epilog=parameter_epilog(parameters),
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.parse_args(remove_ros_args(argv)[1:])
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    rclpy.init(args=argv)
+    node = None
+    code = 0
+    try:
+        node = node_factory()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SystemExit as done:          # a node that finishes its job exits this way
+        code = int(done.code or 0)
+    finally:
+        if node is not None:
+            close = getattr(node, 'close', None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
