@@ -1,0 +1,234 @@
+"""Frequency responses from periodic (multisine) experiments, with a noise estimate (SPEC 3).
+
+With a periodic input and whole periods in the steady state, the DFT of each period gives the
+response at the excited lines without leakage and without windowing. For experiment ``e``
+with periods ``p = 1..P``::
+
+    U_p(k), Y_p(k)           DFT of period p of input and output, on the excited bins k
+    H_e(k) = mean_p Y_p / U_p
+    var H_e(k) = var_p(Y_p / U_p) / P          (sample variance across periods)
+
+The period-to-period scatter is the noise (measurement noise, quantisation, friction and
+cogging that are not periodic with the excitation), so ``std`` says how well each line is
+known. Experiments of one axis and pose are averaged with inverse-variance weights (plain
+mean when there is no noise, e.g. the linear emulator).
+
+`extract_experiments` turns a recording of the identification node into the input and output
+sequences of each excitation: the input is the *command velocity* (finite difference of the
+position commands, SPEC 1.1) and the output the measured velocity, either the robot's
+velocity topic or the finite difference of the measured position (default; the same
+differentiation on both sides, see `model_fit` for the matching discrete model).
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+AXES = ('x', 'y', 'z')
+
+
+@dataclass
+class FrequencyResponse:
+    """A measured response on the excited lines.
+
+    ``H`` is complex (output/input), ``std`` the standard deviation of ``H`` (same units),
+    ``n_periods`` the number of periods behind each line.
+    """
+
+    f_hz: np.ndarray
+    H: np.ndarray
+    std: np.ndarray
+    n_periods: int
+    axis: str = ''
+    pose: str = ''
+    label: str = ''
+    meta: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        return {'f_hz': self.f_hz.tolist(), 'H_re': self.H.real.tolist(),
+                'H_im': self.H.imag.tolist(), 'std': self.std.tolist(),
+                'n_periods': self.n_periods, 'axis': self.axis, 'pose': self.pose,
+                'label': self.label}
+
+
+def period_spectra(signal, period_samples: int, lines) -> np.ndarray:
+    """DFT bins ``lines`` of each whole period of ``signal``: shape (periods, lines)."""
+    n = int(period_samples)
+    m = len(signal) // n
+    if m < 1:
+        raise ValueError(f'need at least one whole period of {n} samples, got {len(signal)}')
+    x = np.asarray(signal[:m * n], float).reshape(m, n)
+    return np.fft.rfft(x, axis=1)[:, np.asarray(lines)]
+
+
+def estimate_frf(u, y, period_samples: int, lines, rate_hz: float, **labels
+                 ) -> FrequencyResponse:
+    """Response ``y/u`` on bins ``lines`` from whole periods of ``u`` and ``y`` (same length,
+    sample-aligned, transient already removed)."""
+    if len(u) != len(y):
+        raise ValueError(f'input and output lengths differ: {len(u)} != {len(y)}')
+    U = period_spectra(u, period_samples, lines)
+    Y = period_spectra(y, period_samples, lines)
+    if np.any(np.abs(U) == 0):
+        raise ValueError('the input has no energy on some of the requested lines')
+    Hp = Y / U
+    P = Hp.shape[0]
+    H = Hp.mean(axis=0)
+    if P > 1:
+        var = (np.abs(Hp - H) ** 2).sum(axis=0) / (P - 1) / P
+    else:
+        var = np.full(H.shape, np.nan)
+    f = np.asarray(lines) * rate_hz / period_samples
+    return FrequencyResponse(f, H, np.sqrt(var), P, **labels)
+
+
+def average(responses: list[FrequencyResponse], **labels) -> FrequencyResponse:
+    """Inverse-variance weighted mean of responses on the same lines (plain mean if any
+    variance is zero or unknown)."""
+    if not responses:
+        raise ValueError('nothing to average')
+    f = responses[0].f_hz
+    for r in responses[1:]:
+        if r.f_hz.shape != f.shape or not np.allclose(r.f_hz, f):
+            raise ValueError('responses to average are not on the same frequency lines')
+    H = np.array([r.H for r in responses])
+    S = np.array([r.std for r in responses])
+    n = sum(r.n_periods for r in responses)
+    if np.all(np.isfinite(S)) and np.all(S > 0):
+        w = 1.0 / S ** 2
+        Hm = (w * H).sum(axis=0) / w.sum(axis=0)
+        std = np.sqrt(1.0 / w.sum(axis=0))
+    else:
+        Hm = H.mean(axis=0)
+        fin = np.where(np.isfinite(S), S, 0.0)
+        std = np.sqrt((fin ** 2).sum(axis=0)) / len(responses)
+    base = dict(axis=responses[0].axis, pose=responses[0].pose)
+    base.update(labels)
+    return FrequencyResponse(f, Hm, std, n, **base)
+
+
+# ---------------------------------------------------------------------------------------------
+# from recordings
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class Experiment:
+    """One multisine excitation of one axis, extracted from a recording.
+
+    ``u`` (command velocity over ``[t_k, t_k+1)``) and ``y`` (measured velocity at ``t_k``)
+    cover the whole measured periods only; ``k0`` is the index of the first measured sample
+    within the recording's step sequence.
+    """
+
+    path: str
+    axis: str
+    pose: str
+    repetition: int
+    rate_hz: float
+    period_samples: int
+    lines: np.ndarray
+    u: np.ndarray
+    y: np.ndarray
+    settings: dict
+
+    def frf(self) -> FrequencyResponse:
+        return estimate_frf(self.u, self.y, self.period_samples, self.lines, self.rate_hz,
+                            axis=self.axis, pose=self.pose,
+                            label=f'{self.pose} {self.axis} rep{self.repetition}')
+
+
+def _stamp_ns(header) -> int:
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+def _axis_value(vec, axis: str) -> float:
+    return float(getattr(vec, axis))
+
+
+def extract_experiments(path, output: str = 'pose', events_topic='/identification/events',
+                        command_topic='/robot/pose_command', pose_topic='/robot/pose',
+                        velocity_topic='/robot/velocity') -> list[Experiment]:
+    """The multisine excitations recorded in ``path`` by the identification node.
+
+    ``output``: ``'pose'`` (measured velocity = finite difference of the measured position)
+    or ``'velocity'`` (the robot's velocity topic).
+    """
+    from dob_control.recording import read_experiment, read_messages
+    if output not in ('pose', 'velocity'):
+        raise ValueError(f"output must be 'pose' or 'velocity', got {output!r}")
+    settings = read_experiment(path)
+    if settings.get('experiment') != 'multisine':
+        raise ValueError(f'{path}: not a multisine recording of the identification node '
+                         f"(experiment = {settings.get('experiment')!r})")
+    cmd, meas, vel, events = {}, {}, {}, []
+    topics = [events_topic, command_topic, pose_topic, velocity_topic]
+    for rm in read_messages(path, topics):
+        m = rm.message
+        if rm.topic == command_topic:
+            cmd[_stamp_ns(m.header)] = m.pose.position
+        elif rm.topic == pose_topic:
+            meas[_stamp_ns(m.header)] = m.pose.position
+        elif rm.topic == velocity_topic:
+            vel[_stamp_ns(m.header)] = m.twist.linear
+        else:
+            events.append(json.loads(m.data))
+    starts = [e for e in events if e.get('event') == 'excitation_start']
+    out = []
+    for ev in starts:
+        out.append(_one_experiment(path, settings, ev, cmd, meas, vel, output))
+    return out
+
+
+def _one_experiment(path, settings, ev, cmd, meas, vel, output) -> Experiment:
+    rate = float(ev['rate_hz'])
+    n = int(ev['period_samples'])
+    lines = np.asarray(ev['lines'], int)
+    axis = ev['axis']
+    t0 = int(ev['stamp_ns'])            # stamp of the step answered with the first sample
+    skip = int(ev['transient_periods']) * n
+    count = int(ev['n_periods']) * n
+    stamps = sorted(s for s in meas if s >= t0)
+    if len(stamps) < skip + count + 1:
+        raise ValueError(f'{path}: recording ends inside the excitation starting at '
+                         f'{t0 * 1e-9:.3f} s ({len(stamps)} of {skip + count + 1} steps)')
+    stamps = stamps[:skip + count + 1]
+    prev = max((s for s in cmd if s < t0), default=None)
+    if prev is None:
+        raise ValueError(f'{path}: no pose command before the excitation start')
+    c = np.array([_axis_value(cmd[prev], axis)] + [_axis_value(cmd[s], axis)
+                                                   for s in stamps[:-1]])
+    u = np.diff(c) * rate                       # command velocity over [t_k, t_k+1)
+    if output == 'pose':
+        prev_m = max((s for s in meas if s < t0), default=None)
+        p = np.array([_axis_value(meas[prev_m], axis)] + [_axis_value(meas[s], axis)
+                                                          for s in stamps[:-1]])
+        y = np.diff(p) * rate                   # mean velocity over [t_k-1, t_k]
+    else:
+        y = np.array([_axis_value(vel[s], axis) for s in stamps[:-1]])
+    return Experiment(str(path), axis, str(ev.get('pose', settings.get('pose', ''))),
+                      int(ev.get('repetition', 1)), rate, n, lines, u[skip:skip + count],
+                      y[skip:skip + count], settings)
+
+
+def group_responses(experiments: list[Experiment]) -> dict[tuple[str, str], FrequencyResponse]:
+    """Average the responses of the experiments of each (pose, axis)."""
+    groups: dict[tuple[str, str], list[FrequencyResponse]] = {}
+    for e in experiments:
+        groups.setdefault((e.pose, e.axis), []).append(e.frf())
+    return {key: average(v, label=f'{key[0]} {key[1]} mean of {len(v)}')
+            for key, v in sorted(groups.items())}
+
+
+def load_recordings(paths, output: str = 'pose', progress=None) -> list[Experiment]:
+    """`extract_experiments` over several files, checking they exist."""
+    out = []
+    for i, p in enumerate(paths):
+        if not Path(p).is_file():
+            raise FileNotFoundError(f'no such recording: {p}')
+        if progress:
+            progress(i, len(paths), p)
+        out.extend(extract_experiments(p, output))
+    return out

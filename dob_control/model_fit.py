@@ -1,0 +1,272 @@
+"""Fit of ``Td R(s)`` (delay, PI, two-mass; SPEC 1) and of the reduced model to measured
+frequency responses (SPEC 3, issue 5 item 4).
+
+What is measured is a *sampled-data* response: the command velocity is held constant over
+each period (zero-order hold, SPEC 1.1), goes through the delay and the continuous inner loop
+``R``, and the output is sampled. Comparing that with the continuous ``Td(jw) R(jw)`` would
+mistake the hold's half-sample lag for delay and bias the resonance. So the fit compares
+like with like: `discrete_response` is the *exact* response of the sampled system, with the
+total input delay ``delay_s + latency_samples / rate_hz`` (any fraction of a period; the
+modified z-transform of the hold):
+
+    x[k+1] = Phi x[k] + Gamma0 u[k-m] + Gamma1 u[k-m-1],   tau = m T + tau', 0 <= tau' < T
+    Gamma0 = int_0^{T-tau'} e^{A s} ds B,   Gamma1 = e^{A (T-tau')} int_0^{tau'} e^{A s} ds B
+
+``output='velocity'`` samples the velocity ``y[k] = v(t_k)``; ``output='pose'`` is the
+finite difference of the sampled position, ``(x(t_k) - x(t_k-1))/T`` (the mean velocity over
+the period), which is what `fr_estimation` computes from the measured pose by default.
+
+R fixes the PI gains and the two-mass figures only up to one common scale, so ``kp`` and
+``ki`` are given (the paper's ``Rcn = Rc``) and ``delay_s, M1, B1, M2, B2, k`` are fitted by
+`scipy.optimize.least_squares` on the complex error weighted by the measured noise (with a
+relative floor, so a noise-free response is fitted in relative error). The start is found
+from the data: a reduced (single-mass) fit gives ``M1 + M2``, ``B1 + B2`` and the delay, then
+a few starts spread over the plausible anti-resonance frequencies (the link mass and the
+spring) are refined and the best kept.
+
+The reduced model ``Rdn = 1/(Mrn s + Brn)`` (with ``Rcn = Rc``) is fitted the same way over
+the band where a single mass can describe the robot (below ``band_hz``, default 5 Hz,
+about a third of the anti-resonance; the fitted figures grow with the band as the
+resonance starts to weigh in, which the report shows); ``tau_n = Brn / kin``.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy import linalg, optimize, signal
+
+from dob_control.plant import (NOMINAL_DELAY_S, PIController, SingleMass, TwoMass,
+                               inner_loop_tf)
+
+
+# ---------------------------------------------------------------------------------------------
+# exact sampled-data response
+# ---------------------------------------------------------------------------------------------
+
+def _hold_integrals(A, B, h):
+    """``(e^{A h}, int_0^h e^{A s} ds B)`` by one matrix exponential."""
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n], M[:n, n:] = A, B
+    E = linalg.expm(M * h)
+    return E[:n, :n], E[:n, n:]
+
+
+def discrete_response(tf, f_hz, rate_hz: float, delay_s: float = NOMINAL_DELAY_S,
+                      latency_samples: int = 0, output: str = 'velocity') -> np.ndarray:
+    """Exact response at ``f_hz`` of: hold at ``rate_hz`` -> delay -> ``tf`` -> sampler.
+
+    ``tf`` is a strictly proper ``(num, den)`` (e.g. ``R(s)``); ``output`` is ``'velocity'``
+    (sample the output) or ``'pose'`` (finite difference of the sampled integral of the
+    output). The delay is ``delay_s + latency_samples / rate_hz`` in all.
+    """
+    T = 1.0 / rate_hz
+    A, B, C, D = signal.tf2ss(*tf)
+    if np.any(D != 0):
+        raise ValueError('discrete_response needs a strictly proper transfer function')
+    if output == 'pose':
+        n = A.shape[0]
+        A = np.block([[A, np.zeros((n, 1))], [C, np.zeros((1, 1))]])
+        B = np.vstack([B, [[0.0]]])
+        C = np.hstack([np.zeros((1, n)), [[1.0]]])
+    elif output != 'velocity':
+        raise ValueError(f"output must be 'velocity' or 'pose', got {output!r}")
+    tau = float(delay_s) + latency_samples * T
+    if tau < 0:
+        raise ValueError(f'total delay must be >= 0, got {tau}')
+    m = int(np.floor(tau / T + 1e-12))
+    frac = tau - m * T
+    if frac < 1e-15:
+        frac = 0.0
+    Phi, G0 = _hold_integrals(A, B, T - frac)
+    if frac > 0:
+        Phi_rest, Gf = _hold_integrals(A, B, frac)
+        Phi_full = Phi @ Phi_rest
+        G1 = Phi @ Gf
+    else:
+        Phi_full, G1 = Phi, np.zeros_like(G0)
+    z = np.atleast_1d(np.exp(2j * np.pi * np.asarray(f_hz, float) * T))
+    n = Phi_full.shape[0]
+    M = z[:, None, None] * np.eye(n) - Phi_full          # (zI - Phi) for every line
+    G = G0[None, :, :] + G1[None, :, :] / z[:, None, None]
+    resp = (C @ np.linalg.solve(M, G))[:, 0, 0] * z ** (-m)
+    if output == 'pose':
+        resp = resp * (1 - 1 / z) / T
+    return resp.reshape(np.shape(f_hz))
+
+
+# ---------------------------------------------------------------------------------------------
+# the fit
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class TwoMassFit:
+    """Fitted ``Td R`` of one response; ``kp``, ``ki`` as given."""
+
+    kp: float
+    ki: float
+    delay_s: float
+    M1: float
+    B1: float
+    M2: float
+    B2: float
+    k: float
+    cost: float = float('nan')
+    rms_rel_error: float = float('nan')
+
+    @property
+    def dynamics(self) -> TwoMass:
+        return TwoMass(self.M1, self.B1, self.M2, self.B2, self.k)
+
+    @property
+    def pi(self) -> PIController:
+        return PIController(self.kp, self.ki)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class ReducedFit:
+    """Fitted reduced model ``Rdn = 1/(Mrn s + Brn)`` with ``Rcn = (kp, ki)``."""
+
+    kp: float
+    ki: float
+    Mrn: float
+    Brn: float
+    delay_s: float
+    band_hz: float
+    rms_rel_error: float = float('nan')
+
+    @property
+    def tau_n(self) -> float:
+        return self.Brn / self.ki
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d['tau_n'] = self.tau_n
+        return d
+
+
+@dataclass(frozen=True)
+class SamplingModel:
+    """How the measured response was sampled: rate, whole samples of latency on top of the
+    plant's delay, and which output (see `discrete_response`)."""
+
+    rate_hz: float = 500.0
+    latency_samples: int = 0
+    output: str = 'pose'
+
+    def response(self, tf, f_hz, delay_s):
+        return discrete_response(tf, f_hz, self.rate_hz, delay_s, self.latency_samples,
+                                 self.output)
+
+
+def _weights(H, std, rel_floor):
+    s = np.where(np.isfinite(std), std, 0.0)
+    return 1.0 / np.sqrt(s ** 2 + (rel_floor * np.abs(H)) ** 2)
+
+
+def _residual(model, H, w):
+    r = (model - H) * w
+    return np.concatenate([r.real, r.imag])
+
+
+def _two_mass_model(theta, pi, f, sampling):
+    M1, B1, M2, B2, k = np.exp(theta[:5])
+    tf = inner_loop_tf(pi, TwoMass(M1, B1, M2, B2, k))
+    return sampling.response(tf, f, theta[5])
+
+
+def _single_mass_model(theta, pi, f, sampling, delay=None):
+    M, B = np.exp(theta[:2])
+    d = theta[2] if delay is None else delay
+    return sampling.response(inner_loop_tf(pi, SingleMass(M, B)), f, d)
+
+
+def fit_reduced(f_hz, H, std=None, kp=2000.0, ki=40000.0, sampling=SamplingModel(),
+                band_hz: float = 5.0, delay_s: float | None = None,
+                start=(50.0, 750.0)) -> ReducedFit:
+    """Fit ``Mrn, Brn`` (and the delay, unless given) on ``f <= band_hz``."""
+    f = np.asarray(f_hz, float)
+    sel = f <= band_hz
+    if sel.sum() < 3:
+        raise ValueError(f'fewer than 3 measured lines below {band_hz} Hz')
+    f, Hs = f[sel], np.asarray(H)[sel]
+    w = _weights(Hs, (np.full(Hs.shape, np.nan) if std is None else np.asarray(std)[sel]),
+                 1e-3)
+    pi = PIController(kp, ki)
+    d0 = NOMINAL_DELAY_S if delay_s is None else delay_s
+    best = None
+    for M0 in (start[0], start[0] * 3, start[0] / 3):
+        x0 = [np.log(M0), np.log(start[1])] + ([d0] if delay_s is None else [])
+        lo = [-10, -10] + ([0.0] if delay_s is None else [])
+        hi = [15, 15] + ([0.05] if delay_s is None else [])
+        res = optimize.least_squares(
+            lambda th: _residual(_single_mass_model(th, pi, f, sampling, delay_s), Hs, w),
+            x0, bounds=(lo, hi), x_scale='jac')
+        if best is None or res.cost < best.cost:
+            best = res
+    th = best.x
+    model = _single_mass_model(th, pi, f, sampling, delay_s)
+    rel = float(np.sqrt(np.mean(np.abs(model / Hs - 1) ** 2)))
+    return ReducedFit(kp, ki, float(np.exp(th[0])), float(np.exp(th[1])),
+                      float(th[2] if delay_s is None else delay_s), band_hz, rel)
+
+
+def fit_two_mass(f_hz, H, std=None, kp=2000.0, ki=40000.0, sampling=SamplingModel(),
+                 rel_floor: float = 1e-3, n_starts: int = 7) -> TwoMassFit:
+    """Fit ``delay_s, M1, B1, M2, B2, k`` of ``Td R`` to the measured ``H(f)``."""
+    f = np.asarray(f_hz, float)
+    H = np.asarray(H, complex)
+    std = np.full(H.shape, np.nan) if std is None else np.asarray(std, float)
+    w = _weights(H, std, rel_floor)
+    pi = PIController(kp, ki)
+    red = fit_reduced(f, H, std, kp, ki, sampling, band_hz=min(8.0, f.max()))
+    Mt, Bt = red.Mrn, red.Brn
+    nominal = TwoMass()
+    share_m = nominal.M2 / (nominal.M1 + nominal.M2)
+    share_b = nominal.B2 / (nominal.B1 + nominal.B2)
+    starts = []
+    for fa in np.geomspace(6.0, min(60.0, 0.8 * f.max()), n_starts):
+        for sm in (share_m, 0.5 * share_m):
+            M2 = sm * Mt
+            M1 = Mt - M2
+            k = M2 * (2 * np.pi * fa) ** 2
+            starts.append([M1, (1 - share_b) * Bt, M2, share_b * Bt, k])
+    lo = [-10] * 5 + [0.0]
+    hi = [20] * 5 + [0.05]
+
+    def resid(th):
+        return _residual(_two_mass_model(th, pi, f, sampling), H, w)
+
+    best = None
+    for s in starts:
+        x0 = list(np.log(s)) + [min(max(red.delay_s, 0.0), 0.05)]
+        res = optimize.least_squares(resid, x0, bounds=(lo, hi), x_scale='jac', max_nfev=60)
+        if best is None or res.cost < best.cost:
+            best = res
+    best = optimize.least_squares(resid, best.x, bounds=(lo, hi), x_scale='jac',
+                                  xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=2000)
+    th = best.x
+    M1, B1, M2, B2, k = np.exp(th[:5])
+    model = _two_mass_model(th, pi, f, sampling)
+    rel = float(np.sqrt(np.mean(np.abs(model / H - 1) ** 2)))
+    return TwoMassFit(kp, ki, float(th[5]), float(M1), float(B1), float(M2), float(B2),
+                      float(k), float(best.cost), rel)
+
+
+def model_response(fit: TwoMassFit, f_hz, sampling: SamplingModel | None = None):
+    """The fitted ``Td R`` at ``f_hz``: sampled like the measurement if ``sampling`` is
+    given, else the continuous response."""
+    tf = inner_loop_tf(fit.pi, fit.dynamics)
+    if sampling is None:
+        from dob_control.plant import freqresp
+        return freqresp(tf, f_hz, fit.delay_s)
+    return sampling.response(tf, f_hz, fit.delay_s)
+
+
+def relative_errors(fit: TwoMassFit, truth: dict) -> dict:
+    """``fitted/true - 1`` for each figure in ``truth`` (keys as in `TwoMassFit`)."""
+    return {k: getattr(fit, k) / v - 1 for k, v in truth.items() if hasattr(fit, k)}

@@ -1,0 +1,48 @@
+"""Fit of Td R and of the reduced model on responses of an independent sampled-data
+simulation (the emulator-based acceptance is in test_identification_*.py)."""
+import numpy as np
+import pytest
+
+from dob_control.model_fit import (SamplingModel, discrete_response, fit_reduced,
+                                   fit_two_mass, relative_errors)
+from dob_control.plant import PIController, TwoMass, inner_loop_tf
+from test_fr_estimation import measured
+
+POSE = SamplingModel(500.0, 0, 'pose')
+
+
+@pytest.mark.parametrize('dyn,delay', [
+    (TwoMass(), 0.003),
+    (TwoMass(120.0, 300.0, 15.0, 500.0, 3.0e5), 0.0045),      # other figures are followed
+    (TwoMass(70.0, 150.0, 30.0, 900.0, 1.5e5), 0.002),
+])
+def test_noise_free_fit_recovers_every_figure(dyn, delay):
+    fr = measured(dyn=dyn, delay_s=delay)
+    fit = fit_two_mass(fr.f_hz, fr.H, fr.std, sampling=POSE)
+    err = relative_errors(fit, dict(delay_s=delay, M1=dyn.M1, B1=dyn.B1, M2=dyn.M2,
+                                    B2=dyn.B2, k=dyn.k))
+    assert max(abs(e) for e in err.values()) < 1e-3, err
+    assert fit.kp == 2000.0 and fit.ki == 40000.0
+
+
+def test_noisy_fit_is_within_a_few_percent():
+    fr = measured(noise=2e-4)
+    fit = fit_two_mass(fr.f_hz, fr.H, fr.std, sampling=POSE)
+    err = relative_errors(fit, dict(delay_s=0.003, **TwoMass().__dict__))
+    assert max(abs(e) for e in err.values()) < 0.02, err
+
+
+def test_latency_samples_add_to_the_delay():
+    tf = inner_loop_tf(PIController(), TwoMass())
+    f = np.array([1.0, 10.0, 40.0])
+    np.testing.assert_allclose(discrete_response(tf, f, 500, 0.003, 1, 'pose'),
+                               discrete_response(tf, f, 500, 0.005, 0, 'pose'))
+
+
+def test_reduced_fit_tends_to_the_stiff_spring_limit_at_low_frequency():
+    fr = measured()
+    red = fit_reduced(fr.f_hz, fr.H, fr.std, sampling=POSE, delay_s=0.003, band_hz=2.0)
+    dyn = TwoMass()
+    assert red.Mrn == pytest.approx(dyn.M1 + dyn.M2, rel=0.03)
+    assert red.Brn == pytest.approx(dyn.B1 + dyn.B2, rel=0.03)
+    assert red.tau_n == pytest.approx(red.Brn / 40000.0)
