@@ -1,2 +1,324 @@
-def main():
-    print("not yet")
+"""`dob_controller`: the DOB of SPEC 2 around the robot's Cartesian position interface.
+
+A thin rclpy shell: parameters and their validation live in `dob_control.controller_params`,
+the per-sample logic (stamps, references, DOB, pose-command integration, hold, fault) in
+`dob_control.command_integrator`. See those modules for the behaviour; this one converts
+messages.
+
+Topics
+------
+Subscribes ``/robot/velocity`` (TwistStamped, measured TCP velocity), ``/robot/pose``
+(PoseStamped), ``/dob_controller/reference_velocity`` (TwistStamped ``Vr``; linear part used;
+takes effect at its header stamp, 0 = now) and ``/diagnostics`` (robot faults).
+Publishes ``/robot/pose_command`` (PoseStamped in ``frame_id``, stamp = the measurement it
+answers), ``/dob_controller/command_velocity`` (``Vi``), ``/dob_controller/disturbance``
+(Vector3Stamped ``d_hat``) and ``/diagnostics`` (status ``dob_controller: loop``).
+
+With ``require_reference`` (default true) nothing is commanded before a first reference
+message has arrived: in lockstep the run (sim time) starts only when the experiment node
+publishes its first reference.
+"""
+from __future__ import annotations
+
+import time
+from collections import deque
+
+import numpy as np
+
+from dob_control.controller_params import PARAMS, SPECS, ParamError, validate
+from dob_control.command_integrator import CommandIntegrator
+
+NODE_NAME = 'dob_controller'
+DIAG_NAME = 'dob_controller: loop'
+FAULT_SOURCES = ('robot_emulator',)
+"""/diagnostics statuses whose name starts with one of these and whose level is ERROR count
+as a robot fault (the emulator's statuses are named ``robot_emulator: ...``)."""
+
+
+def _stamp_ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _make_node():
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped
+    from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor,
+                                    SetParametersResult)
+    from rclpy.exceptions import InvalidParameterValueException
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
+
+    class DobController(Node):
+        def __init__(self):
+            super().__init__(NODE_NAME)
+            self._declare()
+            try:
+                config = validate(self._values())
+            except ParamError as err:
+                self.get_logger().fatal(f'invalid start-up parameters: {err}')
+                raise SystemExit(2)
+            self.integrator = CommandIntegrator(config)
+            self.frame_id = config.values['frame_id']
+            self.add_on_set_parameters_callback(self._on_set_parameters)
+
+            qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                             history=HistoryPolicy.KEEP_LAST)
+            self.pub_cmd = self.create_publisher(PoseStamped, '/robot/pose_command', qos)
+            self.pub_vi = self.create_publisher(
+                TwistStamped, '/dob_controller/command_velocity', qos)
+            self.pub_d = self.create_publisher(Vector3Stamped, '/dob_controller/disturbance', qos)
+            self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+            self.create_subscription(TwistStamped, '/robot/velocity', self._on_velocity, qos)
+            self.create_subscription(PoseStamped, '/robot/pose', self._on_pose, qos)
+            self.create_subscription(TwistStamped, '/dob_controller/reference_velocity',
+                                     self._on_reference, qos)
+            self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 50)
+
+            self._cmd = PoseStamped()
+            self._cmd.header.frame_id = self.frame_id
+            self._vi = TwistStamped()
+            self._vi.header.frame_id = self.frame_id
+            self._d = Vector3Stamped()
+            self._d.header.frame_id = self.frame_id
+            self._unanswered = None          # latest new measurement not answered yet
+            self._last_measurement_wall = None
+            self._latency_us = deque(maxlen=5000)
+            self._stamp_steps = deque(maxlen=500)
+            self._last_stamp = None
+            self._fault_reason = ''
+            self._events = deque(maxlen=20)
+            self._log_times: dict[str, float] = {}
+            self.create_timer(0.02, self._watchdog)
+            self.create_timer(1.0, self._publish_diagnostics)
+            self.get_logger().info(
+                f"DOB controller up: model {config.values['nominal_model']}, "
+                f"fQ {config.q_cutoff_hz:g} Hz, {config.values['rate_hz']:g} Hz, axes "
+                f"{config.values['axes']}, enabled {config.values['enabled']}")
+
+        # -- parameters ----------------------------------------------------------------
+        def _declare(self):
+            rate = None
+            for spec in PARAMS:
+                d = ParameterDescriptor(description=spec.full_description(),
+                                        read_only=spec.read_only)
+                if spec.constraints or spec.choices:
+                    d.additional_constraints = (spec.constraints or spec.range_text())
+                if spec.kind == 'double':
+                    high = spec.high
+                    if spec.name == 'q_cutoff_hz' and rate is not None:
+                        high = rate / 2
+                    d.floating_point_range = [FloatingPointRange(
+                        from_value=float(spec.low), to_value=float(high), step=0.0)]
+                default = spec.default
+                try:
+                    p = self.declare_parameter(spec.name, default, d)
+                except InvalidParameterValueException as err:
+                    self.get_logger().fatal(f'invalid start-up value of {spec.name}: {err}')
+                    raise SystemExit(2)
+                except Exception as err:   # wrong type from a params file, etc.
+                    self.get_logger().fatal(f'cannot declare {spec.name}: {err}')
+                    raise SystemExit(2)
+                if spec.name == 'rate_hz':
+                    rate = float(p.value)
+
+        def _values(self, changes=()) -> dict:
+            values = {name: self.get_parameter(name).value for name in SPECS}
+            for p in changes:
+                values[p.name] = p.value
+            if values['axes'] is not None:
+                values['axes'] = list(values['axes'])
+            return values
+
+        def _on_set_parameters(self, params):
+            try:
+                config = validate(self._values(params))
+            except ParamError as err:
+                reason = f'refused: {err}; nothing changed'
+                self.get_logger().warning(reason)
+                return SetParametersResult(successful=False, reason=reason)
+            old = self.integrator.config.values
+            changed = {p.name: p.value for p in params if old.get(p.name) != p.value}
+            self.integrator.apply_config(config)
+            if changed:
+                text = ', '.join(f'{k}: {old.get(k)} -> {v}' for k, v in changed.items())
+                self.get_logger().info(f'parameters changed ({text}); effective at the next '
+                                       'sample, bumpless')
+                self._events.append(f'set {text}')
+            return SetParametersResult(successful=True)
+
+        # -- inputs ----------------------------------------------------------------------
+        def _on_velocity(self, msg):
+            t0 = time.perf_counter_ns()
+            try:
+                stamp = _stamp_ns(msg.header.stamp)
+                if not self.integrator.is_new(stamp):
+                    self.integrator.on_velocity(stamp, None)    # counted as repeat/older
+                    return
+                self._last_measurement_wall = time.monotonic()
+                lin = msg.twist.linear
+                v = (lin.x, lin.y, lin.z)
+                answer = self.integrator.on_velocity(stamp, v)
+                if answer is None:
+                    self._unanswered = (stamp, v, msg.header.stamp)
+                    return
+                self._unanswered = None
+                self._publish(answer, msg.header.stamp)
+                if self._last_stamp is not None:
+                    self._stamp_steps.append(stamp - self._last_stamp)
+                self._last_stamp = stamp
+                self._latency_us.append((time.perf_counter_ns() - t0) * 1e-3)
+                if not np.all(np.isfinite(v)):
+                    self._log_limited('nonfinite', f'non-finite measured velocity {v}: '
+                                      'observer reset, holding position')
+            except Exception as err:    # never die on a message
+                self._log_limited('velocity', f'measurement dropped: {err!r}')
+
+        def _retry_unanswered(self):
+            if self._unanswered is None:
+                return
+            stamp, v, ros_stamp = self._unanswered
+            answer = self.integrator.on_velocity(stamp, v)
+            if answer is not None:
+                self._unanswered = None
+                self._last_stamp = stamp
+                self._publish(answer, ros_stamp)
+
+        def _publish(self, a, ros_stamp):
+            cmd = self._cmd
+            cmd.header.stamp = ros_stamp
+            pos, ori = cmd.pose.position, cmd.pose.orientation
+            pos.x, pos.y, pos.z = float(a.position[0]), float(a.position[1]), float(a.position[2])
+            ori.x, ori.y, ori.z, ori.w = (float(c) for c in a.orientation)
+            self.pub_cmd.publish(cmd)
+            vi = self._vi
+            vi.header.stamp = ros_stamp
+            lin = vi.twist.linear
+            lin.x, lin.y, lin.z = float(a.vi[0]), float(a.vi[1]), float(a.vi[2])
+            self.pub_vi.publish(vi)
+            d = self._d
+            d.header.stamp = ros_stamp
+            d.vector.x, d.vector.y, d.vector.z = (float(a.d_hat[0]), float(a.d_hat[1]),
+                                                  float(a.d_hat[2]))
+            self.pub_d.publish(d)
+
+        def _on_pose(self, msg):
+            try:
+                p, q = msg.pose.position, msg.pose.orientation
+                if not self.integrator.on_pose((p.x, p.y, p.z), (q.x, q.y, q.z, q.w)):
+                    self._log_limited('pose', f'unusable measured pose ({p.x}, {p.y}, {p.z})')
+                    return
+                self._retry_unanswered()
+            except Exception as err:
+                self._log_limited('pose', f'pose dropped: {err!r}')
+
+        def _on_reference(self, msg):
+            try:
+                lin = msg.twist.linear
+                ok = self.integrator.add_reference(_stamp_ns(msg.header.stamp),
+                                                   (lin.x, lin.y, lin.z))
+                if not ok:
+                    self._log_limited('reference', 'reference refused: '
+                                      + self.integrator.references.last_rejection)
+                    return
+                self._retry_unanswered()
+            except Exception as err:
+                self._log_limited('reference', f'reference dropped: {err!r}')
+
+        def _on_diagnostics(self, msg):
+            try:
+                for st in msg.status:
+                    if not st.name.startswith(FAULT_SOURCES):
+                        continue
+                    faulted = st.level == DiagnosticStatus.ERROR
+                    if faulted != self.integrator.faulted:
+                        if faulted and not self.get_parameter('reset_on_fault').value:
+                            continue
+                        self.integrator.set_fault(faulted)
+                        self._fault_reason = f'{st.name}: {st.message}' if faulted else ''
+                        text = (f'robot fault ({st.name}: {st.message}): observer reset, '
+                                'commanding the measured position' if faulted else
+                                'robot fault cleared: restarting from the measured position')
+                        (self.get_logger().error if faulted else self.get_logger().info)(text)
+                        self._events.append(text)
+            except Exception as err:
+                self._log_limited('diagnostics', f'diagnostics message dropped: {err!r}')
+
+        # -- watchdog and diagnostics ----------------------------------------------------
+        def _watchdog(self):
+            last = self._last_measurement_wall
+            if last is None or self.integrator.holding:
+                return
+            timeout = self.integrator.config.values['measurement_timeout_s']
+            if time.monotonic() - last > timeout:
+                self.integrator.hold()
+                text = (f'no measurement for {timeout:g} s: HOLD (no command sent); the next '
+                        'measurement resets the observer')
+                self.get_logger().warning(text)
+                self._events.append(text)
+                self._publish_diagnostics()
+
+        def _log_limited(self, key, text, interval=1.0):
+            now = time.monotonic()
+            if now - self._log_times.get(key, -1e9) >= interval:
+                self._log_times[key] = now
+                self.get_logger().warning(text)
+                self._events.append(text)
+
+        def _publish_diagnostics(self):
+            ig = self.integrator
+            c = ig.counts
+            values = ig.config.values
+            st = DiagnosticStatus(name=DIAG_NAME, hardware_id=self.get_fully_qualified_name())
+            if ig.faulted:
+                st.level, st.message = DiagnosticStatus.ERROR, f'robot fault: {self._fault_reason}'
+            elif ig.holding:
+                st.level, st.message = DiagnosticStatus.WARN, 'HOLD: measurements stopped'
+            elif ig.last_answer is None:
+                st.level = DiagnosticStatus.WARN
+                st.message = ('waiting for a first reference' if c['waiting_reference'] else
+                              'waiting for measurements')
+            else:
+                st.level, st.message = DiagnosticStatus.OK, 'running'
+            lat = np.array(self._latency_us) if self._latency_us else np.zeros(1)
+            steps = np.array(self._stamp_steps) if self._stamp_steps else np.zeros(1)
+            kv = {
+                'nominal_model': values['nominal_model'], 'q_cutoff_hz': values['q_cutoff_hz'],
+                'tau_n': values['tau_n'], 'enabled': values['enabled'],
+                'axes': ','.join(values['axes']),
+                'callback_latency_p50_us': f'{np.percentile(lat, 50):.1f}',
+                'callback_latency_p99_us': f'{np.percentile(lat, 99):.1f}',
+                'callback_latency_max_us': f'{lat.max():.1f}',
+                'measured_period_median_ms': f'{np.median(steps) * 1e-6:.4f}',
+                'pending_references': ig.references.pending,
+                'references_rejected': ig.references.rejected + ig.references.stale,
+                'last_event': self._events[-1] if self._events else '',
+            }
+            kv.update(c)
+            if ig.last_answer is not None:
+                a = ig.last_answer
+                kv.update(vr=np.round(a.vr, 6).tolist(), vi=np.round(a.vi, 6).tolist(),
+                          d_hat=np.round(a.d_hat, 6).tolist())
+            period_ns = 1e9 / values['rate_hz']
+            if len(self._stamp_steps) > 10 and \
+                    abs(np.median(steps) - period_ns) > 0.01 * period_ns and \
+                    st.level == DiagnosticStatus.OK:
+                st.level = DiagnosticStatus.WARN
+                st.message = (f'measurement period {np.median(steps) * 1e-6:.3f} ms does not '
+                              f"match rate_hz {values['rate_hz']:g}")
+            st.values = [KeyValue(key=k, value=str(v)) for k, v in kv.items()]
+            arr = DiagnosticArray()
+            arr.header.stamp = self.get_clock().now().to_msg()
+            arr.status = [st]
+            self.pub_diag.publish(arr)
+
+    return DobController()
+
+
+def main(argv=None) -> int:
+    from dob_control.nodes.entry import run_node
+    rows = [(p.name, p.default, p.unit, p.description) for p in PARAMS]
+    return run_node(_make_node, NODE_NAME, __doc__.split('\n\n')[0], rows, argv)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,184 @@
+"""The controller's sample loop without ROS: one answer per new measurement stamp.
+
+`CommandIntegrator` is everything the `dob_controller` node does per sample; the node only
+converts messages. Per measurement of the TCP velocity ``V`` with stamp ``t_k``:
+
+1. a stamp equal to one already answered (the lockstep emulator republishes its resting state
+   until the first command) or older is ignored: each distinct stamp is answered exactly once;
+2. no answer before a pose is known (the integrator starts from the measured position) and,
+   with ``require_reference``, before a first reference has arrived;
+3. ``Vr`` in effect at ``t_k`` (`ReferenceSchedule`), one `DiscreteDob` update for all axes
+   gives ``Vi`` and ``d_hat`` (both clamped: ``d_limit``, ``max_command_speed``);
+4. the position command for ``[t_k, t_{k+1})`` is ``p_cmd += Vi T`` (``T = 1/rate_hz``); the
+   robot interface turns successive commands back into ``Vi`` by finite difference, so the
+   command velocity it sees is exactly the ``Vi`` computed here. The orientation is held at
+   the first measured orientation. The answer carries ``t_k`` as its stamp.
+
+Reactions (each counted, the node reports them on /diagnostics):
+
+- non-finite velocity: the observer is reset and the answer holds the position (``Vi = 0``);
+- HOLD (``hold()``, called by the node's watchdog when measurements stop for
+  ``measurement_timeout_s`` wall time): nothing is sent (there is nothing to answer); the
+  first measurement after it resets the observer and continues from the last command (the
+  robot holds that position), or from the measured position if the robot is more than
+  `REANCHOR_DISTANCE_M` away from it (e.g. it was restarted);
+- robot fault (``set_fault(True)``): the observer is reset and, while the fault lasts, each
+  answer commands the measured position (``Vi = 0``); when it clears the integrator restarts
+  from the measured position with a fresh observer.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dob_control.controller_params import ControllerConfig
+from dob_control.dob import DiscreteDob
+from dob_control.reference_schedule import ReferenceSchedule
+
+REANCHOR_DISTANCE_M = 0.01
+"""After a hold, restart from the measured position when it is this far from the last
+command (m)."""
+
+
+@dataclass
+class Answer:
+    """What to publish for one measurement."""
+
+    stamp_ns: int
+    position: np.ndarray       # (3,) pose command, m
+    orientation: np.ndarray    # (4,) x, y, z, w
+    vi: np.ndarray             # (3,) command velocity, m/s
+    d_hat: np.ndarray          # (3,) disturbance estimate, m/s
+    vr: np.ndarray             # (3,) reference in effect, m/s
+
+
+class CommandIntegrator:
+    """See the module docstring. ``config`` is a validated `ControllerConfig`."""
+
+    def __init__(self, config: ControllerConfig):
+        v = config.values
+        self.period_s = config.period_s
+        self.require_reference = bool(v['require_reference'])
+        self.dob = DiscreteDob(config.model, config.q_cutoff_hz, config.period_s, n_axes=3,
+                               d_limit=v['d_limit'], vi_limit=v['max_command_speed'])
+        self.dob.set_enabled(config.axes_mask)
+        self.config = config
+        self.references = ReferenceSchedule(3)
+        self.position_cmd: np.ndarray | None = None
+        self.orientation = np.array([0.0, 0.0, 0.0, 1.0])
+        self.measured_position: np.ndarray | None = None
+        self.last_stamp_ns: int | None = None
+        self.holding = False
+        self.faulted = False
+        self._restart_from_measured = False
+        self.counts = dict(answered=0, repeated=0, older=0, waiting_pose=0,
+                           waiting_reference=0, nonfinite=0, d_clamped=0, vi_clamped=0,
+                           gaps=0, holds=0, resets=0, reanchors=0, bad_pose=0)
+        self.last_answer: Answer | None = None
+
+    # -- configuration -------------------------------------------------------------------
+    def apply_config(self, config: ControllerConfig) -> None:
+        """Take a validated new parameter set; effective at the next sample, bumpless."""
+        old = self.config
+        if (config.model != old.model or config.q_cutoff_hz != old.q_cutoff_hz):
+            self.dob.configure(config.model, config.q_cutoff_hz)
+        if not np.array_equal(config.axes_mask, old.axes_mask):
+            self.dob.set_enabled(config.axes_mask)
+        self.dob.d_limit = float(config.values['d_limit'])
+        self.dob.vi_limit = float(config.values['max_command_speed'])
+        self.require_reference = bool(config.values['require_reference'])
+        self.config = config
+
+    # -- inputs --------------------------------------------------------------------------
+    def on_pose(self, position, orientation) -> bool:
+        """Latest measured TCP pose (m; quaternion x, y, z, w). False if unusable."""
+        p = np.asarray(position, float)
+        q = np.asarray(orientation, float)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            self.counts['bad_pose'] += 1
+            return False
+        self.measured_position = p
+        if self.position_cmd is None:
+            n = float(np.linalg.norm(q)) if np.all(np.isfinite(q)) else 0.0
+            self.orientation = q / n if n > 1e-6 else np.array([0.0, 0.0, 0.0, 1.0])
+        return True
+
+    def add_reference(self, stamp_ns: int, value) -> bool:
+        now = self.last_stamp_ns if self.last_stamp_ns is not None else 0
+        return self.references.add(stamp_ns, value, now)
+
+    def hold(self) -> None:
+        """Measurements stopped: the next one restarts the observer (see module docs)."""
+        if not self.holding:
+            self.holding = True
+            self.counts['holds'] += 1
+
+    def set_fault(self, faulted: bool) -> None:
+        if faulted and not self.faulted:
+            self.reset_observer()
+        if not faulted and self.faulted:
+            self._restart_from_measured = True
+        self.faulted = faulted
+
+    def reset_observer(self) -> None:
+        self.dob.reset()
+        self.counts['resets'] += 1
+
+    def is_new(self, stamp_ns: int) -> bool:
+        return self.last_stamp_ns is None or stamp_ns > self.last_stamp_ns
+
+    def on_velocity(self, stamp_ns: int, velocity) -> Answer | None:
+        """One measurement; the answer to publish, or None (see the module docstring)."""
+        if self.last_stamp_ns is not None and stamp_ns <= self.last_stamp_ns:
+            self.counts['repeated' if stamp_ns == self.last_stamp_ns else 'older'] += 1
+            return None
+        if self.measured_position is None:
+            self.counts['waiting_pose'] += 1
+            return None
+        if self.require_reference and not self.references.any_received:
+            self.counts['waiting_reference'] += 1
+            return None
+        v = np.asarray(velocity, float)
+        if self.last_stamp_ns is not None:
+            dt = (stamp_ns - self.last_stamp_ns) * 1e-9
+            if dt > 1.5 * self.period_s:
+                self.counts['gaps'] += 1
+        first = self.position_cmd is None
+        if first or self._restart_from_measured:
+            self.position_cmd = self.measured_position.copy()
+            if not first:
+                self.counts['reanchors'] += 1
+                self.reset_observer()
+            self._restart_from_measured = False
+        if self.holding:
+            self.holding = False
+            self.reset_observer()
+            if np.linalg.norm(self.measured_position - self.position_cmd) > REANCHOR_DISTANCE_M:
+                self.position_cmd = self.measured_position.copy()
+                self.counts['reanchors'] += 1
+        self.last_stamp_ns = stamp_ns
+        vr = self.references.at(stamp_ns)
+        zero = np.zeros(3)
+        if self.faulted:
+            self.position_cmd = self.measured_position.copy()
+            answer = Answer(stamp_ns, self.position_cmd.copy(), self.orientation, zero, zero, vr)
+        elif v.shape != (3,) or not np.all(np.isfinite(v)):
+            self.counts['nonfinite'] += 1
+            self.reset_observer()
+            answer = Answer(stamp_ns, self.position_cmd.copy(), self.orientation, zero, zero, vr)
+        else:
+            vi, d = self.dob.update(v, vr)
+            if not (np.all(np.isfinite(vi)) and np.all(np.isfinite(d))):   # defensive
+                self.counts['nonfinite'] += 1
+                self.reset_observer()
+                vi, d = zero, zero
+            if self.dob.d_limit < np.inf and np.any(np.abs(d) >= self.dob.d_limit):
+                self.counts['d_clamped'] += 1
+            if self.dob.vi_limit < np.inf and np.any(np.abs(vi) >= self.dob.vi_limit):
+                self.counts['vi_clamped'] += 1
+            self.position_cmd = self.position_cmd + vi * self.period_s
+            answer = Answer(stamp_ns, self.position_cmd, self.orientation, vi, d, vr)
+        self.counts['answered'] += 1
+        self.last_answer = answer
+        return answer
