@@ -1,0 +1,100 @@
+"""`dob-analyze step`: step characteristics of the DOB loop for the four nominal models."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from dob_control.cli.main import CliError
+from dob_control.nominal_models import MODEL_NAMES
+from dob_control.step_table import (DEFAULT_RATE_HZ, PAPER_TAU_N_S, AnalysisSetup,
+                                    check_setup, format_table, step_table)
+
+
+def add_setup_arguments(parser: argparse.ArgumentParser, tau_n_default=PAPER_TAU_N_S) -> None:
+    """Plant and nominal-model options shared by `step` and `report`."""
+    s = AnalysisSetup()
+    g = parser.add_argument_group('nominal models and plant')
+    g.add_argument('--tau-n', type=float, default=tau_n_default, metavar='S',
+                   help='time constant of the proposed model 1/(tau_n s + 1), s '
+                        f'(default {tau_n_default:g}; usable about 0.0163..0.0300)')
+    g.add_argument('--kpn', type=float, default=s.kpn,
+                   help=f'reduced model: nominal PI gain kpn, N s/m (default {s.kpn:g})')
+    g.add_argument('--kin', type=float, default=s.kin,
+                   help=f'reduced model: nominal PI gain kin, N/m (default {s.kin:g})')
+    g.add_argument('--mrn', type=float, default=s.mrn,
+                   help=f'reduced model: nominal mass Mrn, kg (default {s.mrn:g})')
+    g.add_argument('--brn', type=float, default=s.brn,
+                   help=f'reduced model: nominal damping Brn, N s/m (default {s.brn:g})')
+    g.add_argument('--delay', type=float, default=s.delay_s, metavar='S',
+                   help=f'plant delay Td, s (default {s.delay_s:g})')
+    g.add_argument('--rate', type=float, default=DEFAULT_RATE_HZ, metavar='HZ',
+                   help='interface rate the DOB runs at; the Q cut-off must stay below its '
+                        f'Nyquist frequency (default {DEFAULT_RATE_HZ:g})')
+
+
+def setup_from_args(args) -> AnalysisSetup:
+    return AnalysisSetup(tau_n=args.tau_n, kpn=args.kpn, kin=args.kin, mrn=args.mrn,
+                         brn=args.brn, delay_s=args.delay, rate_hz=args.rate)
+
+
+def one_line_errors(parser: argparse.ArgumentParser) -> None:
+    """Make argparse's own errors (bad number, unknown option) one line, exit status 2."""
+    def error(message):
+        print(f'{parser.prog}: error: {message} (see --help)', file=sys.stderr)
+        sys.exit(2)
+    parser.error = error
+
+
+def parse_models(text: str) -> list[str]:
+    names = [n.strip() for n in text.split(',') if n.strip()]
+    unknown = [n for n in names if n not in MODEL_NAMES]
+    if unknown or not names:
+        raise CliError(f"unknown nominal model '{','.join(unknown) or text}'; --models takes "
+                       f"a comma list of {', '.join(MODEL_NAMES)}")
+    return list(dict.fromkeys(names))
+
+
+class StepVerb:
+    """Unit step of the reference velocity Vr through the DOB loop
+    G = Td R / (1 - Q + Td R Q Pn^-1) (SPEC 2.1), simulated with the exact 3 ms delay, for
+    each nominal model: 10-90 % rise time, 2 % settling time, % overshoot, peak and peak time.
+
+    A response that never exceeds its final value shows peak = final value and no peak time
+    (- in the table, null in JSON).
+
+    example:
+      dob-analyze step --fq 15 --tau-n 0.0265
+      dob-analyze step --fq 15 --tau-n 0.0265 --json
+    """
+
+    name = 'step'
+    help = 'step-response characteristics (rise, settling, overshoot, peak) per nominal model'
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        one_line_errors(parser)
+        parser.add_argument('--fq', type=float, default=15.0, metavar='HZ',
+                            help='Q-filter cut-off fQ, Hz (default 15)')
+        add_setup_arguments(parser)
+        parser.add_argument('--models', default=','.join(MODEL_NAMES), metavar='LIST',
+                            help=f"comma list of models (default {','.join(MODEL_NAMES)})")
+        parser.add_argument('--json', action='store_true',
+                            help='print one JSON object {model: {rise_time, settling_time, '
+                                 'overshoot_pct, peak, peak_time}} (s, s, %%, unitless, s)')
+
+    def main(self, args) -> int:
+        models = parse_models(args.models)
+        setup = setup_from_args(args)
+        try:
+            check_setup(setup, (args.fq,), models)
+        except ValueError as err:
+            raise CliError(str(err)) from None
+        table = step_table(args.fq, setup, models)
+        if args.json:
+            print(json.dumps(table))
+        else:
+            title = (f'Unit step of Vr, fQ = {args.fq:g} Hz, tau_n = {setup.tau_n:g} s, '
+                     f'reduced kpn {setup.kpn:g} kin {setup.kin:g} Mrn {setup.mrn:g} '
+                     f'Brn {setup.brn:g}, delay {1e3 * setup.delay_s:g} ms')
+            print(format_table(table, title))
+        return 0
