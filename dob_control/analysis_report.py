@@ -1,0 +1,307 @@
+"""Plots and Markdown summary of the offline analysis (``dob-analyze report``).
+
+Figures are drawn on `matplotlib.figure.Figure` objects with the Agg canvas (no pyplot, no
+display, no global backend state) and saved as PNG:
+
+- ``bode_nominal_models.png``: magnitude and phase of the nominal models against the inner
+  loop R, with the band the proposed model sweeps over the usable ``tau_n`` range (SPEC 2) and
+  the corresponding cut-off frequencies shaded; the modelled pose variants (below) in grey
+  show where the real responses spread.
+- ``step_responses.png``: unit-step responses of the loop, one panel per Q cut-off, four
+  models each, with the 2 % band.
+- ``small_gain.png``: ``|Delta^-1|`` of each modelled pose variant against ``|G|`` (the SPEC 2.2
+  criterion) and ``|T_Delta| = |G Q Pn^-1|`` (the loop the uncertainty actually sees), one
+  panel per DOB model.
+- ``summary.md``: settings, the step tables per cut-off, the small-gain margins, links.
+
+The modelled plant for the small-gain picture
+---------------------------------------------
+The emulator's measured poses are not used here. Instead the two-mass figures of SPEC 1 are
+varied the way SPEC 1.2 says a pose change acts: the link-side mass ``M2`` and the stiffness
+``k`` change while the total mass ``M1 + M2`` and the damping ``B1``, ``B2`` stay (so every
+variant agrees with R at low frequency, and the anti-resonance/resonance move). `POSE_VARIANTS`
+lists the factors; ``Delta`` is then the exact ``R_variant / R - 1``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from dob_control.nominal_models import (MODEL_NAMES, TAU_N_USABLE_RANGE_S, Proposed, QFilter,
+                                        tau_n_range_hz)
+from dob_control.plant import TwoMass, freqresp, inner_loop_tf
+from dob_control.robust_stability import (inverse_multiplicative_uncertainty,
+                                          small_gain_margin, uncertainty_loop_gains)
+from dob_control.step_table import AnalysisSetup, step_characteristics, step_responses
+
+POSE_VARIANTS = (
+    # (label, factor on the link-side mass M2, factor on the stiffness k)
+    ('M2 +30 %', 1.3, 1.0),
+    ('M2 -30 %', 0.7, 1.0),
+    ('k -30 %', 1.0, 0.7),
+    ('M2 +30 %, k -20 %', 1.3, 0.8),
+)
+"""Modelled pose variants of the two-mass plant (total mass and damping kept)."""
+
+DOB_MODELS = ('full', 'reduced', 'proposed')
+COLORS = {'none': 'black', 'full': 'tab:blue', 'reduced': 'tab:red', 'proposed': 'tab:green'}
+SG_FREQ_HZ = np.logspace(-1, np.log10(250.0), 3000)
+"""Grid of the small-gain check: 0.1 Hz up to the 500 Hz interface's Nyquist frequency."""
+
+
+def pose_variant(dynamics: TwoMass, m2_factor: float, k_factor: float) -> TwoMass:
+    """`dynamics` with ``M2`` and ``k`` scaled, ``M1 + M2`` kept."""
+    m2 = dynamics.M2 * m2_factor
+    return replace(dynamics, M1=dynamics.M1 + dynamics.M2 - m2, M2=m2, k=dynamics.k * k_factor)
+
+
+def variants(setup: AnalysisSetup):
+    return [(label, pose_variant(setup.dynamics, a, b)) for label, a, b in POSE_VARIANTS]
+
+
+def _save(fig: Figure, path: Path) -> None:
+    FigureCanvasAgg(fig)
+    fig.savefig(path, dpi=110)
+
+
+def _db(x):
+    return 20 * np.log10(np.abs(x))
+
+
+def bode_figure(setup: AnalysisSetup, path: Path) -> None:
+    """Magnitude and phase of R, the reduced and the proposed models, tau_n band shaded."""
+    f = np.logspace(-1, np.log10(250.0), 1500)
+    fig = Figure(figsize=(9, 7.5))
+    ax_m, ax_p = fig.subplots(2, 1, sharex=True)
+    for label, dyn in variants(setup):
+        r_var = freqresp(inner_loop_tf(setup.pi, dyn), f)
+        kw = dict(color='0.75', lw=0.9)
+        ax_m.semilogx(f, _db(r_var), **kw)
+        ax_p.semilogx(f, np.degrees(np.unwrap(np.angle(r_var))), **kw)
+    ax_m.plot([], [], color='0.75', label='modelled pose variants (R)')
+    lo_tau, hi_tau = TAU_N_USABLE_RANGE_S
+    band = [freqresp(Proposed(t).tf(), f) for t in (lo_tau, hi_tau)]
+    ax_m.fill_between(f, _db(band[0]), _db(band[1]), color=COLORS['proposed'], alpha=0.18,
+                      label=f'proposed, usable tau_n {lo_tau:g}..{hi_tau:g} s')
+    ax_p.fill_between(f, np.degrees(np.angle(band[0])), np.degrees(np.angle(band[1])),
+                      color=COLORS['proposed'], alpha=0.18)
+    f_hi, f_lo = tau_n_range_hz()
+    for ax in (ax_m, ax_p):
+        ax.axvspan(f_lo, f_hi, color='gold', alpha=0.15, lw=0)
+    ax_m.plot([], [], color='gold', alpha=0.4, lw=6,
+              label=f'cut-off 1/(2 pi tau_n): {f_lo:.1f}..{f_hi:.1f} Hz')
+    curves = [('R (true inner loop) = full model', setup.model('full'), 'black', '-'),
+              (f'reduced (kpn {setup.kpn:g}, kin {setup.kin:g}, Mrn {setup.mrn:g}, '
+               f'Brn {setup.brn:g})', setup.model('reduced'), COLORS['reduced'], '--'),
+              (f'proposed, tau_n = {setup.tau_n:g} s', setup.model('proposed'),
+               COLORS['proposed'], '-'),
+              (f'proposed, tau_n = Brn/kin = {setup.brn / setup.kin:g} s',
+               Proposed(setup.brn / setup.kin), COLORS['proposed'], ':')]
+    for label, model, color, style in curves:
+        h = freqresp(model.tf(), f)
+        ax_m.semilogx(f, _db(h), color=color, ls=style, lw=1.6, label=label)
+        ax_p.semilogx(f, np.degrees(np.unwrap(np.angle(h))), color=color, ls=style, lw=1.6)
+    for f_mark, text, side, x in ((setup.dynamics.anti_resonance_hz(), 'anti-resonance',
+                                   'right', 0.98),
+                                  (setup.dynamics.resonance_hz(), 'resonance', 'left', 1.02)):
+        for ax in (ax_m, ax_p):
+            ax.axvline(f_mark, color='0.4', lw=0.8, ls='-.')
+        ax_m.text(f_mark * x, 7, f'{text}\n{f_mark:.1f} Hz', fontsize=7, color='0.3', ha=side)
+    ax_m.set_ylim(-40, 12)
+    ax_m.set_ylabel('magnitude [dB]')
+    ax_p.set_ylabel('phase [deg]')
+    ax_p.set_ylim(-200, 30)
+    ax_p.set_xlabel('frequency [Hz]')
+    ax_m.set_title('Nominal models Pn against the inner velocity loop R (no delay)')
+    ax_m.legend(fontsize=7, loc='lower left')
+    for ax in (ax_m, ax_p):
+        ax.grid(True, which='both', alpha=0.3)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def step_figure(responses: dict, setup: AnalysisSetup, path: Path, t_show: float = 0.5) -> None:
+    """`responses` is ``{fq: {model: StepResponse}}``; one panel per fq."""
+    n = len(responses)
+    ncols = 2 if n > 1 else 1
+    nrows = math.ceil(n / ncols)
+    fig = Figure(figsize=(10, 3.6 * nrows))
+    axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False)).ravel()
+    for ax, (fq, by_model) in zip(axes, responses.items()):
+        for name, resp in by_model.items():
+            keep = resp.t <= t_show
+            ax.plot(resp.t[keep], resp.v[keep], color=COLORS[name], lw=1.4, label=name)
+        ax.axhspan(0.98, 1.02, color='0.85', alpha=0.6, lw=0)
+        ax.set_title(f'fQ = {fq:g} Hz')
+        ax.set_xlabel('time [s]')
+        ax.set_ylabel('V / Vr step')
+        ax.set_xlim(0, t_show)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc='lower right')
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    fig.suptitle(f'Unit step of Vr with the {1e3 * setup.delay_s:g} ms delay '
+                 f'(proposed tau_n = {setup.tau_n:g} s; grey: 2 % band)')
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def small_gain_data(setup: AnalysisSetup, fq: float, models=DOB_MODELS, f_hz=SG_FREQ_HZ):
+    """``(delta_inv {variant: array}, gains {model: (G, T_Delta)}, margins)`` on `f_hz`.
+
+    ``margins[model][variant] = (SPEC criterion |Delta^-1|/|G|, loop criterion
+    |Delta^-1|/|T_Delta|)`` as `SmallGainResult` pairs.
+    """
+    plant, q = setup.plant(), QFilter(fq)
+    r = freqresp(plant.inner_loop(), f_hz)
+    delta_inv = {label: inverse_multiplicative_uncertainty(
+        freqresp(inner_loop_tf(setup.pi, dyn), f_hz), r) for label, dyn in variants(setup)}
+    gains = {name: uncertainty_loop_gains(plant, setup.model(name), q, f_hz) for name in models}
+    margins = {name: {label: (small_gain_margin(g, d, f_hz), small_gain_margin(t, d, f_hz))
+                      for label, d in delta_inv.items()}
+               for name, (g, t) in gains.items()}
+    return delta_inv, gains, margins
+
+
+def small_gain_figure(setup: AnalysisSetup, fq: float, path: Path, f_hz=SG_FREQ_HZ) -> dict:
+    """Draw the small-gain picture; returns the margins of `small_gain_data`."""
+    delta_inv, gains, margins = small_gain_data(setup, fq, f_hz=f_hz)
+    fig = Figure(figsize=(10, 3.4 * len(gains)))
+    axes = np.atleast_1d(fig.subplots(len(gains), 1, sharex=True))
+    greys = ['0.25', '0.45', '0.6', '0.75']
+    for ax, (name, (g, t)) in zip(axes, gains.items()):
+        for (label, d), grey in zip(delta_inv.items(), greys):
+            ax.semilogx(f_hz, _db(d), color=grey, lw=1.0, label=f'|Delta^-1| {label}')
+        ax.semilogx(f_hz, _db(g), color=COLORS[name], lw=2, label='|G| (SPEC 2.2)')
+        ax.semilogx(f_hz, _db(t), color=COLORS[name], lw=1.5, ls='--',
+                    label='|T_Delta| = |G Q / Pn|')
+        worst = min(m[0].margin_db for m in margins[name].values())
+        worst_t = min(m[1].margin_db for m in margins[name].values())
+        ax.set_title(f'{name} model, fQ = {fq:g} Hz: worst margin {worst:+.1f} dB (|G|), '
+                     f'{worst_t:+.1f} dB (|T_Delta|)', fontsize=10)
+        ax.set_ylim(-60, 40)
+        ax.set_ylabel('magnitude [dB]')
+        ax.grid(True, which='both', alpha=0.3)
+        ax.legend(fontsize=7, loc='lower left', ncol=2)
+    axes[-1].set_xlabel('frequency [Hz]')
+    fig.suptitle(f'Small gain: loop gains against the inverse multiplicative uncertainty of '
+                 f'modelled pose variants (proposed tau_n = {setup.tau_n:g} s)', fontsize=10)
+    fig.tight_layout()
+    _save(fig, path)
+    return margins
+
+
+def _md_table(table: dict) -> list[str]:
+    lines = ['| model | rise time [s] | settling time [s] | overshoot [%] | peak [-] | '
+             'peak time [s] |', '|---|---:|---:|---:|---:|---:|']
+    for name, m in table.items():
+        cells = [_cell(m['rise_time'], 4), _cell(m['settling_time'], 4),
+                 _cell(m['overshoot_pct'], 2), _cell(m['peak'], 4), _cell(m['peak_time'], 4)]
+        lines.append(f'| {name} | ' + ' | '.join(cells) + ' |')
+    return lines
+
+
+def _cell(v, digits):
+    return '-' if v is None else f'{v:.{digits}f}'
+
+
+def write_report(out_dir, fq_list, setup: AnalysisSetup, sg_fq: float, sg_tau_n: float,
+                 progress=lambda msg: None) -> list[Path]:
+    """Write the PNGs and ``summary.md`` into `out_dir` (created); returns the paths.
+
+    The inputs must have been checked (`step_table.check_setup`) by the caller.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+
+    progress('Bode plot of the nominal models')
+    bode = out / 'bode_nominal_models.png'
+    bode_figure(setup, bode)
+    written.append(bode)
+
+    tables, responses = {}, {}
+    for fq in fq_list:
+        progress(f'step responses, fQ = {fq:g} Hz')
+        plant, q = setup.plant(), QFilter(fq)
+        tables[fq] = {name: step_characteristics(plant, setup.model(name), q)
+                      for name in MODEL_NAMES}
+        responses[fq] = step_responses(fq, setup, t_end=0.5)
+    step_png = out / 'step_responses.png'
+    step_figure(responses, setup, step_png)
+    written.append(step_png)
+
+    progress(f'small-gain picture, fQ = {sg_fq:g} Hz, tau_n = {sg_tau_n:g} s')
+    sg_setup = replace(setup, tau_n=sg_tau_n)
+    sg_png = out / 'small_gain.png'
+    sg_margins = small_gain_figure(sg_setup, sg_fq, sg_png)
+    written.append(sg_png)
+    progress('small-gain margins per cut-off')
+    per_fq = {fq: small_gain_data(setup, fq)[2] for fq in fq_list}
+
+    md = _summary(setup, fq_list, tables, sg_fq, sg_tau_n, sg_margins, per_fq,
+                  [p.name for p in written])
+    summary = out / 'summary.md'
+    summary.write_text(md)
+    written.append(summary)
+    return written
+
+
+def _summary(setup, fq_list, tables, sg_fq, sg_tau_n, sg_margins, per_fq, pngs) -> str:
+    dyn = setup.dynamics
+    L = ['# DOB analysis report', '',
+         'Generated by `dob-analyze report`. Plant of SPEC 1: PI kp '
+         f'{setup.pi.kp:g}, ki {setup.pi.ki:g}; two-mass M1 {dyn.M1:g} kg, B1 {dyn.B1:g} N s/m, '
+         f'M2 {dyn.M2:g} kg, B2 {dyn.B2:g} N s/m, k {dyn.k:g} N/m (anti-resonance '
+         f'{dyn.anti_resonance_hz():.1f} Hz, resonance {dyn.resonance_hz():.1f} Hz); delay '
+         f'{1e3 * setup.delay_s:g} ms.', '',
+         f'Nominal models: full = R; reduced kpn {setup.kpn:g}, kin {setup.kin:g}, Mrn '
+         f'{setup.mrn:g}, Brn {setup.brn:g} (tau_n = Brn/kin = {setup.brn / setup.kin:g} s); '
+         f'proposed tau_n = {setup.tau_n:g} s.', '',
+         '## Nominal models', '', f'![Bode plot]({pngs[0]})', '',
+         'The shaded green band is the proposed model over the usable range '
+         f'{TAU_N_USABLE_RANGE_S[0]:g} <= tau_n <= {TAU_N_USABLE_RANGE_S[1]:g} s; the yellow '
+         'band is its cut-off 1/(2 pi tau_n). Grey: the modelled pose variants (see below).',
+         '', '## Step responses', '',
+         'Unit step of Vr through G = Td R / (1 - Q + Td R Q Pn^-1), simulated with the exact '
+         'delay; 10-90 % rise, 2 % settling against the final value G(0) = 1. "-" as peak time: '
+         'the response never exceeds its final value.', '', f'![Step responses]({pngs[1]})', '']
+    for fq in fq_list:
+        L += [f'### fQ = {fq:g} Hz', ''] + _md_table(tables[fq]) + ['']
+    L += ['## Robust stability (small gain)', '',
+          'Modelled plant: the emulator\'s measured poses are not used here. Each pose variant '
+          'scales the link-side mass M2 and the stiffness k of the two-mass model (total mass '
+          'M1 + M2 and the damping kept, so low frequencies agree and the anti-resonance and '
+          'resonance move, as SPEC 1.2 describes): '
+          + '; '.join(f'{label} (M2 x{a:g}, k x{b:g})' for label, a, b in POSE_VARIANTS)
+          + '. Delta^-1 = R / (R_variant - R).', '',
+          'Margin = min over 0.1-250 Hz of \\|Delta^-1\\| / \\|loop gain\\|; > 0 dB means the '
+          'small-gain condition holds on the grid. Two loop gains: \\|G\\| (the SPEC 2.2 '
+          'criterion) and \\|T_Delta\\| = \\|G Q Pn^-1\\| (the transfer the uncertainty '
+          'sees). They agree below the Q cut-off.', '',
+          f'![Small gain]({pngs[2]})', '',
+          f'### fQ = {sg_fq:g} Hz, tau_n = {sg_tau_n:g} s (SPEC 2.2 setting)', '',
+          '| model | variant | margin \\|G\\| [dB] | at [Hz] | margin \\|T_Delta\\| [dB] '
+          '| at [Hz] |',
+          '|---|---|---:|---:|---:|---:|']
+    for name, by_var in sg_margins.items():
+        for label, (spec, loop) in by_var.items():
+            L.append(f'| {name} | {label} | {spec.margin_db:+.1f} | {spec.worst_hz:.1f} | '
+                     f'{loop.margin_db:+.1f} | {loop.worst_hz:.1f} |')
+    L += ['', f'### Worst margin over the variants per cut-off (tau_n = {setup.tau_n:g} s)', '',
+          '| fQ [Hz] | '
+          + ' | '.join(f'{n} \\|G\\| [dB] | {n} \\|T_Delta\\| [dB]' for n in DOB_MODELS)
+          + ' |', '|---:|' + '---:|' * (2 * len(DOB_MODELS))]
+    for fq, margins in per_fq.items():
+        cells = []
+        for name in DOB_MODELS:
+            cells.append(f'{min(m[0].margin_db for m in margins[name].values()):+.1f}')
+            cells.append(f'{min(m[1].margin_db for m in margins[name].values()):+.1f}')
+        L.append(f'| {fq:g} | ' + ' | '.join(cells) + ' |')
+    L.append('')
+    return '\n'.join(L)

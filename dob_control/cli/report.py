@@ -1,0 +1,86 @@
+"""`dob-analyze report`: PNG plots and a Markdown summary of the offline analysis."""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from dob_control.cli.main import CliError
+from dob_control.cli.step import add_setup_arguments, one_line_errors, setup_from_args
+from dob_control.step_table import PAPER_FQ_HZ, check_setup
+
+
+class ReportVerb:
+    """Write the analysis of SPEC 2 into a directory: a Bode plot of the nominal models
+    against R with the usable tau_n range shaded (bode_nominal_models.png), step responses
+    for each Q cut-off (step_responses.png), the small-gain picture |G| and |T_Delta| against
+    |Delta^-1| for modelled pose variants of the two-mass plant (small_gain.png), and
+    summary.md with the step tables and the small-gain margins. Progress goes to stderr.
+
+    example:
+      dob-analyze report --out out/report
+      dob-analyze report --out out/report --fq 1 5 15 30 --tau-n 0.0265
+    """
+
+    name = 'report'
+    help = 'write Bode, step-response and small-gain plots plus summary.md into a directory'
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        one_line_errors(parser)
+        parser.add_argument('--out', required=True, metavar='DIR',
+                            help='output directory (created; existing files of the same '
+                                 'name are replaced)')
+        parser.add_argument('--fq', type=float, nargs='+', default=list(PAPER_FQ_HZ),
+                            metavar='HZ', help='Q cut-offs of the step analysis, Hz '
+                            '(default 1 5 15 30)')
+        add_setup_arguments(parser)
+        parser.add_argument('--sg-fq', type=float, default=15.0, metavar='HZ',
+                            help='Q cut-off of the small-gain picture, Hz (default 15, SPEC '
+                                 '2.2)')
+        parser.add_argument('--sg-tau-n', type=float, default=None, metavar='S',
+                            help='tau_n of the small-gain picture, s (default Brn/kin = '
+                                 '0.01875, SPEC 2.2)')
+
+    def main(self, args) -> int:
+        setup = setup_from_args(args)
+        sg_tau_n = args.brn / args.kin if args.sg_tau_n is None else args.sg_tau_n
+        fq_list = list(dict.fromkeys(args.fq))
+        if not (math.isfinite(sg_tau_n) and sg_tau_n > 0):
+            raise CliError(f'--sg-tau-n must be a positive time constant in s, got '
+                           f'{sg_tau_n:g}')
+        try:
+            check_setup(setup, fq_list + [args.sg_fq])
+            check_setup(replace(setup, tau_n=sg_tau_n), [args.sg_fq])
+        except ValueError as err:
+            raise CliError(str(err)) from None
+        _check_writable(Path(args.out))
+        try:
+            Path(args.out).mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise CliError(f'--out {args.out}: cannot create the directory ({err.strerror}); '
+                           'choose another path') from None
+
+        from dob_control.analysis_report import write_report
+
+        def progress(msg):
+            print(f'report: {msg}', file=sys.stderr, flush=True)
+
+        written = write_report(args.out, fq_list, setup, args.sg_fq, sg_tau_n, progress)
+        for path in written:
+            print(path)
+        return 0
+
+
+def _check_writable(out: Path) -> None:
+    """Refuse an output path that cannot become a writable directory (before writing)."""
+    if out.exists() and not out.is_dir():
+        raise CliError(f'--out {out} exists and is not a directory; give a directory path')
+    probe = out
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        raise CliError(f'--out {out}: {probe} is not a writable directory; choose another '
+                       'path')
