@@ -1,0 +1,348 @@
+"""The emulator's step core: arm + loop + effects + safety, without ROS.
+
+``Emulator.outputs()`` gives the reported state of step ``k`` (stamp ``t_k``);
+``Emulator.submit(cmd)`` validates a pose command; ``Emulator.advance(position_or_None)``
+applies the command for ``[t_k, t_{k+1})`` (None: hold the previous command) and moves to
+step ``k + 1``. The node (``node.py``) only moves messages in and out.
+
+Calibration (SPEC 1.2). With ``q`` the pose's joint configuration and ``q1`` pose 1's:
+
+- motor side ``M1 = m1``, ``B1 = b1`` on every axis (pose independent: the rotor inertia
+  reflected to the TCP is folded into the identified M1 of SPEC 1);
+- link side ``M2_ij = m2 Lambda_ij(q) / sqrt(Lambda_ii(q1) Lambda_jj(q1))`` with ``Lambda``
+  the translational operational-space inertia of the links (``arm_model``);
+- spring ``K_ij = k_spring Kt_ij(q) / sqrt(Kt_ii(q1) Kt_jj(q1))`` with ``Kt`` the joint
+  stiffness seen through the Jacobian;
+- ``B2 = b2`` on every axis.
+Off-diagonal terms (axis coupling) are kept only when ``coupling`` is on. So pose 1 without
+coupling is exactly SPEC 1 on each axis, whatever the arm estimates are.
+
+Pose tracking (``pose_tracking``, realistic preset): the joint configuration follows the TCP
+by one damped-least-squares IK iteration every ``kinematics_update_steps`` steps (in between,
+``q = q_ref + J^-1 (p - p_ref)``); every ``dynamics_update_steps`` steps, if the TCP moved by
+more than 1 mm since the last rebuild, ``M2`` and ``K`` are recomputed at the new ``q`` and
+the discretisation is rebuilt keeping the state. Off (linear preset): the loop is LTI.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from dob_control.plant import NOMINAL_DELAY_S, PIController, TwoMass
+
+from . import effects as fx
+from .arm_model import ArmModel
+from .axis_dynamics import LoopDynamics, LoopFigures
+from .safety import Command, Limits, Verdict, check_command
+
+_NOM = TwoMass()
+_PI = PIController()
+
+EFFECTS = ('friction', 'cogging', 'coupling', 'disturbance', 'noise', 'quantisation',
+           'velocity_filter', 'pose_tracking')
+PRESETS = {'linear': {e: False for e in EFFECTS}, 'realistic': {e: True for e in EFFECTS}}
+
+
+def poses_path() -> Path:
+    """config/poses.yaml: installed share/dob_control/config, else the source tree."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        p = Path(get_package_share_directory('dob_control')) / 'config' / 'poses.yaml'
+        if p.exists():
+            return p
+    except Exception:  # noqa: BLE001 - no ament index: fall back to the source tree
+        pass
+    return Path(__file__).resolve().parent.parent / 'config' / 'poses.yaml'
+
+
+def load_poses(path: Path | None = None) -> list[dict]:
+    data = yaml.safe_load(Path(path or poses_path()).read_text())
+    poses = data['poses']
+    for p in poses:
+        for key in ('joints', 'position', 'orientation'):
+            p[key] = np.asarray(p[key], float)
+    return sorted(poses, key=lambda p: p['number'])
+
+
+def resolve_pose(poses: list[dict], pose: str) -> dict:
+    """By name or number ('1'..'6')."""
+    for p in poses:
+        if pose == p['name'] or pose == str(p['number']):
+            return p
+    names = ', '.join(f"{p['number']}={p['name']}" for p in poses)
+    raise ValueError(f"unknown pose '{pose}'; known: {names}")
+
+
+@dataclass
+class Config:
+    """Every figure of the emulator (the node's parameters, same names and units)."""
+
+    rate_hz: float = 500.0
+    delay_s: float = NOMINAL_DELAY_S
+    kp: float = _PI.kp
+    ki: float = _PI.ki
+    m1: float = _NOM.M1
+    b1: float = _NOM.B1
+    m2: float = _NOM.M2
+    b2: float = _NOM.B2
+    k_spring: float = _NOM.k
+    substeps: int = 2
+    pose: str = 'nominal'
+    preset: str = 'realistic'
+    friction: bool = True
+    cogging: bool = True
+    coupling: bool = True
+    disturbance: bool = True
+    noise: bool = True
+    quantisation: bool = True
+    velocity_filter: bool = True
+    pose_tracking: bool = True
+    friction_coulomb_nm: tuple = fx.FRICTION_COULOMB_NM
+    friction_static_nm: tuple = fx.FRICTION_STATIC_NM
+    friction_stribeck_rad_s: float = fx.FRICTION_STRIBECK_RAD_S
+    friction_viscous_nms: tuple = fx.FRICTION_VISCOUS_NMS
+    cogging_nm: tuple = fx.COGGING_NM
+    disturbance_amplitude_m_s: float = fx.DISTURBANCE_AMPLITUDE_M_S
+    disturbance_frequency_hz: float = fx.DISTURBANCE_FREQUENCY_HZ
+    noise_position_m: float = fx.NOISE_POSITION_M
+    quantisation_m: float = fx.QUANTISATION_M
+    velocity_filter_hz: float = fx.VELOCITY_FILTER_HZ
+    max_speed: float = 1.0
+    workspace_min: tuple = (0.45, -0.7, 0.4)
+    workspace_max: tuple = (1.25, 0.7, 1.45)
+    joint_limit_margin_rad: float = 0.02
+    min_sigma: float = 0.08
+    quaternion_tolerance: float = 1e-3
+    max_command_age_s: float = 0.5
+    frame_id: str = 'base_link'
+    fault_reaction: str = 'reject'
+    lockstep: bool = False
+    seed: int = 0
+    kinematics_update_steps: int = 10
+    dynamics_update_steps: int = 50
+
+    @classmethod
+    def from_preset(cls, preset: str = 'realistic', **kw) -> 'Config':
+        if preset not in PRESETS:
+            raise ValueError(f"preset '{preset}' is not one of {sorted(PRESETS)}")
+        base = dict(PRESETS[preset])
+        base.update(kw)
+        return cls(preset=preset, **base)
+
+    def replace(self, **kw) -> 'Config':
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d.update(kw)
+        return Config(**d)
+
+
+@dataclass
+class Outputs:
+    step: int
+    stamp_ns: int
+    position: np.ndarray
+    orientation: np.ndarray  # x, y, z, w
+    velocity: np.ndarray
+    joint_positions: np.ndarray
+    joint_velocities: np.ndarray
+
+
+@dataclass
+class Status:
+    fault: str | None = None  # latched fault message (fault_reaction 'fault')
+    counts: dict = field(default_factory=dict)
+    last_code: str | None = None
+    last_message: str = ''
+    rebuilds: int = 0
+
+
+class Emulator:
+    def __init__(self, cfg: Config, arm: ArmModel | None = None,
+                 poses: list[dict] | None = None, start_ns: int = 0):
+        self.cfg = cfg
+        self.arm = arm or ArmModel()
+        self.poses = poses or load_poses()
+        self.pose = resolve_pose(self.poses, str(cfg.pose))
+        self.ref = self.arm.task_figures(resolve_pose(self.poses, '1')['joints'])
+        self.T_ns = int(round(1e9 / cfg.rate_hz))
+        self.T = self.T_ns * 1e-9
+        self.start_ns = int(start_ns)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.status = Status()
+        self.p0 = self.pose['position'].copy()
+        self.orientation = self.pose['orientation'].copy()
+        self._set_kinematics(self.pose['joints'].copy(), self.p0.copy())
+        self.tf_dyn = self.arm.task_figures(self.pose['joints'])
+        self.p_dyn = self.p0.copy()
+        self.loop = LoopDynamics(self.figures(self.tf_dyn), self.T, cfg.delay_s, cfg.substeps)
+        self._make_effects()
+        self.k = 0
+        self.p_cmd_prev = None
+        self.last_stamp_ns = None
+        self._out = self._compute_outputs()
+        self.p_cmd_prev = self._out.position.copy()
+
+    # ---- figures ----------------------------------------------------------------------
+    def figures(self, tf) -> LoopFigures:
+        c = self.cfg
+        lam, kt = tf.link_inertia, tf.stiffness
+        nl = 1.0 / np.sqrt(np.diag(self.ref.link_inertia))
+        nk = 1.0 / np.sqrt(np.diag(self.ref.stiffness))
+        M2 = c.m2 * lam * np.outer(nl, nl)
+        K = c.k_spring * kt * np.outer(nk, nk)
+        if not c.coupling:
+            M2, K = np.diag(np.diag(M2)), np.diag(np.diag(K))
+        I3 = np.eye(3)
+        return LoopFigures(float(c.kp), float(c.ki), c.m1 * I3, c.b1 * I3, M2, c.b2 * I3, K)
+
+    def _make_effects(self) -> None:
+        c = self.cfg
+        self.friction = fx.JointFriction(np.asarray(c.friction_coulomb_nm, float),
+                                         np.asarray(c.friction_static_nm, float),
+                                         float(c.friction_stribeck_rad_s),
+                                         np.asarray(c.friction_viscous_nms, float))
+        self.cog = fx.Cogging(np.asarray(c.cogging_nm, float))
+        self.dist = fx.VelocityDisturbance(c.disturbance_amplitude_m_s,
+                                           c.disturbance_frequency_hz)
+        old = getattr(self, 'meas', None)
+        self.meas = fx.Measurement(self.T, c.noise_position_m, c.quantisation_m,
+                                   c.velocity_filter_hz, self.rng, c.noise, c.quantisation,
+                                   c.velocity_filter)
+        if old is not None:
+            self.meas.prev, self.meas.vel = old.prev, old.vel
+        self._nonlinear = c.friction or c.cogging
+
+    def reconfigure(self, **changes) -> None:
+        """Apply new figures at run time: rebuild the discretisation, keep the state.
+        (rate_hz, delay_s, substeps, pose, preset, lockstep, seed need a new Emulator.)"""
+        fixed = {'rate_hz', 'delay_s', 'substeps', 'pose', 'preset', 'lockstep', 'seed'}
+        bad = fixed & set(changes)
+        if bad:
+            raise ValueError(f'{sorted(bad)} need a restart')
+        self.cfg = self.cfg.replace(**changes)
+        self.loop.set_figures(self.figures(self.tf_dyn))
+        self._make_effects()
+
+    # ---- kinematics ---------------------------------------------------------------------
+    def _set_kinematics(self, q, p) -> None:
+        self.q_ref, self.p_ref = q, p
+        J = self.arm.jacobian(q)
+        self.Jinv3 = np.linalg.inv(J)[:, :3]  # TCP linear velocity -> joint rates
+        self._q_off = q + self.Jinv3 @ (self.p0 - p)  # joints = _q_off + Jinv3 @ x1
+        self.sigma_min = float(np.linalg.svd(J, compute_uv=False)[-1])
+
+    def joints_for(self, p) -> np.ndarray:
+        return self.q_ref + self.Jinv3 @ (np.asarray(p) - self.p_ref)
+
+    def _track_pose(self, p_true) -> None:
+        c = self.cfg
+        if self.k % c.kinematics_update_steps == 0:
+            q, _, _ = self.arm.ik(p_true, self._R, self.joints_for(p_true), max_iter=1)
+            self._set_kinematics(q, p_true.copy())
+        if (c.pose_tracking and self.k % c.dynamics_update_steps == 0
+                and np.linalg.norm(p_true - self.p_dyn) > 1e-3):
+            self.tf_dyn = self.arm.task_figures(self.q_ref)
+            self.p_dyn = p_true.copy()
+            self.loop.set_figures(self.figures(self.tf_dyn))
+            self.status.rebuilds += 1
+
+    @property
+    def _R(self):
+        if not hasattr(self, '_Rmat'):
+            import pinocchio as pin
+            self._Rmat = pin.Quaternion(*self.orientation[[3, 0, 1, 2]]).toRotationMatrix()
+        return self._Rmat
+
+    # ---- stepping -----------------------------------------------------------------------
+    @property
+    def stamp_ns(self) -> int:
+        return self.start_ns + self.k * self.T_ns
+
+    def outputs(self) -> Outputs:
+        return self._out
+
+    def _true_position(self) -> np.ndarray:
+        p = self.p0 + self.loop.position
+        if self.cfg.disturbance:
+            p = p + self.dist.displacement(self.k * self.T)
+        return p
+
+    def _compute_outputs(self, p_true=None) -> Outputs:
+        if p_true is None:
+            p_true = self._true_position()
+        v_true = self.loop.velocity.copy()
+        if self.cfg.disturbance:
+            v_true = v_true + self.dist.velocity(self.k * self.T)
+        p_meas = self.meas.position(p_true)
+        v_meas = self.meas.velocity(p_meas, v_true)
+        return Outputs(self.k, self.stamp_ns, p_meas, self.orientation, np.array(v_meas),
+                       self.joints_for(p_true), self.Jinv3 @ v_true)
+
+    def _forces(self, x, t):
+        Jinv3 = self.Jinv3
+        if self.cfg.friction:
+            tau = self.friction.torque(Jinv3 @ x[9:12])
+            if self.cfg.cogging:
+                tau += self.cog.torque(self._q_off + Jinv3 @ x[3:6])
+        else:
+            tau = self.cog.torque(self._q_off + Jinv3 @ x[3:6])
+        return tau @ Jinv3, _ZERO3
+
+    def submit(self, cmd: Command) -> Verdict:
+        """Validate ``cmd`` as the answer to the current step (does not advance)."""
+        v = check_command(cmd, self.limits, period_s=self.T, lockstep=self.cfg.lockstep,
+                          step_stamp_ns=self.stamp_ns, last_stamp_ns=self.last_stamp_ns,
+                          previous_position=self.p_cmd_prev)
+        if v.ok:
+            q = self.joints_for(cmd.position)
+            why = self.arm.limit_violation(q, self.cfg.joint_limit_margin_rad)
+            if why is None and self.sigma_min < self.cfg.min_sigma:
+                why = (f'Jacobian smallest singular value {self.sigma_min:.4f} below '
+                       f'min_sigma {self.cfg.min_sigma:g} (near a singularity)')
+            if why is not None:
+                v = Verdict(False, 'joint_limits', f'IK for {np.round(cmd.position, 4)} '
+                            f'violates the joint limits: {why}')
+        if v.ok and self.status.fault is not None:
+            v = Verdict(False, 'fault', f'in fault state ({self.status.fault}); call ~/reset')
+        if v.ok:
+            if cmd.stamp_ns != 0:
+                self.last_stamp_ns = cmd.stamp_ns
+        else:
+            self.note(v.code, v.message)
+            if self.cfg.fault_reaction == 'fault' and v.code != 'fault' and v.answers_step:
+                self.status.fault = f'{v.code}: {v.message}'
+        return v
+
+    def note(self, code: str, message: str) -> None:
+        self.status.counts[code] = self.status.counts.get(code, 0) + 1
+        self.status.last_code, self.status.last_message = code, message
+
+    @property
+    def limits(self) -> Limits:
+        c = self.cfg
+        return Limits(c.frame_id, c.quaternion_tolerance, c.max_command_age_s,
+                      tuple(c.workspace_min), tuple(c.workspace_max), c.max_speed)
+
+    def advance(self, position=None) -> Outputs:
+        """Apply ``position`` (accepted command; None: hold) over ``[t_k, t_{k+1})``."""
+        p_cmd = self.p_cmd_prev if position is None else np.asarray(position, float)
+        vi = (p_cmd - self.p_cmd_prev) / self.T
+        self.p_cmd_prev = p_cmd.copy()
+        self.loop.step(vi, self._forces if self._nonlinear else None)
+        self.k += 1
+        p_true = self._true_position()
+        self._track_pose(p_true)
+        self._out = self._compute_outputs(p_true)
+        return self._out
+
+    def reset_fault(self) -> str:
+        was = self.status.fault
+        self.status.fault = None
+        self.last_stamp_ns = None
+        self.p_cmd_prev = self._out.position.copy()
+        return was or 'no fault was latched'
+
+
+_ZERO3 = np.zeros(3)

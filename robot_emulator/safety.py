@@ -1,0 +1,119 @@
+"""Validation of pose commands and the bookkeeping of faults. ROS-free.
+
+Every command is checked in this order; the first failing check names the sample's fault:
+
+==============  =====================================================================
+code            what is wrong
+==============  =====================================================================
+``frame``       ``header.frame_id`` is not the expected frame (``base_link``)
+``nonfinite``   NaN or inf in the position or the quaternion
+``quaternion``  quaternion norm differs from 1 by more than ``quaternion_tolerance``
+``stale``       lockstep: stamp older than the step it would answer; real time: older
+                than ``max_command_age_s`` (a zero stamp means "unstamped": not checked)
+``out_of_order`` stamp not later than the last accepted command's stamp
+``workspace``   position outside the box ``workspace_min`` .. ``workspace_max``
+``speed``       jump from the previous accepted command beyond ``max_speed * T``
+``joint_limits`` the joint configuration for the target (IK) is outside the joint limits
+                (minus a margin) or too close to a singularity
+==============  =====================================================================
+
+Reaction (``fault_reaction``): ``reject`` drops the sample and holds the previous command
+(command velocity 0 for that period); ``fault`` does the same and latches a fault: every
+later command is ignored (the robot holds position) until ``~/reset``. ``stale`` and
+``out_of_order`` samples never answer a lockstep step (a late answer to an earlier step must
+not be taken for the current one); the other faulty samples do (the step advances holding).
+The orientation of a valid command is not used: the emulator holds the pose's orientation.
+"""
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+
+CODES = ('frame', 'nonfinite', 'quaternion', 'stale', 'out_of_order', 'workspace', 'speed',
+         'joint_limits', 'lockstep_timeout', 'watchdog')
+NOT_AN_ANSWER = ('stale', 'out_of_order')
+
+
+@dataclass
+class Command:
+    frame_id: str
+    stamp_ns: int
+    position: np.ndarray  # (3,)
+    quaternion: np.ndarray  # (4,) x, y, z, w
+
+
+@dataclass
+class Verdict:
+    ok: bool
+    code: str | None = None
+    message: str = ''
+
+    @property
+    def answers_step(self) -> bool:
+        return self.ok or self.code not in NOT_AN_ANSWER
+
+
+@dataclass
+class Limits:
+    frame_id: str = 'base_link'
+    quaternion_tolerance: float = 1e-3
+    max_command_age_s: float = 0.5
+    workspace_min: tuple = (0.45, -0.7, 0.4)
+    workspace_max: tuple = (1.25, 0.7, 1.45)
+    max_speed: float = 1.0
+
+
+def check_command(cmd: Command, lim: Limits, *, period_s: float, lockstep: bool,
+                  step_stamp_ns: int, last_stamp_ns: int | None,
+                  previous_position: np.ndarray) -> Verdict:
+    """All checks but the joint limits (see module docstring)."""
+    if cmd.frame_id != lim.frame_id:
+        return Verdict(False, 'frame', f"frame_id '{cmd.frame_id}' is not '{lim.frame_id}'")
+    p, qt = cmd.position, cmd.quaternion
+    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(qt))):
+        return Verdict(False, 'nonfinite', f'non-finite value in position {p.tolist()} or '
+                       f'orientation {qt.tolist()}')
+    n = math.sqrt(float(qt @ qt))
+    if abs(n - 1.0) > lim.quaternion_tolerance:
+        return Verdict(False, 'quaternion', f'quaternion norm {n:.6g} is not 1 (tolerance '
+                       f'{lim.quaternion_tolerance:g})')
+    if cmd.stamp_ns != 0:
+        if lockstep and cmd.stamp_ns < step_stamp_ns:
+            return Verdict(False, 'stale', f'stamp {cmd.stamp_ns * 1e-9:.6f} s is older than '
+                           f'the step it would answer ({step_stamp_ns * 1e-9:.6f} s)')
+        age = (step_stamp_ns - cmd.stamp_ns) * 1e-9
+        if not lockstep and age > lim.max_command_age_s:
+            return Verdict(False, 'stale', f'stamp is {age:.3f} s old (max_command_age_s '
+                           f'{lim.max_command_age_s:g})')
+        if last_stamp_ns is not None and cmd.stamp_ns <= last_stamp_ns:
+            return Verdict(False, 'out_of_order', f'stamp {cmd.stamp_ns * 1e-9:.6f} s is not '
+                           f'after the last accepted {last_stamp_ns * 1e-9:.6f} s')
+    lo, hi = np.asarray(lim.workspace_min), np.asarray(lim.workspace_max)
+    if np.any(p < lo) or np.any(p > hi):
+        return Verdict(False, 'workspace', f'position {np.round(p, 4).tolist()} m outside '
+                       f'the workspace box {list(lim.workspace_min)}..{list(lim.workspace_max)}')
+    jump = float(np.linalg.norm(p - previous_position))
+    if jump > lim.max_speed * period_s:
+        return Verdict(False, 'speed', f'jump of {jump * 1e3:.3f} mm in one period is '
+                       f'{jump / period_s:.3f} m/s, above max_speed {lim.max_speed:g} m/s')
+    return Verdict(True)
+
+
+class RateLimiter:
+    """At most one event per ``interval_s`` per key (monotonic seconds given by caller)."""
+
+    def __init__(self, interval_s: float = 1.0):
+        self.interval_s = interval_s
+        self.last: dict[str, float] = {}
+        self.suppressed: Counter = Counter()
+
+    def allow(self, key: str, now_s: float) -> bool:
+        t = self.last.get(key)
+        if t is None or now_s - t >= self.interval_s:
+            self.last[key] = now_s
+            return True
+        self.suppressed[key] += 1
+        return False
