@@ -48,6 +48,11 @@ class MultisineDesign:
         Faded-in periods before them (for the transient to die out).
     fadeout_periods : int
         Faded-out periods after them (the robot comes back to rest).
+    drift_velocity : float
+        A constant velocity (m/s) added under the multisine, with the same fade in and out.
+        Larger than the multisine's peak, it keeps the motion in one direction, so Coulomb
+        and static friction act as a constant force (rejected by the robot's PI loop) instead
+        of a relay that the linear fit would read as extra damping. 0: none (default).
     """
 
     rate_hz: float = 500.0
@@ -59,6 +64,7 @@ class MultisineDesign:
     n_periods: int = 3
     transient_periods: int = 1
     fadeout_periods: int = 1
+    drift_velocity: float = 0.0
 
     def __post_init__(self):
         if not self.rate_hz > 0:
@@ -75,6 +81,8 @@ class MultisineDesign:
             raise ValueError(f'amplitude must be positive, got {self.amplitude}')
         if self.n_periods < 1 or self.transient_periods < 0 or self.fadeout_periods < 0:
             raise ValueError('need n_periods >= 1 and non-negative transient/fade-out periods')
+        if not np.isfinite(self.drift_velocity):
+            raise ValueError(f'drift_velocity must be finite, got {self.drift_velocity}')
         if self.lines().size == 0:
             raise ValueError(f'no harmonic of {self.resolution_hz:g} Hz lies in '
                              f'[{self.f_min_hz}, {self.f_max_hz}] Hz')
@@ -135,6 +143,11 @@ class Multisine:
         p = np.concatenate([[0.0], self.position])
         return float(p.min()), float(p.max())
 
+    def centre_offset(self) -> float:
+        """Start offset that centres the run's position excursion on the start point."""
+        lo, hi = self.position_range()
+        return -0.5 * (lo + hi)
+
     def crest_factor(self) -> float:
         v = self.period_velocity
         return float(np.max(np.abs(v)) / np.sqrt(np.mean(v ** 2)))
@@ -180,8 +193,10 @@ def generate(design: MultisineDesign) -> Multisine:
         a = design.amplitude / np.max(np.abs(unit_vel))
     else:
         a = design.amplitude / np.max(np.abs(unit_pos))
+    velocity = a * unit_vel + design.drift_velocity * env
     return Multisine(design=design, line_amplitude=float(a), phases=phases,
-                     period_velocity=a * unit, velocity=a * unit_vel, position=a * unit_pos)
+                     period_velocity=a * unit, velocity=velocity,
+                     position=np.cumsum(velocity) / design.rate_hz)
 
 
 def line_spectrum(signal: np.ndarray, period_samples: int) -> np.ndarray:
