@@ -45,7 +45,7 @@ def test_underdamped_second_order(zeta, wn):
     i = outside[-1]
     level = 1.02 if y[i] > 1 else 0.98
     t_settle = brentq(f(level), t[i], t[i + 1])
-    assert m['settling_time'] == pytest.approx(t_settle, abs=1e-9)
+    assert m['settling_time'] == pytest.approx(t_settle, abs=1e-7)   # linear interp.
     # the envelope bound: settling no later than when exp(-zeta wn t)/sqrt(1-z^2) = 0.02
     assert m['settling_time'] <= np.log(1 / (0.02 * np.sqrt(1 - zeta ** 2))) / (zeta * wn)
 
