@@ -68,8 +68,10 @@ def _make_node():
                 TwistStamped, '/dob_controller/command_velocity', qos)
             self.pub_d = self.create_publisher(Vector3Stamped, '/dob_controller/disturbance', qos)
             self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-            self.create_subscription(TwistStamped, '/robot/velocity', self._on_velocity, qos)
+            # pose first: when both are ready in one wait, the executor takes the pose of
+            # step k before the velocity of step k (fault hold commands the newest pose)
             self.create_subscription(PoseStamped, '/robot/pose', self._on_pose, qos)
+            self.create_subscription(TwistStamped, '/robot/velocity', self._on_velocity, qos)
             self.create_subscription(TwistStamped, '/dob_controller/reference_velocity',
                                      self._on_reference, qos)
             self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 50)
@@ -235,10 +237,13 @@ def _make_node():
                             continue
                         self.integrator.set_fault(faulted)
                         self._fault_reason = f'{st.name}: {st.message}' if faulted else ''
-                        text = (f'robot fault ({st.name}: {st.message}): observer reset, '
-                                'commanding the measured position' if faulted else
-                                'robot fault cleared: restarting from the measured position')
-                        (self.get_logger().error if faulted else self.get_logger().info)(text)
+                        if faulted:
+                            text = (f'robot fault ({st.name}: {st.message}): observer reset, '
+                                    'commanding the measured position')
+                            self.get_logger().error(text)
+                        else:
+                            text = 'robot fault cleared: restarting from the measured position'
+                            self.get_logger().info(text)
                         self._events.append(text)
             except Exception as err:
                 self._log_limited('diagnostics', f'diagnostics message dropped: {err!r}')
