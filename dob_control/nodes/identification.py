@@ -1,2 +1,494 @@
-def main():
-    print("not yet")
+"""`/identification`: multisine identification and step experiments, recorded to MCAP.
+
+A thin rclpy shell: the protocol is `dob_control.experiment_plan`, the excitation
+`dob_control.multisine`, the files `dob_control.recording`.
+
+``experiment:=multisine`` (default)
+    Commands the robot on ``/robot/pose_command``. For each pose of ``poses`` (numbers or names
+    of config/poses.yaml), moves there smoothly (minimum-jerk, ``move_speed``), then for each
+    axis and repetition settles ``settle_s`` and plays the Schroeder multisine as the desired
+    position (faded-in transient period, ``n_periods`` measured periods, faded-out period).
+    Every measurement step (a distinct stamp of ``/robot/pose``) is answered with exactly one
+    command stamped with that step's stamp, so the same code runs the emulator in lockstep or
+    in real time, and a real robot. One MCAP file per (pose, axis, repetition):
+    ``<output_dir>/<file_prefix>_pose<N>_<axis>_rep<R>.mcap``. Before anything moves the plan
+    is checked against the speed limit and workspace box (read from the emulator's parameters
+    when ``emulator_node`` answers, else this node's ``max_speed``/``workspace_*``); a plan
+    that does not fit is refused with the reason and exit status 2.
+
+    The emulator's ``pose`` is fixed at its start (read-only), and with ``preset:=linear`` its
+    dynamics do not follow the TCP; so on the emulator each pose is a run of its own (start
+    the emulator with ``pose:=N`` and this node with ``poses:=[N]``; scripts/record_bags.sh
+    does this). With a real robot, one run moves through all poses.
+
+``experiment:=step``
+    Does not command the robot. Publishes the reference velocity on
+    ``/dob_controller/reference_velocity``: zero stamped 0 ("now") once, and a step of
+    ``step_velocity`` m/s along ``step_axis`` stamped ``step_time_s`` (simulated time), sent in
+    advance and repeated until it is due, since the controller applies the newest reference
+    whose stamp is not after the measurement's. Records the robot's and the controller's
+    topics and ``/diagnostics``, with the controller's and emulator's parameters in the
+    ``experiment`` metadata, into ``<output_dir>/<file_prefix>.mcap``, and exits 0 once a
+    measurement stamped after ``duration_s`` arrives. Start it before the controller (in
+    lockstep, simulated time starts when the controller answers the first step).
+
+Time is the emulator's stamps (simulated time in lockstep). Step times count from 0 when the
+first stamp seen is earlier than ``step_time_s`` (lockstep), else from the first stamp
+(real-time mode on the wall clock). Every recorded message's log time is its header stamp.
+
+Exit status: 0 done; 1 failure (no measurements within ``wait_timeout_s``, robot faults);
+2 refused plan or bad parameters; 130 interrupted by Ctrl-C (the recordings are finalised).
+"""
+from __future__ import annotations
+
+import json
+import struct
+import sys
+import time
+from pathlib import Path
+
+from dob_control.nodes.entry import run_node
+
+TOPICS_ROBOT = ('/robot/pose', '/robot/velocity', '/robot/joint_states', '/diagnostics')
+TOPICS_STEP = ('/robot/pose_command', '/robot/pose', '/robot/velocity', '/robot/joint_states',
+               '/dob_controller/command_velocity', '/dob_controller/disturbance',
+               '/diagnostics')
+COMMAND_TOPIC = '/robot/pose_command'
+REFERENCE_TOPIC = '/dob_controller/reference_velocity'
+EVENTS_TOPIC = '/identification/events'
+
+# name, default, unit, description  (also the --help table and the README's)
+PARAMETERS = [
+    ('experiment', 'multisine', '', "'multisine' (identification) or 'step' (closed-loop "
+     'reference step)'),
+    ('output_dir', 'recordings', '', 'directory of the MCAP files (created)'),
+    ('file_prefix', '', '', "file name prefix; '' means 'ident' (multisine) or "
+     "'step_<axis>' (step)"),
+    ('emulator_node', '/robot_emulator', '', "node whose parameters (limits, rate, figures) "
+     "are read and recorded; '' for a real robot"),
+    ('wait_timeout_s', 30.0, 's', 'wall time to wait for measurements / the controller'),
+    ('poses', ['1', '2', '3', '4', '5', '6'], '', 'poses (numbers or names of '
+     'config/poses.yaml) visited in order'),
+    ('axes', ['x', 'y', 'z'], '', 'axes excited at each pose'),
+    ('repetitions', 5, '', 'experiments per pose and axis'),
+    ('rate_hz', 500.0, 'Hz', "interface rate (taken from the emulator when it answers)"),
+    ('period_samples', 1000, 'samples', 'multisine period; resolution rate_hz/period_samples'),
+    ('f_min_hz', 0.5, 'Hz', 'lowest excited line'),
+    ('f_max_hz', 50.0, 'Hz', 'highest excited line'),
+    ('amplitude', 0.02, 'm/s or m', 'multisine peak (see amplitude_kind)'),
+    ('amplitude_kind', 'velocity', '', "'velocity' (peak command velocity, m/s), 'position' "
+     "(peak excursion, m) or 'line' (per-line velocity amplitude, m/s)"),
+    ('n_periods', 3, '', 'measured periods per experiment'),
+    ('transient_periods', 1, '', 'faded-in periods before them (discarded)'),
+    ('fadeout_periods', 1, '', 'faded-out periods after them'),
+    ('drift_velocity', 0.0, 'm/s', 'constant velocity under the multisine (keeps friction '
+     'one-signed; the run is centred on the pose)'),
+    ('move_speed', 0.1, 'm/s', 'peak TCP speed of the moves between poses'),
+    ('move_rot_speed', 0.5, 'rad/s', 'peak rotation speed of the moves'),
+    ('settle_s', 1.0, 's', 'hold time before each excitation'),
+    ('max_speed', 1.0, 'm/s', 'speed limit used when no emulator answers'),
+    ('workspace_min', [0.3, -0.7, 0.3], 'm', 'workspace box, low corner (no emulator)'),
+    ('workspace_max', [1.35, 0.7, 1.4], 'm', 'workspace box, high corner (no emulator)'),
+    ('frame_id', 'base_link', '', 'frame of the pose commands'),
+    ('step_axis', 'x', '', 'step: axis of the reference step'),
+    ('step_velocity', 0.0393, 'm/s', 'step: reference velocity after the step'),
+    ('step_time_s', 2.0, 's', 'step: time of the step'),
+    ('duration_s', 6.0, 's', 'step: the run ends after this time'),
+    ('controller_node', '/dob_controller', '', "step: node whose parameters are recorded"),
+]
+_DEFAULTS = {p[0]: p[1] for p in PARAMETERS}
+
+
+def _stamp_from_cdr(data: bytes) -> int:
+    """Header (or Clock) stamp of a serialised message: the first field after the 4-byte CDR
+    encapsulation is a builtin_interfaces/Time for every recorded type."""
+    if len(data) < 12:
+        return 0
+    little = data[1] == 1
+    sec, nsec = struct.unpack_from('<iI' if little else '>iI', data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+def _make():
+    import numpy as np
+    import rclpy
+    from geometry_msgs.msg import PoseStamped, TwistStamped
+    from rcl_interfaces.msg import ParameterDescriptor
+    from rcl_interfaces.srv import GetParameters, ListParameters
+    from rclpy.node import Node
+    from rclpy.parameter import parameter_value_to_python
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import deserialize_message, serialize_message
+    from std_msgs.msg import String
+
+    from dob_control import experiment_plan as ep
+    from dob_control.multisine import MultisineDesign
+    from dob_control.recording import Recorder, message_class
+
+    TYPES = {'/robot/pose': 'geometry_msgs/msg/PoseStamped',
+             '/robot/pose_command': 'geometry_msgs/msg/PoseStamped',
+             '/robot/velocity': 'geometry_msgs/msg/TwistStamped',
+             '/robot/joint_states': 'sensor_msgs/msg/JointState',
+             '/dob_controller/command_velocity': 'geometry_msgs/msg/TwistStamped',
+             '/dob_controller/reference_velocity': 'geometry_msgs/msg/TwistStamped',
+             '/dob_controller/disturbance': 'geometry_msgs/msg/Vector3Stamped',
+             '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
+
+    class Identification(Node):
+        def __init__(self):
+            super().__init__('identification')
+            self.exit_code = None      # set when the run ends (0) or fails
+            self.recorder = None
+            self._last_stamp = -1
+            self._latest_stamp = 0
+            self._origin = None
+            self._wall0 = time.monotonic()
+            self._steps = 0
+            for name, default, unit, text in PARAMETERS:
+                self.declare_parameter(name, default, ParameterDescriptor(
+                    description=f'{text}' + (f' [{unit}]' if unit else ''), read_only=True,
+                    dynamic_typing=name in ('poses', 'axes')))
+            self.p = {name: self.get_parameter(name).value for name, *_ in PARAMETERS}
+            for name in ('poses', 'axes'):          # poses:=[1,4] and poses:="['1','4']"
+                v = self.p[name]
+                self.p[name] = [str(x) for x in (v if isinstance(v, (list, tuple)) else [v])]
+            self.qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+            self.out_dir = Path(self.p['output_dir'])
+            self._raw_subs = []
+            self.events = self.create_publisher(String, EVENTS_TOPIC, self.qos)
+            self.emulator_params = self._read_parameters(self.p['emulator_node'], 3.0)
+            if self.p['experiment'] == 'multisine':
+                self._setup_multisine()
+            elif self.p['experiment'] == 'step':
+                self._setup_step()
+            else:
+                self._fail(2, f"experiment must be 'multisine' or 'step', got "
+                              f"{self.p['experiment']!r}")
+            self._watchdog = self.create_timer(1.0, self._check_alive)
+
+        # ---- helpers ------------------------------------------------------------------
+        def _fail(self, code: int, message: str):
+            self.get_logger().error(message)
+            self.exit_code = code
+            raise SystemExit(code)
+
+        def _read_parameters(self, node_name: str, timeout: float) -> dict:
+            """All parameters of ``node_name`` through its parameter services ({} if absent)."""
+            if not node_name:
+                return {}
+            lc = self.create_client(ListParameters, f'{node_name}/list_parameters')
+            gc = self.create_client(GetParameters, f'{node_name}/get_parameters')
+            try:
+                if not (lc.wait_for_service(timeout_sec=timeout)
+                        and gc.wait_for_service(timeout_sec=1.0)):
+                    self.get_logger().info(f'{node_name} does not answer: its parameters are '
+                                           'not used or recorded')
+                    return {}
+                fut = lc.call_async(ListParameters.Request())
+                rclpy.spin_until_future_complete(self, fut, timeout_sec=timeout)
+                if fut.result() is None:
+                    return {}
+                names = list(fut.result().result.names)
+                fut = gc.call_async(GetParameters.Request(names=names))
+                rclpy.spin_until_future_complete(self, fut, timeout_sec=timeout)
+                if fut.result() is None:
+                    return {}
+                return {n: parameter_value_to_python(v)
+                        for n, v in zip(names, fut.result().values)}
+            finally:
+                self.destroy_client(lc)
+                self.destroy_client(gc)
+
+        def _settings(self, **extra) -> dict:
+            s = {'experiment': self.p['experiment'], 'node': '/identification',
+                 'parameters': self.p, 'emulator_node': self.p['emulator_node'],
+                 'emulator_parameters': self.emulator_params,
+                 'created_wall_time': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()),
+                 'command_semantics': 'a pose command stamped t_k answers measurement step k '
+                                      'and holds over [t_k, t_k+1)'}
+            for k in ('preset', 'pose', 'seed', 'lockstep', 'rate_hz', 'delay_s', 'kp', 'ki',
+                      'm1', 'b1', 'm2', 'b2', 'k_spring'):
+                if k in self.emulator_params:
+                    s[f'emulator_{k}'] = self.emulator_params[k]
+            s.update(extra)
+            return s
+
+        def _record_raw(self, topic, data):
+            if self.recorder is not None:
+                st = _stamp_from_cdr(data) or self._latest_stamp
+                self.recorder.write_serialized(topic, TYPES[topic], data, st)
+
+        def _subscribe_raw(self, topics):
+            for topic in topics:
+                cls = message_class(TYPES[topic])
+                self._raw_subs.append(self.create_subscription(
+                    cls, topic, lambda data, t=topic: self._record_raw(t, data), self.qos,
+                    raw=True))
+
+        def _event(self, payload: dict):
+            data = serialize_message(String(data=json.dumps(payload)))
+            self.events.publish(data)
+            if self.recorder is not None:
+                self.recorder.write_serialized(EVENTS_TOPIC, String, data,
+                                               payload.get('stamp_ns') or self._latest_stamp)
+
+        def _check_alive(self):
+            if self._last_stamp < 0 and time.monotonic() - self._wall0 > self.p['wait_timeout_s']:
+                self._fail(1, f"no measurement on /robot/pose within "
+                              f"{self.p['wait_timeout_s']:g} s: is the robot (emulator) up?")
+
+        # ---- multisine ----------------------------------------------------------------
+        def _limits(self) -> ep.Limits:
+            e = self.emulator_params
+            return ep.Limits(float(e.get('max_speed', self.p['max_speed'])),
+                             tuple(e.get('workspace_min', self.p['workspace_min'])),
+                             tuple(e.get('workspace_max', self.p['workspace_max'])))
+
+        def _setup_multisine(self):
+            p = self.p
+            rate = float(self.emulator_params.get('rate_hz', p['rate_hz']))
+            try:
+                design = MultisineDesign(
+                    rate_hz=rate, period_samples=int(p['period_samples']),
+                    f_min_hz=float(p['f_min_hz']), f_max_hz=float(p['f_max_hz']),
+                    amplitude=float(p['amplitude']), amplitude_kind=p['amplitude_kind'],
+                    n_periods=int(p['n_periods']), transient_periods=int(p['transient_periods']),
+                    fadeout_periods=int(p['fadeout_periods']),
+                    drift_velocity=float(p['drift_velocity']))
+                poses = ep.select_poses(ep.load_poses(), list(p['poses']))
+                if int(p['repetitions']) < 1:
+                    raise ValueError('repetitions must be >= 1')
+            except ValueError as err:
+                self._fail(2, f'bad identification parameters: {err}')
+            self.plan = ep.PlanSettings(
+                poses=poses, axes=tuple(p['axes']), repetitions=int(p['repetitions']),
+                design=design, move_speed=float(p['move_speed']),
+                move_rot_speed=float(p['move_rot_speed']), settle_s=float(p['settle_s']),
+                prefix=p['file_prefix'] or 'ident')
+            self.limits = self._limits()
+            problems = ep.check_plan(self.plan, self.limits)
+            if problems:
+                for why in problems:
+                    self.get_logger().error(f'refused: {why}')
+                self._fail(2, f'the excitation does not fit the robot\'s limits '
+                              f'(max_speed {self.limits.max_speed:g} m/s, workspace '
+                              f'{list(self.limits.workspace_min)}..'
+                              f'{list(self.limits.workspace_max)}); nothing was moved')
+            emu_pose = self.emulator_params.get('pose')
+            if emu_pose is not None and len(poses) == 1 and str(emu_pose) not in (
+                    str(poses[0].number), poses[0].name):
+                self.get_logger().warn(
+                    f'the emulator runs pose {emu_pose!r} but the plan is for '
+                    f'{poses[0].label} ({poses[0].name}): the files are named after the plan')
+            self.sequencer = ep.Sequencer(self.plan, rate)
+            self.n_exp = len(self.sequencer.experiments)
+            self.cmd_pub = self.create_publisher(PoseStamped, COMMAND_TOPIC, self.qos)
+            self.create_subscription(PoseStamped, '/robot/pose', self._on_pose_multisine,
+                                     self.qos)
+            self._subscribe_raw(TOPICS_ROBOT[1:])   # /robot/pose is recorded from its callback
+            self._pose_cls = PoseStamped
+            est = self.sequencer.total_steps() / rate
+            self.get_logger().info(
+                f'multisine identification: {self.n_exp} experiments ({len(poses)} poses x '
+                f'{len(self.plan.axes)} axes x {self.plan.repetitions}), {design.lines().size} '
+                f'lines {design.frequencies_hz()[0]:g}..{design.frequencies_hz()[-1]:g} Hz, '
+                f'peak {self.sequencer.multisine.peak_velocity():.4g} m/s; about {est:.0f} s of '
+                f'robot time; files in {self.out_dir}/')
+
+        def _on_pose_multisine(self, msg):
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            if self.recorder is not None:
+                self.recorder.write('/robot/pose', msg, stamp)
+            if stamp <= self._last_stamp:
+                return                       # a step already answered (resting republish)
+            first = self._last_stamp < 0
+            self._last_stamp = self._latest_stamp = stamp
+            pos = np.array([msg.pose.position.x, msg.pose.position.y, msg.pose.position.z])
+            quat = np.array([msg.pose.orientation.x, msg.pose.orientation.y,
+                             msg.pose.orientation.z, msg.pose.orientation.w])
+            if first:
+                why = ep.check_plan(self.plan, self.limits, start_position=pos)
+                if why:
+                    for w in why:
+                        self.get_logger().error(f'refused: {w}')
+                    self._fail(2, 'refused before moving')
+            cmd = self.sequencer.step(stamp, pos, quat)
+            if cmd is None:
+                return
+            for kind, arg in cmd.actions:
+                if kind == 'begin':
+                    self._begin(arg, stamp)
+                elif kind == 'event':
+                    self._event(arg)
+            out = self._pose_cls()
+            out.header.stamp.sec, out.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
+            out.header.frame_id = self.p['frame_id']
+            (out.pose.position.x, out.pose.position.y,
+             out.pose.position.z) = (float(v) for v in cmd.position)
+            (out.pose.orientation.x, out.pose.orientation.y, out.pose.orientation.z,
+             out.pose.orientation.w) = (float(v) for v in cmd.orientation)
+            data = serialize_message(out)
+            self.cmd_pub.publish(data)
+            self._steps += 1
+            if self.recorder is not None:
+                self.recorder.write_serialized(COMMAND_TOPIC, self._pose_cls, data, stamp)
+            for kind, arg in cmd.actions:
+                if kind == 'end':
+                    self._end(arg)
+                elif kind == 'done':
+                    self._done()
+
+        def _begin(self, exp, stamp):
+            path = self.out_dir / (exp.file_stem(self.plan.prefix) + '.mcap')
+            d = self.plan.design
+            settings = self._settings(
+                pose=exp.pose.label, pose_name=exp.pose.name, pose_number=exp.pose.number,
+                axis=exp.axis, repetition=exp.repetition, index=exp.index,
+                of=self.n_exp, design={k: getattr(d, k) for k in d.__dataclass_fields__},
+                lines=d.lines().tolist(), line_amplitude=self.sequencer.multisine.line_amplitude,
+                limits={'max_speed': self.limits.max_speed,
+                        'workspace_min': list(self.limits.workspace_min),
+                        'workspace_max': list(self.limits.workspace_max)})
+            self.recorder = Recorder(path, metadata=settings)
+            left = self.sequencer.total_steps() / self.sequencer.rate_hz
+            done_exp = exp.index - 1
+            elapsed = time.monotonic() - self._wall0
+            per_step = elapsed / max(self._steps, 1)
+            remaining_steps = (self.n_exp - done_exp) * (
+                self.sequencer.total_steps() / max(self.n_exp, 1))
+            self.get_logger().info(
+                f'experiment {exp.index} of {self.n_exp}: {exp.pose.label} ({exp.pose.name}) '
+                f'axis {exp.axis} repetition {exp.repetition} -> {path}; about '
+                f'{remaining_steps / self.sequencer.rate_hz:.0f} s of robot time left'
+                + (f', ~{remaining_steps * per_step:.0f} s wall' if self._steps > 100 else '')
+                + f' (whole run {left:.0f} s robot time)')
+
+        def _end(self, exp):
+            if self.recorder is not None:
+                rec, self.recorder = self.recorder, None
+                rec.close()
+                self.get_logger().info(f'experiment {exp.index} of {self.n_exp} recorded: '
+                                       f'{rec.path} ({rec.message_count} messages, '
+                                       f'{rec.bytes_written / 1e6:.2f} MB)')
+
+        def _done(self):
+            self.get_logger().info(f'all {self.n_exp} experiments done')
+            self.exit_code = 0
+            raise SystemExit(0)
+
+        # ---- step -----------------------------------------------------------------------
+        def _setup_step(self):
+            p = self.p
+            if p['step_axis'] not in ('x', 'y', 'z'):
+                self._fail(2, f"step_axis must be x, y or z, got {p['step_axis']!r}")
+            if not (p['duration_s'] > p['step_time_s'] >= 0):
+                self._fail(2, f"need duration_s > step_time_s >= 0, got {p['duration_s']} and "
+                              f"{p['step_time_s']}")
+            self.controller_params = self._read_parameters(p['controller_node'],
+                                                           float(p['wait_timeout_s']))
+            if not self.controller_params:
+                self.get_logger().warn(f"{p['controller_node']} did not answer within "
+                                       f"{p['wait_timeout_s']:g} s: its settings are not "
+                                       'recorded')
+            prefix = p['file_prefix'] or f"step_{p['step_axis']}"
+            path = self.out_dir / f'{prefix}.mcap'
+            self.recorder = Recorder(path, metadata=self._settings(
+                controller_node=p['controller_node'],
+                controller_parameters=self.controller_params,
+                step_axis=p['step_axis'], step_velocity=p['step_velocity'],
+                step_time_s=p['step_time_s'], duration_s=p['duration_s'],
+                **{f'controller_{k}': v for k, v in self.controller_params.items()
+                   if k in ('nominal_model', 'tau_n', 'q_cutoff_hz', 'kpn', 'kin', 'mrn',
+                            'brn', 'enabled', 'axes')}))
+            self.ref_pub = self.create_publisher(TwistStamped, REFERENCE_TOPIC, self.qos)
+            self._subscribe_raw(TOPICS_STEP)
+            self.create_subscription(PoseStamped, '/robot/pose', self._on_pose_step, self.qos)
+            self._zero_sent = False
+            self._step_due = False
+            self.create_timer(0.2, self._send_reference)
+            self.get_logger().info(
+                f"step experiment: Vr {p['step_velocity']:g} m/s along {p['step_axis']} at "
+                f"{p['step_time_s']:g} s, until {p['duration_s']:g} s -> {path}")
+
+        def _reference(self, stamp_ns: int, value: float):
+            msg = TwistStamped()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(stamp_ns),
+                                                                    1_000_000_000)
+            msg.header.frame_id = self.p['frame_id']
+            setattr(msg.twist.linear, self.p['step_axis'], float(value))
+            data = serialize_message(msg)
+            self.ref_pub.publish(data)
+            if self.recorder is not None:
+                self.recorder.write_serialized(REFERENCE_TOPIC, TwistStamped, data,
+                                               stamp_ns or self._latest_stamp)
+
+        def _send_reference(self):
+            if self.ref_pub.get_subscription_count() == 0 or self._step_due:
+                return
+            if not self._zero_sent:
+                self._reference(0, 0.0)
+                self._zero_sent = True
+            origin = self._origin or 0
+            self._reference(origin + int(round(self.p['step_time_s'] * 1e9)),
+                            self.p['step_velocity'])
+
+        def _on_pose_step(self, msg):
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            if stamp <= self._last_stamp:
+                return
+            self._last_stamp = self._latest_stamp = stamp
+            step_ns = int(round(self.p['step_time_s'] * 1e9))
+            if self._origin is None:
+                self._origin = 0 if stamp < step_ns else stamp
+                if self._origin == 0 and not self._zero_sent and stamp > 0:
+                    self.get_logger().warn(f'the robot is already at {stamp * 1e-9:.3f} s '
+                                           'before the reference was sent')
+            t = stamp - self._origin
+            if t >= step_ns and not self._step_due:
+                if not self._zero_sent:
+                    self._fail(1, f'simulated time passed step_time_s '
+                                  f"({self.p['step_time_s']:g} s) before the controller "
+                                  'subscribed to the reference: start this node first')
+                self._step_due = True
+            if t > int(round(self.p['duration_s'] * 1e9)):
+                self.get_logger().info(f"step experiment done at {t * 1e-9:.3f} s: "
+                                       f'{self.recorder.path} '
+                                       f'({self.recorder.message_count} messages)')
+                self.exit_code = 0
+                self.close()
+                raise SystemExit(0)
+
+        # ---- shutdown -------------------------------------------------------------------
+        def close(self):
+            """Finalise any open recording (Ctrl-C, failure, or the end of the run)."""
+            if self.recorder is not None:
+                rec, self.recorder = self.recorder, None
+                rec.close()
+                if self.exit_code is None:
+                    self.get_logger().warn(f'interrupted: {rec.path} finalised with '
+                                           f'{rec.message_count} messages')
+
+    return Identification
+
+
+def main(argv=None) -> int:
+    holder = {}
+
+    def factory():
+        cls = _make()
+        node = cls.__new__(cls)
+        holder['node'] = node
+        cls.__init__(node)
+        return node
+
+    code = run_node(factory, 'identification', __doc__.split('\n\n')[0], PARAMETERS, argv)
+    node = holder.get('node')
+    if node is not None and node.exit_code is not None:
+        return node.exit_code
+    if node is not None and code == 0 and node.exit_code is None:
+        return 130                       # interrupted before the run was complete
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())
