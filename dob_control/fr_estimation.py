@@ -140,12 +140,14 @@ class Experiment:
                             label=f'{self.pose} {self.axis} rep{self.repetition}')
 
 
-def _stamp_ns(header) -> int:
-    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
-
-
-def _axis_value(vec, axis: str) -> float:
-    return float(getattr(vec, axis))
+def _by_stamp(stamps, xyz):
+    """Sort by stamp and keep one sample per stamp (the resting state before the first
+    command is republished with the same stamp)."""
+    order = np.argsort(stamps, kind='stable')
+    st, v = stamps[order], xyz[order]
+    keep = np.ones(len(st), bool)
+    keep[:-1] = st[1:] != st[:-1]          # the last of equal stamps
+    return st[keep], v[keep]
 
 
 def extract_experiments(path, output: str = 'pose', events_topic='/identification/events',
@@ -156,61 +158,50 @@ def extract_experiments(path, output: str = 'pose', events_topic='/identificatio
     ``output``: ``'pose'`` (measured velocity = finite difference of the measured position)
     or ``'velocity'`` (the robot's velocity topic).
     """
-    from dob_control.recording import read_experiment, read_messages
+    from dob_control.recording import read_experiment, read_messages, read_stamped_vectors
     if output not in ('pose', 'velocity'):
         raise ValueError(f"output must be 'pose' or 'velocity', got {output!r}")
     settings = read_experiment(path)
     if settings.get('experiment') != 'multisine':
         raise ValueError(f'{path}: not a multisine recording of the identification node '
                          f"(experiment = {settings.get('experiment')!r})")
-    cmd, meas, vel, events = {}, {}, {}, []
-    topics = [events_topic, command_topic, pose_topic, velocity_topic]
-    for rm in read_messages(path, topics):
-        m = rm.message
-        if rm.topic == command_topic:
-            cmd[_stamp_ns(m.header)] = m.pose.position
-        elif rm.topic == pose_topic:
-            meas[_stamp_ns(m.header)] = m.pose.position
-        elif rm.topic == velocity_topic:
-            vel[_stamp_ns(m.header)] = m.twist.linear
-        else:
-            events.append(json.loads(m.data))
+    cols = read_stamped_vectors(path, [command_topic, pose_topic, velocity_topic])
+    cmd = _by_stamp(*cols[command_topic])
+    meas = _by_stamp(*cols[pose_topic if output == 'pose' else velocity_topic])
+    pose = _by_stamp(*cols[pose_topic])
+    events = [json.loads(rm.message.data) for rm in read_messages(path, [events_topic])]
     starts = [e for e in events if e.get('event') == 'excitation_start']
-    out = []
-    for ev in starts:
-        out.append(_one_experiment(path, settings, ev, cmd, meas, vel, output))
-    return out
+    return [_one_experiment(path, settings, ev, cmd, meas, pose, output) for ev in starts]
 
 
-def _one_experiment(path, settings, ev, cmd, meas, vel, output) -> Experiment:
+def _one_experiment(path, settings, ev, cmd, meas, pose, output) -> Experiment:
     rate = float(ev['rate_hz'])
     n = int(ev['period_samples'])
     lines = np.asarray(ev['lines'], int)
-    axis = ev['axis']
+    ax = AXES.index(ev['axis'])
     t0 = int(ev['stamp_ns'])            # stamp of the step answered with the first sample
     skip = int(ev['transient_periods']) * n
     count = int(ev['n_periods']) * n
-    stamps = sorted(s for s in meas if s >= t0)
-    if len(stamps) < skip + count + 1:
-        raise ValueError(f'{path}: recording ends inside the excitation starting at '
-                         f'{t0 * 1e-9:.3f} s ({len(stamps)} of {skip + count + 1} steps)')
-    stamps = stamps[:skip + count + 1]
-    prev = max((s for s in cmd if s < t0), default=None)
-    if prev is None:
-        raise ValueError(f'{path}: no pose command before the excitation start')
-    c = np.array([_axis_value(cmd[prev], axis)] + [_axis_value(cmd[s], axis)
-                                                   for s in stamps[:-1]])
-    u = np.diff(c) * rate                       # command velocity over [t_k, t_k+1)
+    need = skip + count
+    c_st, c_v = cmd
+    m_st, m_v = meas
+    i_c = int(np.searchsorted(c_st, t0))
+    i_m = int(np.searchsorted(m_st, t0))
+    if i_c < 1 or i_c + need > len(c_st) or (output == 'pose' and i_m < 1) \
+            or i_m + need > len(m_st):
+        raise ValueError(f'{path}: the recording does not cover the excitation starting at '
+                         f'{t0 * 1e-9:.3f} s (interrupted run?)')
+    if not (np.array_equal(c_st[i_c:i_c + need], m_st[i_m:i_m + need])):
+        raise ValueError(f'{path}: commands and measurements are not one per step during '
+                         'the excitation (missed steps?)')
+    u = np.diff(c_v[i_c - 1:i_c + need, ax]) * rate      # over [t_k, t_k+1)
     if output == 'pose':
-        prev_m = max((s for s in meas if s < t0), default=None)
-        p = np.array([_axis_value(meas[prev_m], axis)] + [_axis_value(meas[s], axis)
-                                                          for s in stamps[:-1]])
-        y = np.diff(p) * rate                   # mean velocity over [t_k-1, t_k]
+        y = np.diff(m_v[i_m - 1:i_m + need, ax]) * rate  # mean velocity over [t_k-1, t_k]
     else:
-        y = np.array([_axis_value(vel[s], axis) for s in stamps[:-1]])
-    return Experiment(str(path), axis, str(ev.get('pose', settings.get('pose', ''))),
-                      int(ev.get('repetition', 1)), rate, n, lines, u[skip:skip + count],
-                      y[skip:skip + count], settings)
+        y = m_v[i_m:i_m + need, ax].copy()               # sampled at t_k
+    return Experiment(str(path), ev['axis'], str(ev.get('pose', settings.get('pose', ''))),
+                      int(ev.get('repetition', 1)), rate, n, lines, u[skip:], y[skip:],
+                      settings)
 
 
 def group_responses(experiments: list[Experiment]) -> dict[tuple[str, str], FrequencyResponse]:
