@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
+from scipy import linalg, signal
 
 from dob_control.dob import continuous_observer
 from dob_control.nominal_models import QFilter
@@ -83,17 +83,33 @@ def step_response(plant: RobotPlant, model, q: QFilter, t_end: float = 1.5,
     n_steps = int(np.ceil(t_end / dt)) + 1
     n_blocks = -(-n_steps // n_delay)
     blocks = _BlockPropagator(Ad, Bd, Cd, Dd, n_delay)
-    x = np.zeros(Ad.shape[0])
+    # The FOH state is x - G2 u (G2: `_foh_g2`), which assumes u linear into each sample. The
+    # step jumps r (and Vi) at t = 0 and so w at t = Td; start those samples from the
+    # right-hand value (x continuous, u jumps), else FOH ramps over the sample before.
+    g2 = _foh_g2(A, B, dt)
+    x = -g2 @ np.array([0.0, float(amplitude)])
     w = np.zeros(n_delay)                 # delayed command for the coming block
     r = np.full(n_delay, float(amplitude))
     out_v, out_vi = [], []
-    for _ in range(n_blocks):
+    for i in range(n_blocks):
         y, x = blocks.run(x, w, r)
         out_v.append(y[:, 0])
         out_vi.append(y[:, 1])
         w = y[:, 1]                      # this block's command is the next block's input
+        if i == 0:
+            x = x - g2[:, 0] * w[0]      # w jumps from Vi(0-) = 0 to Vi(0+) at t = Td
     t = np.arange(n_steps) * dt
     return StepResponse(t, np.concatenate(out_v)[:n_steps], np.concatenate(out_vi)[:n_steps])
+
+
+def _foh_g2(A, B, dt):
+    """The ``G2`` of scipy's FOH discretisation (state ``x - G2 u``), as scipy computes it."""
+    n, m = B.shape
+    em = np.zeros((n + 2 * m, n + 2 * m))
+    em[:n, :n] = A * dt
+    em[:n, n:n + m] = B * dt
+    em[n:n + m, n + m:] = np.eye(m)
+    return linalg.expm(em)[:n, n + m:]
 
 
 class _BlockPropagator:
