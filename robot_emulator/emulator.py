@@ -297,7 +297,10 @@ class Emulator:
                           previous_position=self.p_cmd_prev)
         if v.ok:
             q = self.joints_for(cmd.position)
-            why = self.arm.limit_violation(q, self.cfg.joint_limit_margin_rad)
+            m = self.cfg.joint_limit_margin_rad
+            why = None
+            if np.any(q < self.arm.lower + m) or np.any(q > self.arm.upper - m):
+                why = self.arm.limit_violation(q, m)
             if why is None and self.sigma_min < self.cfg.min_sigma:
                 why = (f'Jacobian smallest singular value {self.sigma_min:.4f} below '
                        f'min_sigma {self.cfg.min_sigma:g} (near a singularity)')
@@ -311,7 +314,7 @@ class Emulator:
                 self.last_stamp_ns = cmd.stamp_ns
         else:
             self.note(v.code, v.message)
-            if self.cfg.fault_reaction == 'fault' and v.code != 'fault' and v.answers_step:
+            if self.cfg.fault_reaction == 'fault' and v.code != 'fault':
                 self.status.fault = f'{v.code}: {v.message}'
         return v
 
@@ -322,8 +325,12 @@ class Emulator:
     @property
     def limits(self) -> Limits:
         c = self.cfg
-        return Limits(c.frame_id, c.quaternion_tolerance, c.max_command_age_s,
+        if getattr(self, '_limits_cfg', None) is c:
+            return self._limits
+        self._limits_cfg = c
+        self._limits = Limits(c.frame_id, c.quaternion_tolerance, c.max_command_age_s,
                       tuple(c.workspace_min), tuple(c.workspace_max), c.max_speed)
+        return self._limits
 
     def advance(self, position=None) -> Outputs:
         """Apply ``position`` (accepted command; None: hold) over ``[t_k, t_{k+1})``."""
