@@ -125,6 +125,7 @@ class DiscreteDob:
         self.vi_limit = float(vi_limit)
         self.enabled = np.ones(self.n_axes, bool)
         self._model, self._q = model, self._checked_q(q_cutoff_hz)
+        check_observer_stable(model, self._q)
         self._disc = _Discrete.build(model, self._q, self.period_s)
         self._disc_off = _Discrete.build(_NONE, self._q, self.period_s)
         self._x = None          # (n, n_axes) observer state; None until the first sample
@@ -242,15 +243,23 @@ class DiscreteDob:
 
 
 def check_observer_stable(model, q: QFilter) -> None:
-    """Refuse a model whose ``Q Pn^-1`` is unstable (e.g. a negative ``tau_n``).
+    """Refuse a model whose ``Q Pn^-1`` is unstable or not minimum phase (e.g. a negative
+    ``tau_n``).
 
-    The observer's poles are those of ``Q`` and of ``H`` (the zeros of ``Pn``).
+    The observer's poles are those of ``Q`` and of ``H`` (the zeros of ``Pn``). The poles of
+    ``Pn`` are the zeros of ``Q Pn^-1``: one in the right half-plane (``tau_n < 0``) keeps the
+    observer itself stable but cancels an unstable mode in the loop, so it is refused too.
     """
     A, *_ = continuous_observer(model, q)
     poles = np.linalg.eigvals(A)
     if np.any(poles.real >= 0):
         raise ValueError(f'{model.name}: Q Pn^-1 is unstable (poles {np.round(poles, 3)}); '
                          'Pn must be minimum phase with positive parameters')
+    if model.name != 'none':
+        pn_poles = np.roots(model.tf()[1])
+        if np.any(pn_poles.real >= 0):
+            raise ValueError(f'{model.name}: Pn is unstable (poles {np.round(pn_poles, 3)}); '
+                             'Pn must be stable with positive parameters')
 
 
 class _NoneModel:
