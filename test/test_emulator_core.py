@@ -1,0 +1,232 @@
+"""The ROS-free step core (robot_emulator.emulator): calibration, poses, effects, safety."""
+import numpy as np
+import pytest
+
+from dob_control.plant import PIController, TwoMass, freqresp, inner_loop_tf
+from robot_emulator import effects as fx
+from robot_emulator.emulator import Config, Emulator, load_poses
+from robot_emulator.safety import Command
+
+NOM = TwoMass()
+
+
+@pytest.fixture(scope='module')
+def poses():
+    return load_poses()
+
+
+def _cmd(e, p, stamp=None, frame='base_link', quat=None):
+    return Command(frame, e.stamp_ns if stamp is None else stamp, np.asarray(p, float),
+                   np.asarray(e.orientation if quat is None else quat, float))
+
+
+def test_pose1_linear_is_exactly_spec1():
+    e = Emulator(Config.from_preset('linear'))
+    fig = e.loop.fig
+    I3 = np.eye(3)
+    assert fig.kp == 2000.0 and fig.ki == 40000.0
+    np.testing.assert_array_equal(fig.M1, NOM.M1 * I3)
+    np.testing.assert_array_equal(fig.B1, NOM.B1 * I3)
+    np.testing.assert_array_equal(fig.B2, NOM.B2 * I3)
+    np.testing.assert_allclose(fig.M2, NOM.M2 * I3, rtol=1e-14, atol=0)
+    np.testing.assert_allclose(fig.K, NOM.k * I3, rtol=1e-14, atol=0)
+    assert e.loop.delay_s == 0.003 and e.T == 0.002
+    # and these are the SPEC 1 polynomial (up to the printed digits)
+    num, den = NOM.tf()
+    np.testing.assert_allclose(num, [0.01125, 0.3656, 112.5], rtol=3e-3)
+    np.testing.assert_allclose(den, [1, 35, 1.258e4, 1.063e5], rtol=3e-3)
+
+
+def test_realistic_pose1_with_effects_off_is_linear():
+    off = {k: False for k in ('friction', 'cogging', 'coupling', 'disturbance', 'noise',
+                              'quantisation', 'velocity_filter', 'pose_tracking')}
+    a = Emulator(Config.from_preset('realistic', **off))
+    b = Emulator(Config.from_preset('linear'))
+    pa, pb = a.outputs().position.copy(), b.outputs().position.copy()
+    for k in range(200):
+        d = np.array([1e-5, -2e-5, 5e-6]) * np.sin(k / 10)
+        pa, pb = pa + d, pb + d
+        oa, ob = a.advance(pa), b.advance(pb)
+    assert np.array_equal(oa.velocity, ob.velocity)
+
+
+def pose_responses(f):
+    """Per pose, per axis: the linear-preset loop figures -> Td R(j 2 pi f)."""
+    out = []
+    for n in range(1, 7):
+        e = Emulator(Config.from_preset('linear', pose=str(n)))
+        fig = e.loop.fig
+        axes = []
+        for ax in range(3):
+            tm = TwoMass(fig.M1[ax, ax], fig.B1[ax, ax], fig.M2[ax, ax], fig.B2[ax, ax],
+                         fig.K[ax, ax])
+            axes.append(freqresp(inner_loop_tf(PIController(fig.kp, fig.ki), tm), f, 0.003))
+        out.append(np.array(axes))
+    return np.array(out)  # pose, axis, f
+
+
+def test_six_poses_agree_below_5hz_and_spread_above_13hz():
+    lo = np.linspace(0.2, 5, 25)
+    hi = np.linspace(13, 40, 28)
+    P_lo, P_hi = pose_responses(lo), pose_responses(hi)
+    dev_lo = np.abs(P_lo / P_lo[0] - 1)  # relative to pose 1
+    dev_hi = np.abs(P_hi / P_hi[0] - 1)
+    print('max deviation from pose 1 below 5 Hz per pose:', np.round(dev_lo.max(axis=(1, 2)), 3))
+    print('max deviation from pose 1 in 13..40 Hz per pose:', np.round(dev_hi.max(axis=(1, 2)), 3))
+    mag_db = 20 * np.log10(np.abs(P_lo / P_lo[0]))
+    assert np.abs(mag_db).max() < 1.0          # within 1 dB below 5 Hz
+    assert dev_lo.max() < 0.12
+    assert dev_lo[:, :, lo <= 2].max() < 0.05  # and closer still at the lowest frequencies
+    for n in range(1, 6):
+        assert dev_hi[n].max() > 0.3           # every other pose departs above 13 Hz
+    assert dev_hi[1:].max() > 3 * dev_lo.max()
+
+
+def test_coupling_from_off_diagonal_inertia(poses):
+    e = Emulator(Config.from_preset('linear', coupling=True))
+    off = e.loop.fig.M2 - np.diag(np.diag(e.loop.fig.M2))
+    assert np.abs(off).max() > 0.01 * NOM.M2
+    np.testing.assert_allclose(np.diag(e.loop.fig.M2), NOM.M2, rtol=1e-14)
+    # a command along x moves y/z a little when coupled, not at all when not
+    for coupled in (True, False):
+        e = Emulator(Config.from_preset('linear', coupling=coupled))
+        p = e.outputs().position.copy()
+        vmax = 0.0
+        for k in range(300):
+            p = p + np.array([0.02 * np.sin(2 * np.pi * 15 * k * e.T) * e.T, 0, 0])
+            vmax = max(vmax, np.abs(e.advance(p).velocity[1:]).max())
+        assert (vmax > 1e-6) if coupled else (vmax == 0.0)
+
+
+def test_friction_substep_stability_bound_at_all_poses():
+    """Held friction force: h * lambda_max(D) / M1 <= 0.25 at every pose (see effects.py)."""
+    c = np.array(fx.FRICTION_COULOMB_NM) / fx.FRICTION_EPS_RAD_S + np.array(
+        fx.FRICTION_VISCOUS_NMS)
+    for n in range(1, 7):
+        e = Emulator(Config.from_preset('linear', pose=str(n)))
+        D = e.Jinv3.T @ np.diag(c) @ e.Jinv3
+        h = max(p.h for p in e.loop.pieces)
+        assert h * np.linalg.eigvalsh(D).max() / NOM.M1 <= 0.25
+
+
+@pytest.mark.parametrize('preset', ['realistic', 'cogging only'])
+def test_realistic_steady_motion_has_cogging_ripple_and_stays_bounded(preset):
+    cfg = (Config.from_preset('realistic') if preset == 'realistic'
+           else Config.from_preset('linear', cogging=True, lockstep=True))
+    e = Emulator(cfg)
+    p = e.outputs().position.copy()
+    vs = []
+    for k in range(2000):  # 0.157 m along x from pose 1 (reach singularity at ~0.2 m)
+        p = p + np.array([0.0393 * e.T, 0, 0])
+        v = e.submit(_cmd(e, p))
+        assert v.ok, v
+        vs.append(e.advance(p).velocity.copy())
+    vs = np.array(vs)[800:]
+    assert abs(vs[:, 0].mean() - 0.0393) < 2e-3
+    assert 2e-4 < vs[:, 0].std() < 5e-3
+    if preset == 'realistic':
+        return
+    # ripple frequency: a few Hz from the motor-angle periodicity
+    spec = np.abs(np.fft.rfft(vs[:, 0] - vs[:, 0].mean()))
+    f = np.fft.rfftfreq(len(vs), e.T)
+    assert 0.5 < f[spec.argmax()] < 15
+
+
+def test_same_seed_same_outputs_bit_for_bit():
+    def run(seed):
+        e = Emulator(Config.from_preset('realistic', seed=seed))
+        p = e.outputs().position.copy()
+        out = []
+        for k in range(300):
+            p = p + np.array([1e-5, 5e-6, -5e-6]) * np.cos(k / 20)
+            o = e.advance(p)
+            out.append(np.concatenate([o.position, o.velocity, o.joint_positions]))
+        return np.array(out)
+    a, b, c = run(3), run(3), run(4)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+@pytest.mark.parametrize('bad, code', [
+    (dict(frame='world'), 'frame'),
+    (dict(p=[np.nan, 0, 0]), 'nonfinite'),
+    (dict(p=[np.inf, 0, 0]), 'nonfinite'),
+    (dict(quat=[0, 0, 0, 0.5]), 'quaternion'),
+    (dict(quat=[np.nan, 0, 0, 1]), 'nonfinite'),
+    (dict(dp=[0.01, 0, 0]), 'speed'),              # 5 m/s in one period
+    (dict(p=[2.0, 0, 1.0]), 'workspace'),
+    (dict(stamp=-1), 'stale'),                     # older than the step it answers
+])
+def test_each_bad_command_is_rejected_and_holds(bad, code):
+    e = Emulator(Config.from_preset('linear', lockstep=True))
+    for _ in range(5):
+        e.advance(e.p_cmd_prev + [1e-5, 0, 0])
+    p = np.array(bad.get('p', e.p_cmd_prev + np.array(bad.get('dp', [0, 0, 0]))), float)
+    stamp = e.stamp_ns - 1_000_000 if bad.get('stamp') == -1 else None
+    v = e.submit(_cmd(e, p, stamp=stamp, frame=bad.get('frame', 'base_link'),
+                      quat=bad.get('quat')))
+    assert not v.ok and v.code == code, v
+    assert code in v.message or v.message  # says what was wrong
+    assert e.status.counts[code] == 1
+    assert v.answers_step == (code not in ('stale', 'out_of_order'))
+    held = e.p_cmd_prev.copy()
+    e.advance(None)
+    assert np.array_equal(e.p_cmd_prev, held)
+    assert np.all(np.isfinite(e.loop.x))
+    assert e.status.fault is None  # reject mode does not latch
+
+
+def test_out_of_order_and_joint_limit_commands():
+    e = Emulator(Config.from_preset('linear', lockstep=True))
+    e.advance(None)
+    p = e.p_cmd_prev.copy()
+    assert e.submit(_cmd(e, p)).ok
+    e.advance(p)
+    v = e.submit(_cmd(e, p, stamp=e.stamp_ns - 2_000_000))
+    assert v.code == 'stale'
+    e.last_stamp_ns = e.stamp_ns + 10  # pretend a later stamp was accepted
+    v = e.submit(_cmd(e, p))
+    assert v.code == 'out_of_order'
+    # joint limits: a pose the linearised IK puts beyond joint_3's upper limit (0 rad)
+    e = Emulator(Config.from_preset('linear', joint_limit_margin_rad=0.345, max_speed=5.0))
+    p = e.p_cmd_prev.copy()
+    assert e.submit(_cmd(e, p + [-1e-3, 0, 0], stamp=0)).ok
+    v = e.submit(_cmd(e, p + [-3e-3, 0, 0], stamp=0))  # q3 -0.35 -> -0.343 > -0.345
+    assert v.code == 'joint_limits', v
+    assert 'joint_3' in v.message
+
+
+def test_fault_reaction_latches_until_reset():
+    e = Emulator(Config.from_preset('linear', lockstep=True, fault_reaction='fault'))
+    p = e.p_cmd_prev.copy()
+    v = e.submit(_cmd(e, [np.nan, 0, 0]))
+    assert v.code == 'nonfinite' and e.status.fault
+    e.advance(None)
+    v = e.submit(_cmd(e, p))  # a good command is ignored in fault state
+    assert not v.ok and v.code == 'fault'
+    e.advance(None)
+    assert 'nonfinite' in e.reset_fault()
+    assert e.status.fault is None
+    assert e.submit(_cmd(e, e.outputs().position)).ok
+
+
+def test_garbage_never_diverges():
+    rng = np.random.default_rng(0)
+    e = Emulator(Config.from_preset('realistic', lockstep=True))
+    for k in range(500):
+        p = e.p_cmd_prev + rng.normal(0, 1e-3, 3) * rng.choice([1, 1e3, np.inf, np.nan])
+        v = e.submit(_cmd(e, p, quat=rng.normal(0, 1, 4) if k % 7 == 0 else None))
+        e.advance(p if v.ok else None)
+    assert np.all(np.isfinite(e.loop.x))
+    assert np.abs(e.outputs().velocity).max() < 1.0
+
+
+def test_reconfigure_keeps_state_and_refuses_restart_params():
+    e = Emulator(Config.from_preset('linear'))
+    for _ in range(20):
+        e.advance(e.p_cmd_prev + [1e-5, 0, 0])
+    x = e.loop.x.copy()
+    e.reconfigure(kp=1500.0, k_spring=2e5)
+    assert np.array_equal(e.loop.x, x) and e.loop.fig.kp == 1500.0
+    with pytest.raises(ValueError, match='restart'):
+        e.reconfigure(rate_hz=1000.0)
