@@ -65,11 +65,13 @@ class AnalysisSetup:
                           brn=self.brn, pi=self.pi, dynamics=self.dynamics)
 
 
-def check_setup(setup: AnalysisSetup, fq_hz=(), models=MODEL_NAMES) -> None:
+def check_setup(setup: AnalysisSetup, fq_hz=(), models=MODEL_NAMES,
+                fq_option: str = '--fq') -> None:
     """Raise ValueError, with one line saying what to change, for an unusable analysis.
 
     Checks the parameters (positive, finite), the Q cut-offs (positive, below the interface's
     Nyquist frequency) and that every requested model's loop is stable at every cut-off.
+    `fq_option` names the cut-off option in the messages.
     """
     for name in models:
         if name not in MODEL_NAMES:
@@ -87,17 +89,18 @@ def check_setup(setup: AnalysisSetup, fq_hz=(), models=MODEL_NAMES) -> None:
     plant = setup.plant()
     for fq in fq_hz:
         if not (math.isfinite(fq) and fq > 0):
-            raise ValueError(f'--fq must be a positive Q cut-off in Hz, got {fq:g}')
+            raise ValueError(f'{fq_option} must be a positive Q cut-off in Hz, got {fq:g}')
         if fq >= nyquist:
-            raise ValueError(f'--fq {fq:g} Hz is at/above the Nyquist frequency {nyquist:g} Hz '
-                             f'of the {setup.rate_hz:g} Hz interface; choose a lower cut-off')
+            raise ValueError(f'{fq_option} {fq:g} Hz is at/above the Nyquist frequency '
+                             f'{nyquist:g} Hz of the {setup.rate_hz:g} Hz interface; choose a '
+                             'lower cut-off')
         q = QFilter(fq)
         for name in models:
             model = setup.model(name)
             if name != 'none' and not loop_is_stable(plant, model, q):
                 limit = stability_limit_hz(plant, model, fq)
                 raise ValueError(
-                    f'--fq {fq:g} Hz makes the {name} DOB loop unstable with the '
+                    f'{fq_option} {fq:g} Hz makes the {name} DOB loop unstable with the '
                     f'{1e3 * setup.delay_s:g} ms delay (stable below about {limit:.3g} Hz); '
                     'choose a lower cut-off')
 

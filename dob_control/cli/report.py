@@ -52,8 +52,8 @@ class ReportVerb:
             raise CliError(f'--sg-tau-n must be a positive time constant in s, got '
                            f'{sg_tau_n:g}')
         try:
-            check_setup(setup, fq_list + [args.sg_fq])
-            check_setup(replace(setup, tau_n=sg_tau_n), [args.sg_fq])
+            check_setup(setup, fq_list)
+            check_setup(replace(setup, tau_n=sg_tau_n), [args.sg_fq], fq_option='--sg-fq')
         except ValueError as err:
             raise CliError(str(err)) from None
         _check_writable(Path(args.out))

@@ -1,0 +1,156 @@
+"""`dob-analyze step` and `dob-analyze report`: output contract and refusals."""
+import json
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from dob_control.cli.main import main
+from dob_control.closed_loop import step_response
+from dob_control.nominal_models import MODEL_NAMES, QFilter
+from dob_control.plant import RobotPlant
+from dob_control.step_metrics import METRIC_KEYS, step_metrics
+from dob_control.step_table import PAPER_FQ_HZ
+
+
+def run(capsys, *argv):
+    """In-process run: (exit status, stdout, stderr); argparse errors exit via SystemExit."""
+    try:
+        status = main(list(argv))
+    except SystemExit as exc:
+        status = exc.code
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+@pytest.fixture(scope='module')
+def table_15():
+    exe = shutil.which('dob-analyze')
+    cmd = [exe] if exe else [sys.executable, '-m', 'dob_control.cli.main']
+    proc = subprocess.run(cmd + ['step', '--fq', '15', '--tau-n', '0.0265', '--json'],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout
+
+
+def test_step_json_is_one_object_with_the_contract_keys(table_15):
+    table = json.loads(table_15)                 # exactly one JSON document
+    assert table_15.strip().count('\n') == 0
+    assert list(table) == list(MODEL_NAMES)
+    for name, row in table.items():
+        assert list(row) == list(METRIC_KEYS), name
+        assert 0 < row['rise_time'] < row['settling_time'] < 2.0
+        assert row['peak'] == pytest.approx(1 + row['overshoot_pct'] / 100, rel=1e-9)
+        assert 0 < row['peak_time'] < row['settling_time'] + 0.2
+
+
+def test_step_json_matches_a_direct_computation(table_15):
+    """The verb prints what the simulation and the metrics give for a long fixed horizon."""
+    table = json.loads(table_15)
+    from dob_control.step_table import AnalysisSetup
+    setup = AnalysisSetup(tau_n=0.0265)
+    for name in MODEL_NAMES:
+        resp = step_response(RobotPlant(), setup.model(name), QFilter(15.0), t_end=3.0)
+        ref = step_metrics(resp.t, resp.v, final_value=1.0)
+        for key in METRIC_KEYS:
+            assert table[name][key] == pytest.approx(ref[key], rel=1e-6, abs=1e-9), (name, key)
+
+
+def test_none_row_is_r_delayed_and_independent_of_fq(capsys):
+    status, out, _ = run(capsys, 'step', '--fq', '5', '--json', '--models', 'none')
+    assert status == 0
+    row5 = json.loads(out)['none']
+    status, out, _ = run(capsys, 'step', '--fq', '30', '--json', '--models', 'none')
+    assert json.loads(out)['none'] == row5
+    from scipy import signal
+    t = np.linspace(0, 2, 200001)
+    _, y = signal.step(signal.lti(*RobotPlant().inner_loop()), T=t)
+    ref = step_metrics(t + 0.003, y, final_value=1.0)
+    assert row5['rise_time'] == pytest.approx(ref['rise_time'], abs=1e-6)
+    assert row5['peak_time'] == pytest.approx(ref['peak_time'], abs=2e-5)
+    assert row5['overshoot_pct'] == pytest.approx(ref['overshoot_pct'], abs=1e-4)
+
+
+def test_step_human_table(capsys):
+    status, out, err = run(capsys, 'step', '--fq', '30', '--tau-n', '0.0265')
+    assert status == 0 and err == ''
+    lines = out.splitlines()
+    for name in MODEL_NAMES:
+        assert any(line.startswith(name) for line in lines), name
+    assert 'fQ = 30 Hz' in lines[0]
+    # proposed at 30 Hz never exceeds its final value: no peak time
+    proposed = next(line for line in lines if line.startswith('proposed')).split()
+    assert proposed[3] == '0.00' and proposed[-1] == '-'
+
+
+def test_peak_of_monotone_response_is_null_in_json(capsys):
+    status, out, _ = run(capsys, 'step', '--fq', '30', '--json', '--models', 'proposed')
+    assert status == 0
+    row = json.loads(out)['proposed']
+    assert row['peak_time'] is None and row['overshoot_pct'] == 0.0 and row['peak'] == 1.0
+
+
+@pytest.mark.parametrize('argv, needle', [
+    (['--fq', '-1'], '--fq'),
+    (['--fq', '0'], '--fq'),
+    (['--fq', '250'], 'Nyquist'),
+    (['--fq', '100'], 'unstable'),
+    (['--tau-n', '0'], '--tau-n'),
+    (['--tau-n', '-0.02'], '--tau-n'),
+    (['--models', 'none,bogus'], 'bogus'),
+    (['--kin', '0'], '--kin'),
+    (['--delay', '0'], '--delay'),
+    (['--fq', 'fast'], '--fq'),
+    (['--fq', 'nan'], '--fq'),
+])
+def test_step_bad_arguments_one_line_nonzero_nothing_printed(capsys, argv, needle):
+    status, out, err = run(capsys, 'step', *argv)
+    assert status != 0
+    assert out == ''
+    assert len(err.strip().splitlines()) == 1, err
+    assert needle in err
+
+
+def test_report_writes_pngs_and_summary(tmp_path, capsys):
+    out_dir = tmp_path / 'report'
+    status, out, err = run(capsys, 'report', '--out', str(out_dir), '--fq', '5', '15')
+    assert status == 0, err
+    pngs = sorted(p.name for p in out_dir.glob('*.png'))
+    assert pngs == ['bode_nominal_models.png', 'small_gain.png', 'step_responses.png']
+    for name in pngs:
+        data = (out_dir / name).read_bytes()
+        assert data[:8] == b'\x89PNG\r\n\x1a\n' and len(data) > 20_000, name
+    md = (out_dir / 'summary.md').read_text()
+    for name in pngs:
+        assert f']({name})' in md
+    assert '### fQ = 5 Hz' in md and '### fQ = 15 Hz' in md
+    assert md.count('| proposed |') >= 2
+    assert 'margin' in md
+    assert 'report:' in err                      # progress on stderr
+    assert str(out_dir / 'summary.md') in out
+
+
+@pytest.mark.parametrize('argv', [
+    ['--fq', '-3'], ['--tau-n', '0'], ['--fq', '1', '300'], ['--sg-tau-n', '-1'],
+    ['--sg-fq', '0'],
+])
+def test_report_bad_arguments_write_nothing(tmp_path, capsys, argv):
+    out_dir = tmp_path / 'nothing' / 'here'
+    status, out, err = run(capsys, 'report', '--out', str(out_dir), *argv)
+    assert status != 0
+    assert len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / 'nothing').exists()
+
+
+def test_report_refuses_a_file_as_out_dir(tmp_path, capsys):
+    target = tmp_path / 'file.txt'
+    target.write_text('keep me')
+    status, _, err = run(capsys, 'report', '--out', str(target))
+    assert status != 0 and 'not a directory' in err
+    assert target.read_text() == 'keep me'
+
+
+def test_paper_cutoffs():
+    assert PAPER_FQ_HZ == (1.0, 5.0, 15.0, 30.0)
