@@ -1,0 +1,85 @@
+"""Cost of one full `dob-analyze step` computation (four models) against a plain simulation.
+
+`step_table(15 Hz, tau_n 0.0265)` -- the stability check, the exact-delay simulation
+(block "method of steps", `closed_loop.step_response`) with horizon control, and the
+metrics -- against the obvious way to get the same table: the delay-free loop discretised
+on the same 20 us grid (`scipy.signal.cont2discrete`, ZOH), stepped one sample at a time in
+Python with a ring buffer for the 3 ms delay, over the same 1 s horizon, then the same
+metrics. Both run in the same process; the table difference is printed to show they agree
+(to the ZOH grid's O(dt) accuracy).
+
+Run: ``python bench/bench_step.py`` (or ``make bench``).
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from scipy import signal
+
+from dob_control.closed_loop import _loop_system
+from dob_control.nominal_models import MODEL_NAMES, QFilter
+from dob_control.step_metrics import METRIC_KEYS, step_metrics
+from dob_control.step_table import AnalysisSetup, step_table
+
+FQ = 15.0
+DT = 2e-5
+T_END = 1.0
+REPEATS = 3
+
+
+def plain_step(setup: AnalysisSetup, name: str) -> dict:
+    plant, q = setup.plant(), QFilter(FQ)
+    A, B, C, D = _loop_system(plant, setup.model(name), q)
+    ad, bd, cd, dd, _ = signal.cont2discrete((A, B, C, D), DT, method='zoh')
+    n_delay = int(round(plant.delay_s / DT))
+    n = int(round(T_END / DT)) + 1
+    x = np.zeros(ad.shape[0])
+    buffer = np.zeros(n_delay)              # Vi of the last n_delay samples
+    v = np.empty(n)
+    for k in range(n):
+        w = buffer[k % n_delay]             # Vi from n_delay samples ago
+        u = np.array([w, 1.0])
+        y = cd @ x + dd @ u
+        v[k] = y[0]
+        buffer[k % n_delay] = y[1]
+        x = ad @ x + bd @ u
+    m = step_metrics(np.arange(n) * DT, v, final_value=1.0)
+    if m['peak'] <= 1 + 1e-9:
+        m.update(overshoot_pct=0.0, peak=1.0, peak_time=None)
+    return m
+
+
+def best(fn, repeats):
+    times, result = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        result = fn()
+        times.append(time.perf_counter() - t0)
+    return min(times), result
+
+
+def main() -> int:
+    setup = AnalysisSetup(tau_n=0.0265)
+    t_fast, table = best(lambda: step_table(FQ, setup), REPEATS)
+    t_plain, plain = best(lambda: {n: plain_step(setup, n) for n in MODEL_NAMES}, 1)
+    print(f'dob-analyze step, fQ = {FQ:g} Hz, tau_n = 0.0265 s, four models')
+    print(f'  step_table (exact delay, block propagation): {t_fast * 1e3:8.1f} ms '
+          f'(best of {REPEATS})')
+    print(f'  per-sample scipy/numpy loop, {DT * 1e6:g} us grid, {T_END:g} s: '
+          f'{t_plain * 1e3:8.1f} ms')
+    print(f'  ratio: {t_plain / t_fast:.1f}x')
+    worst = {k: 0.0 for k in METRIC_KEYS}
+    for name in MODEL_NAMES:
+        for k in METRIC_KEYS:
+            a, b = table[name][k], plain[name][k]
+            if a is not None and b is not None:
+                worst[k] = max(worst[k], abs(a - b))
+    print('  largest table difference: '
+          + ', '.join(f'{k} {v:.1e}' for k, v in worst.items()))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
