@@ -1,0 +1,8 @@
+# dob_controller without observer: Vi = Vr (the "No DOB" baseline of SPEC 4).
+dob_controller:
+  ros__parameters:
+    nominal_model: none
+    q_cutoff_hz: 7.5       # Hz (used only to fade an estimate out when switching to none)
+    rate_hz: 500.0
+    max_command_speed: 0.25
+    measurement_timeout_s: 0.1

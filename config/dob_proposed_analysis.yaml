@@ -1,0 +1,13 @@
+# dob_controller, proposed model with the analysis value tau_n = 0.0265 s (SPEC 2.1 table,
+# inside the usable range 0.0163..0.0300 s), fQ 7.5 Hz.
+dob_controller:
+  ros__parameters:
+    nominal_model: proposed
+    tau_n: 0.0265          # s
+    q_cutoff_hz: 7.5       # Hz
+    axes: ['x', 'y', 'z']   # quoted: YAML reads a bare y as true
+    enabled: true
+    rate_hz: 500.0
+    d_limit: 0.1
+    max_command_speed: 0.25
+    measurement_timeout_s: 0.1

@@ -1,0 +1,92 @@
+"""`dob-analyze steps`: results of recorded closed-loop step experiments."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from dob_control.cli.main import CliError
+
+
+def _one_line_errors(parser: argparse.ArgumentParser) -> None:
+    def error(message):
+        print(f'{parser.prog}: error: {message} (see --help)', file=sys.stderr)
+        sys.exit(2)
+    parser.error = error
+
+
+def _clean(x):
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_clean(v) for v in x]
+    return x
+
+
+class StepsVerb:
+    """Per-run overshoot, rise time and steady-state RMS velocity error of closed-loop step
+    recordings (MCAP files of `identification` in step mode, e.g. from
+    scripts/run_step_experiments.sh), read without a ROS graph; a comparison table (stdout and
+    OUT/steps.md), OUT/steps.json, and paper-style plots in OUT (velocity vs time per method,
+    RMS bar chart, tau_n sweep when present).
+
+    Definitions (along the step axis, times from the step): overshoot over the first second
+    after the step, rise time 10-90 % of Vr, steady RMS error sqrt(mean((V - Vr)^2)) from 1 s
+    after the step to the end; 'RMS / No DOB' is relative to the No-DOB run at the same speed.
+
+    example:
+      dob-analyze steps out/steps/step_*.mcap --out out/steps/analysis
+      dob-analyze steps out/steps/*.mcap --out /tmp/a --json
+    """
+
+    name = 'steps'
+    help = 'overshoot, rise time, steady RMS error and plots of closed-loop step recordings'
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        _one_line_errors(parser)
+        parser.add_argument('bags', nargs='+', metavar='BAG', help='step-experiment MCAP files')
+        parser.add_argument('--out', required=True, metavar='DIR',
+                            help='output directory (table, JSON, plots)')
+        parser.add_argument('--json', action='store_true',
+                            help='print one JSON object (runs and table) instead of the table')
+        parser.add_argument('--no-plots', action='store_true', help='skip the figures')
+
+    def main(self, args) -> int:
+        from dob_control.step_results import RunError, load_run, markdown_table, summarise
+        runs = []
+        for b in args.bags:
+            try:
+                runs.append(load_run(b))
+            except RunError as err:
+                raise CliError(str(err)) from None
+        try:
+            rows = summarise(runs)
+        except RunError as err:
+            raise CliError(str(err)) from None
+        out = Path(args.out)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise CliError(f'cannot create {out}: {err.strerror}') from None
+        table = markdown_table(rows)
+        plots = []
+        if not args.no_plots:
+            from dob_control.step_plots import write_plots
+            plots = [str(p) for p in write_plots(runs, rows, out)]
+        doc = {'runs': _clean(rows), 'plots': plots, 'table_markdown': table,
+               'definitions': {'overshoot_pct': 'max over [t_step, t_step+1 s)',
+                               'rise_time': '10-90 % of Vr, s',
+                               'rms_error': 'RMS of V - Vr from t_step + 1 s to the end, m/s'}}
+        (out / 'steps.md').write_text('# Closed-loop step experiments\n\n' + table + '\n')
+        (out / 'steps.json').write_text(json.dumps(doc, indent=1))
+        if args.json:
+            print(json.dumps(doc))
+        else:
+            print(table)
+            print(f'\nwritten: {out / "steps.md"}, {out / "steps.json"}'
+                  + (f', {len(plots)} plots in {out}' if plots else ''))
+        return 0

@@ -1,0 +1,230 @@
+"""Closed-loop step experiments read back from their MCAP recordings (ROS-free).
+
+A recording of `identification` in step mode (see `scripts/run_step_experiments.sh`) holds
+``/robot/velocity`` (measured TCP velocity), ``/dob_controller/reference_velocity``,
+``/dob_controller/command_velocity`` (``Vi``), ``/dob_controller/disturbance`` (``d_hat``)
+and the ``experiment`` metadata with the controller's parameters. `load_run` reads one file
+through `dob_control.recording` (no ROS graph); `run_metrics` computes, along the step axis:
+
+- ``overshoot_pct``: ``100 (max V - Vr)/Vr`` over the transient window ``[t_s, t_s + 1 s)``
+  (0 if V stays below Vr); the peak of the raw measured velocity, noise and ripple included;
+- ``rise_time``: 10 % to 90 % of Vr, first crossings after the step, s (`step_metrics`);
+- ``settling_time``: last time outside Vr +- 2 % (NaN when it never settles: with cogging
+  and friction ripple a run may not stay inside 2 %), counted from the step, s;
+- ``rms_error``: steady-state RMS velocity error ``sqrt(mean((V - Vr)^2))`` from 1 s after
+  the step to the end of the recording, m/s; ``mean_error``: its mean, m/s;
+- ``peak``, ``peak_time`` (from the step).
+
+Times count from the step ``t_s`` (``step_time_s`` of the metadata, simulated time).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from dob_control.recording import read_experiment, read_messages
+from dob_control.step_metrics import step_metrics
+
+STEADY_START_S = 1.0
+"""The steady-state window starts this long after the step, s."""
+TRANSIENT_S = 1.0
+"""Overshoot is looked for in this window after the step, s."""
+
+TOPICS = ('/robot/velocity', '/dob_controller/reference_velocity',
+          '/dob_controller/command_velocity', '/dob_controller/disturbance')
+AXIS_INDEX = {'x': 0, 'y': 1, 'z': 2}
+METRIC_KEYS = ('overshoot_pct', 'rise_time', 'settling_time', 'peak', 'peak_time',
+               'rms_error', 'mean_error')
+
+
+class RunError(ValueError):
+    """A recording that is not a usable step run (message says why)."""
+
+
+@dataclass
+class StepRun:
+    """One recorded run; arrays along the step axis, times in s of simulated time."""
+
+    path: Path
+    model: str
+    tau_n: float | None
+    q_cutoff_hz: float | None
+    step_velocity: float
+    step_time_s: float
+    axis: str
+    t: np.ndarray                 # measurement stamps
+    v: np.ndarray                 # measured velocity, m/s
+    t_cmd: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    vi: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    d_hat: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    params: dict = field(default_factory=dict)
+    truncated: bool = False
+
+    @property
+    def speed(self) -> str:
+        """'slow' / 'fast' for the paper's two references, else the value."""
+        for name, value in (('slow', 0.0393), ('fast', 0.1185)):
+            if math.isclose(self.step_velocity, value, rel_tol=1e-6):
+                return name
+        return f'{self.step_velocity:g} m/s'
+
+    @property
+    def method(self) -> str:
+        """Label of the controller setting: 'No DOB', 'Reduced', 'Proposed tau_n=...'."""
+        if self.model == 'none' or not self.params.get('enabled', True):
+            return 'No DOB'
+        if self.model == 'proposed':
+            return f'Proposed (tau_n={self.tau_n:g} s)'
+        if self.model == 'reduced':
+            p = self.params
+            return (f"Reduced (kpn={p.get('kpn', float('nan')):g}, kin={p.get('kin', float('nan')):g}, "
+                    f"Mrn={p.get('mrn', float('nan')):g}, Brn={p.get('brn', float('nan')):g})")
+        return self.model.capitalize()
+
+    @property
+    def short_method(self) -> str:
+        if self.model == 'none' or not self.params.get('enabled', True):
+            return 'No DOB'
+        if self.model == 'proposed':
+            return f'Proposed {self.tau_n:g}'
+        return self.model.capitalize()
+
+
+def load_run(path) -> StepRun:
+    """Read one step-experiment recording (finalised or truncated)."""
+    path = Path(path)
+    if not path.is_file():
+        raise RunError(f'{path}: no such file')
+    try:
+        meta = read_experiment(path)
+    except Exception as err:       # noqa: BLE001 - any unreadable file is a user error
+        raise RunError(f'{path}: not a readable MCAP recording ({err})') from None
+    if meta.get('experiment') != 'step':
+        raise RunError(f"{path}: not a step experiment (metadata experiment="
+                       f"{meta.get('experiment')!r})")
+    axis = meta.get('step_axis', 'x')
+    i = AXIS_INDEX.get(axis)
+    if i is None:
+        raise RunError(f'{path}: unknown step axis {axis!r}')
+    params = meta.get('controller_parameters') or {}
+    if not params:
+        params = {k[len('controller_'):]: v for k, v in meta.items()
+                  if k.startswith('controller_') and k != 'controller_node'}
+    t, v, tc, vi, td, d = [], [], [], [], [], []
+    from dob_control.recording import _ReadState
+    state = _ReadState()
+    try:
+        for m in read_messages(path, TOPICS, state):
+            msg = m.message
+            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            if m.topic == '/robot/velocity':
+                t.append(stamp)
+                v.append(getattr(msg.twist.linear, axis))
+            elif m.topic == '/dob_controller/command_velocity':
+                tc.append(stamp)
+                vi.append(getattr(msg.twist.linear, axis))
+            elif m.topic == '/dob_controller/disturbance':
+                td.append(stamp)
+                d.append(getattr(msg.vector, axis))
+    except Exception as err:       # noqa: BLE001
+        raise RunError(f'{path}: cannot decode ({err})') from None
+    if len(t) < 10:
+        raise RunError(f'{path}: only {len(t)} velocity samples')
+    t = np.asarray(t)
+    order = np.argsort(t, kind='stable')
+    t, v = t[order], np.asarray(v)[order]
+    keep = np.concatenate([[True], np.diff(t) > 0])       # a stamp once (resting republish)
+    t, v = t[keep], v[keep]
+    n = min(len(tc), len(vi))
+    return StepRun(path=path, model=str(params.get('nominal_model', 'unknown')),
+                   tau_n=_float(params.get('tau_n')), q_cutoff_hz=_float(params.get('q_cutoff_hz')),
+                   step_velocity=float(meta.get('step_velocity', float('nan'))),
+                   step_time_s=float(meta.get('step_time_s', 2.0)), axis=axis, t=t, v=v,
+                   t_cmd=np.asarray(tc[:n]), vi=np.asarray(vi[:n]),
+                   d_hat=np.asarray(d[:min(len(d), n)]), params=params,
+                   truncated=state.truncated)
+
+
+def _float(x):
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return None
+
+
+def run_metrics(run: StepRun) -> dict:
+    """The per-run figures of the module docstring."""
+    vr = run.step_velocity
+    if not (math.isfinite(vr) and vr != 0):
+        raise RunError(f'{run.path}: step velocity {vr} is not a step')
+    ts = run.step_time_s
+    after = run.t >= ts
+    if run.t[-1] < ts + STEADY_START_S + 0.1:
+        raise RunError(f'{run.path}: the recording ends at {run.t[-1]:.3f} s, before the '
+                       f'steady-state window ({ts + STEADY_START_S:g} s on)')
+    tt, vv = run.t[after] - ts, run.v[after]
+    m = step_metrics(tt, vv, final_value=vr)
+    trans = tt < TRANSIENT_S
+    peak_i = int(np.argmax(vv[trans] * np.sign(vr)))
+    peak = float(vv[trans][peak_i])
+    steady = tt >= STEADY_START_S
+    err = vv[steady] - vr
+    return {
+        'overshoot_pct': max(0.0, 100.0 * (peak - vr) / vr),
+        'rise_time': m['rise_time'],
+        'settling_time': m['settling_time'],
+        'peak': peak,
+        'peak_time': float(tt[trans][peak_i]),
+        'rms_error': float(np.sqrt(np.mean(err ** 2))),
+        'mean_error': float(np.mean(err)),
+    }
+
+
+def summarise(runs: list[StepRun]) -> list[dict]:
+    """One row per run (metrics + setting), with the RMS error relative to No DOB at the
+    same speed (``rms_ratio_to_none``, None without a No-DOB run)."""
+    rows = []
+    for r in runs:
+        row = dict(file=str(r.path), speed=r.speed, step_velocity=r.step_velocity,
+                   model=r.model, method=r.method, short_method=r.short_method,
+                   tau_n=r.tau_n if r.model == 'proposed' else None,
+                   q_cutoff_hz=None if r.model == 'none' else r.q_cutoff_hz,
+                   truncated=r.truncated)
+        row.update(run_metrics(r))
+        rows.append(row)
+    base = {row['speed']: row['rms_error'] for row in rows if row['model'] == 'none'}
+    for row in rows:
+        b = base.get(row['speed'])
+        row['rms_ratio_to_none'] = row['rms_error'] / b if b else None
+    rows.sort(key=_row_order)
+    return rows
+
+
+_MODEL_ORDER = {'none': 0, 'full': 1, 'reduced': 2, 'proposed': 3}
+
+
+def _row_order(row):
+    return (row['step_velocity'], row['q_cutoff_hz'] or 0.0, _MODEL_ORDER.get(row['model'], 9),
+            -(row['tau_n'] or 0.0))
+
+
+def _fmt(x, scale=1.0, digits=2):
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return '-'
+    return f'{x * scale:.{digits}f}'
+
+
+def markdown_table(rows: list[dict]) -> str:
+    """The comparison table (Markdown; also what `steps` prints)."""
+    out = ['| speed | Vr (m/s) | method | fQ (Hz) | overshoot (%) | rise time (ms) | '
+           'settling 2 % (ms) | steady RMS error (mm/s) | RMS / No DOB |',
+           '|---|---|---|---|---|---|---|---|---|']
+    for r in rows:
+        out.append(f"| {r['speed']} | {r['step_velocity']:g} | {r['method']} | "
+                   f"{_fmt(r['q_cutoff_hz'], 1, 1)} | {_fmt(r['overshoot_pct'], 1, 1)} | "
+                   f"{_fmt(r['rise_time'], 1e3, 1)} | {_fmt(r['settling_time'], 1e3, 0)} | "
+                   f"{_fmt(r['rms_error'], 1e3, 3)} | {_fmt(r['rms_ratio_to_none'], 1, 3)} |")
+    return '\n'.join(out)

@@ -1,0 +1,71 @@
+#!/bin/sh
+# Closed-loop step experiments of SPEC 4 / issue 4, in lockstep on the realistic emulator,
+# recorded as MCAP (one file per run), without launch files.
+#
+# Usage: scripts/run_step_experiments.sh [-o OUTDIR] [-d DURATION_S] [-s SPEEDS]
+#                                        [-f FQS] [-m METHODS] [-a]
+#   -o OUTDIR    where the recordings (and logs/) go            (default: out/steps)
+#   -d SECONDS   simulated duration of each run; the step is at 2 s  (default: 6)
+#   -s SPEEDS    comma list of slow (0.0393 m/s), fast (0.1185 m/s)  (default: slow,fast)
+#   -f FQS       comma list of Q-filter cut-offs in Hz               (default: 7.5,15)
+#   -m METHODS   comma list of none, reduced, proposed (tau_n = Brn/kin = 0.05 s),
+#                proposed0265 (tau_n = 0.0265 s), full  (default: none,reduced,proposed,proposed0265)
+#   -a           then run `dob-analyze steps` on the recordings into OUTDIR/analysis
+#
+# Each run starts robot_emulator (lockstep:=true preset:=realistic), dob_controller
+# (--params-file config/dob_<model>.yaml plus q_cutoff_hz/tau_n), waits until both are in the
+# ROS graph, then starts identification in step mode, which reads the controller's parameters
+# into its metadata, publishes Vr (step along x at 2 s), records OUTDIR/<run>.mcap and exits at
+# the end; every process is stopped by its PID. No DOB does not depend on fQ: it runs once per
+# speed (recorded with the first fQ). Exit status: 0 all runs ok, 1 a run failed, 2 bad usage.
+# CI runs it short: -d 4 -s slow -f 7.5.
+set -u
+. "$(dirname "$0")/lib.sh"
+
+OUT=out/steps; DUR=6; SPEEDS=slow,fast; FQS=7.5,15; METHODS=none,reduced,proposed,proposed0265
+ANALYZE=0
+while getopts 'o:d:s:f:m:ah' opt; do
+  case $opt in
+    o) OUT=$OPTARG ;; d) DUR=$OPTARG ;; s) SPEEDS=$OPTARG ;; f) FQS=$OPTARG ;;
+    m) METHODS=$OPTARG ;; a) ANALYZE=1 ;;
+    h) sed -n '2,24p' "$0"; exit 0 ;;
+    *) echo "usage: $0 [-o OUTDIR] [-d DURATION_S] [-s SPEEDS] [-f FQS] [-m METHODS] [-a]" >&2; exit 2 ;;
+  esac
+done
+dob_setup_env
+CFG="$DOB_ROOT/config"
+mkdir -p "$OUT"
+OUT=$(cd "$OUT" && pwd)
+fail=0; n=0
+for speed in $(echo "$SPEEDS" | tr ',' ' '); do
+  case $speed in
+    slow) vr=0.0393 ;; fast) vr=0.1185 ;;
+    *) echo "unknown speed '$speed' (slow, fast)" >&2; exit 2 ;;
+  esac
+  first_fq=1
+  for fq in $(echo "$FQS" | tr ',' ' '); do
+    for m in $(echo "$METHODS" | tr ',' ' '); do
+      case $m in
+        none) [ $first_fq -eq 1 ] || continue
+              cfg=$CFG/dob_none.yaml; extra="q_cutoff_hz:=$fq"; name="step_${speed}_none" ;;
+        reduced) cfg=$CFG/dob_reduced.yaml; extra="q_cutoff_hz:=$fq"
+                 name="step_${speed}_reduced_fq$fq" ;;
+        proposed) cfg=$CFG/dob_proposed.yaml; extra="q_cutoff_hz:=$fq tau_n:=0.05"
+                  name="step_${speed}_proposed_tau0.05_fq$fq" ;;
+        proposed0265) cfg=$CFG/dob_proposed_analysis.yaml; extra="q_cutoff_hz:=$fq tau_n:=0.0265"
+                      name="step_${speed}_proposed_tau0.0265_fq$fq" ;;
+        full) cfg=$CFG/dob_full.yaml; extra="q_cutoff_hz:=$fq"; name="step_${speed}_full_fq$fq" ;;
+        *) echo "unknown method '$m'" >&2; exit 2 ;;
+      esac
+      n=$((n + 1))
+      # shellcheck disable=SC2086
+      dob_step_run "$OUT" "$name" "$vr" "$DUR" "$cfg" $extra || fail=$((fail + 1))
+    done
+    first_fq=0
+  done
+done
+dob_log "$((n - fail)) of $n runs ok; recordings in $OUT"
+if [ "$ANALYZE" -eq 1 ] && [ "$fail" -eq 0 ]; then
+  dob-analyze steps "$OUT"/step_*.mcap --out "$OUT/analysis" || fail=$((fail + 1))
+fi
+[ "$fail" -eq 0 ]
