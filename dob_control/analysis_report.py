@@ -115,7 +115,7 @@ def bode_figure(setup: AnalysisSetup, path: Path) -> None:
     ax_m.set_ylim(-40, 12)
     ax_m.set_ylabel('magnitude [dB]')
     ax_p.set_ylabel('phase [deg]')
-    ax_p.set_ylim(-200, 30)
+    ax_p.set_ylim(-110, 10)
     ax_p.set_xlabel('frequency [Hz]')
     ax_m.set_title('Nominal models Pn against the inner velocity loop R (no delay)')
     ax_m.legend(fontsize=7, loc='lower left')
