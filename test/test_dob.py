@@ -308,3 +308,12 @@ def test_update_does_not_keep_references_to_inputs():
     dob.update(np.zeros(3), np.zeros(3))
     np.testing.assert_array_equal(vi, snapshot[0])
     np.testing.assert_array_equal(d, snapshot[1])
+
+
+def test_none_passes_the_reference_through():
+    dob = DiscreteDob(NoDob(), 15.0, T, n_axes=3)
+    for k in range(50):
+        vr = np.array([0.01, -0.02, 0.03]) * k
+        vi, d = dob.update(np.sin([k, k + 1.0, k + 2.0]), vr)
+        np.testing.assert_array_equal(vi, vr)
+        np.testing.assert_array_equal(d, 0.0)
