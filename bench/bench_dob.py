@@ -24,7 +24,8 @@ from dob_control.nominal_models import FullOrder, Proposed, QFilter, Reduced
 PERIOD = 0.002          # 500 Hz interface
 FQ = 15.0
 N_SAMPLES = 5000
-REPEATS = 5
+BATCH = 250
+REPEATS = 3
 
 
 def inputs(n):
@@ -34,13 +35,28 @@ def inputs(n):
     return v, vr
 
 
-def run_dob(model, v, vr):
-    dob = DiscreteDob(model, FQ, PERIOD, n_axes=3)
+def timed_updates(obj, v, vr):
+    """Run `obj.update` over the samples in batches; returns (best us per update, outputs).
+
+    The best batch, not the mean: the machine is shared, and a preempted batch says nothing
+    about the code.
+    """
     out = np.empty_like(v)
-    t0 = time.perf_counter()
-    for k in range(len(v)):
-        out[k] = dob.update(v[k], vr[k])[0]
-    return time.perf_counter() - t0, out
+    best = np.inf
+    for start in range(0, len(v), BATCH):
+        t0 = time.perf_counter()
+        for k in range(start, min(start + BATCH, len(v))):
+            out[k] = obj.update(v[k], vr[k])
+        best = min(best, (time.perf_counter() - t0) / (min(start + BATCH, len(v)) - start))
+    return 1e6 * best, out
+
+
+class _DobVi:
+    def __init__(self, model):
+        self.dob = DiscreteDob(model, FQ, PERIOD, n_axes=3)
+
+    def update(self, v, vr):
+        return self.dob.update(v, vr)[0]
 
 
 class LfilterDob:
@@ -68,27 +84,21 @@ class LfilterDob:
         return vi
 
 
-def run_reference(model, v, vr):
-    ref = LfilterDob(model)
-    out = np.empty_like(v)
-    t0 = time.perf_counter()
-    for k in range(len(v)):
-        out[k] = ref.update(v[k], vr[k])
-    return time.perf_counter() - t0, out
-
-
 def main() -> int:
     v, vr = inputs(N_SAMPLES)
-    print(f'3-axis DOB update at {1 / PERIOD:g} Hz, fQ = {FQ:g} Hz, {N_SAMPLES} samples, '
-          f'best of {REPEATS}')
+    print(f'3-axis DOB update at {1 / PERIOD:g} Hz, fQ = {FQ:g} Hz, {N_SAMPLES} samples in '
+          f'batches of {BATCH}, best batch of {REPEATS} runs')
     print(f"{'model':<10}{'DiscreteDob [us]':>18}{'2x lfilter/axis [us]':>22}{'ratio':>8}"
           f"{'max |dVi|':>12}")
     worst = 0.0
     for model in (Proposed(0.0265), Reduced(), FullOrder()):
-        t_dob = min(run_dob(model, v, vr)[0] for _ in range(REPEATS))
-        t_ref = min(run_reference(model, v, vr)[0] for _ in range(REPEATS))
-        diff = np.max(np.abs(run_dob(model, v, vr)[1] - run_reference(model, v, vr)[1]))
-        us_dob, us_ref = 1e6 * t_dob / N_SAMPLES, 1e6 * t_ref / N_SAMPLES
+        us_dob = us_ref = np.inf
+        for _ in range(REPEATS):
+            t, out_dob = timed_updates(_DobVi(model), v, vr)
+            us_dob = min(us_dob, t)
+            t, out_ref = timed_updates(LfilterDob(model), v, vr)
+            us_ref = min(us_ref, t)
+        diff = np.max(np.abs(out_dob - out_ref))
         worst = max(worst, us_dob)
         print(f'{model.name:<10}{us_dob:>18.2f}{us_ref:>22.2f}{us_ref / us_dob:>7.1f}x'
               f'{diff:>12.1e}')
