@@ -292,6 +292,10 @@ class Emulator:
 
     def submit(self, cmd: Command) -> Verdict:
         """Validate ``cmd`` as the answer to the current step (does not advance)."""
+        if self.status.fault is not None:  # latched: ignore everything until reset
+            v = Verdict(False, 'fault', f'in fault state ({self.status.fault}); call ~/reset')
+            self.note(v.code, v.message)
+            return v
         v = check_command(cmd, self.limits, period_s=self.T, lockstep=self.cfg.lockstep,
                           step_stamp_ns=self.stamp_ns, last_stamp_ns=self.last_stamp_ns,
                           previous_position=self.p_cmd_prev)
@@ -307,14 +311,12 @@ class Emulator:
             if why is not None:
                 v = Verdict(False, 'joint_limits', f'IK for {np.round(cmd.position, 4)} '
                             f'violates the joint limits: {why}')
-        if v.ok and self.status.fault is not None:
-            v = Verdict(False, 'fault', f'in fault state ({self.status.fault}); call ~/reset')
         if v.ok:
             if cmd.stamp_ns != 0:
                 self.last_stamp_ns = cmd.stamp_ns
         else:
             self.note(v.code, v.message)
-            if self.cfg.fault_reaction == 'fault' and v.code != 'fault':
+            if self.cfg.fault_reaction == 'fault':
                 self.status.fault = f'{v.code}: {v.message}'
         return v
 

@@ -268,6 +268,8 @@ class RobotEmulatorNode(Node):
     def _descriptor(self, name, ptype) -> ParameterDescriptor:
         desc, rng, ro = PARAMS[name]
         d = ParameterDescriptor(name=name, type=ptype, read_only=ro)
+        if name == 'pose':  # '-p pose:=2' arrives as an integer, 'pose:=front_low' as text
+            d.dynamic_typing = True
         text = desc
         if isinstance(rng, tuple) and rng and isinstance(rng[0], str):
             text += f"; one of {list(rng)}"
@@ -300,7 +302,8 @@ class RobotEmulatorNode(Node):
             return None if value in rng else f"{name} = '{value}' is not one of {list(rng)}"
         if rng is None:
             return None
-        vals = list(value) if isinstance(value, (list, tuple, np.ndarray)) else [value]
+        vals = [value] if isinstance(value, (str, bytes)) or not hasattr(value, '__len__') \
+            else list(value)
         if name in ARRAY_LEN and len(vals) != ARRAY_LEN[name]:
             return f'{name} needs {ARRAY_LEN[name]} values, got {len(vals)}'
         for v in vals:
@@ -329,7 +332,8 @@ class RobotEmulatorNode(Node):
             if p.name in ('lockstep_timeout_s', 'command_timeout_s'):
                 continue
             if hasattr(_D, p.name):
-                changes[p.name] = tuple(p.value) if p.name in ARRAY_LEN else p.value
+                changes[p.name] = (tuple(float(v) for v in p.value) if p.name in ARRAY_LEN
+                                   else p.value)
         if not hasattr(self, 'emu'):
             return SetParametersResult(successful=True)
         cfg = self.emu.cfg.replace(**changes)

@@ -1,0 +1,429 @@
+"""robot_emulator over real DDS: the installed executable, a test node in lockstep with it.
+
+Every run starts the executable through the ament index (ros_harness.NodeProcess) and talks
+to it over the session's private domain. No assertion on wall-clock time: time-outs only
+bound the waits.
+"""
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from ament_index_python.packages import get_package_share_directory
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from ros_harness import NodeProcess, executable_path
+from robot_emulator.node import _OwnThread
+from test_axis_dynamics import sampled_tdr
+
+QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+CONFIG = Path(__file__).resolve().parent.parent / 'config'
+T = 0.002
+
+
+def _noop(msg):
+    pass
+
+
+def ns(stamp):
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+class LockstepClient:
+    """Answers each new step of the emulator with one pose command (waits on a wait set of
+    its own, so the probe's executor never steals the outputs)."""
+
+    def __init__(self, probe):
+        self.probe = probe
+        node = probe.node
+        self.pub = node.create_publisher(PoseStamped, '/robot/pose_command', QOS)
+        grp = _OwnThread()
+        self.subs = {
+            'pose': node.create_subscription(PoseStamped, '/robot/pose', _noop, QOS,
+                                             callback_group=grp),
+            'vel': node.create_subscription(TwistStamped, '/robot/velocity', _noop, QOS,
+                                            callback_group=grp),
+            'js': node.create_subscription(JointState, '/robot/joint_states', _noop, QOS,
+                                           callback_group=grp),
+        }
+        self.types = {'pose': PoseStamped, 'vel': TwistStamped, 'js': JointState}
+        self.ws = _rclpy.WaitSet(3, 0, 0, 0, 0, 0, node.context.handle)
+        self.pending = {}  # stamp -> {kind: msg}
+        self.last = -1
+        self.cmd = PoseStamped()
+
+    def connect(self, timeout=30.0):
+        self.probe.wait_for_subscriber(self.pub, timeout)
+        self.probe.wait_for_publisher('/robot/pose', timeout)
+
+    def next_step(self, timeout=10.0):
+        """Outputs (stamp_ns, pose, vel, js) of the next stamp after the last one returned."""
+        deadline = time.monotonic() + timeout
+        while True:
+            done = sorted(s for s, d in self.pending.items() if len(d) == 3 and s > self.last)
+            if done:
+                s = done[0]
+                d = self.pending.pop(s)
+                for old in [k for k in self.pending if k <= s]:
+                    del self.pending[old]
+                self.last = s
+                return s, d['pose'], d['vel'], d['js']
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError('no new emulator step')
+            self.ws.clear_entities()
+            for sub in self.subs.values():
+                self.ws.add_subscription(sub.handle)
+            self.ws.wait(int(min(left, 0.1) * 1e9))
+            for kind, sub in self.subs.items():
+                while True:
+                    info = sub.handle.take_message(self.types[kind], False)
+                    if info is None:
+                        break
+                    m = info[0]
+                    self.pending.setdefault(ns(m.header.stamp), {})[kind] = m
+
+    def send(self, stamp_ns, p, quat=(0.0, 0.7071067811865476, 0.0, 0.7071067811865476),
+             frame='base_link'):
+        c = self.cmd
+        c.header.frame_id = frame
+        c.header.stamp.sec, c.header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        c.pose.position.x, c.pose.position.y, c.pose.position.z = (float(v) for v in p)
+        (c.pose.orientation.x, c.pose.orientation.y, c.pose.orientation.z,
+         c.pose.orientation.w) = (float(v) for v in quat)
+        self.pub.publish(c)
+
+
+def pos(m):
+    p = m.pose.position
+    return np.array([p.x, p.y, p.z])
+
+
+def quat(m):
+    q = m.pose.orientation
+    return (q.x, q.y, q.z, q.w)
+
+
+def vel(m):
+    v = m.twist.linear
+    return np.array([v.x, v.y, v.z])
+
+
+def multisine(N, lines, rms):
+    """Schroeder-phased multisine, one period of N samples, on the given DFT lines."""
+    K = len(lines)
+    phases = -np.pi * np.arange(K) * (np.arange(K) + 1) / K
+    k = np.arange(N)
+    x = sum(np.cos(2 * np.pi * ln * k / N + ph) for ln, ph in zip(lines, phases))
+    return x * rms / np.std(x)
+
+
+def run_lockstep(client, vi, timeout=10.0):
+    """Drive the emulator with command velocities vi (n, 3): p_k = p_{k-1} + vi_k T, p_{-1}
+    the resting reported pose; returns per-step stamps, velocities, positions, joints."""
+    s, pose, v, js = client.next_step(30.0)
+    p = pos(pose)
+    q = quat(pose)
+    stamps, vs, ps, jss = [s], [vel(v)], [pos(pose)], [list(js.position)]
+    for k in range(len(vi)):
+        p = p + vi[k] * T
+        client.send(s, p, q)
+        s, pose, v, js = client.next_step(timeout)
+        stamps.append(s)
+        vs.append(vel(v))
+        ps.append(pos(pose))
+        jss.append(list(js.position) + list(js.velocity))
+    return np.array(stamps), np.array(vs), np.array(ps), jss
+
+
+def start(params, probe, **kw):
+    proc = NodeProcess('robot_emulator', params=params, **kw)
+    probe.wait_for_node('/robot_emulator')
+    return proc
+
+
+# ---------------------------------------------------------------------------------------
+def test_ament_index_resolves_the_executable():
+    exe = executable_path('robot_emulator')  # prefix/lib/dob_control/robot_emulator
+    assert exe.name == 'robot_emulator' and exe.parent.name == 'dob_control'
+    assert 'robot_emulator.node' in exe.resolve().read_text()
+    share = Path(get_package_share_directory('dob_control'))
+    assert (share / 'config' / 'poses.yaml').exists()
+    assert (share / 'config' / 'emulator_lockstep_linear.yaml').exists()
+
+
+def test_frequency_response_linear_pose1_matches_exact_tdr(probe, node_log_dir):
+    """Multisine on x, linear preset, pose 1: measured (finite-difference command velocity ->
+    reported velocity) equals the sampled continuous Td R for the same ZOH input, within 1 %
+    and 1 degree up to 40 Hz, with Vi_k indexed by the stamp t_k it answers (the documented
+    convention). Indexed as 'p_k reached at t_k' it is one whole sample later (z^-1)."""
+    proc = start({'lockstep': True, 'preset': 'linear'}, probe)
+    client = LockstepClient(probe)
+    client.connect()
+    N, periods = 1000, 3
+    lines = np.arange(1, 81)  # 0.5 .. 40 Hz
+    vx = multisine(N, lines, 0.01)
+    vi = np.zeros((N * periods, 3))
+    vi[:, 0] = np.tile(vx, periods)
+    stamps, vs, _, _ = run_lockstep(client, vi)
+    assert np.all(np.diff(stamps) == 2_000_000)
+    assert proc.alive()
+    # v[n] is at stamp t_n, vi[n] answered stamp t_n: use the last two periods
+    w = slice(N, N * periods)
+    U = np.fft.fft(vi[w, 0].reshape(-1, N), axis=1).mean(axis=0)
+    Y = np.fft.fft(vs[:-1][w, 0].reshape(-1, N), axis=1).mean(axis=0)
+    f = lines / (N * T)
+    H = Y[lines] / U[lines]
+    ref = sampled_tdr(f)
+    mag_err = np.abs(np.abs(H) / np.abs(ref) - 1)
+    ph_err = np.degrees(np.abs(np.angle(H / ref)))
+    print(f'FR error up to 40 Hz: magnitude {mag_err.max() * 100:.2e} %, phase '
+          f'{ph_err.max():.2e} deg')
+    assert mag_err.max() < 0.01 and ph_err.max() < 1.0
+    # the other indexing convention: the same data are ref * exp(-j w T)
+    shifted = np.degrees(np.abs(np.angle(H / (ref * np.exp(-2j * np.pi * f * T)))))
+    assert shifted[-1] > 10  # 14.4 degrees at 40 Hz: the whole sample is real
+    # no coupling in the linear preset: y and z do not move
+    assert np.all(vs[:, 1:] == 0.0)
+
+
+def test_six_poses_agree_below_5hz_and_spread_above_13hz_over_dds(probe, node_log_dir):
+    """Interleaved multisines on x, y, z (lines 3m+1, 3m+2, 3m+3 of a 1 s period), linear
+    preset, each of the six poses."""
+    N = 500
+    lines = {ax: np.arange(1 + ax, 41, 3) for ax in range(3)}
+    vi = np.zeros((2 * N, 3))
+    for ax in range(3):
+        vi[:, ax] = np.tile(multisine(N, lines[ax], 0.006), 2)
+    H = {}
+    for pose in range(1, 7):
+        proc = start({'lockstep': True, 'preset': 'linear', 'pose': str(pose)}, probe)
+        client = LockstepClient(probe)
+        client.connect()
+        _, vs, _, _ = run_lockstep(client, vi)
+        proc.stop()
+        H[pose] = {}
+        for ax in range(3):
+            U = np.fft.fft(vi[N:, ax])
+            Y = np.fft.fft(vs[:-1][N:, ax])
+            H[pose][ax] = Y[lines[ax]] / U[lines[ax]]
+        probe.node.destroy_publisher(client.pub)
+        for s in client.subs.values():
+            probe.node.destroy_subscription(s)
+    for pose in range(2, 7):
+        lo = max(np.abs(H[pose][ax] / H[1][ax] - 1)[lines[ax] <= 5].max() for ax in range(3))
+        hi = max(np.abs(H[pose][ax] / H[1][ax] - 1)[lines[ax] >= 13].max() for ax in range(3))
+        print(f'pose {pose}: max deviation from pose 1 below 5 Hz {lo:.3f}, 13..40 Hz {hi:.3f}')
+        assert lo < 0.12
+        assert hi > 0.3
+
+
+def test_two_lockstep_runs_are_identical(probe, node_log_dir):
+    k = np.arange(400)
+    vi = np.stack([0.02 * np.sin(2 * np.pi * 3 * k * T), 0.01 * np.cos(2 * np.pi * 7 * k * T),
+                   0.005 * np.sin(2 * np.pi * 11 * k * T)], axis=1)
+    runs = []
+    for _ in range(2):
+        proc = start({'lockstep': True, 'preset': 'realistic', 'seed': 7}, probe)
+        client = LockstepClient(probe)
+        client.connect()
+        stamps, vs, ps, jss = run_lockstep(client, vi)
+        proc.stop()
+        runs.append((stamps, vs, ps, np.array(jss[1:])))
+        probe.node.destroy_publisher(client.pub)
+        for s in client.subs.values():
+            probe.node.destroy_subscription(s)
+    for a, b in zip(*runs):
+        assert np.array_equal(a, b)
+    assert np.std(runs[0][1][:, 0]) > 0  # it did move (and noise is on)
+
+
+class Diagnostics:
+    def __init__(self, probe):
+        self.probe = probe
+        self.msgs = []
+        probe.node.create_subscription(DiagnosticArray, '/diagnostics', self.msgs.append, QOS)
+
+    def latest(self):
+        st = self.msgs[-1].status[0]
+        return st, {kv.key: kv.value for kv in st.values}
+
+    def wait_for(self, pred, timeout=10.0, what='diagnostics'):
+        def ok():
+            return self.msgs and pred(*self.latest())
+        self.probe.spin_until(ok, timeout, what)
+        return self.latest()
+
+
+def test_every_bad_input_is_refused_and_the_node_stays_up(probe, node_log_dir):
+    proc = start({'lockstep': True, 'preset': 'linear', 'lockstep_timeout_s': 0.3,
+                  'joint_limit_margin_rad': 0.345, 'max_speed': 5.0}, probe)
+    diag = Diagnostics(probe)
+    client = LockstepClient(probe)
+    client.connect()
+    s, pose, _, _ = client.next_step(30)
+    p, q = pos(pose), quat(pose)
+    good = 0
+
+    def answer(p_cmd, **kw):
+        nonlocal s
+        client.send(kw.pop('stamp', s), p_cmd, **kw)
+        s2, pose2, v2, _ = client.next_step(10)
+        assert s2 == s + 2_000_000  # the step advanced (holding on a bad sample)
+        s = s2
+        return pos(pose2), vel(v2)
+
+    for _ in range(5):
+        p = p + [2e-5, 0, 0]
+        answer(p, quat=q)
+        good += 1
+    bad = [
+        ('frame', dict(p_cmd=p, quat=q, frame='world')),
+        ('nonfinite', dict(p_cmd=[math.nan, p[1], p[2]], quat=q)),
+        ('nonfinite', dict(p_cmd=[math.inf, p[1], p[2]], quat=q)),
+        ('quaternion', dict(p_cmd=p, quat=(0.0, 0.0, 0.0, 0.9))),
+        ('speed', dict(p_cmd=p + [0.02, 0, 0], quat=q)),  # 10 m/s
+        ('workspace', dict(p_cmd=[2.0, 0.0, 1.0], quat=q)),
+        ('joint_limits', dict(p_cmd=p + [-4e-3, 0, 0], quat=q)),
+    ]
+    for code, kw in bad:
+        answer(**kw)
+        assert proc.alive()
+    # stale: answers an older step -> not taken; the proper answer then advances the step
+    client.send(s - 2_000_000, p, q)
+    p = p + [2e-5, 0, 0]
+    answer(p, quat=q)
+    # out of order: a future stamp is accepted, then an earlier one is refused
+    p = p + [2e-5, 0, 0]
+    answer(p, quat=q, stamp=s + 10_000_000_000)
+    client.send(s, p, q)   # stamp before the accepted future one: not an answer
+    answer(p, quat=q, stamp=0)  # unstamped: accepted
+    # lockstep timeout: say nothing, the emulator advances on its own
+    s2, _, _, _ = client.next_step(10)
+    assert s2 == s + 2_000_000
+    s = s2
+    codes = ('frame', 'nonfinite', 'quaternion', 'speed', 'workspace', 'joint_limits',
+             'stale', 'out_of_order', 'lockstep_timeout')
+    st, kv = diag.wait_for(lambda st, kv: all(f'count_{c}' in kv for c in codes), 10,
+                           'every rejection counted on /diagnostics')
+    assert kv['count_nonfinite'] == '2'
+    assert st.level == DiagnosticStatus.WARN  # rejected commands, no fault latched
+    assert kv['fault'] == 'none'
+    assert proc.alive()
+    log = proc.log()
+    for c in codes:
+        assert f'[{c}]' in log, c
+    # and it still follows good commands
+    p = p + [2e-5, 0, 0]
+    answer(p, quat=q)
+    assert proc.alive()
+
+
+def test_fault_state_holds_until_reset(probe, node_log_dir):
+    proc = start({'lockstep': True, 'preset': 'linear', 'fault_reaction': 'fault'}, probe)
+    diag = Diagnostics(probe)
+    client = LockstepClient(probe)
+    client.connect()
+    s, pose, _, _ = client.next_step(30)
+    p, q = pos(pose), quat(pose)
+    client.send(s, [math.nan, 0, 0], q)
+    s, pose, _, _ = client.next_step(10)
+    x_fault = pos(pose)
+    for _ in range(100):  # commands move +x at 0.01 m/s; the robot must hold
+        p = p + [2e-5, 0, 0]
+        client.send(s, p, q)
+        s, pose, v, _ = client.next_step(10)
+    assert np.array_equal(pos(pose), x_fault) and np.all(vel(v) == 0)
+    st, kv = diag.wait_for(lambda st, kv: st.level == DiagnosticStatus.ERROR, 10, 'ERROR on /diagnostics')
+    assert 'nonfinite' in kv['fault']
+    cli = probe.node.create_client(Trigger, '/robot_emulator/reset')
+    assert cli.wait_for_service(timeout_sec=10)
+    fut = cli.call_async(Trigger.Request())
+    probe.spin_until(fut.done, 10, 'reset response')
+    assert fut.result().success and 'nonfinite' in fut.result().message
+    p = pos(pose)
+    for _ in range(100):
+        p = p + [2e-5, 0, 0]
+        client.send(s, p, q)
+        s, pose, v, _ = client.next_step(10)
+    assert pos(pose)[0] - x_fault[0] > 1e-3  # it moves again
+    diag.wait_for(lambda st, kv: kv['fault'] == 'none', 10, 'fault cleared')
+    assert proc.alive()
+
+
+def _set(probe, name, value, kind):
+    cli = probe.node.create_client(SetParameters, '/robot_emulator/set_parameters')
+    assert cli.wait_for_service(timeout_sec=10)
+    pv = ParameterValue(type=kind)
+    field = {ParameterType.PARAMETER_DOUBLE: 'double_value',
+             ParameterType.PARAMETER_INTEGER: 'integer_value',
+             ParameterType.PARAMETER_STRING: 'string_value',
+             ParameterType.PARAMETER_DOUBLE_ARRAY: 'double_array_value'}[kind]
+    setattr(pv, field, value)
+    fut = cli.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=pv)]))
+    probe.spin_until(fut.done, 10, f'set {name}')
+    return fut.result().results[0]
+
+
+def test_params_file_and_run_time_parameters(probe, node_log_dir):
+    params_file = CONFIG / 'emulator_lockstep_linear.yaml'
+    proc = NodeProcess('robot_emulator', ros_args=['--params-file', str(params_file)])
+    probe.wait_for_node('/robot_emulator')
+    probe.wait_for_publisher('/clock')  # lockstep: from the file
+    cli = probe.node.create_client(GetParameters, '/robot_emulator/get_parameters')
+    assert cli.wait_for_service(timeout_sec=10)
+    fut = cli.call_async(GetParameters.Request(names=['preset', 'lockstep', 'pose', 'kp']))
+    probe.spin_until(fut.done, 10, 'get_parameters')
+    vals = fut.result().values
+    assert vals[0].string_value == 'linear' and vals[1].bool_value is True
+    assert vals[2].string_value == 'nominal' and vals[3].double_value == 2000.0
+    D, S, A = (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_STRING,
+               ParameterType.PARAMETER_DOUBLE_ARRAY)
+    r = _set(probe, 'kp', 1500.0, D)
+    assert r.successful, r.reason
+    r = _set(probe, 'kp', -1.0, D)
+    assert not r.successful and '-1' in r.reason
+    r = _set(probe, 'rate_hz', 1000.0, D)
+    assert not r.successful and 'read-only' in r.reason
+    r = _set(probe, 'fault_reaction', 'explode', S)
+    assert not r.successful and 'explode' in r.reason and 'reject' in r.reason
+    r = _set(probe, 'workspace_min', [0.1, 0.2], A)
+    assert not r.successful and '3 values' in r.reason
+    r = _set(probe, 'workspace_min', [2.0, 0.0, 0.0], A)
+    assert not r.successful and 'below workspace_max' in r.reason
+    r = _set(probe, 'cogging_nm', [1.0] * 6, A)
+    assert r.successful, r.reason
+    assert proc.alive()
+
+
+def test_real_time_mode_publishes_and_the_watchdog_holds(probe, node_log_dir):
+    proc = start({'command_timeout_s': 0.1}, probe)
+    diag = Diagnostics(probe)
+    poses = []
+    probe.node.create_subscription(PoseStamped, '/robot/pose', poses.append, QOS)
+    pub = probe.node.create_publisher(PoseStamped, '/robot/pose_command', QOS)
+    probe.wait_for_subscriber(pub)
+    probe.spin_until(lambda: len(poses) > 50, 10, 'real-time outputs')
+    stamps = np.array([ns(m.header.stamp) for m in poses])
+    assert np.all(np.diff(stamps) > 0)  # strictly increasing
+    p = pos(poses[-1])
+    for _ in range(20):
+        m = PoseStamped()
+        m.header.frame_id = 'base_link'
+        m.header.stamp = poses[-1].header.stamp
+        m.pose = poses[-1].pose
+        m.pose.position.x = p[0]
+        pub.publish(m)
+        probe.spin_once(0.002)
+    st, kv = diag.wait_for(lambda st, kv: kv.get('count_watchdog', '0') != '0', 10,
+                           'watchdog on /diagnostics')
+    assert 'period_lateness_us_p99' in kv and kv['mode'] == 'real time'
+    assert proc.alive()
