@@ -60,40 +60,67 @@ def discrete_response(tf, f_hz, rate_hz: float, delay_s: float = NOMINAL_DELAY_S
     ``tf`` is a strictly proper ``(num, den)`` (e.g. ``R(s)``); ``output`` is ``'velocity'``
     (sample the output) or ``'pose'`` (finite difference of the sampled integral of the
     output). The delay is ``delay_s + latency_samples / rate_hz`` in all.
+
+    Computed mode by mode from the partial fractions of ``tf`` (``sum r_i / (s - p_i)``):
+    each mode's hold integrals are scalars, ``(exp(p h) - 1) / p``, so an evaluation costs
+    microseconds (this is the fit's inner loop). Falls back to the state-space form with
+    matrix exponentials when poles are (nearly) repeated.
     """
-    T = 1.0 / rate_hz
-    A, B, C, D = signal.tf2ss(*tf)
-    if np.any(D != 0):
-        raise ValueError('discrete_response needs a strictly proper transfer function')
-    if output == 'pose':
-        n = A.shape[0]
-        A = np.block([[A, np.zeros((n, 1))], [C, np.zeros((1, 1))]])
-        B = np.vstack([B, [[0.0]]])
-        C = np.hstack([np.zeros((1, n)), [[1.0]]])
-    elif output != 'velocity':
+    if output not in ('velocity', 'pose'):
         raise ValueError(f"output must be 'velocity' or 'pose', got {output!r}")
+    T = 1.0 / rate_hz
     tau = float(delay_s) + latency_samples * T
     if tau < 0:
         raise ValueError(f'total delay must be >= 0, got {tau}')
+    num = np.trim_zeros(np.atleast_1d(np.asarray(tf[0], float)), 'f')
+    den = np.trim_zeros(np.atleast_1d(np.asarray(tf[1], float)), 'f')
+    if num.size >= den.size:
+        raise ValueError('discrete_response needs a strictly proper transfer function')
+    if output == 'pose':
+        den = np.append(den, 0.0)              # integrate: position
     m = int(np.floor(tau / T + 1e-12))
     frac = tau - m * T
     if frac < 1e-15:
         frac = 0.0
-    Phi, G0 = _hold_integrals(A, B, T - frac)
-    if frac > 0:
-        Phi_rest, Gf = _hold_integrals(A, B, frac)
-        Phi_full = Phi @ Phi_rest
-        G1 = Phi @ Gf
-    else:
-        Phi_full, G1 = Phi, np.zeros_like(G0)
     z = np.atleast_1d(np.exp(2j * np.pi * np.asarray(f_hz, float) * T))
-    n = Phi_full.shape[0]
-    M = z[:, None, None] * np.eye(n) - Phi_full          # (zI - Phi) for every line
-    G = G0[None, :, :] + G1[None, :, :] / z[:, None, None]
-    resp = (C @ np.linalg.solve(M, G))[:, 0, 0] * z ** (-m)
+    poles = np.roots(den)
+    mag = np.maximum(np.abs(poles[:, None]), np.abs(poles[None, :]))
+    rel = np.abs(poles[:, None] - poles[None, :]) / np.maximum(mag, 1e-12)
+    if poles.size > 1 and np.min(rel + np.eye(poles.size) * 1e300) < 1e-7:
+        resp = _discrete_response_ss((num, den), z, T, m, frac)
+    else:
+        # residues r_i = num(p_i) / den'(p_i)
+        r = np.polyval(num, poles) / np.polyval(np.polyder(den), poles)
+
+        def hold(p, h):                       # int_0^h exp(p s) ds
+            small = np.abs(p * h) < 1e-8
+            safe = np.where(small, 1.0, p)
+            return np.where(small, h * (1 + p * h / 2), np.expm1(p * h) / safe)
+
+        h0 = T - frac
+        g0 = hold(poles, h0)
+        g1 = np.exp(poles * h0) * hold(poles, frac) if frac > 0 else np.zeros_like(poles)
+        lam = np.exp(poles * T)
+        zz = z[:, None]
+        resp = ((r * (g0 + g1 / zz)) / (zz - lam)).sum(axis=1) * z ** (-m)
     if output == 'pose':
         resp = resp * (1 - 1 / z) / T
     return resp.reshape(np.shape(f_hz))
+
+
+def _discrete_response_ss(tf, z, T, m, frac):
+    """State-space version of the sampled response (repeated poles)."""
+    A, B, C, _ = signal.tf2ss(*tf)
+    Phi, G0 = _hold_integrals(A, B, T - frac)
+    if frac > 0:
+        Phi_rest, Gf = _hold_integrals(A, B, frac)
+        Phi_full, G1 = Phi @ Phi_rest, Phi @ Gf
+    else:
+        Phi_full, G1 = Phi, np.zeros_like(G0)
+    n = Phi_full.shape[0]
+    M = z[:, None, None] * np.eye(n) - Phi_full
+    G = G0[None, :, :] + G1[None, :, :] / z[:, None, None]
+    return (C @ np.linalg.solve(M, G))[:, 0, 0] * z ** (-m)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -173,16 +200,25 @@ def _residual(model, H, w):
     return np.concatenate([r.real, r.imag])
 
 
+def _two_mass_tf(pi, M1, B1, M2, B2, k):
+    """``R = Rc Rd / (1 + Rc Rd)`` multiplied out directly (the fit's inner loop; equal to
+    ``plant.inner_loop_tf`` up to the scaling of numerator and denominator)."""
+    num = np.convolve([pi.kp, pi.ki], [M2, B2, k])
+    den = np.array([M1 * M2, M1 * B2 + M2 * B1, B1 * B2 + k * (M1 + M2), k * (B1 + B2), 0.0])
+    den[1:] += num
+    return num, den
+
+
 def _two_mass_model(theta, pi, f, sampling):
     M1, B1, M2, B2, k = np.exp(theta[:5])
-    tf = inner_loop_tf(pi, TwoMass(M1, B1, M2, B2, k))
-    return sampling.response(tf, f, theta[5])
+    return sampling.response(_two_mass_tf(pi, M1, B1, M2, B2, k), f, theta[5])
 
 
 def _single_mass_model(theta, pi, f, sampling, delay=None):
     M, B = np.exp(theta[:2])
     d = theta[2] if delay is None else delay
-    return sampling.response(inner_loop_tf(pi, SingleMass(M, B)), f, d)
+    tf = (np.array([pi.kp, pi.ki]), np.array([M, pi.kp + B, pi.ki]))
+    return sampling.response(tf, f, d)
 
 
 def fit_reduced(f_hz, H, std=None, kp=2000.0, ki=40000.0, sampling=SamplingModel(),

@@ -28,15 +28,18 @@ Only ``rclpy.serialization`` and message classes are used: no context, node or g
 from __future__ import annotations
 
 import importlib
+import io
 import json
 import os
+import struct
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Iterator
 
 from mcap.exceptions import EndOfFile, McapError
-from mcap.records import Channel, Message, Metadata, Schema
+from mcap.data_stream import ReadDataStream
+from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
@@ -366,26 +369,84 @@ class _ReadState:
     truncated: bool = False
 
 
+def _decompress(chunk: Chunk) -> bytes:
+    if chunk.compression == '':
+        data = chunk.data
+    elif chunk.compression == 'zstd':
+        import zstandard
+        data = zstandard.ZstdDecompressor().decompress(
+            chunk.data, max_output_size=chunk.uncompressed_size)
+    elif chunk.compression == 'lz4':
+        import lz4.frame
+        data = lz4.frame.decompress(chunk.data)
+    else:
+        raise McapError(f'unsupported chunk compression {chunk.compression!r}')
+    if len(data) != chunk.uncompressed_size:
+        raise McapError('chunk decompressed to the wrong size')
+    return data
+
+
+def _read_inner(cls, data: bytes, start: int, end: int):
+    return cls.read(ReadDataStream(io.BytesIO(data[start:end])))
+
+
 def iter_raw(path, topics: Iterable[str] | None = None,
              state: _ReadState | None = None) -> Iterator[tuple[Channel, Schema, Message]]:
     """Every message record of ``path`` in file order as ``(channel, schema, message)``,
     undecoded. A truncated file (no footer, e.g. a killed recorder) yields what its complete
-    records hold and sets ``state.truncated``."""
+    chunks hold and sets ``state.truncated``.
+
+    Chunks are decompressed whole and walked with ``struct`` (records of unwanted topics are
+    skipped without building objects), several times faster than the generic record parser.
+    """
     wanted = set(topics) if topics is not None else None
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
+    wanted_ids: set[int] = set()
+    unpack = struct.unpack_from
+
+    def add_channel(ch: Channel):
+        channels[ch.id] = ch
+        if wanted is None or ch.topic in wanted:
+            wanted_ids.add(ch.id)
+
     with open(path, 'rb') as f:
-        reader = StreamReader(f, record_size_limit=None)
+        reader = StreamReader(f, emit_chunks=True, record_size_limit=None)
         try:
             for rec in reader.records:
-                if isinstance(rec, Message):
-                    ch = channels[rec.channel_id]
-                    if wanted is None or ch.topic in wanted:
+                if isinstance(rec, Chunk):
+                    try:
+                        data = _decompress(rec)
+                    except Exception:  # noqa: BLE001 - a torn last chunk
+                        if state is not None:
+                            state.truncated = True
+                        return
+                    pos, n = 0, len(data)
+                    while pos + 9 <= n:
+                        op = data[pos]
+                        (length,) = unpack('<Q', data, pos + 1)
+                        body, end = pos + 9, pos + 9 + length
+                        if op == 0x05:
+                            cid, seq, lt, pt = unpack('<HIQQ', data, body)
+                            if cid in wanted_ids:
+                                ch = channels[cid]
+                                yield ch, schemas.get(ch.schema_id), Message(
+                                    channel_id=cid, sequence=seq, log_time=lt,
+                                    publish_time=pt, data=data[body + 22:end])
+                        elif op == 0x03:
+                            sc = _read_inner(Schema, data, body, end)
+                            schemas[sc.id] = sc
+                        elif op == 0x04:
+                            add_channel(_read_inner(Channel, data, body, end))
+                        pos = end
+                elif isinstance(rec, Message):
+                    if rec.channel_id in wanted_ids:
+                        ch = channels[rec.channel_id]
                         yield ch, schemas.get(ch.schema_id), rec
                 elif isinstance(rec, Schema):
                     schemas[rec.id] = rec
                 elif isinstance(rec, Channel):
-                    channels[rec.id] = rec
+                    add_channel(rec)
         except EndOfFile:  # no footer: the file ends inside (or right after) a record
             if state is not None:
                 state.truncated = True
@@ -412,7 +473,7 @@ def read_metadata(path) -> dict[str, dict[str, str]]:
     out: dict[str, dict[str, str]] = {}
     with open(path, 'rb') as f:
         try:
-            for rec in StreamReader(f, record_size_limit=None).records:
+            for rec in StreamReader(f, emit_chunks=True, record_size_limit=None).records:
                 if isinstance(rec, Metadata):
                     out.setdefault(rec.name, {}).update(rec.metadata)
         except EndOfFile:

@@ -14,6 +14,7 @@ import sys
 VERBS = [
     ('dob_control.cli.step', 'StepVerb'),
     ('dob_control.cli.report', 'ReportVerb'),
+    ('dob_control.cli.identify', 'IdentifyVerb'),
     ('dob_control.cli.steps', 'StepsVerb'),
 ]
 

@@ -1,0 +1,134 @@
+"""`dob-analyze identify`: models from multisine recordings (issue 5 item 4).
+
+Reads MCAP recordings of the identification node (no ROS graph needed): frequency responses
+from command velocity to measured velocity over whole periods with their noise, averaged per
+pose and axis; fit of Td R (delay, M1, B1, M2, B2, k with kp, ki given) and of the reduced
+model (Mrn, Brn); tau_n = Brn/kin and its usable range; Delta^-1 per pose against the pose-1
+fit and the small-gain check of SPEC 2.2 for each nominal model. Writes PNG plots and
+identify_summary.md (and identify.json) to --out; --json prints one JSON object whose `fit`
+member is the pose-1 x-axis fit.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from dob_control.cli.main import CliError
+
+_LATENCY_HELP = ('whole samples of latency between a command and the measurement, on top of '
+                 'the delay (default 0: the robot_emulator answers a command stamped t_k over '
+                 '[t_k, t_k+1), see robot_emulator/node.py "Timing and latency"; use 1 for a '
+                 'robot whose command stamped t_k is the position to reach at t_k)')
+
+
+class IdentifyVerb:
+    """Identify Td R and the reduced model from multisine recordings (see module doc)."""
+
+    name = 'identify'
+    help = 'fit Td R and the reduced model to multisine recordings; small-gain check'
+    __doc__ = __doc__
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument('bags', nargs='+', metavar='BAG',
+                            help='MCAP recordings of the identification node, or directories '
+                                 'of them')
+        parser.add_argument('--out', required=True, metavar='DIR',
+                            help='directory for the plots, identify_summary.md and '
+                                 'identify.json')
+        parser.add_argument('--json', action='store_true',
+                            help='print one JSON object (fit, fits, small_gain, ...) on stdout')
+        parser.add_argument('--kp', type=float, default=2000.0,
+                            help='inner PI gain kp taken as known, N s/m (default 2000)')
+        parser.add_argument('--ki', type=float, default=40000.0,
+                            help='inner PI gain ki taken as known, N/m (default 40000)')
+        parser.add_argument('--output', choices=('pose', 'velocity'), default='pose',
+                            help="measured velocity: 'pose' = finite difference of the "
+                                 "measured position (default), 'velocity' = the robot's "
+                                 'velocity topic')
+        parser.add_argument('--latency-samples', type=int, default=0, metavar='N',
+                            help=_LATENCY_HELP)
+        parser.add_argument('--reduced-band', type=float, default=5.0, metavar='HZ',
+                            help='fit the reduced model below this frequency (default 5)')
+        parser.add_argument('--fq', type=float, default=15.0, metavar='HZ',
+                            help='Q-filter cut-off of the small-gain check, Hz (default 15)')
+        parser.add_argument('--tau-n', type=float, default=0.0187, metavar='S',
+                            help='tau_n of the proposed model in the check, s (default 0.0187)')
+        parser.add_argument('--reference-pose', default='pose1', metavar='POSE',
+                            help='pose whose fit is the nominal R (default pose1)')
+        parser.add_argument('--truth', action='store_true',
+                            help='compare the main fit with the figures the emulator was '
+                                 'started with (from the recordings\' metadata)')
+        parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
+
+    def main(self, args) -> int:
+        from dob_control.identification_report import (IdentifyOptions, identify,
+                                                       summary_markdown, to_json, write_plots)
+        paths = []
+        for b in args.bags:
+            p = Path(b)
+            if p.is_dir():
+                found = sorted(p.glob('*.mcap'))
+                if not found:
+                    raise CliError(f'no .mcap files in directory {p}')
+                paths += found
+            elif p.is_file():
+                paths.append(p)
+            else:
+                raise CliError(f'no such recording or directory: {p}')
+        for name, v in (('--kp', args.kp), ('--ki', args.ki), ('--fq', args.fq),
+                        ('--tau-n', args.tau_n), ('--reduced-band', args.reduced_band)):
+            if not v > 0:
+                raise CliError(f'{name} must be positive, got {v}')
+        if args.latency_samples < 0:
+            raise CliError(f'--latency-samples must be >= 0, got {args.latency_samples}')
+        opts = IdentifyOptions(kp=args.kp, ki=args.ki, output=args.output,
+                               latency_samples=args.latency_samples,
+                               reduced_band_hz=args.reduced_band, fq_hz=args.fq,
+                               tau_n=args.tau_n, reference_pose=args.reference_pose)
+
+        def progress(msg):
+            if not args.quiet:
+                print(f'identify: {msg}', file=sys.stderr, flush=True)
+
+        try:
+            res = identify(paths, opts, progress)
+        except (ValueError, FileNotFoundError) as err:
+            raise CliError(str(err)) from None
+        if args.fq >= res.sampling.rate_hz / 2:
+            raise CliError(f'--fq {args.fq:g} Hz is at or above the Nyquist frequency of '
+                           f'{res.sampling.rate_hz:g} Hz')
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        progress('plots')
+        plots = write_plots(res, out)
+        truth = _truth(res) if args.truth else None
+        (out / 'identify_summary.md').write_text(summary_markdown(res, plots, truth))
+        js = to_json(res, plots)
+        if truth:
+            js['truth'] = truth
+            js['fit_error'] = {k: js['fit'][k] / v - 1 for k, v in truth.items()}
+        (out / 'identify.json').write_text(json.dumps(js, indent=1))
+        if args.json:
+            print(json.dumps(js))
+        else:
+            f = js['fit']
+            print(f"{js['fit_of']}: delay {f['delay_s'] * 1e3:.4g} ms, M1 {f['M1']:.5g}, "
+                  f"B1 {f['B1']:.5g}, M2 {f['M2']:.5g}, B2 {f['B2']:.5g}, k {f['k']:.5g}; "
+                  f"Mrn {f['Mrn']:.5g}, Brn {f['Brn']:.5g}, tau_n {f['tau_n']:.4f} s")
+            print(f"summary: {out / 'identify_summary.md'}")
+        return 0
+
+
+def _truth(res) -> dict | None:
+    """The emulator figures recorded with the main experiment (None if not an emulator)."""
+    pose, axis = res.main_key
+    for e in res.experiments:
+        if (e.pose, e.axis) == (pose, axis):
+            p = e.settings.get('emulator_parameters') or {}
+            if not p:
+                return None
+            return {'delay_s': p.get('delay_s'), 'M1': p.get('m1'), 'B1': p.get('b1'),
+                    'M2': p.get('m2'), 'B2': p.get('b2'), 'k': p.get('k_spring')}
+    return None

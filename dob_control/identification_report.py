@@ -1,0 +1,417 @@
+"""Offline identification (issue 5 item 4): recordings -> responses -> fits -> robust
+stability -> plots and a Markdown summary. ROS-free (reads MCAP through
+`dob_control.recording`). The CLI verb `dob-analyze identify` is a thin wrapper.
+
+Steps
+-----
+1. `fr_estimation.load_recordings`: every multisine excitation of every file; the response
+   from command velocity to measured velocity over the whole measured periods, with its
+   period-to-period noise; averaged per (pose, axis).
+2. `model_fit.fit_two_mass` per (pose, axis) with ``kp``, ``ki`` given: ``delay_s, M1, B1,
+   M2, B2, k``; `model_fit.fit_reduced`: ``Mrn, Brn`` below ``reduced_band_hz``;
+   ``tau_n = Brn / ki``.
+3. Robust stability (SPEC 2.2) against the pose-1 fit of the same axis as the nominal ``R``:
+   ``Delta^-1 = R1 / (P - R1)`` per pose, computed between the *sampled* responses (the
+   measured one and the pose-1 fit sampled the same way), which removes the hold and the
+   delay from the comparison; the check itself is `robust_stability.small_gain` for each
+   nominal model (none, full = the pose-1 fit, reduced = the fitted Mrn/Brn, proposed =
+   ``tau_n``) with ``Q`` at ``fq_hz``, over the measured lines. Both readings are reported:
+   SPEC's ``|G| < |Delta^-1|`` and the loop the uncertainty sees, ``|G Q/Pn| < |Delta^-1|``.
+4. The usable ``tau_n`` range: SPEC's rule (the cut-off ``1/(2 pi tau_n)`` between 5.3 and
+   9.8 Hz, i.e. 0.0163..0.0300 s) and, from the data, the ``tau_n`` for which the proposed
+   model passes the small-gain check at every measured pose and axis.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from dob_control import fr_estimation as fre
+from dob_control import model_fit as mf
+from dob_control.nominal_models import (TAU_N_USABLE_RANGE_S, FullOrder, NoDob, Proposed,
+                                        QFilter, Reduced)
+from dob_control.plant import RobotPlant, freqresp
+from dob_control.robust_stability import inverse_multiplicative_uncertainty, small_gain
+
+MODEL_ORDER = ('none', 'full', 'reduced', 'proposed')
+
+
+@dataclass
+class IdentifyOptions:
+    kp: float = 2000.0
+    ki: float = 40000.0
+    output: str = 'pose'
+    latency_samples: int = 0
+    reduced_band_hz: float = 5.0
+    fq_hz: float = 15.0
+    tau_n: float = 0.0187
+    reference_pose: str = 'pose1'
+
+
+@dataclass
+class IdentifyResult:
+    options: IdentifyOptions
+    files: list
+    experiments: list
+    responses: dict                     # (pose, axis) -> FrequencyResponse (mean)
+    per_experiment: dict                # (pose, axis) -> [FrequencyResponse]
+    fits: dict                          # (pose, axis) -> TwoMassFit
+    reduced: dict                       # (pose, axis) -> ReducedFit
+    sampling: mf.SamplingModel
+    small_gain: dict = field(default_factory=dict)   # (pose, axis) -> {model: {...}}
+    delta_inv: dict = field(default_factory=dict)    # (pose, axis) -> complex array
+    gains: dict = field(default_factory=dict)        # axis -> {model: (|G|, |T|)}
+    tau_n_feasible: tuple | None = None
+    main_key: tuple | None = None
+
+    def main_fit(self) -> dict:
+        fit = self.fits[self.main_key]
+        red = self.reduced[self.main_key]
+        return {'kp': fit.kp, 'ki': fit.ki, 'delay_s': fit.delay_s, 'M1': fit.M1,
+                'B1': fit.B1, 'M2': fit.M2, 'B2': fit.B2, 'k': fit.k, 'Mrn': red.Mrn,
+                'Brn': red.Brn, 'tau_n': red.tau_n}
+
+
+def _pose_sort_key(pose: str):
+    digits = ''.join(ch for ch in pose if ch.isdigit())
+    return (int(digits) if digits else 99, pose)
+
+
+def identify(paths, opts: IdentifyOptions = IdentifyOptions(), progress=None) -> IdentifyResult:
+    """Run steps 1-4 of the module docstring on the recordings ``paths``."""
+    say = progress or (lambda msg: None)
+    exps = fre.load_recordings(paths, opts.output,
+                               progress=lambda i, n, p: say(f'reading {i + 1}/{n}: {p}'))
+    if not exps:
+        raise ValueError('no multisine excitation found in the recordings')
+    rates = {e.rate_hz for e in exps}
+    if len(rates) != 1:
+        raise ValueError(f'recordings at different rates {sorted(rates)} Hz')
+    sampling = mf.SamplingModel(rates.pop(), opts.latency_samples, opts.output)
+    per: dict = {}
+    for e in exps:
+        per.setdefault((e.pose, e.axis), []).append(e.frf())
+    keys = sorted(per, key=lambda k: (_pose_sort_key(k[0]), k[1]))
+    responses = {k: fre.average(per[k], label=f'{k[0]} {k[1]} mean of {len(per[k])}')
+                 for k in keys}
+    fits, reduced = {}, {}
+    for i, key in enumerate(keys):
+        say(f'fitting {i + 1}/{len(keys)}: {key[0]} {key[1]}')
+        r = responses[key]
+        fits[key] = mf.fit_two_mass(r.f_hz, r.H, r.std, opts.kp, opts.ki, sampling)
+        reduced[key] = mf.fit_reduced(r.f_hz, r.H, r.std, opts.kp, opts.ki, sampling,
+                                      band_hz=opts.reduced_band_hz,
+                                      delay_s=fits[key].delay_s)
+    res = IdentifyResult(opts, [str(p) for p in paths], exps, responses, per, fits, reduced,
+                         sampling)
+    ref = opts.reference_pose
+    main = (ref, 'x') if (ref, 'x') in fits else keys[0]
+    res.main_key = main
+    say('small-gain checks')
+    _robust_stability(res)
+    return res
+
+
+def _reference_key(res: IdentifyResult, axis: str):
+    key = (res.options.reference_pose, axis)
+    if key in res.fits:
+        return key
+    same_axis = [k for k in res.fits if k[1] == axis]
+    return sorted(same_axis, key=lambda k: _pose_sort_key(k[0]))[0]
+
+
+def nominal_models(res: IdentifyResult, axis: str, tau_n: float | None = None) -> dict:
+    ref = _reference_key(res, axis)
+    fit, red = res.fits[ref], res.reduced[ref]
+    return {'none': NoDob(), 'full': FullOrder(fit.pi, fit.dynamics),
+            'reduced': Reduced(fit.kp, fit.ki, red.Mrn, red.Brn),
+            'proposed': Proposed(res.options.tau_n if tau_n is None else tau_n)}
+
+
+def _continuous_equivalent(res, key, ref):
+    """Measured response mapped to the continuous, delay-free ``R`` domain through the
+    reference fit: ``H_meas * R_ref / H_ref,sampled`` (so Delta^-1 compares like with like)."""
+    r = res.responses[key]
+    fit = res.fits[ref]
+    sampled = mf.model_response(fit, r.f_hz, res.sampling)
+    R_ref = freqresp(RobotPlant(fit.pi, fit.dynamics, fit.delay_s).inner_loop(), r.f_hz)
+    return r.H * R_ref / sampled, sampled
+
+
+def _robust_stability(res: IdentifyResult) -> None:
+    q = QFilter(res.options.fq_hz)
+    for key in res.responses:
+        axis = key[1]
+        ref = _reference_key(res, axis)
+        fit = res.fits[ref]
+        plant = RobotPlant(fit.pi, fit.dynamics, fit.delay_s)
+        P_c, sampled = _continuous_equivalent(res, key, ref)
+        f = res.responses[key].f_hz
+        res.delta_inv[key] = inverse_multiplicative_uncertainty(res.responses[key].H, sampled)
+        out = {}
+        for name, model in nominal_models(res, axis).items():
+            if name == 'none':
+                out[name] = {'spec': None, 'loop': None}
+                continue
+            out[name] = small_gain(plant, model, q, P_c, f)
+        res.small_gain[key] = out
+    # tau_n for which the proposed model passes at every measured pose and axis
+    if all(key == _reference_key(res, key[1]) for key in res.responses):
+        res.tau_n_feasible = None        # nothing but the reference pose: no uncertainty
+        return
+    grid = np.round(np.arange(0.004, 0.0801, 0.0005), 6)
+    ok = []
+    for tau in grid:
+        good = True
+        for key in res.responses:
+            ref = _reference_key(res, key[1])
+            fit = res.fits[ref]
+            plant = RobotPlant(fit.pi, fit.dynamics, fit.delay_s)
+            P_c, _ = _continuous_equivalent(res, key, ref)
+            if key == ref:
+                continue
+            r = small_gain(plant, Proposed(float(tau)), q, P_c, res.responses[key].f_hz)
+            if not r['spec'].holds:
+                good = False
+                break
+        ok.append(good)
+    ok = np.asarray(ok)
+    if ok.any():
+        # the contiguous feasible interval around the requested tau_n (or the first one)
+        idx = np.flatnonzero(ok)
+        i0 = int(np.argmin(np.abs(grid - res.options.tau_n)))
+        if not ok[i0]:
+            i0 = int(idx[0])
+        lo = hi = i0
+        while lo > 0 and ok[lo - 1]:
+            lo -= 1
+        while hi < len(grid) - 1 and ok[hi + 1]:
+            hi += 1
+        res.tau_n_feasible = (float(grid[lo]), float(grid[hi]),
+                              bool(lo == 0), bool(hi == len(grid) - 1))
+
+
+# ---------------------------------------------------------------------------------------------
+# outputs
+# ---------------------------------------------------------------------------------------------
+
+def _sg_dict(r):
+    if r is None:
+        return None
+    return {'holds': r.holds, 'margin': r.margin, 'margin_db': r.margin_db,
+            'worst_hz': r.worst_hz}
+
+
+def to_json(res: IdentifyResult, plots: dict | None = None) -> dict:
+    o = res.options
+    fits = {}
+    for (pose, axis), fit in res.fits.items():
+        d = fit.as_dict()
+        d.update({k: v for k, v in res.reduced[(pose, axis)].as_dict().items()
+                  if k in ('Mrn', 'Brn', 'tau_n', 'band_hz')})
+        d['reduced_rms_rel_error'] = res.reduced[(pose, axis)].rms_rel_error
+        d['n_experiments'] = len(res.per_experiment[(pose, axis)])
+        d['n_periods'] = res.responses[(pose, axis)].n_periods
+        d['median_rel_noise'] = float(np.median(res.responses[(pose, axis)].std
+                                                / np.abs(res.responses[(pose, axis)].H)))
+        fits.setdefault(pose, {})[axis] = d
+    sg = {}
+    for (pose, axis), models in res.small_gain.items():
+        sg.setdefault(pose, {})[axis] = {m: ({'spec': _sg_dict(v['spec']),
+                                              'loop': _sg_dict(v['loop'])}
+                                             if v['spec'] is not None else None)
+                                         for m, v in models.items()}
+    lo_s, hi_s = TAU_N_USABLE_RANGE_S
+    feas = res.tau_n_feasible
+    return {
+        'fit': res.main_fit(),
+        'fit_of': f'{res.main_key[0]} {res.main_key[1]}',
+        'fits': fits,
+        'tau_n': {'value': res.main_fit()['tau_n'], 'rule': 'Brn / kin',
+                  'spec_usable_range_s': [lo_s, hi_s],
+                  'spec_usable_cutoff_hz': [1 / (2 * math.pi * hi_s),
+                                            1 / (2 * math.pi * lo_s)],
+                  'small_gain_feasible_s': (None if feas is None else
+                                            {'low': feas[0], 'high': feas[1],
+                                             'low_is_grid_edge': feas[2],
+                                             'high_is_grid_edge': feas[3],
+                                             'fq_hz': o.fq_hz})},
+        'small_gain': {'fq_hz': o.fq_hz, 'tau_n': o.tau_n,
+                       'reference': f'{o.reference_pose} fit of each axis',
+                       'f_range_hz': [float(min(r.f_hz.min() for r in res.responses.values())),
+                                      float(max(r.f_hz.max() for r in res.responses.values()))],
+                       'results': sg},
+        'options': {'kp': o.kp, 'ki': o.ki, 'output': o.output,
+                    'latency_samples': o.latency_samples,
+                    'reduced_band_hz': o.reduced_band_hz, 'rate_hz': res.sampling.rate_hz},
+        'files': res.files,
+        'experiments': [{'file': e.path, 'pose': e.pose, 'axis': e.axis,
+                         'repetition': e.repetition,
+                         'emulator_preset': e.settings.get('emulator_preset')}
+                        for e in res.experiments],
+        'plots': plots or {},
+    }
+
+
+def write_plots(res: IdentifyResult, out_dir: Path) -> dict:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    out_dir.mkdir(parents=True, exist_ok=True)
+    plots = {}
+    axes = sorted({k[1] for k in res.responses})
+    for axis in axes:
+        keys = [k for k in res.responses if k[1] == axis]
+        keys.sort(key=lambda k: _pose_sort_key(k[0]))
+        fig, (am, ap) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+        for key in keys:
+            r = res.responses[key]
+            am.semilogx(r.f_hz, 20 * np.log10(np.abs(r.H)), lw=0.9, label=key[0])
+            ap.semilogx(r.f_hz, np.degrees(np.unwrap(np.angle(r.H))), lw=0.9)
+        Hs = np.array([res.responses[k].H for k in keys])
+        if len(keys) > 1 and all(res.responses[k].f_hz.shape == Hs[0].shape for k in keys):
+            mean = Hs.mean(axis=0)
+            f = res.responses[keys[0]].f_hz
+            am.semilogx(f, 20 * np.log10(np.abs(mean)), 'k', lw=2, label='mean of poses')
+            ap.semilogx(f, np.degrees(np.unwrap(np.angle(mean))), 'k', lw=2)
+        ref = _reference_key(res, axis)
+        fit = res.fits[ref]
+        fd = np.geomspace(res.responses[ref].f_hz.min(), res.responses[ref].f_hz.max(), 400)
+        model = mf.model_response(fit, fd, res.sampling)
+        am.semilogx(fd, 20 * np.log10(np.abs(model)), 'r--', lw=1.5,
+                    label=f'fit {ref[0]} (sampled Td R)')
+        ap.semilogx(fd, np.degrees(np.unwrap(np.angle(model))), 'r--', lw=1.5)
+        r = res.responses[ref]
+        am.fill_between(r.f_hz, 20 * np.log10(np.maximum(np.abs(r.H) - 2 * r.std, 1e-9)),
+                        20 * np.log10(np.abs(r.H) + 2 * r.std), color='grey', alpha=0.3,
+                        label=f'{ref[0]} +-2 sigma')
+        am.set_ylabel('|V / Vi| [dB]')
+        ap.set_ylabel('phase [deg]')
+        ap.set_xlabel('frequency [Hz]')
+        am.set_title(f'axis {axis}: command velocity to measured velocity')
+        am.grid(True, which='both', alpha=0.3)
+        ap.grid(True, which='both', alpha=0.3)
+        am.legend(fontsize=7, ncol=2)
+        fig.tight_layout()
+        path = out_dir / f'identify_frf_{axis}.png'
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        plots[f'frf_{axis}'] = str(path)
+
+        fig, ax = plt.subplots(figsize=(8, 5))
+        for key in keys:
+            if key == ref:
+                continue
+            d = res.delta_inv[key]
+            ax.semilogx(res.responses[key].f_hz, 20 * np.log10(np.abs(d)), lw=1,
+                        label=f'|Delta^-1| {key[0]}')
+        fg = np.asarray(res.responses[ref].f_hz)
+        plant = RobotPlant(fit.pi, fit.dynamics, fit.delay_s)
+        from dob_control.robust_stability import uncertainty_loop_gains
+        styles = {'full': 'r', 'reduced': 'm', 'proposed': 'k'}
+        for name, model in nominal_models(res, axis).items():
+            if name == 'none':
+                continue
+            G, T = uncertainty_loop_gains(plant, model, QFilter(res.options.fq_hz), fg)
+            ax.semilogx(fg, 20 * np.log10(np.abs(G)), styles[name], lw=2,
+                        label=f'|G| {name}')
+            ax.semilogx(fg, 20 * np.log10(np.abs(T)), styles[name] + ':', lw=1.2,
+                        label=f'|G Q/Pn| {name}')
+        ax.set_ylim(-40, 40)
+        ax.set_xlabel('frequency [Hz]')
+        ax.set_ylabel('[dB]')
+        ax.set_title(f'small gain, axis {axis}: fQ {res.options.fq_hz:g} Hz, tau_n '
+                     f'{res.options.tau_n:g} s, nominal R = {ref[0]} fit')
+        ax.grid(True, which='both', alpha=0.3)
+        ax.legend(fontsize=7, ncol=2)
+        fig.tight_layout()
+        path = out_dir / f'identify_small_gain_{axis}.png'
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        plots[f'small_gain_{axis}'] = str(path)
+    return plots
+
+
+def _fmt(v, nd=4):
+    return f'{v:.{nd}g}'
+
+
+def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None) -> str:
+    o = res.options
+    js = to_json(res, plots)
+    lines = ['# Identification summary', '',
+             f'{len(res.experiments)} multisine experiments from {len(res.files)} recording(s); '
+             f'response from command velocity to measured velocity '
+             f"({'finite difference of the measured pose' if o.output == 'pose' else 'the velocity topic'}), "
+             f'{res.sampling.rate_hz:g} Hz, fitted as the exact sampled-data response of '
+             f'Td R (hold, delay, sampler) with kp = {o.kp:g}, ki = {o.ki:g} given.', '',
+             '## Fitted Td R (two-mass) and reduced model per pose and axis', '',
+             '| pose | axis | exp. | delay [ms] | M1 | B1 | M2 | B2 | k | fit rms err | noise | '
+             'Mrn | Brn | tau_n [s] |',
+             '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|']
+    for pose, axes in js['fits'].items():
+        for axis, d in axes.items():
+            lines.append(f"| {pose} | {axis} | {d['n_experiments']} | {d['delay_s'] * 1e3:.4g} | "
+                         f"{_fmt(d['M1'])} | {_fmt(d['B1'])} | {_fmt(d['M2'])} | "
+                         f"{_fmt(d['B2'])} | {_fmt(d['k'])} | {d['rms_rel_error']:.2%} | "
+                         f"{d['median_rel_noise']:.2%} | {_fmt(d['Mrn'])} | {_fmt(d['Brn'])} | "
+                         f"{d['tau_n']:.4f} |")
+    if truth:
+        m = js['fit']
+        lines += ['', f"## {js['fit_of']} fit against the figures the robot was run with", '',
+                  '| figure | fitted | true | error |', '|---|---|---|---|']
+        for k, v in truth.items():
+            if k in m:
+                lines.append(f'| {k} | {_fmt(m[k], 6)} | {_fmt(v, 6)} | {m[k] / v - 1:+.3%} |')
+    t = js['tau_n']
+    feas = t['small_gain_feasible_s']
+    lines += ['', '## tau_n', '',
+              f"tau_n = Brn/kin = {t['value']:.4f} s from the {js['fit_of']} reduced fit "
+              f'(band up to {o.reduced_band_hz:g} Hz). SPEC usable range '
+              f"{t['spec_usable_range_s'][0]}..{t['spec_usable_range_s'][1]} s (cut-off "
+              f"{t['spec_usable_cutoff_hz'][0]:.1f}..{t['spec_usable_cutoff_hz'][1]:.1f} Hz)."]
+    if feas:
+        lo = ('<= ' if feas['low_is_grid_edge'] else '') + f"{feas['low']:.4f}"
+        hi = ('>= ' if feas['high_is_grid_edge'] else '') + f"{feas['high']:.4f}"
+        lines.append(f'From the data, the proposed model passes the small-gain check at every '
+                     f'measured pose and axis (fQ {o.fq_hz:g} Hz) for tau_n from {lo} to {hi} s.')
+    elif all(k == _reference_key(res, k[1]) for k in res.responses):
+        lines.append('Only the reference pose was measured: no uncertainty to check tau_n '
+                     'against.')
+    else:
+        lines.append('No tau_n on the grid 0.004..0.08 s passes the small-gain check at every '
+                     'measured pose.')
+    lines += ['', f'## Small gain (SPEC 2.2), fQ = {o.fq_hz:g} Hz, tau_n = {o.tau_n:g} s', '',
+              f'Delta^-1 of each pose against the {o.reference_pose} fit of the same axis, on '
+              f"the measured lines {js['small_gain']['f_range_hz'][0]:g}.."
+              f"{js['small_gain']['f_range_hz'][1]:g} Hz. Margin = min |Delta^-1| / |G| "
+              '(> 1 holds), worst frequency in brackets; the second figure is the loop the '
+              'uncertainty sees, |G Q/Pn|.', '',
+              '| pose | axis | full | reduced | proposed |', '|---|---|---|---|---|']
+    fails = []
+    for pose, axes in js['small_gain']['results'].items():
+        for axis, models in axes.items():
+            if (pose, axis) == _reference_key(res, axis):
+                continue
+            cells = []
+            for name in ('full', 'reduced', 'proposed'):
+                v = models[name]
+                s, lp = v['spec'], v['loop']
+                mark = 'holds' if s['holds'] else '**fails**'
+                cells.append(f"{mark} {s['margin']:.2f} ({s['worst_hz']:.1f} Hz) / "
+                             f"{lp['margin']:.2f}")
+                if not s['holds']:
+                    fails.append(f"{name} at {pose} {axis}: |G| exceeds |Delta^-1| around "
+                                 f"{s['worst_hz']:.1f} Hz (margin {s['margin']:.2f})")
+            lines.append(f'| {pose} | {axis} | ' + ' | '.join(cells) + ' |')
+    lines += ['']
+    if fails:
+        lines += ['Where the check fails:', ''] + [f'- {f}' for f in fails]
+    else:
+        lines += ['Every model passes at every measured pose.']
+    lines += ['', '## Plots', ''] + [f'- `{Path(p).name}`: {k}' for k, p in plots.items()]
+    lines += ['', '## Files', ''] + [f'- `{f}`' for f in res.files]
+    return '\n'.join(lines) + '\n'
