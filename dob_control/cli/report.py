@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import inspect
 import math
 import os
 import sys
@@ -84,3 +85,6 @@ def _check_writable(out: Path) -> None:
     if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
         raise CliError(f'--out {out}: {probe} is not a writable directory; choose another '
                        'path')
+
+
+ReportVerb.__doc__ = inspect.cleandoc(ReportVerb.__doc__)  # argparse shows it verbatim

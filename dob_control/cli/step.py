@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import sys
 
@@ -98,3 +99,6 @@ class StepVerb:
                      f'Brn {setup.brn:g}, delay {1e3 * setup.delay_s:g} ms')
             print(format_table(table, title))
         return 0
+
+
+StepVerb.__doc__ = inspect.cleandoc(StepVerb.__doc__)  # argparse shows it verbatim
