@@ -10,6 +10,8 @@ import argparse
 import importlib
 import sys
 
+from dob_control.cli.parser import OneLineParser
+
 # (module, class) of every verb, in the order --help lists them.
 VERBS = [
     ('dob_control.cli.step', 'StepVerb'),
@@ -28,7 +30,7 @@ def _load_verbs():
 
 
 def build_parser(verbs) -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog='dob-analyze',
         description='Analysis of task-space DOB control around a position-controlled '
                     'robot: step characteristics, robust stability, identification and '

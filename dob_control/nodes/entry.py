@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from dob_control.cli.parser import OneLineParser
+
 
 def parameter_epilog(parameters) -> str:
     """Format ``(name, default, unit, description)`` rows for --help."""
@@ -28,7 +30,7 @@ def run_node(node_factory, prog: str, description: str, parameters=(), argv=None
     """Parse --help, start rclpy, spin the node made by `node_factory()`, shut down cleanly."""
     argv = list(sys.argv if argv is None else argv)
     from rclpy.utilities import remove_ros_args
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog=prog, description=description, epilog=parameter_epilog(parameters),
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.parse_args(remove_ros_args(argv)[1:])
