@@ -57,9 +57,15 @@ counted on ``/diagnostics``. Parameters: every one declared with a descriptor (d
 with unit, range, read-only when a restart is needed); invalid values are refused with a
 reason naming the value and the allowed range. Figures changed at run time rebuild the
 discretisation keeping the state.
+
+/diagnostics keys: mode, step, sim_time_s, pose, preset, fault, last_rejection,
+lockstep_timeouts, watchdog, missed_periods, periods, period_lateness_us_p50/_p99 (whole
+run, 10 us bins), period_lateness_us_max_all, compute_us_p50/_p99/_max (last 5000 steps),
+dynamics_rebuilds, count_<code> per rejection code.
 """
 from __future__ import annotations
 
+import sys
 import threading
 import time
 from collections import deque
@@ -88,6 +94,8 @@ from .safety import Command, RateLimiter
 QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                  depth=10, durability=DurabilityPolicy.VOLATILE)
 RESTING_REPUBLISH_S = 0.05
+LATENESS_BIN_US = 10.0
+LATENESS_BINS = 5001  # 0 .. 50 ms, the last bin collects everything later
 BIG = 1e12
 
 # name: (description with unit, range (lo, hi) or choices, read_only)
@@ -195,7 +203,9 @@ class RobotEmulatorNode(Node):
         self.timeouts = 0
         self.watchdog_active = False
         self.missed = 0
-        self.lateness_us: deque = deque(maxlen=5000)
+        self.periods = 0
+        self.lateness_max_us = 0.0
+        self.lateness_hist = np.zeros(LATENESS_BINS, np.int64)  # whole run, 10 us bins
         self.compute_us: deque = deque(maxlen=5000)
         self.last_cmd_wall = None
         self.inbox: deque = deque(maxlen=100)
@@ -480,6 +490,8 @@ class RobotEmulatorNode(Node):
 
     # ---- real time ----------------------------------------------------------------------
     def _realtime_loop(self) -> None:
+        # the executor thread must hand over the GIL quickly when this thread wakes up
+        sys.setswitchinterval(2e-4)
         T = self.emu.T
         t0 = time.monotonic()
         with self.lock:
@@ -492,7 +504,11 @@ class RobotEmulatorNode(Node):
             if delay > 0:
                 time.sleep(delay)
             late = time.monotonic() - deadline
-            self.lateness_us.append(late * 1e6)
+            late_us = late * 1e6
+            self.lateness_hist[min(int(late_us // LATENESS_BIN_US), LATENESS_BINS - 1)] += 1
+            self.periods += 1
+            if late_us > self.lateness_max_us:
+                self.lateness_max_us = late_us
             tc = time.perf_counter()
             with self.lock:
                 missed = int(late // T) if late > T else 0
@@ -553,25 +569,34 @@ class RobotEmulatorNode(Node):
                 'lockstep_timeouts': str(self.timeouts),
                 'watchdog': 'holding' if self.watchdog_active else 'ok',
                 'missed_periods': str(self.missed),
+                'periods': str(self.periods),
+                'period_lateness_us_max_all': f'{self.lateness_max_us:.1f}',
                 'dynamics_rebuilds': str(st.rebuilds),
             }
             for code, n in sorted(st.counts.items()):
                 kv[f'count_{code}'] = str(n)
-            for name, d in (('period_lateness_us', self.lateness_us),
-                            ('compute_us', self.compute_us)):
-                if d:
-                    a = np.fromiter(d, float)
-                    kv[f'{name}_p50'] = f'{np.percentile(a, 50):.1f}'
-                    kv[f'{name}_p99'] = f'{np.percentile(a, 99):.1f}'
-                    kv[f'{name}_max'] = f'{a.max():.1f}'
-            if st.fault:
-                level, message = DiagnosticStatus.ERROR, f'FAULT: {st.fault}'
-            elif self.watchdog_active:
-                level, message = DiagnosticStatus.WARN, 'command stream stopped: holding'
-            elif st.last_code:
-                level, message = DiagnosticStatus.WARN, f'rejected commands ({st.last_code})'
-            else:
-                level, message = DiagnosticStatus.OK, 'running'
+            compute = list(self.compute_us)
+            hist = self.lateness_hist.copy()
+            fault, last_code = st.fault, st.last_code
+        # statistics outside the lock (the real-time thread must not wait for them)
+        if compute:
+            a = np.array(compute)
+            kv['compute_us_p50'] = f'{np.percentile(a, 50):.1f}'
+            kv['compute_us_p99'] = f'{np.percentile(a, 99):.1f}'
+            kv['compute_us_max'] = f'{a.max():.1f}'
+        if hist.sum():
+            c = np.cumsum(hist) / hist.sum()
+            for q in (50, 99):
+                kv[f'period_lateness_us_p{q}'] = (
+                    f'{(np.searchsorted(c, q / 100) + 1) * LATENESS_BIN_US:.0f}')
+        if fault:
+            level, message = DiagnosticStatus.ERROR, f'FAULT: {fault}'
+        elif self.watchdog_active:
+            level, message = DiagnosticStatus.WARN, 'command stream stopped: holding'
+        elif last_code:
+            level, message = DiagnosticStatus.WARN, f'rejected commands ({last_code})'
+        else:
+            level, message = DiagnosticStatus.OK, 'running'
         arr = DiagnosticArray()
         arr.header.stamp = _stamp(stamp_ns)
         arr.status = [DiagnosticStatus(level=level, name='robot_emulator', message=message,
