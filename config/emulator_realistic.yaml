@@ -28,7 +28,9 @@ robot_emulator:
     friction_static_nm: [15.0, 15.0, 7.5, 1.9, 1.9, 1.0]
     friction_stribeck_rad_s: 0.02
     friction_viscous_nms: [20.0, 20.0, 10.0, 1.0, 1.0, 0.5]
-    cogging_nm: [2.4, 2.4, 1.6, 0.25, 0.25, 0.1]
+    cogging_nm: [1.2, 1.2, 0.8, 0.12, 0.12, 0.05]
+    gear_ripple_nm: [2.5, 2.5, 1.2, 0.2, 0.2, 0.1]
+    gear_ripple_per_motor_rev: 1
     disturbance_amplitude_m_s: 0.0003
     disturbance_frequency_hz: 0.4
     noise_position_m: 1.0e-7

@@ -9,9 +9,14 @@ off (``preset``) and applies them:
   over a sub-step without chattering. Joint speeds are the motor-side TCP velocity mapped
   through ``J^-1``; the torque reaches the TCP as the force part of ``J^-T tau`` and acts on
   the motor-side mass (the reducer's friction sits at the motor side of the spring).
-- ``Cogging``: a torque ripple periodic in MOTOR angle, ``tau_i = A_i sin(p_i N_i q_i + phi_i)``
-  (pole pairs ``p``, gear ratio ``N``, joint angle ``q``), through ``J^-T`` onto mass 1. At a
-  constant TCP speed it is a periodic force of a few Hz, inside the inner loop's band.
+- ``Cogging``: torque ripple periodic in MOTOR angle ``theta_i = N_i q_i`` (gear ratio ``N``,
+  joint angle ``q``), through ``J^-T`` onto mass 1, two components per joint:
+  motor cogging ``A_i sin(p_i theta_i + phi_i)`` (pole pairs ``p``) and the reducer's
+  input-stage ripple (eccentricity/transmission error of the first stage)
+  ``G_i sin(r theta_i + psi_i)`` with ``r`` periods per motor turn (default 1). At
+  0.0393 m/s along x at pose 1 the joints turn at 0.02..0.1 rad/s, so the motor cogging is
+  at ~6 Hz and the gear ripple at ~1.4 Hz: periodic forces inside the inner loop's band that
+  its PI cannot remove.
 - ``VelocityDisturbance``: the external velocity disturbance ``dV`` of SPEC 1.2, added to the
   TCP velocity at the output (it moves the TCP: the reported pose integrates it): a slow sway
   ``a sin(2 pi f t + phase_axis)`` per axis.
@@ -42,8 +47,13 @@ FRICTION_EPS_RAD_S = 1e-2
 term; the force is held over a sub-step h, which is stable while h * lambda_max(D) / M1 is
 well below 2, D = J^-T diag(Fc/eps + Bv) J^-1 the TCP friction slope. At 1e-2 rad/s and
 h = 1 ms this is <= 0.25 at all six poses (test_emulator_core checks it)."""
-COGGING_NM = (2.4, 2.4, 1.6, 0.25, 0.25, 0.1)
-"""Cogging amplitude at the joint, N m: ~1 % of the rated motor torque times the gear ratio."""
+COGGING_NM = (1.2, 1.2, 0.8, 0.12, 0.12, 0.05)
+"""Motor cogging amplitude at the joint, N m: ~0.5 % of the rated motor torque (skewed
+servo motors, 0.5..2.4 N m rated) times the gear ratio."""
+GEAR_RIPPLE_NM = (2.5, 2.5, 1.2, 0.2, 0.2, 0.1)
+"""Reducer input-stage torque ripple at the joint, N m: ~1 % of the rated joint torque."""
+GEAR_RIPPLE_PER_MOTOR_REV = 1
+"""Periods of the reducer ripple per motor turn (1: input-stage eccentricity)."""
 DISTURBANCE_AMPLITUDE_M_S = 3e-4
 DISTURBANCE_FREQUENCY_HZ = 0.4
 NOISE_POSITION_M = 1e-7
@@ -72,26 +82,33 @@ class JointFriction:
 
 @dataclass
 class Cogging:
-    amplitude: np.ndarray
+    amplitude: np.ndarray                 # motor cogging, N m at the joint
+    gear_amplitude: np.ndarray = None     # reducer ripple, N m at the joint
+    gear_per_rev: float = GEAR_RIPPLE_PER_MOTOR_REV
     pole_pairs: np.ndarray = None
     gear_ratio: np.ndarray = None
     phase: np.ndarray = None
 
     def __post_init__(self):
+        if self.gear_amplitude is None:
+            self.gear_amplitude = np.zeros(6)
         if self.pole_pairs is None:
             self.pole_pairs = MOTOR_POLE_PAIRS.astype(float)
         if self.gear_ratio is None:
             self.gear_ratio = GEAR_RATIO.astype(float)
-        if self.phase is None:
-            self.phase = np.zeros(6)
-        self.wave = self.pole_pairs * self.gear_ratio  # periods per joint radian
+        if self.phase is None:  # fixed, different per joint and component
+            self.phase = np.array([0.0, 1.1, 2.3, 0.4, 1.7, 2.9])
+        self.wave = self.pole_pairs * self.gear_ratio  # cogging periods per joint radian
+        self.gear_wave = self.gear_per_rev * self.gear_ratio
 
     def torque(self, q: np.ndarray) -> np.ndarray:
-        return self.amplitude * np.sin(self.wave * q + self.phase)
+        return (self.amplitude * np.sin(self.wave * q + self.phase)
+                + self.gear_amplitude * np.sin(self.gear_wave * q + 2.0 * self.phase))
 
-    def frequency_hz(self, qd: np.ndarray) -> np.ndarray:
-        """Ripple frequency of each joint at joint speed ``qd`` (rad/s)."""
-        return np.abs(self.wave * qd) / (2 * np.pi)
+    def frequency_hz(self, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(motor cogging, gear ripple) frequency per joint at joint speed ``qd`` (rad/s)."""
+        return (np.abs(self.wave * qd) / (2 * np.pi),
+                np.abs(self.gear_wave * qd) / (2 * np.pi))
 
 
 @dataclass

@@ -105,6 +105,8 @@ class Config:
     friction_stribeck_rad_s: float = fx.FRICTION_STRIBECK_RAD_S
     friction_viscous_nms: tuple = fx.FRICTION_VISCOUS_NMS
     cogging_nm: tuple = fx.COGGING_NM
+    gear_ripple_nm: tuple = fx.GEAR_RIPPLE_NM
+    gear_ripple_per_motor_rev: int = fx.GEAR_RIPPLE_PER_MOTOR_REV
     disturbance_amplitude_m_s: float = fx.DISTURBANCE_AMPLITUDE_M_S
     disturbance_frequency_hz: float = fx.DISTURBANCE_FREQUENCY_HZ
     noise_position_m: float = fx.NOISE_POSITION_M
@@ -203,7 +205,9 @@ class Emulator:
                                          np.asarray(c.friction_static_nm, float),
                                          float(c.friction_stribeck_rad_s),
                                          np.asarray(c.friction_viscous_nms, float))
-        self.cog = fx.Cogging(np.asarray(c.cogging_nm, float))
+        self.cog = fx.Cogging(np.asarray(c.cogging_nm, float),
+                              np.asarray(c.gear_ripple_nm, float),
+                              float(c.gear_ripple_per_motor_rev))
         self.dist = fx.VelocityDisturbance(c.disturbance_amplitude_m_s,
                                            c.disturbance_frequency_hz)
         old = getattr(self, 'meas', None)

@@ -119,7 +119,7 @@ PARAMS = {
     'preset': ("'linear' (every effect off) or 'realistic' (all on); sets the defaults of "
                "the effect switches", tuple(PRESETS), True),
     'friction': ('joint Coulomb+Stribeck+viscous friction on/off', None, False),
-    'cogging': ('motor cogging torque ripple on/off', None, False),
+    'cogging': ('motor cogging and reducer torque ripple on/off', None, False),
     'coupling': ('axis coupling (off-diagonal task inertia/stiffness) on/off', None, False),
     'disturbance': ('external velocity disturbance dV at the TCP on/off', None, False),
     'noise': ('position measurement noise on/off', None, False),
@@ -134,7 +134,12 @@ PARAMS = {
     'friction_stribeck_rad_s': ('Stribeck velocity, rad/s', (1e-4, 10.0), False),
     'friction_viscous_nms': ('extra viscous friction per joint, N m s/rad (6 values)',
                              (0.0, 1e4), False),
-    'cogging_nm': ('cogging amplitude per joint, N m (6 values)', (0.0, 1e3), False),
+    'cogging_nm': ('motor cogging amplitude per joint (periodic in pole pairs x motor angle),'
+                   ' N m at the joint (6 values)', (0.0, 1e3), False),
+    'gear_ripple_nm': ('reducer input-stage torque ripple per joint, N m at the joint '
+                       '(6 values)', (0.0, 1e3), False),
+    'gear_ripple_per_motor_rev': ('periods of the reducer ripple per motor turn', (1, 100),
+                                  False),
     'disturbance_amplitude_m_s': ('amplitude of the velocity disturbance dV per axis, m/s',
                                   (0.0, 1.0), False),
     'disturbance_frequency_hz': ('frequency of dV, Hz', (0.0, 100.0), False),
@@ -166,7 +171,7 @@ PARAMS = {
 }
 EXTRA_DEFAULTS = {'lockstep_timeout_s': 1.0, 'command_timeout_s': 0.1}
 ARRAY_LEN = {'friction_coulomb_nm': 6, 'friction_static_nm': 6, 'friction_viscous_nms': 6,
-             'cogging_nm': 6, 'workspace_min': 3, 'workspace_max': 3}
+             'cogging_nm': 6, 'gear_ripple_nm': 6, 'workspace_min': 3, 'workspace_max': 3}
 
 
 class _OwnThread(CallbackGroup):
