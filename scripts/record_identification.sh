@@ -19,6 +19,8 @@ reps=${3:-1}
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-42} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 exe() { if command -v ros2 >/dev/null 2>&1; then echo "ros2 run dob_control $1"; else echo "$1"; fi; }
 mkdir -p "$out"
+logs=$(mktemp -d "${TMPDIR:-/tmp}/record_identification.XXXXXX")
+echo "logs in $logs"
 axes_list=$(printf '%s' "$axes" | sed 's/ /,/g')
 # Design: 1 Hz resolution, 1..50 Hz, 0.02 m/s peak, 1 transient + 3 measured + 1 fade-out periods.
 design="-p period_samples:=500 -p f_min_hz:=1.0 -p f_max_hz:=50.0 -p amplitude:=0.02 -p n_periods:=3 -p settle_s:=0.5"
@@ -27,13 +29,13 @@ cleanup() { [ -n "$emu_pid" ] && kill -INT "$emu_pid" 2>/dev/null || true; }
 trap cleanup EXIT INT TERM
 run() {  # preset pose prefix
   $(exe robot_emulator) --ros-args -p lockstep:=true -p preset:="$1" -p pose:="'$2'" \
-      > "$out/.emulator_$3_$2.log" 2>&1 &
+      > "$logs/emulator_$3_$2.log" 2>&1 &
   emu_pid=$!
   # shellcheck disable=SC2086
   $(exe identification) --ros-args -p poses:="[$2]" -p axes:="[$axes_list]" \
       -p repetitions:="$reps" -p output_dir:="$out" -p file_prefix:="$3" $design \
-      ${IDENT_EXTRA:-} > "$out/.identification_$3_$2.log" 2>&1 || {
-        echo "identification failed for $3, see $out/.identification_$3_$2.log" >&2; exit 1; }
+      ${IDENT_EXTRA:-} > "$logs/identification_$3_$2.log" 2>&1 || {
+        echo "identification failed for $3, see $logs/identification_$3_$2.log" >&2; exit 1; }
   kill -INT "$emu_pid"; wait "$emu_pid" 2>/dev/null || true; emu_pid=""
   echo "recorded $3"
 }

@@ -156,7 +156,8 @@ def _make():
             self.out_dir = Path(self.p['output_dir'])
             self._raw_subs = []
             self.events = self.create_publisher(String, EVENTS_TOPIC, self.qos)
-            self.emulator_params = self._read_parameters(self.p['emulator_node'], 3.0)
+            self.emulator_params = self._read_parameters(self.p['emulator_node'],
+                                                         float(self.p['wait_timeout_s']))
             if self.p['experiment'] == 'multisine':
                 self._setup_multisine()
             elif self.p['experiment'] == 'step':
@@ -172,15 +173,30 @@ def _make():
             self.exit_code = code
             raise SystemExit(code)
 
-        def _read_parameters(self, node_name: str, timeout: float) -> dict:
+        def _read_parameters(self, node_name: str, timeout: float, early: bool = True) -> dict:
             """All parameters of ``node_name`` through its parameter services ({} if absent)."""
             if not node_name:
                 return {}
+            # wait until the node is in the graph; give up early when the robot's topics are
+            # up without it for a while (a real robot: nothing to read)
+            deadline = time.monotonic() + timeout
+            seen_robot_at = None
+            while time.monotonic() < deadline:
+                names = {(ns.rstrip('/') + '/' + n) for n, ns in
+                         self.get_node_names_and_namespaces()}
+                if node_name in names:
+                    break
+                if early and self.count_publishers('/robot/pose') > 0:
+                    seen_robot_at = seen_robot_at or time.monotonic()
+                    if time.monotonic() - seen_robot_at > 3.0:
+                        break
+                time.sleep(0.05)
             lc = self.create_client(ListParameters, f'{node_name}/list_parameters')
             gc = self.create_client(GetParameters, f'{node_name}/get_parameters')
             try:
-                if not (lc.wait_for_service(timeout_sec=timeout)
-                        and gc.wait_for_service(timeout_sec=1.0)):
+                left = max(deadline - time.monotonic(), 0.5)
+                if not (lc.wait_for_service(timeout_sec=left)
+                        and gc.wait_for_service(timeout_sec=left)):
                     self.get_logger().info(f'{node_name} does not answer: its parameters are '
                                            'not used or recorded')
                     return {}
@@ -385,7 +401,8 @@ def _make():
                 self._fail(2, f"need duration_s > step_time_s >= 0, got {p['duration_s']} and "
                               f"{p['step_time_s']}")
             self.controller_params = self._read_parameters(p['controller_node'],
-                                                           float(p['wait_timeout_s']))
+                                                           float(p['wait_timeout_s']),
+                                                           early=False)
             if not self.controller_params:
                 self.get_logger().warn(f"{p['controller_node']} did not answer within "
                                        f"{p['wait_timeout_s']:g} s: its settings are not "
