@@ -1,0 +1,93 @@
+"""`dob-analyze identify` on the example recordings in bags/identification (made by
+scripts/record_identification.sh from the emulator): the fit, the small-gain claims, the CLI
+contract, and that an independent reader decodes every message of every bag."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+BAGS = Path(__file__).resolve().parent.parent / 'bags' / 'identification'
+LINEAR = sorted(BAGS.glob('linear_pose*_x_rep1.mcap'))
+CLI = [sys.executable, '-c', 'import sys; from dob_control.cli.main import main; sys.exit(main())',
+       'identify']
+
+
+@pytest.fixture(scope='module')
+def linear_result(tmp_path_factory):
+    out = tmp_path_factory.mktemp('identify')
+    proc = subprocess.run(CLI + [str(p) for p in LINEAR] + ['--out', str(out), '--json',
+                                                           '--truth'],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads(proc.stdout), out, proc.stderr
+
+
+def test_example_bags_exist_and_are_small():
+    assert len(LINEAR) == 6
+    total = sum(p.stat().st_size for p in BAGS.glob('*.mcap'))
+    assert total < 8e6
+
+
+@pytest.mark.parametrize('path', sorted(BAGS.glob('*.mcap')), ids=lambda p: p.name)
+def test_every_message_of_every_bag_decodes_with_mcap_ros2_support(path):
+    with open(path, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == 'ros2'
+        summary = reader.get_summary()
+        n = sum(1 for m in reader.iter_decoded_messages() if m.decoded_message is not None)
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert n == summary.statistics.message_count > 10000
+    topics = {c.topic for c in summary.channels.values()}
+    assert {'/robot/pose_command', '/robot/pose', '/robot/velocity', '/robot/joint_states',
+            '/diagnostics', '/identification/events'} <= topics
+    assert json.loads(meta['experiment']['emulator_parameters'])['lockstep'] is True
+
+
+def test_linear_pose1_fit_within_2_percent_of_the_emulator_figures(linear_result):
+    js, out, _ = linear_result
+    assert js['fit_of'] == 'pose1 x'
+    assert set(js['fit']) == {'kp', 'ki', 'delay_s', 'M1', 'B1', 'M2', 'B2', 'k', 'Mrn',
+                              'Brn', 'tau_n'}
+    assert js['fit']['kp'] == 2000.0 and js['fit']['ki'] == 40000.0
+    for name, err in js['fit_error'].items():
+        assert abs(err) < 0.02, (name, err)
+    assert js['fit']['tau_n'] == pytest.approx(js['fit']['Brn'] / 40000.0)
+
+
+def test_small_gain_of_the_proposed_model_holds_across_the_six_poses(linear_result):
+    js, out, _ = linear_result
+    sg = js['small_gain']
+    assert sg['fq_hz'] == 15.0 and sg['tau_n'] == 0.0187
+    checked = 0
+    for pose, axes in sg['results'].items():
+        if pose == 'pose1':
+            continue
+        prop = axes['x']['proposed']['spec']
+        assert prop['holds'], (pose, prop)
+        assert axes['x']['full']['spec'] is not None
+        checked += 1
+    assert checked == 5
+    summary = (out / 'identify_summary.md').read_text()
+    assert '## Small gain' in summary and 'proposed' in summary
+    for key in ('frf_x', 'small_gain_x'):
+        assert Path(js['plots'][key]).stat().st_size > 10000
+
+
+def test_progress_goes_to_stderr(linear_result):
+    _, _, stderr = linear_result
+    assert 'reading 1/6' in stderr and 'fitting 6/6' in stderr
+
+
+@pytest.mark.parametrize('args,words', [
+    (['nonexistent.mcap', '--out', '/tmp/x'], 'no such recording'),
+    ([str(LINEAR[0]), '--out', '/tmp/x', '--fq', '-3'], '--fq must be positive'),
+])
+def test_bad_arguments_exit_non_zero_with_one_line(args, words):
+    proc = subprocess.run(CLI + args, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0], proc.stderr
