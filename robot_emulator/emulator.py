@@ -338,17 +338,32 @@ class Emulator:
                       tuple(c.workspace_min), tuple(c.workspace_max), c.max_speed)
         return self._limits
 
-    def advance(self, position=None) -> Outputs:
-        """Apply ``position`` (accepted command; None: hold) over ``[t_k, t_{k+1})``."""
+    def advance(self, position=None, defer_housekeeping: bool = False) -> Outputs:
+        """Apply ``position`` (accepted command; None: hold) over ``[t_k, t_{k+1})``.
+
+        The outputs of the new step use the kinematics of the last refresh; the refresh
+        itself (IK, Jacobian, pose-tracking rebuild) follows, or is left to the caller's
+        ``housekeeping()`` call (``defer_housekeeping``: the node publishes first, so the
+        occasional rebuild is off the lockstep round trip). Either way the same numbers.
+        """
         p_cmd = self.p_cmd_prev if position is None else np.asarray(position, float)
         vi = (p_cmd - self.p_cmd_prev) / self.T
         self.p_cmd_prev = p_cmd.copy()
         self.loop.step(vi, self._forces if self._nonlinear else None)
         self.k += 1
         p_true = self._true_position()
-        self._track_pose(p_true)
         self._out = self._compute_outputs(p_true)
+        self._p_true = p_true
+        if not defer_housekeeping:
+            self.housekeeping()
         return self._out
+
+    def housekeeping(self) -> None:
+        """Kinematics refresh and pose tracking after a step (see ``advance``)."""
+        p_true = getattr(self, '_p_true', None)
+        if p_true is not None:
+            self._p_true = None
+            self._track_pose(p_true)
 
     def reset_fault(self) -> str:
         was = self.status.fault

@@ -440,11 +440,12 @@ class RobotEmulatorNode(Node):
             if not v.answers_step:
                 self._report(v.code, v.message)
                 return
-            out = self.emu.advance(cmd.position if v.ok else None)
+            out = self.emu.advance(cmd.position if v.ok else None, defer_housekeeping=True)
             self.compute_us.append((time.perf_counter() - t0) * 1e6)
             self.started = True
             self._publish_outputs(out)
             self.last_publish_wall = time.monotonic()
+            self.emu.housekeeping()  # while the clients work on their answer
         if not v.ok:
             self._report(v.code, v.message)
 
