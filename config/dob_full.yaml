@@ -8,7 +8,7 @@ dob_controller:
     full_b1: 222.42        # N s/m
     full_m2: 22.231        # kg
     full_b2: 722.47        # N s/m
-    full_k: 2.2231e5       # N/m
+    full_k: 222310.0       # N/m
     q_cutoff_hz: 15.0      # Hz
     rate_hz: 500.0
     d_limit: 0.1

@@ -183,3 +183,16 @@ def test_reduced_paper_figures_and_switch_values():
                     'brn': 20.0})
     assert cfg.model == Reduced(100.0, 400.0, 2.5, 20.0)
     assert cfg.model.tau_n() == pytest.approx(0.05)
+
+
+@pytest.mark.parametrize('name', ['dob_proposed', 'dob_proposed_analysis', 'dob_reduced',
+                                  'dob_none', 'dob_full'])
+def test_parameter_files_validate(name):
+    import yaml
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / 'config' / f'{name}.yaml'
+    values = yaml.safe_load(path.read_text())['dob_controller']['ros__parameters']
+    cfg = validate(values)
+    assert cfg.values['nominal_model'] == name.split('_')[1]
+    if 'axes' in values:
+        assert values['axes'] == ['x', 'y', 'z']        # not [x, True, z]

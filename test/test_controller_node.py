@@ -270,3 +270,13 @@ def test_invalid_startup_parameters_exit_with_a_reason(node_log_dir):
     ctl.proc.wait(30)
     assert ctl.proc.returncode != 0
     assert 'q_cutoff_hz' in ctl.log()
+
+
+def test_params_file_is_read(probe, node_log_dir):
+    from pathlib import Path
+    cfg = Path(__file__).resolve().parents[1] / 'config' / 'dob_reduced.yaml'
+    NodeProcess('dob_controller', log_dir=node_log_dir, ros_args=['--params-file', str(cfg)])
+    robot = Robot(probe)
+    robot.wait_connected()
+    assert robot.get('nominal_model', 'kpn', 'kin', 'mrn', 'brn', 'q_cutoff_hz', 'axes') == \
+        ['reduced', 100.0, 400.0, 2.5, 20.0, 7.5, ['x', 'y', 'z']]

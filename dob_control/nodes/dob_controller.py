@@ -173,7 +173,8 @@ def _make_node():
                     self._log_limited('nonfinite', f'non-finite measured velocity {v}: '
                                       'observer reset, holding position')
             except Exception as err:    # never die on a message
-                self._log_limited('velocity', f'measurement dropped: {err!r}')
+                if self.context.ok():   # (publishing fails harmlessly during shutdown)
+                    self._log_limited('velocity', f'measurement dropped: {err!r}')
 
         def _retry_unanswered(self):
             if self._unanswered is None:
