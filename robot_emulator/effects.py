@@ -74,10 +74,12 @@ class JointFriction:
     def __post_init__(self):
         self._extra = self.static - self.coulomb
         self._neg_inv_vs2 = -1.0 / self.stribeck ** 2
+        self._inv_eps = 1.0 / self.eps
+        self._neg_visc = -self.viscous
 
     def torque(self, qd: np.ndarray) -> np.ndarray:
         mag = self.coulomb + self._extra * np.exp(qd * qd * self._neg_inv_vs2)
-        return -(mag * np.tanh(qd / self.eps) + self.viscous * qd)
+        return self._neg_visc * qd - mag * np.tanh(qd * self._inv_eps)
 
 
 @dataclass

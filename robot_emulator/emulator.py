@@ -217,6 +217,7 @@ class Emulator:
         if old is not None:
             self.meas.prev, self.meas.vel = old.prev, old.vel
         self._nonlinear = c.friction or c.cogging
+        self._build_force_map()
 
     def reconfigure(self, **changes) -> None:
         """Apply new figures at run time: rebuild the discretisation, keep the state.
@@ -236,6 +237,7 @@ class Emulator:
         self.Jinv3 = np.linalg.inv(J)[:, :3]  # TCP linear velocity -> joint rates
         self._q_off = q + self.Jinv3 @ (self.p0 - p)  # joints = _q_off + Jinv3 @ x1
         self.sigma_min = float(np.linalg.svd(J, compute_uv=False)[-1])
+        self._build_force_map()
 
     def joints_for(self, p) -> np.ndarray:
         return self.q_ref + self.Jinv3 @ (np.asarray(p) - self.p_ref)
@@ -284,15 +286,32 @@ class Emulator:
         return Outputs(self.k, self.stamp_ns, p_meas, self.orientation, np.array(v_meas),
                        self.joints_for(p_true), self.Jinv3 @ v_true)
 
+    def _build_force_map(self) -> None:
+        """Fold the joint mappings into one matrix: ``z = S x + c`` gives the joint rates
+        (rows 0..5) and the cogging/ripple phases (rows 6..17) from the loop state."""
+        if not hasattr(self, 'cog') or not hasattr(self, 'Jinv3'):
+            return
+        J, cog = self.Jinv3, self.cog
+        S = np.zeros((18, 15))
+        S[0:6, 9:12] = J
+        S[6:12, 3:6] = cog.wave[:, None] * J
+        S[12:18, 3:6] = cog.gear_wave[:, None] * J
+        c = np.concatenate([np.zeros(6), cog.wave * self._q_off + cog.phase,
+                            cog.gear_wave * self._q_off + 2.0 * cog.phase])
+        self._S, self._c = S, c
+        self._amps = np.concatenate([cog.amplitude, cog.gear_amplitude])
+
     def _forces(self, x, t):
-        Jinv3 = self.Jinv3
-        if self.cfg.friction:
-            tau = self.friction.torque(Jinv3 @ x[9:12])
-            if self.cfg.cogging:
-                tau += self.cog.torque(self._q_off + Jinv3 @ x[3:6])
+        """Nonlinear forces on the motor-side mass: friction and cogging through J^-T."""
+        z = self._S @ x + self._c
+        if self.cfg.cogging:
+            r = np.sin(z[6:]) * self._amps
+            tau = r[:6] + r[6:]
+            if self.cfg.friction:
+                tau += self.friction.torque(z[:6])
         else:
-            tau = self.cog.torque(self._q_off + Jinv3 @ x[3:6])
-        return tau @ Jinv3, _ZERO3
+            tau = self.friction.torque(z[:6])
+        return tau @ self.Jinv3, _ZERO3
 
     def submit(self, cmd: Command) -> Verdict:
         """Validate ``cmd`` as the answer to the current step (does not advance)."""

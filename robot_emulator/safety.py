@@ -73,10 +73,11 @@ def check_command(cmd: Command, lim: Limits, *, period_s: float, lockstep: bool,
     if cmd.frame_id != lim.frame_id:
         return Verdict(False, 'frame', f"frame_id '{cmd.frame_id}' is not '{lim.frame_id}'")
     p, qt = cmd.position, cmd.quaternion
-    if not all(map(math.isfinite, (*p, *qt))):
+    pl, ql = p.tolist(), qt.tolist()
+    if not all(map(math.isfinite, pl + ql)):
         return Verdict(False, 'nonfinite', f'non-finite value in position {p.tolist()} or '
                        f'orientation {qt.tolist()}')
-    n = math.sqrt(qt[0] * qt[0] + qt[1] * qt[1] + qt[2] * qt[2] + qt[3] * qt[3])
+    n = math.sqrt(ql[0] * ql[0] + ql[1] * ql[1] + ql[2] * ql[2] + ql[3] * ql[3])
     if abs(n - 1.0) > lim.quaternion_tolerance:
         return Verdict(False, 'quaternion', f'quaternion norm {n:.6g} is not 1 (tolerance '
                        f'{lim.quaternion_tolerance:g})')
@@ -92,11 +93,11 @@ def check_command(cmd: Command, lim: Limits, *, period_s: float, lockstep: bool,
             return Verdict(False, 'out_of_order', f'stamp {cmd.stamp_ns * 1e-9:.6f} s is not '
                            f'after the last accepted {last_stamp_ns * 1e-9:.6f} s')
     lo, hi = lim.workspace_min, lim.workspace_max
-    if not (lo[0] <= p[0] <= hi[0] and lo[1] <= p[1] <= hi[1] and lo[2] <= p[2] <= hi[2]):
+    if not (lo[0] <= pl[0] <= hi[0] and lo[1] <= pl[1] <= hi[1] and lo[2] <= pl[2] <= hi[2]):
         return Verdict(False, 'workspace', f'position {np.round(p, 4).tolist()} m outside '
                        f'the workspace box {list(lim.workspace_min)}..{list(lim.workspace_max)}')
-    d = p - previous_position
-    jump = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    q0 = previous_position.tolist()
+    jump = math.sqrt((pl[0] - q0[0]) ** 2 + (pl[1] - q0[1]) ** 2 + (pl[2] - q0[2]) ** 2)
     if jump > lim.max_speed * period_s:
         return Verdict(False, 'speed', f'jump of {jump * 1e3:.3f} mm in one period is '
                        f'{jump / period_s:.3f} m/s, above max_speed {lim.max_speed:g} m/s')
