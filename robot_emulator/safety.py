@@ -22,6 +22,9 @@ Reaction (``fault_reaction``): ``reject`` drops the sample and holds the previou
 later command is ignored (the robot holds position) until ``~/reset``. ``stale`` and
 ``out_of_order`` samples never answer a lockstep step (a late answer to an earlier step must
 not be taken for the current one); the other faulty samples do (the step advances holding).
+``lockstep_timeout`` (no command within ``lockstep_timeout_s``) and ``watchdog`` (real time:
+no command for ``command_timeout_s``) are not samples: they never latch a fault, the robot
+holds the last command (command velocity 0) and ``/diagnostics`` reports them.
 The orientation of a valid command is not used: the emulator holds the pose's orientation.
 """
 from __future__ import annotations
