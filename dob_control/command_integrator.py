@@ -19,9 +19,13 @@ Reactions (each counted, the node reports them on /diagnostics):
 - non-finite velocity: the observer is reset and the answer holds the position (``Vi = 0``);
 - HOLD (``hold()``, called by the node's watchdog when measurements stop for
   ``measurement_timeout_s`` wall time): nothing is sent (there is nothing to answer); the
-  first measurement after it resets the observer and continues from the last command (the
-  robot holds that position), or from the measured position if the robot is more than
-  `REANCHOR_DISTANCE_M` away from it (e.g. it was restarted);
+  first newer measurement after it resets the observer and continues from the last command
+  (the robot holds that command: its next command velocity is the difference to it). The
+  command is not re-anchored at the measured position then: the two differ legitimately by
+  the integral of ``d_hat`` (the DOB moves the command away from the position to cancel the
+  disturbance), and a re-anchor would be a jump. A measurement OLDER than the last answered
+  one while holding means the robot restarted (a lockstep emulator starts again at 0): a new
+  session starts from the measured position with a fresh observer;
 - robot fault (``set_fault(True)``): the observer is reset and, while the fault lasts, each
   answer commands the measured position (``Vi = 0``); when it clears the integrator restarts
   from the measured position with a fresh observer.
@@ -36,9 +40,6 @@ from dob_control.controller_params import ControllerConfig
 from dob_control.dob import DiscreteDob
 from dob_control.reference_schedule import ReferenceSchedule
 
-REANCHOR_DISTANCE_M = 0.01
-"""After a hold, restart from the measured position when it is this far from the last
-command (m)."""
 
 
 @dataclass
@@ -74,7 +75,7 @@ class CommandIntegrator:
         self._restart_from_measured = False
         self.counts = dict(answered=0, repeated=0, older=0, waiting_pose=0,
                            waiting_reference=0, nonfinite=0, d_clamped=0, vi_clamped=0,
-                           gaps=0, holds=0, resets=0, reanchors=0, bad_pose=0)
+                           gaps=0, holds=0, resets=0, reanchors=0, restarts=0, bad_pose=0)
         self.last_answer: Answer | None = None
 
     # -- configuration -------------------------------------------------------------------
@@ -126,13 +127,19 @@ class CommandIntegrator:
         self.counts['resets'] += 1
 
     def is_new(self, stamp_ns: int) -> bool:
-        return self.last_stamp_ns is None or stamp_ns > self.last_stamp_ns
+        """Whether `stamp_ns` would be answered (newer, or older while holding: restart)."""
+        return (self.last_stamp_ns is None or stamp_ns > self.last_stamp_ns
+                or (self.holding and stamp_ns < self.last_stamp_ns))
 
     def on_velocity(self, stamp_ns: int, velocity) -> Answer | None:
         """One measurement; the answer to publish, or None (see the module docstring)."""
         if self.last_stamp_ns is not None and stamp_ns <= self.last_stamp_ns:
-            self.counts['repeated' if stamp_ns == self.last_stamp_ns else 'older'] += 1
-            return None
+            if not (self.holding and stamp_ns < self.last_stamp_ns):
+                self.counts['repeated' if stamp_ns == self.last_stamp_ns else 'older'] += 1
+                return None
+            self.counts['restarts'] += 1            # the robot restarted: new session
+            self.last_stamp_ns = None
+            self._restart_from_measured = True
         if self.measured_position is None:
             self.counts['waiting_pose'] += 1
             return None
@@ -154,9 +161,6 @@ class CommandIntegrator:
         if self.holding:
             self.holding = False
             self.reset_observer()
-            if np.linalg.norm(self.measured_position - self.position_cmd) > REANCHOR_DISTANCE_M:
-                self.position_cmd = self.measured_position.copy()
-                self.counts['reanchors'] += 1
         self.last_stamp_ns = stamp_ns
         vr = self.references.at(stamp_ns)
         zero = np.zeros(3)

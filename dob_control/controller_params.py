@@ -56,7 +56,8 @@ class ParamSpec:
 
     def range_text(self) -> str:
         if self.choices:
-            return 'one of ' + ', '.join(self.choices)
+            return ('subset of ' if self.kind == 'string_array' else 'one of ') + \
+                ', '.join(self.choices)
         if self.low is not None:
             return f'{self.low:g} .. {self.high:g} {self.unit}'.rstrip()
         return ''

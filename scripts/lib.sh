@@ -134,6 +134,9 @@ PY
 # dob_controller (--params-file CONFIG_YAML plus the overrides), then identification in step
 # mode (Vr along x at DOB_STEP_TIME_S, default 2 s), which records OUTDIR/NAME.mcap and exits
 # at DURATION_S of simulated time. Returns non-zero if a node failed or died.
+# The controller's measurement_timeout_s is 5 s here: in lockstep simulated time stands still
+# while a process is descheduled, so a wall-clock gap is no hazard, and a HOLD (which resets
+# the observer) on a loaded machine would make the run depend on the machine's load.
 dob_step_run() {
   _out=$1; _name=$2; _vr=$(dob_f "$3"); _dur=$(dob_f "$4"); _cfg=$5; shift 5
   _ctl_args=''
@@ -148,7 +151,7 @@ dob_step_run() {
   _emu=$DOB_LAST_PID
   # shellcheck disable=SC2086
   dob_start dob_controller "$_lg.controller.log" dob_controller --ros-args \
-    --params-file "$_cfg" $_ctl_args
+    --params-file "$_cfg" -p measurement_timeout_s:=5.0 $_ctl_args
   _ctl=$DOB_LAST_PID
   if ! DOB_WATCH_PIDS="$_emu $_ctl" dob_wait_graph 60 /robot_emulator /dob_controller \
        service:/dob_controller/get_parameters; then

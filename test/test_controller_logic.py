@@ -196,3 +196,17 @@ def test_parameter_files_validate(name):
     assert cfg.values['nominal_model'] == name.split('_')[1]
     if 'axes' in values:
         assert values['axes'] == ['x', 'y', 'z']        # not [x, True, z]
+
+
+def test_older_stamps_while_holding_start_a_new_session():
+    ig = _integrator()
+    ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1])
+    ig.add_reference(0, [0.04, 0, 0])
+    state = {'v': np.zeros(3)}
+    _run(ig, 50, state)
+    assert ig.on_velocity(0, [0, 0, 0]) is None        # older, not holding: ignored
+    ig.hold()
+    ig.on_pose([0.7, 0, 0.9], [0, 0, 0, 1])            # e.g. the emulator was restarted
+    a = ig.on_velocity(0, [0, 0, 0])
+    np.testing.assert_allclose(a.position, [0.7 + 0.04 * 0.002, 0, 0.9])
+    assert ig.counts['restarts'] == 1 and not ig.holding

@@ -119,7 +119,9 @@ def _stamp_ns(msg):
 
 
 def test_lockstep_answers_and_switching_model_and_tau_n_is_bumpless(probe, node_log_dir):
-    ctl = _controller(node_log_dir)
+    # a long watchdog: the probe pauses at each parameter call; a HOLD (observer reset) on a
+    # loaded machine is not what this test is about
+    ctl = _controller(node_log_dir, measurement_timeout_s=5.0)
     robot = Robot(probe)
     robot.wait_connected()
     # resting state repeated: no command before a reference (require_reference)

@@ -251,8 +251,10 @@ def _make_node():
 
         # -- watchdog and diagnostics ----------------------------------------------------
         def _watchdog(self):
+            # armed once commanding has started: before the first answer there is nothing
+            # to hold (the lockstep emulator only repeats its resting stamp meanwhile)
             last = self._last_measurement_wall
-            if last is None or self.integrator.holding:
+            if last is None or self.integrator.holding or self.integrator.last_answer is None:
                 return
             timeout = self.integrator.config.values['measurement_timeout_s']
             if time.monotonic() - last > timeout:
