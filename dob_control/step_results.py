@@ -13,7 +13,11 @@ through `dob_control.recording` (no ROS graph); `run_metrics` computes, along th
   and friction ripple a run may not stay inside 2 %), counted from the step, s;
 - ``rms_error``: steady-state RMS velocity error ``sqrt(mean((V - Vr)^2))`` from 1 s after
   the step to the end of the recording, m/s; ``mean_error``: its mean, m/s;
-- ``peak``, ``peak_time`` (from the step).
+- ``peak``, ``peak_time`` (from the step);
+- ``error_bands``: the steady error's RMS split into frequency bands (`ERROR_BANDS_HZ`, DC in
+  the first; the squares add up to ``rms_error**2``, Parseval over the steady window), which
+  shows what a DOB with a given fQ can act on: friction offset and slow sway at the bottom,
+  cogging ripple at ``v / pitch`` (a few Hz at the slow speed).
 
 Times count from the step ``t_s`` (``step_time_s`` of the metadata, simulated time).
 """
@@ -32,6 +36,9 @@ STEADY_START_S = 1.0
 """The steady-state window starts this long after the step, s."""
 TRANSIENT_S = 1.0
 """Overshoot is looked for in this window after the step, s."""
+
+ERROR_BANDS_HZ = ((0.0, 2.0), (2.0, 5.0), (5.0, 10.0), (10.0, 20.0), (20.0, math.inf))
+"""Bands of the steady-error decomposition, Hz (lower edge included)."""
 
 TOPICS = ('/robot/velocity', '/dob_controller/reference_velocity',
           '/dob_controller/command_velocity', '/dob_controller/disturbance')
@@ -172,7 +179,16 @@ def run_metrics(run: StepRun) -> dict:
     peak = float(vv[trans][peak_i])
     steady = tt >= STEADY_START_S
     err = vv[steady] - vr
+    F = np.fft.rfft(err)
+    f = np.fft.rfftfreq(err.size, float(np.median(np.diff(tt))))
+    power = np.abs(F) ** 2 / err.size ** 2
+    power[1:] *= 2.0
+    if err.size % 2 == 0:
+        power[-1] /= 2.0              # the Nyquist bin appears once
+    bands = {f'{lo:g}-{hi:g} Hz': float(np.sqrt(power[(f >= lo) & (f < hi)].sum()))
+             for lo, hi in ERROR_BANDS_HZ}
     return {
+        'error_bands': bands,
         'overshoot_pct': max(0.0, 100.0 * (peak - vr) / vr),
         'rise_time': m['rise_time'],
         'settling_time': m['settling_time'],
@@ -227,4 +243,16 @@ def markdown_table(rows: list[dict]) -> str:
                    f"{_fmt(r['q_cutoff_hz'], 1, 1)} | {_fmt(r['overshoot_pct'], 1, 1)} | "
                    f"{_fmt(r['rise_time'], 1e3, 1)} | {_fmt(r['settling_time'], 1e3, 0)} | "
                    f"{_fmt(r['rms_error'], 1e3, 3)} | {_fmt(r['rms_ratio_to_none'], 1, 3)} |")
+    return '\n'.join(out)
+
+
+def bands_table(rows: list[dict]) -> str:
+    """Markdown: the steady RMS error per frequency band (mm/s) of each run."""
+    names = [f'{lo:g}-{hi:g} Hz' for lo, hi in ERROR_BANDS_HZ]
+    out = ['| speed | method | fQ (Hz) | ' + ' | '.join(names) + ' | total (mm/s) |',
+           '|---|---|---|' + '---|' * len(names) + '---|']
+    for r in rows:
+        out.append(f"| {r['speed']} | {r['method']} | {_fmt(r['q_cutoff_hz'], 1, 1)} | "
+                   + ' | '.join(_fmt(r['error_bands'][n], 1e3, 3) for n in names)
+                   + f" | {_fmt(r['rms_error'], 1e3, 3)} |")
     return '\n'.join(out)

@@ -56,7 +56,8 @@ class StepsVerb:
         parser.add_argument('--no-plots', action='store_true', help='skip the figures')
 
     def main(self, args) -> int:
-        from dob_control.step_results import RunError, load_run, markdown_table, summarise
+        from dob_control.step_results import (RunError, bands_table, load_run, markdown_table,
+                                              summarise)
         runs = []
         for b in args.bags:
             try:
@@ -73,20 +74,26 @@ class StepsVerb:
         except OSError as err:
             raise CliError(f'cannot create {out}: {err.strerror}') from None
         table = markdown_table(rows)
+        bands = bands_table(rows)
         plots = []
         if not args.no_plots:
             from dob_control.step_plots import write_plots
             plots = [str(p) for p in write_plots(runs, rows, out)]
         doc = {'runs': _clean(rows), 'plots': plots, 'table_markdown': table,
+               'bands_markdown': bands,
                'definitions': {'overshoot_pct': 'max over [t_step, t_step+1 s)',
                                'rise_time': '10-90 % of Vr, s',
                                'rms_error': 'RMS of V - Vr from t_step + 1 s to the end, m/s'}}
-        (out / 'steps.md').write_text('# Closed-loop step experiments\n\n' + table + '\n')
+        (out / 'steps.md').write_text(
+            '# Closed-loop step experiments\n\n' + table + '\n\n## Steady RMS error by '
+            'frequency band (mm/s)\n\n' + bands + '\n')
         (out / 'steps.json').write_text(json.dumps(doc, indent=1))
         if args.json:
             print(json.dumps(doc))
         else:
             print(table)
+            print('\nsteady RMS error by frequency band (mm/s):')
+            print(bands)
             print(f'\nwritten: {out / "steps.md"}, {out / "steps.json"}'
                   + (f', {len(plots)} plots in {out}' if plots else ''))
         return 0
