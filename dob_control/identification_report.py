@@ -87,6 +87,11 @@ def identify(paths, opts: IdentifyOptions = IdentifyOptions(), progress=None) ->
                                progress=lambda i, n, p: say(f'reading {i + 1}/{n}: {p}'))
     if not exps:
         raise ValueError('no multisine excitation found in the recordings')
+    presets = {str(e.settings.get('emulator_preset')) for e in exps
+               if e.settings.get('emulator_preset') is not None}
+    if len(presets) > 1:
+        raise ValueError(f"recordings from different emulator presets ({', '.join(sorted(presets))})"
+                         ' would be averaged together: analyse them separately')
     rates = {e.rate_hz for e in exps}
     if len(rates) != 1:
         raise ValueError(f'recordings at different rates {sorted(rates)} Hz')

@@ -117,7 +117,7 @@ def _make():
     from rcl_interfaces.srv import GetParameters, ListParameters
     from rclpy.node import Node
     from rclpy.parameter import parameter_value_to_python
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.serialization import deserialize_message, serialize_message
     from std_msgs.msg import String
 
@@ -153,6 +153,10 @@ def _make():
                 v = self.p[name]
                 self.p[name] = [str(x) for x in (v if isinstance(v, (list, tuple)) else [v])]
             self.qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+            # the recording subscriptions buffer ~2 s of a 500 Hz robot's traffic, so a
+            # recorder descheduled on a busy machine catches up instead of losing messages
+            self.record_qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE,
+                                         history=HistoryPolicy.KEEP_ALL)
             self.out_dir = Path(self.p['output_dir'])
             self._raw_subs = []
             self.events = self.create_publisher(String, EVENTS_TOPIC, self.qos)
@@ -238,8 +242,8 @@ def _make():
             for topic in topics:
                 cls = message_class(TYPES[topic])
                 self._raw_subs.append(self.create_subscription(
-                    cls, topic, lambda data, t=topic: self._record_raw(t, data), self.qos,
-                    raw=True))
+                    cls, topic, lambda data, t=topic: self._record_raw(t, data),
+                    self.record_qos, raw=True))
 
         def _event(self, payload: dict):
             data = serialize_message(String(data=json.dumps(payload)))
@@ -403,7 +407,7 @@ def _make():
             self.controller_params = self._read_parameters(p['controller_node'],
                                                            float(p['wait_timeout_s']),
                                                            early=False)
-            if not self.controller_params:
+            if not self.controller_params and p['controller_node']:
                 self.get_logger().warn(f"{p['controller_node']} did not answer within "
                                        f"{p['wait_timeout_s']:g} s: its settings are not "
                                        'recorded')
@@ -422,6 +426,7 @@ def _make():
             self.create_subscription(PoseStamped, '/robot/pose', self._on_pose_step, self.qos)
             self._zero_sent = False
             self._step_due = False
+            self._finishing = False
             self.create_timer(0.2, self._send_reference)
             self.get_logger().info(
                 f"step experiment: Vr {p['step_velocity']:g} m/s along {p['step_axis']} at "
@@ -467,13 +472,17 @@ def _make():
                                   f"({self.p['step_time_s']:g} s) before the controller "
                                   'subscribed to the reference: start this node first')
                 self._step_due = True
-            if t > int(round(self.p['duration_s'] * 1e9)):
-                self.get_logger().info(f"step experiment done at {t * 1e-9:.3f} s: "
-                                       f'{self.recorder.path} '
-                                       f'({self.recorder.message_count} messages)')
-                self.exit_code = 0
-                self.close()
-                raise SystemExit(0)
+            if t > int(round(self.p['duration_s'] * 1e9)) and not self._finishing:
+                # let what is already queued on the other topics arrive, then finish
+                self._finishing = True
+                self.create_timer(0.3, self._finish_step)
+
+        def _finish_step(self):
+            self.get_logger().info(f'step experiment done: {self.recorder.path} '
+                                   f'({self.recorder.message_count} messages)')
+            self.exit_code = 0
+            self.close()
+            raise SystemExit(0)
 
         # ---- shutdown -------------------------------------------------------------------
         def close(self):
