@@ -268,10 +268,12 @@ def bench_realtime(duration: float) -> None:
         finally:
             proc.stop()
         gaps = np.diff(arrivals) * 1e3 if len(arrivals) > 2 else np.array([0.0])
+        missed = int(diag.get('missed_periods', 0))
+        total = int(diag.get('periods', 0)) + missed  # woken periods + caught-up periods
         print(f'   robot_emulator {rate:6.0f} Hz: lateness p50 {diag.get("period_lateness_us_p50")}'
               f' us, p99 {diag.get("period_lateness_us_p99")} us, max '
               f'{diag.get("period_lateness_us_max_all")} us; missed periods '
-              f'{diag.get("missed_periods")} of {diag.get("periods")}; client-side gap between '
+              f'{missed} of {total}; client-side gap between '
               f'poses p99 {np.percentile(gaps, 99):.2f} ms, max {gaps.max():.2f} ms; '
               f'compute p50 {diag.get("compute_us_p50")} us')
         base = sleep_loop_lateness(rate, min(duration, 10.0))

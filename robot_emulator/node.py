@@ -45,8 +45,8 @@ rejected and does not answer the step. Same parameters and commands give identic
 bit for bit (``seed`` seeds the noise).
 
 Real time (default): a dedicated thread wakes at absolute deadlines ``t_0 + k T``
-(monotonic clock), applies the latest valid command received since the previous period
-(none: hold), advances and publishes; a wake-up later than one period counts missed periods
+(monotonic clock), takes every command received since the previous period (each is
+validated; the latest valid one is applied; none: hold), advances and publishes; a wake-up later than one period counts missed periods
 (they are stepped holding the command, so simulated time stays on the wall clock). If no
 command arrives for ``command_timeout_s`` after the stream started, the watchdog holds
 position and reports on ``/diagnostics`` until commands resume.
@@ -213,7 +213,6 @@ class RobotEmulatorNode(Node):
         self.lateness_hist = np.zeros(LATENESS_BINS, np.int64)  # whole run, 10 us bins
         self.compute_us: deque = deque(maxlen=5000)
         self.last_cmd_wall = None
-        self.inbox: deque = deque(maxlen=100)
 
         # No default QoS-event handlers: each would add a waitable to every executor wait,
         # which costs more than the whole emulator step.
@@ -224,12 +223,13 @@ class RobotEmulatorNode(Node):
         self.pub_js = pub(JointState, '/robot/joint_states')
         self.pub_diag = pub(DiagnosticArray, '/diagnostics')
         self.pub_clock = pub(Clock, '/clock') if self.lockstep else None
-        # Lockstep: a dedicated thread waits on the command subscription directly (the
-        # executor's per-wait bookkeeping would dominate the round trip); real time: the
-        # executor's callback queues the command for the real-time thread.
+        # The stepping thread takes the commands from the subscription itself (lockstep: it
+        # waits on it; real time: it drains it at each tick). The executor never touches it:
+        # its per-wait bookkeeping would dominate the lockstep round trip, and in real time
+        # it would hold the GIL against the periodic thread at every command.
         self.cmd_sub = self.create_subscription(
             PoseStamped, '/robot/pose_command', self._on_command, QOS,
-            callback_group=_OwnThread() if self.lockstep else None,
+            callback_group=_OwnThread(),
             event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -431,9 +431,6 @@ class RobotEmulatorNode(Node):
             self._report('malformed', f'cannot read command: {exc}')
             return
         self.last_cmd_wall = time.monotonic()
-        if not self.lockstep:
-            self.inbox.append(cmd)
-            return
         with self.lock:
             t0 = time.perf_counter()
             v = self.emu.submit(cmd)
@@ -498,6 +495,7 @@ class RobotEmulatorNode(Node):
     def _realtime_loop(self) -> None:
         # the executor thread must hand over the GIL quickly when this thread wakes up
         sys.setswitchinterval(2e-4)
+        handle = self.cmd_sub.handle
         T = self.emu.T
         t0 = time.monotonic()
         with self.lock:
@@ -523,8 +521,16 @@ class RobotEmulatorNode(Node):
                     k += 1
                 self.missed += missed
                 position, msgs = None, []
-                while self.inbox:
-                    cmd = self.inbox.popleft()
+                while True:
+                    info = handle.take_message(PoseStamped, False)
+                    if info is None:
+                        break
+                    try:
+                        cmd = self._command(info[0])
+                    except Exception as exc:  # noqa: BLE001 - never let a message kill us
+                        msgs.append(('malformed', f'cannot read command: {exc}'))
+                        continue
+                    self.last_cmd_wall = time.monotonic()
                     v = self.emu.submit(cmd)
                     if v.ok:
                         position = cmd.position
