@@ -2,10 +2,13 @@
 # Closed-loop step experiments of SPEC 4 / issue 4, in lockstep on the realistic emulator,
 # recorded as MCAP (one file per run), without launch files.
 #
-# Usage: scripts/run_step_experiments.sh [-o OUTDIR] [-d DURATION_S] [-s SPEEDS]
+# Usage: scripts/run_step_experiments.sh [-o OUTDIR] [-d DURATION_S] [-F FAST_DURATION_S] [-s SPEEDS]
 #                                        [-f FQS] [-m METHODS] [-a]
 #   -o OUTDIR    where the recordings (and logs/) go            (default: out/steps)
-#   -d SECONDS   simulated duration of each run; the step is at 2 s  (default: 6)
+#   -d SECONDS   simulated duration of the slow runs; the step is at 2 s  (default: 6)
+#   -F SECONDS   simulated duration of the fast runs (default: 4.5): from pose 1 (x 0.912 m)
+#                the workspace (x <= 1.25 m) leaves 0.338 m, 2.85 s at 0.1185 m/s; a longer
+#                run ends with commands the emulator rejects (the robot holds)
 #   -s SPEEDS    comma list of slow (0.0393 m/s), fast (0.1185 m/s)  (default: slow,fast)
 #   -f FQS       comma list of Q-filter cut-offs in Hz               (default: 7.5,15)
 #   -m METHODS   comma list of none, reduced, proposed (tau_n = Brn/kin = 0.05 s),
@@ -18,18 +21,18 @@
 # into its metadata, publishes Vr (step along x at 2 s), records OUTDIR/<run>.mcap and exits at
 # the end; every process is stopped by its PID. No DOB does not depend on fQ: it runs once per
 # speed (recorded with the first fQ). Exit status: 0 all runs ok, 1 a run failed, 2 bad usage.
-# CI runs it short: -d 4 -s slow -f 7.5.
+# The closed-loop tests (test/test_step_experiments.py) run it short: -d 3 or 6 -s slow -f 7.5.
 set -u
 . "$(dirname "$0")/lib.sh"
 
-OUT=out/steps; DUR=6; SPEEDS=slow,fast; FQS=7.5,15; METHODS=none,reduced,proposed,proposed0265
+OUT=out/steps; DUR=6; DUR_FAST=4.5; SPEEDS=slow,fast; FQS=7.5,15; METHODS=none,reduced,proposed,proposed0265
 ANALYZE=0
-while getopts 'o:d:s:f:m:ah' opt; do
+while getopts 'o:d:F:s:f:m:ah' opt; do
   case $opt in
-    o) OUT=$OPTARG ;; d) DUR=$OPTARG ;; s) SPEEDS=$OPTARG ;; f) FQS=$OPTARG ;;
+    o) OUT=$OPTARG ;; d) DUR=$OPTARG ;; F) DUR_FAST=$OPTARG ;; s) SPEEDS=$OPTARG ;; f) FQS=$OPTARG ;;
     m) METHODS=$OPTARG ;; a) ANALYZE=1 ;;
-    h) sed -n '2,24p' "$0"; exit 0 ;;
-    *) echo "usage: $0 [-o OUTDIR] [-d DURATION_S] [-s SPEEDS] [-f FQS] [-m METHODS] [-a]" >&2; exit 2 ;;
+    h) sed -n '2,27p' "$0"; exit 0 ;;
+    *) echo "usage: $0 [-o OUTDIR] [-d DURATION_S] [-F FAST_DURATION_S] [-s SPEEDS] [-f FQS] [-m METHODS] [-a]" >&2; exit 2 ;;
   esac
 done
 dob_setup_env
@@ -39,7 +42,7 @@ OUT=$(cd "$OUT" && pwd)
 fail=0; n=0
 for speed in $(echo "$SPEEDS" | tr ',' ' '); do
   case $speed in
-    slow) vr=0.0393 ;; fast) vr=0.1185 ;;
+    slow) vr=0.0393; dur=$DUR ;; fast) vr=0.1185; dur=$DUR_FAST ;;
     *) echo "unknown speed '$speed' (slow, fast)" >&2; exit 2 ;;
   esac
   first_fq=1
@@ -59,7 +62,7 @@ for speed in $(echo "$SPEEDS" | tr ',' ' '); do
       esac
       n=$((n + 1))
       # shellcheck disable=SC2086
-      dob_step_run "$OUT" "$name" "$vr" "$DUR" "$cfg" $extra || fail=$((fail + 1))
+      dob_step_run "$OUT" "$name" "$vr" "$dur" "$cfg" $extra || fail=$((fail + 1))
     done
     first_fq=0
   done
