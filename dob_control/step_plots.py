@@ -63,7 +63,7 @@ def plot_velocity(runs, path: Path, title: str):
     plt = _style()
     runs = sorted(runs, key=_order)
     proposed = [r for r in runs if r.model == 'proposed']
-    fig, (ax, az) = plt.subplots(1, 2, figsize=(7.2, 2.8), gridspec_kw={'width_ratios': [1, 1.4]})
+    fig, (ax, az) = plt.subplots(1, 2, figsize=(7.2, 3.1), gridspec_kw={'width_ratios': [1, 1.4]})
     vr = runs[0].step_velocity
     ts = runs[0].step_time_s
     for r in runs:
@@ -79,9 +79,10 @@ def plot_velocity(runs, path: Path, title: str):
     ax.set_ylabel('velocity (mm/s)')
     ax.set_title('transient')
     az.set_title('steady state (from 1 s after the step)')
-    az.legend(loc='upper right', ncol=2)
+    handles, labels = az.get_legend_handles_labels()
+    fig.legend(handles, labels, loc='lower center', ncol=len(labels), bbox_to_anchor=(0.5, 0.0))
     fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     fig.savefig(path)
     plt.close(fig)
 
@@ -94,14 +95,21 @@ def plot_rms(rows, path: Path, speed: str):
     fig, ax = plt.subplots(figsize=(max(3.5, 0.9 * len(labels) + 1.5), 2.8))
     width = 0.8 / max(1, len(fqs))
     x = np.arange(len(labels))
+    bar_sets = []
+    nones = [r for r in rows if r['model'] == 'none']
+    if nones and labels and labels[0] == 'No DOB':      # fQ does not matter: one bar
+        bar_sets.append((ax.bar([0], [nones[0]['rms_error'] * 1e3], width,
+                                color=COLOURS['none'], label='No DOB'),
+                         [nones[0]['rms_error'] * 1e3]))
     for j, fq in enumerate(fqs or [None]):
         vals = []
         for lab in labels:
-            match = [r for r in rows if r['short_method'] == lab and
-                     (r['q_cutoff_hz'] == fq or r['model'] == 'none')]
+            match = [r for r in rows if r['short_method'] == lab and r['model'] != 'none'
+                     and r['q_cutoff_hz'] == fq]
             vals.append(match[0]['rms_error'] * 1e3 if match else np.nan)
-        bars = ax.bar(x + (j - (len(fqs) - 1) / 2) * width, vals, width,
-                      label=f'fQ {fq:g} Hz' if fq is not None else None)
+        bar_sets.append((ax.bar(x + (j - (len(fqs) - 1) / 2) * width, vals, width,
+                                label=f'fQ {fq:g} Hz' if fq is not None else None), vals))
+    for bars, vals in bar_sets:
         for b, v in zip(bars, vals):
             if np.isfinite(v):
                 ax.annotate(f'{v:.2f}', (b.get_x() + b.get_width() / 2, v), fontsize=6,
