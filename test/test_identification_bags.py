@@ -91,3 +91,18 @@ def test_bad_arguments_exit_non_zero_with_one_line(args, words):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and words in lines[0], proc.stderr
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "the realistic emulator's x axis at pose 1 is not SPEC 1's two-mass system: its axis "
+    'coupling puts K_xz = 0.81 K_xx (and M2_xz = 0.21 M2_xx), joint viscous friction adds '
+    '~132 N s/m to B1 = 222 N s/m, and Coulomb friction reads as damping; the SISO fit '
+    'then misses M2/B2/k by 20-60 % and B1 by >100 % (see the report). Strict: if the '
+    'emulator changes so that this passes, this marker must go.'))
+def test_realistic_pose1_fit_within_10_percent_of_the_emulator_figures(tmp_path):
+    proc = subprocess.run(CLI + [str(BAGS / 'realistic_pose1_x_rep1.mcap'), '--out',
+                                 str(tmp_path), '--json', '--truth', '--quiet'],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    err = json.loads(proc.stdout)['fit_error']
+    assert max(abs(e) for e in err.values()) < 0.10, err
