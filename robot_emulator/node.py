@@ -500,7 +500,7 @@ class RobotEmulatorNode(Node):
         t0 = time.monotonic()
         with self.lock:
             self._publish_outputs(self.emu.outputs())
-        k = 0
+        k = 0  # == self.emu.k: step k is due at t0 + k T
         while not self._stop.is_set() and rclpy.ok(context=self.context):
             k += 1
             deadline = t0 + k * T
@@ -513,35 +513,44 @@ class RobotEmulatorNode(Node):
             self.periods += 1
             if late_us > self.lateness_max_us:
                 self.lateness_max_us = late_us
-            tc = time.perf_counter()
-            with self.lock:
-                missed = int(late // T) if late > T else 0
-                for _ in range(missed):  # keep simulated time on the wall clock
-                    self.emu.advance(None)
-                    k += 1
-                self.missed += missed
-                position, msgs = None, []
-                while True:
-                    info = handle.take_message(PoseStamped, False)
-                    if info is None:
-                        break
-                    try:
-                        cmd = self._command(info[0])
-                    except Exception as exc:  # noqa: BLE001 - never let a message kill us
-                        msgs.append(('malformed', f'cannot read command: {exc}'))
-                        continue
-                    self.last_cmd_wall = time.monotonic()
-                    v = self.emu.submit(cmd)
-                    if v.ok:
-                        position = cmd.position
-                    else:
-                        msgs.append((v.code, v.message))
-                self._watchdog()
-                out = self.emu.advance(position)
-                self.compute_us.append((time.perf_counter() - tc) * 1e6)
-                self._publish_outputs(out)
-            for code, m in msgs:
-                self._report(code, m)
+            try:
+                self._realtime_period(handle, late, T)
+            except Exception as exc:  # noqa: BLE001 - shutting down, or a bug: say which
+                if self._stop.is_set() or not self.context.ok():
+                    return
+                self.get_logger().error(f'real-time loop: {type(exc).__name__}: {exc}')
+            k = self.emu.k
+
+    def _realtime_period(self, handle, late: float, T: float) -> None:
+        tc = time.perf_counter()
+        with self.lock:
+            missed = int(late // T) if late > T else 0
+            for _ in range(missed):  # keep simulated time on the wall clock
+                self.emu.advance(None)
+            self.missed += missed
+            position, msgs = None, []
+            while True:
+                info = handle.take_message(PoseStamped, False)
+                if info is None:
+                    break
+                try:
+                    cmd = self._command(info[0])
+                except Exception as exc:  # noqa: BLE001 - never let a message kill us
+                    msgs.append(('malformed', f'cannot read command: {exc}'))
+                    continue
+                self.last_cmd_wall = time.monotonic()
+                v = self.emu.submit(cmd)
+                if v.ok:
+                    position = cmd.position
+                else:
+                    msgs.append((v.code, v.message))
+            self._watchdog()
+            out = self.emu.advance(position, defer_housekeeping=True)
+            self.compute_us.append((time.perf_counter() - tc) * 1e6)
+            self._publish_outputs(out)
+            self.emu.housekeeping()
+        for code, m in msgs:
+            self._report(code, m)
 
     def _watchdog(self) -> None:
         if self.last_cmd_wall is None:
