@@ -32,7 +32,10 @@ stamp ``t_n`` is exactly the continuous ``Td R`` response to the ZOH signal
 convention that ``p_k`` is the position to reach AT ``t_k`` (velocity ``(p_k - p_{k-1})/T``
 over ``[t_{k-1}, t_k)``), this is ONE WHOLE SAMPLE of extra latency (``z^-1``), on top of
 ``Td`` and the ZOH's half sample. With the defaults (3 ms = 1.5 T at 500 Hz) the command
-answering stamp ``t_k`` first changes the reported velocity at stamp ``t_{k+2}``.
+answering stamp ``t_k`` first changes the reported velocity at stamp ``t_{k+2}``. In the
+realistic preset the reported velocity is the low-pass finite difference of the reported
+position (``velocity_filter``), which adds its own lag (half a sample for the difference,
+about ``1/(2 pi velocity_filter_hz)`` for the filter, ~1 ms + 1 ms at the defaults).
 
 Lockstep (``lockstep:=true``): publish ``/clock`` and the outputs of step ``k``, wait for
 one pose command, advance exactly one period, publish step ``k + 1``. Until the first
