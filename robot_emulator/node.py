@@ -49,7 +49,8 @@ bit for bit (``seed`` seeds the noise).
 
 Real time (default): a dedicated thread wakes at absolute deadlines ``t_0 + k T``
 (monotonic clock), takes every command received since the previous period (each is
-validated; the latest valid one is applied; none: hold), advances and publishes; a wake-up later than one period counts missed periods
+validated; the latest valid one is applied; none: hold), advances and publishes; a
+wake-up later than one period counts missed periods
 (they are stepped holding the command, so simulated time stays on the wall clock). If no
 command arrives for ``command_timeout_s`` after the stream started, the watchdog holds
 position and reports on ``/diagnostics`` until commands resume.

@@ -9,7 +9,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pytest
 from ament_index_python.packages import get_package_share_directory
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -342,7 +341,8 @@ def test_fault_state_holds_until_reset(probe, node_log_dir):
         client.send(s, p, q)
         s, pose, v, _ = client.next_step(10)
     assert np.array_equal(pos(pose), x_fault) and np.all(vel(v) == 0)
-    st, kv = diag.wait_for(lambda st, kv: st.level == DiagnosticStatus.ERROR, 10, 'ERROR on /diagnostics')
+    st, kv = diag.wait_for(lambda st, kv: st.level == DiagnosticStatus.ERROR, 10,
+                           'ERROR on /diagnostics')
     assert 'nonfinite' in kv['fault']
     cli = probe.node.create_client(Trigger, '/robot_emulator/reset')
     assert cli.wait_for_service(timeout_sec=10)
