@@ -132,7 +132,7 @@ def plot_tau_sweep(rows, path: Path, speed: str, fq: float):
     red = [r['rms_error'] for r in rows if r['speed'] == speed and r['model'] == 'reduced'
            and r['q_cutoff_hz'] == fq]
     tau, rms, ov = (np.array(c) for c in zip(*pts))
-    fig, ax = plt.subplots(figsize=(4.2, 2.8))
+    fig, ax = plt.subplots(figsize=(4.6, 3.3))
     ax.plot(tau * 1e3, rms * 1e3, 'o-', color='#2ca02c', label='proposed: RMS error')
     if none:
         ax.axhline(none[0] * 1e3, color=COLOURS['none'], ls=':', label='No DOB')
@@ -147,9 +147,10 @@ def plot_tau_sweep(rows, path: Path, speed: str, fq: float):
     a2.grid(False)
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = a2.get_legend_handles_labels()
-    ax.legend(h1 + h2, l1 + l2, loc='upper left', fontsize=6.5)
+    fig.legend(h1 + h2, l1 + l2, loc='lower center', ncol=3, fontsize=6.5,
+               bbox_to_anchor=(0.5, 0.0))
     ax.set_title(f'tau_n sweep, {speed}, fQ {fq:g} Hz', fontsize=9)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
     fig.savefig(path)
     plt.close(fig)
 
