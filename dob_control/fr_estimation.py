@@ -199,6 +199,9 @@ def _one_experiment(path, settings, ev, cmd, meas, pose, output) -> Experiment:
         y = np.diff(m_v[i_m - 1:i_m + need, ax]) * rate  # mean velocity over [t_k-1, t_k]
     else:
         y = m_v[i_m:i_m + need, ax].copy()               # sampled at t_k
+    if not np.any(np.abs(y[skip:]) > 0) or not np.all(np.isfinite(y[skip:])):
+        raise ValueError(f'{path}: no measured response along {ev["axis"]} during the '
+                         'excitation (did the robot reject the commands?)')
     return Experiment(str(path), ev['axis'], str(ev.get('pose', settings.get('pose', ''))),
                       int(ev.get('repetition', 1)), rate, n, lines, u[skip:], y[skip:],
                       settings)

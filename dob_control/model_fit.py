@@ -252,7 +252,7 @@ def fit_reduced(f_hz, H, std=None, kp=2000.0, ki=40000.0, sampling=SamplingModel
 
 
 def fit_two_mass(f_hz, H, std=None, kp=2000.0, ki=40000.0, sampling=SamplingModel(),
-                 rel_floor: float = 1e-3, n_starts: int = 7) -> TwoMassFit:
+                 rel_floor: float = 1e-3, n_starts: int = 4) -> TwoMassFit:
     """Fit ``delay_s, M1, B1, M2, B2, k`` of ``Td R`` to the measured ``H(f)``."""
     f = np.asarray(f_hz, float)
     H = np.asarray(H, complex)

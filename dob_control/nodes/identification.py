@@ -327,6 +327,10 @@ def _make():
             quat = np.array([msg.pose.orientation.x, msg.pose.orientation.y,
                              msg.pose.orientation.z, msg.pose.orientation.w])
             if first:
+                n_pub = self.count_publishers('/robot/pose')
+                if n_pub > 1:
+                    self._fail(1, f'{n_pub} publishers on /robot/pose: more than one robot '
+                                  'on this ROS domain; refusing to command')
                 why = ep.check_plan(self.plan, self.limits, start_position=pos)
                 if why:
                     for w in why:
