@@ -396,7 +396,7 @@ def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None
               '(> 1 holds), worst frequency in brackets; the second figure is the loop the '
               'uncertainty sees, |G Q/Pn|.', '',
               '| pose | axis | full | reduced | proposed |', '|---|---|---|---|---|']
-    fails = []
+    fails, loop_fails = [], []
     for pose, axes in js['small_gain']['results'].items():
         for axis, models in axes.items():
             if (pose, axis) == _reference_key(res, axis):
@@ -411,12 +411,20 @@ def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None
                 if not s['holds']:
                     fails.append(f"{name} at {pose} {axis}: |G| exceeds |Delta^-1| around "
                                  f"{s['worst_hz']:.1f} Hz (margin {s['margin']:.2f})")
+                if not lp['holds']:
+                    loop_fails.append(f"{name} at {pose} {axis}: |G Q/Pn| exceeds "
+                                      f"|Delta^-1| around {lp['worst_hz']:.1f} Hz (margin "
+                                      f"{lp['margin']:.2f})")
             lines.append(f'| {pose} | {axis} | ' + ' | '.join(cells) + ' |')
     lines += ['']
     if fails:
-        lines += ['Where the check fails:', ''] + [f'- {f}' for f in fails]
+        lines += ['Where the SPEC 2.2 check fails:', ''] + [f'- {f}' for f in fails]
     else:
-        lines += ['Every model passes at every measured pose.']
+        lines += ['Every model passes the SPEC 2.2 check (|G| < |Delta^-1|) at every measured '
+                  'pose.']
+    if loop_fails:
+        lines += ['', 'With the loop the uncertainty actually sees (|G Q/Pn| < |Delta^-1|), '
+                  'it fails for:', ''] + [f'- {f}' for f in loop_fails]
     lines += ['', '## Plots', ''] + [f'- `{Path(p).name}`: {k}' for k, p in plots.items()]
     lines += ['', '## Files', ''] + [f'- `{f}`' for f in res.files]
     return '\n'.join(lines) + '\n'
