@@ -230,3 +230,19 @@ def test_reconfigure_keeps_state_and_refuses_restart_params():
     assert np.array_equal(e.loop.x, x) and e.loop.fig.kp == 1500.0
     with pytest.raises(ValueError, match='restart'):
         e.reconfigure(rate_hz=1000.0)
+
+
+def test_joint_states_follow_the_tcp_by_ik():
+    """Joint positions (IK every kinematics_update_steps, linearised in between) put the
+    TCP where the reported pose is, within 1 um, during a 0.1 m move at 0.05 m/s."""
+    e = Emulator(Config.from_preset('linear'))
+    p = e.outputs().position.copy()
+    worst = 0.0
+    for k in range(1000):
+        p = p + np.array([0.05, -0.02, 0.03]) * e.T * min(1.0, k / 100)
+        o = e.advance(p)
+        if k % 7 == 0:
+            tcp, _ = e.arm.fk(o.joint_positions)
+            worst = max(worst, np.abs(tcp - o.position).max())
+    assert worst < 1e-6
+    assert e.arm.limit_violation(o.joint_positions) is None
