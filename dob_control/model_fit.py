@@ -280,7 +280,7 @@ def fit_two_mass(f_hz, H, std=None, kp=2000.0, ki=40000.0, sampling=SamplingMode
     best = None
     for s in starts:
         x0 = list(np.log(s)) + [min(max(red.delay_s, 0.0), 0.05)]
-        res = optimize.least_squares(resid, x0, bounds=(lo, hi), x_scale='jac', max_nfev=60)
+        res = optimize.least_squares(resid, x0, bounds=(lo, hi), x_scale='jac', max_nfev=20)
         if best is None or res.cost < best.cost:
             best = res
     best = optimize.least_squares(resid, best.x, bounds=(lo, hi), x_scale='jac',
