@@ -6,9 +6,11 @@
 #                                        [-f FQS] [-m METHODS] [-a]
 #   -o OUTDIR    where the recordings (and logs/) go            (default: out/steps)
 #   -d SECONDS   simulated duration of the slow runs; the step is at 2 s  (default: 6)
-#   -F SECONDS   simulated duration of the fast runs (default: 4.5): from pose 1 (x 0.912 m)
-#                the workspace (x <= 1.25 m) leaves 0.338 m, 2.85 s at 0.1185 m/s; a longer
-#                run ends with commands the emulator rejects (the robot holds)
+#   -F SECONDS   simulated duration of the fast runs (default: 3.6): from pose 1 (x 0.912 m)
+#                the arm nears its reach along x at about 1.116 m (the emulator refuses targets
+#                with a Jacobian singular value below min_sigma), 0.2 m or 1.7 s at 0.1185 m/s
+#                after the step; a longer run ends with commands the emulator rejects. The
+#                steady window of a fast run is therefore only 0.6 s.
 #   -s SPEEDS    comma list of slow (0.0393 m/s), fast (0.1185 m/s)  (default: slow,fast)
 #   -f FQS       comma list of Q-filter cut-offs in Hz               (default: 7.5,15)
 #   -m METHODS   comma list of none, reduced, proposed (tau_n = Brn/kin = 0.05 s),
@@ -25,13 +27,13 @@
 set -u
 . "$(dirname "$0")/lib.sh"
 
-OUT=out/steps; DUR=6; DUR_FAST=4.5; SPEEDS=slow,fast; FQS=7.5,15; METHODS=none,reduced,proposed,proposed0265
+OUT=out/steps; DUR=6; DUR_FAST=3.6; SPEEDS=slow,fast; FQS=7.5,15; METHODS=none,reduced,proposed,proposed0265
 ANALYZE=0
 while getopts 'o:d:F:s:f:m:ah' opt; do
   case $opt in
     o) OUT=$OPTARG ;; d) DUR=$OPTARG ;; F) DUR_FAST=$OPTARG ;; s) SPEEDS=$OPTARG ;; f) FQS=$OPTARG ;;
     m) METHODS=$OPTARG ;; a) ANALYZE=1 ;;
-    h) sed -n '2,27p' "$0"; exit 0 ;;
+    h) sed -n '2,29p' "$0"; exit 0 ;;
     *) echo "usage: $0 [-o OUTDIR] [-d DURATION_S] [-F FAST_DURATION_S] [-s SPEEDS] [-f FQS] [-m METHODS] [-a]" >&2; exit 2 ;;
   esac
 done
