@@ -169,7 +169,7 @@ def bench_dds(tmp: Path, rates, seconds):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--rates', default='2000,5000,10000,20000')
+    ap.add_argument('--rates', default='1000,2000,3000,5000')
     ap.add_argument('--seconds', type=float, default=2.0)
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as d:
