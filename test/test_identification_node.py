@@ -173,3 +173,15 @@ def test_step_mode_publishes_the_reference_ahead_and_records(tmp_path, probe):
     assert last_pose > 1.0e9
     probe.executor.remove_node(node)
     node.destroy_node()
+
+
+@pytest.mark.parametrize('params,words', [
+    (dict(repetitions=0), 'allowed 1..1000'),
+    (dict(experiment='sweep'), "experiment must be 'multisine' or 'step'"),
+    (dict(poses=['9']), 'unknown pose'),
+])
+def test_bad_parameters_exit_2_with_the_reason(tmp_path, params, words):
+    ident = NodeProcess('identification', params=dict(output_dir=str(tmp_path),
+                                                      emulator_node="''", **params))
+    assert ident.proc.wait(60) == 2
+    assert words in ident.log()

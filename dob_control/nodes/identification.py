@@ -97,6 +97,14 @@ PARAMETERS = [
     ('controller_node', '/dob_controller', '', "step: node whose parameters are recorded"),
 ]
 _DEFAULTS = {p[0]: p[1] for p in PARAMETERS}
+RANGES = {'wait_timeout_s': (0.1, 3600.0), 'repetitions': (1, 1000), 'rate_hz': (1.0, 10000.0),
+          'period_samples': (4, 1000000), 'f_min_hz': (0.0, 5000.0),
+          'f_max_hz': (0.0, 5000.0), 'amplitude': (0.0, 10.0), 'n_periods': (1, 10000),
+          'transient_periods': (0, 100), 'fadeout_periods': (0, 100),
+          'drift_velocity': (-1.0, 1.0), 'move_speed': (1e-4, 10.0),
+          'move_rot_speed': (1e-4, 10.0), 'settle_s': (0.0, 3600.0),
+          'max_speed': (1e-4, 100.0), 'step_velocity': (-10.0, 10.0),
+          'step_time_s': (0.0, 1e6), 'duration_s': (0.0, 1e6)}
 
 
 def _stamp_from_cdr(data: bytes) -> int:
@@ -113,7 +121,8 @@ def _make():
     import numpy as np
     import rclpy
     from geometry_msgs.msg import PoseStamped, TwistStamped
-    from rcl_interfaces.msg import ParameterDescriptor
+    from rcl_interfaces.msg import (FloatingPointRange, IntegerRange,
+                                    ParameterDescriptor)
     from rcl_interfaces.srv import GetParameters, ListParameters
     from rclpy.node import Node
     from rclpy.parameter import parameter_value_to_python
@@ -145,9 +154,22 @@ def _make():
             self._wall0 = time.monotonic()
             self._steps = 0
             for name, default, unit, text in PARAMETERS:
-                self.declare_parameter(name, default, ParameterDescriptor(
-                    description=f'{text}' + (f' [{unit}]' if unit else ''), read_only=True,
-                    dynamic_typing=name in ('poses', 'axes')))
+                desc = ParameterDescriptor(
+                    description=f'{text}' + (f' [{unit}]' if unit else '') +
+                    ' (read-only: set at start)', read_only=True,
+                    dynamic_typing=name in ('poses', 'axes'))
+                lo_hi = RANGES.get(name)
+                if lo_hi and isinstance(default, int):
+                    desc.integer_range = [IntegerRange(from_value=lo_hi[0], to_value=lo_hi[1],
+                                                       step=0)]
+                elif lo_hi:
+                    desc.floating_point_range = [FloatingPointRange(
+                        from_value=float(lo_hi[0]), to_value=float(lo_hi[1]), step=0.0)]
+                try:
+                    self.declare_parameter(name, default, desc)
+                except Exception as err:  # noqa: BLE001 - wrong type or out of range
+                    rng = f' (allowed {lo_hi[0]}..{lo_hi[1]})' if lo_hi else ''
+                    self._fail(2, f'parameter {name}: {err}{rng}')
             self.p = {name: self.get_parameter(name).value for name, *_ in PARAMETERS}
             for name in ('poses', 'axes'):          # poses:=[1,4] and poses:="['1','4']"
                 v = self.p[name]
