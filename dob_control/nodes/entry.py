@@ -18,8 +18,9 @@ def parameter_epilog(parameters) -> str:
     if not parameters:
         return ''
     width = max(len(p[0]) for p in parameters)
-    lines = ['parameters (set with --ros-args -p NAME:=VALUE, --params-file FILE, or at run '
-             'time with ros2 param set):']
+    lines = ['parameters (set at start with --ros-args -p NAME:=VALUE or --params-file FILE; '
+             'those the node does not declare read-only also at run time with '
+             'ros2 param set):']
     for name, default, unit, text in parameters:
         unit = f' [{unit}]' if unit else ''
         lines.append(f'  {name:<{width}}  {text}{unit} (default: {default})')
