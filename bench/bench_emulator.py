@@ -15,8 +15,9 @@ Each figure is printed beside a baseline measured in the same run:
    run) and missed periods; beside it the lateness of a bare ``time.sleep`` loop at the same
    rate in this process (the OS + Python floor).
 
-Usage: python bench/bench_emulator.py [--duration 10] [--steps 5000]
-       (--duration 60 for the 60 s real-time runs of the issue).
+Usage: python bench/bench_emulator.py [--duration 10] [--steps 5000] [--rt-priority 50]
+       (--duration 60 for the 60 s real-time runs of the issue; --rt-priority runs the
+       emulator's periodic thread under SCHED_FIFO, as a real-time deployment would).
 Runs on a private ROS domain limited to localhost.
 """
 from __future__ import annotations
@@ -253,10 +254,12 @@ def sleep_loop_lateness(rate_hz: float, duration: float) -> np.ndarray:
     return np.array(late) * 1e6
 
 
-def bench_realtime(duration: float) -> None:
-    print(f'3. real time, {duration:g} s per rate, a client answering every period')
+def bench_realtime(duration: float, priority: int) -> None:
+    print(f'3. real time, {duration:g} s per rate, a client answering every period'
+          + (f', emulator thread SCHED_FIFO {priority}' if priority else ''))
     for rate in (500.0, 1000.0):
-        proc = start_emulator({'rate_hz': rate, 'command_timeout_s': 0.5})
+        proc = start_emulator({'rate_hz': rate, 'command_timeout_s': 0.5,
+                               'rt_priority': priority})
         try:
             c = LeanClient()
             c.wait_connected()
@@ -287,6 +290,8 @@ def main() -> None:
                     help='seconds of each real-time run (60 for the issue target)')
     ap.add_argument('--steps', type=int, default=5000, help='lockstep steps per run')
     ap.add_argument('--only', choices=('compute', 'lockstep', 'realtime'))
+    ap.add_argument('--rt-priority', type=int, default=0,
+                    help='SCHED_FIFO priority of the emulator thread in the real-time runs')
     a = ap.parse_args()
     print(f'robot_emulator benchmark on {os.cpu_count()} cores, load average '
           f'{os.getloadavg()[0]:.2f}')
@@ -295,7 +300,7 @@ def main() -> None:
     if a.only in (None, 'lockstep'):
         bench_lockstep(a.steps)
     if a.only in (None, 'realtime'):
-        bench_realtime(a.duration)
+        bench_realtime(a.duration, a.rt_priority)
 
 
 if __name__ == '__main__':

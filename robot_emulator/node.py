@@ -69,6 +69,7 @@ dynamics_rebuilds, count_<code> per rejection code.
 """
 from __future__ import annotations
 
+import os
 import sys
 import threading
 import time
@@ -168,12 +169,15 @@ PARAMS = {
     'kinematics_update_steps': ('steps between IK/Jacobian refreshes', (1, 10000), True),
     'dynamics_update_steps': ('steps between pose-tracking rebuilds of the dynamics',
                               (1, 100000), True),
+    'rt_priority': ('real time: SCHED_FIFO priority of the periodic thread (0: normal '
+                    'scheduling; needs CAP_SYS_NICE, otherwise a warning and normal '
+                    'scheduling)', (0, 99), True),
     'lockstep_timeout_s': ('lockstep: wall time to wait for a command before holding, s',
                            (1e-3, 3600.0), False),
     'command_timeout_s': ('real time: watchdog on the command stream, s', (1e-3, 3600.0),
                           False),
 }
-EXTRA_DEFAULTS = {'lockstep_timeout_s': 1.0, 'command_timeout_s': 0.1}
+EXTRA_DEFAULTS = {'lockstep_timeout_s': 1.0, 'command_timeout_s': 0.1, 'rt_priority': 0}
 ARRAY_LEN = {'friction_coulomb_nm': 6, 'friction_static_nm': 6, 'friction_viscous_nms': 6,
              'cogging_nm': 6, 'gear_ripple_nm': 6, 'workspace_min': 3, 'workspace_max': 3}
 
@@ -348,7 +352,7 @@ class RobotEmulatorNode(Node):
             why = self._check(p.name, p.value)
             if why:
                 return SetParametersResult(successful=False, reason=why)
-            if p.name in ('lockstep_timeout_s', 'command_timeout_s'):
+            if p.name in ('lockstep_timeout_s', 'command_timeout_s', 'rt_priority'):
                 continue
             if hasattr(_D, p.name):
                 changes[p.name] = (tuple(float(v) for v in p.value) if p.name in ARRAY_LEN
@@ -499,6 +503,14 @@ class RobotEmulatorNode(Node):
     def _realtime_loop(self) -> None:
         # the executor thread must hand over the GIL quickly when this thread wakes up
         sys.setswitchinterval(2e-4)
+        prio = self.get_parameter('rt_priority').value
+        if prio > 0:
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))  # this thread
+                self.get_logger().info(f'real-time thread at SCHED_FIFO priority {prio}')
+            except (OSError, AttributeError) as exc:
+                self.get_logger().warning(f'rt_priority {prio} not applied ({exc}): normal '
+                                          'scheduling')
         handle = self.cmd_sub.handle
         T = self.emu.T
         t0 = time.monotonic()
