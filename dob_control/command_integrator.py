@@ -140,6 +140,7 @@ class CommandIntegrator:
             self.counts['restarts'] += 1            # the robot restarted: new session
             self.last_stamp_ns = None
             self._restart_from_measured = True
+            self.measured_position = None           # wait for a pose of the new session
         if self.measured_position is None:
             self.counts['waiting_pose'] += 1
             return None

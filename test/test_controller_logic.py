@@ -206,6 +206,7 @@ def test_older_stamps_while_holding_start_a_new_session():
     _run(ig, 50, state)
     assert ig.on_velocity(0, [0, 0, 0]) is None        # older, not holding: ignored
     ig.hold()
+    assert ig.on_velocity(0, [0, 0, 0]) is None        # restarted: waits for a fresh pose
     ig.on_pose([0.7, 0, 0.9], [0, 0, 0, 1])            # e.g. the emulator was restarted
     a = ig.on_velocity(0, [0, 0, 0])
     np.testing.assert_allclose(a.position, [0.7 + 0.04 * 0.002, 0, 0.9])

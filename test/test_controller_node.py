@@ -142,6 +142,9 @@ def test_lockstep_answers_and_switching_model_and_tau_n_is_bumpless(probe, node_
     assert len(robot.cmds) == 1
     for _ in range(600):
         robot.step()
+    # while commanding, the pose is not needed (the command is integrated): unsubscribed
+    probe.spin_until(lambda: probe.node.count_subscribers('/robot/pose') == 0, 10,
+                     'the controller to drop its /robot/pose subscription')
     switches = [dict(nominal_model='reduced', kpn=100.0, kin=400.0, mrn=2.5, brn=20.0),
                 dict(tau_n=0.0265), dict(nominal_model='proposed'), dict(tau_n=0.05),
                 dict(nominal_model='none'), dict(nominal_model='proposed')]
@@ -232,6 +235,9 @@ def test_bad_measurements_hold_fault_and_diagnostics(probe, node_log_dir):
                                      message='fault latched: speed')]
     robot.pub_diag.publish(fault)
     probe.spin_until(lambda: status(DiagnosticStatus.ERROR), 10, 'the fault diagnostic')
+    probe.spin_until(lambda: probe.node.count_subscribers('/robot/pose') == 1, 10,
+                     'the pose subscription during the fault')
+    robot.step()            # the first pose after re-subscribing may still be on its way
     published = robot.p[0]
     c = robot.step()
     # the newest measured pose (or the one before, if the velocity overtook it on the wire)

@@ -68,9 +68,14 @@ def _make_node():
                 TwistStamped, '/dob_controller/command_velocity', qos)
             self.pub_d = self.create_publisher(Vector3Stamped, '/dob_controller/disturbance', qos)
             self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-            # pose first: when both are ready in one wait, the executor takes the pose of
-            # step k before the velocity of step k (fault hold commands the newest pose)
-            self.create_subscription(PoseStamped, '/robot/pose', self._on_pose, qos)
+            # /robot/pose is subscribed only while it is needed: before the first command
+            # (the integrator starts from it), during HOLD (a restart re-anchors) and a robot
+            # fault (the measured position is commanded). While commanding, the command is
+            # integrated and a second message per period would only cost an executor wake-up
+            # (the largest share of the node's CPU per period; see bench_closed_loop.py).
+            self._qos, self._PoseStamped = qos, PoseStamped
+            self._pose_sub = None
+            self._update_pose_subscription()
             self.create_subscription(TwistStamped, '/robot/velocity', self._on_velocity, qos)
             self.create_subscription(TwistStamped, '/dob_controller/reference_velocity',
                                      self._on_reference, qos)
@@ -90,7 +95,8 @@ def _make_node():
             self._fault_reason = ''
             self._events = deque(maxlen=20)
             self._log_times: dict[str, float] = {}
-            self.create_timer(0.02, self._watchdog)
+            timeout = config.values['measurement_timeout_s']
+            self.create_timer(min(0.1, max(0.01, timeout / 2)), self._watchdog)
             self.create_timer(1.0, self._publish_diagnostics)
             self.get_logger().info(
                 f"DOB controller up: model {config.values['nominal_model']}, "
@@ -148,6 +154,17 @@ def _make_node():
                 self._events.append(f'set {text}')
             return SetParametersResult(successful=True)
 
+        def _update_pose_subscription(self):
+            ig = self.integrator
+            want = (ig.last_answer is None or ig.holding or ig.faulted
+                    or ig.measured_position is None)
+            if want and self._pose_sub is None:
+                self._pose_sub = self.create_subscription(
+                    self._PoseStamped, '/robot/pose', self._on_pose, self._qos)
+            elif not want and self._pose_sub is not None:
+                self.destroy_subscription(self._pose_sub)
+                self._pose_sub = None
+
         # -- inputs ----------------------------------------------------------------------
         def _on_velocity(self, msg):
             t0 = time.perf_counter_ns()
@@ -162,9 +179,12 @@ def _make_node():
                 answer = self.integrator.on_velocity(stamp, v)
                 if answer is None:
                     self._unanswered = (stamp, v, msg.header.stamp)
+                    self._update_pose_subscription()      # a restart needs a fresh pose
                     return
                 self._unanswered = None
                 self._publish(answer, msg.header.stamp)
+                if self._pose_sub is not None:
+                    self._update_pose_subscription()
                 if self._last_stamp is not None:
                     self._stamp_steps.append(stamp - self._last_stamp)
                 self._last_stamp = stamp
@@ -185,6 +205,7 @@ def _make_node():
                 self._unanswered = None
                 self._last_stamp = stamp
                 self._publish(answer, ros_stamp)
+                self._update_pose_subscription()
 
         def _publish(self, a, ros_stamp):
             cmd = self._cmd
@@ -237,6 +258,7 @@ def _make_node():
                         if faulted and not self.get_parameter('reset_on_fault').value:
                             continue
                         self.integrator.set_fault(faulted)
+                        self._update_pose_subscription()
                         self._fault_reason = f'{st.name}: {st.message}' if faulted else ''
                         if faulted:
                             text = (f'robot fault ({st.name}: {st.message}): observer reset, '
@@ -259,6 +281,7 @@ def _make_node():
             timeout = self.integrator.config.values['measurement_timeout_s']
             if time.monotonic() - last > timeout:
                 self.integrator.hold()
+                self._update_pose_subscription()
                 text = (f'no measurement for {timeout:g} s: HOLD (no command sent); the next '
                         'measurement resets the observer')
                 self.get_logger().warning(text)
