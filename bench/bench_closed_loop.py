@@ -1,16 +1,16 @@
 """Benchmark of the closed loop: robot_emulator + dob_controller as separate processes.
 
 Real time (500 Hz and 1 kHz, realistic preset, proposed model): the emulator publishes each
-period on the wall clock, the controller answers. A probe node in this process subscribes
-raw (no deserialisation) to ``/robot/velocity`` and ``/robot/pose_command`` and reads the
-DDS *source timestamps* of both (taken by the publishing process when it publishes), so the
-probe's own scheduling does not enter the figures:
+period on the wall clock, the controller answers. The controller measures, per answer, the
+time from the measurement's DDS *source timestamp* (taken by the emulator when it publishes)
+to its own publish of the command, on the same host clock, and reports p50/p99/max and the
+commands later than one period on /diagnostics; the bench reads them at the end of the window
+(no third process subscribing at the loop rate, which on 2 cores would distort the figures):
 
-- latency: source time of the command answering stamp t_k minus source time of the
-  measurement stamped t_k (DDS delivery to the controller + its callback + publish);
-- late: a command published after the emulator already published the next period's
-  measurement (the emulator holds instead of applying it); missing: a stamp never answered;
-- the controller's own callback time (its /diagnostics, receipt to published command);
+- latency: measurement published -> command published (DDS delivery to the controller, its
+  executor, the DOB, the publish); the delivery back to the emulator is not included;
+- late: a command published more than one period after its measurement (the emulator has
+  then moved on and holds); the emulator's own missed periods and lateness are reported too;
 - CPU per node: utime + stime from /proc over the measured window, % of one core.
 
 Lockstep: emulator (lockstep:=true) + controller, speed as simulated time per wall time read
@@ -25,7 +25,6 @@ import argparse
 import json
 import os
 import random
-import struct
 import sys
 import time
 from pathlib import Path
@@ -42,39 +41,24 @@ def _env():
     os.environ.pop('ROS_STATIC_PEERS', None)
 
 
-def _stamp(data: bytes) -> int:
-    little = data[1] == 1
-    sec, nsec = struct.unpack_from('<iI' if little else '>iI', data, 4)
-    return sec * 1_000_000_000 + nsec
-
-
 def _cpu_s(pid: int) -> float:
     fields = open(f'/proc/{pid}/stat').read().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 class Probe:
+    """Only /diagnostics (about 1 Hz per node) and the reference publisher."""
+
     def __init__(self):
         from ros_harness import GraphProbe
         from diagnostic_msgs.msg import DiagnosticArray
-        from geometry_msgs.msg import PoseStamped, TwistStamped
+        from geometry_msgs.msg import TwistStamped
         self.g = GraphProbe('bench_probe')
         n = self.g.node
-        self.meas, self.cmds, self.diag = {}, {}, {}
-        self.record = False
-        n.create_subscription(TwistStamped, '/robot/velocity', self._on_meas, 100, raw=True)
-        n.create_subscription(PoseStamped, '/robot/pose_command', self._on_cmd, 100, raw=True)
+        self.diag = {}
         n.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 50)
         self.pub_ref = n.create_publisher(TwistStamped, '/dob_controller/reference_velocity', 10)
         self.TwistStamped = TwistStamped
-
-    def _on_meas(self, data, info):
-        if self.record:
-            self.meas.setdefault(_stamp(data), info['source_timestamp'])
-
-    def _on_cmd(self, data, info):
-        if self.record:
-            self.cmds.setdefault(_stamp(data), info['source_timestamp'])
 
     def _on_diag(self, msg):
         for st in msg.status:
@@ -88,7 +72,7 @@ class Probe:
     def spin_for(self, seconds):
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            self.g.spin_once(0.005)
+            self.g.spin_once(0.05)
 
     def close(self):
         self.g.close()
@@ -106,6 +90,8 @@ def _start(rate_hz, lockstep, log_dir):
 
 
 def bench_realtime(rate_hz, seconds, log_dir):
+    """`seconds` of measured window; the controller's latency window holds the last 5000 answers,
+    so the figures cover the last min(seconds, 5000 / rate_hz) s (10 s at 500 Hz, 5 s at 1 kHz)."""
     probe = Probe()
     emu, ctl = _start(rate_hz, False, log_dir)
     try:
@@ -114,43 +100,36 @@ def bench_realtime(rate_hz, seconds, log_dir):
         probe.g.wait_for_subscriber(probe.pub_ref, 30)
         probe.reference(0.0393)
         probe.spin_for(3.0)                      # settle: discovery, first commands
-        probe.record = True
+        probe.diag.clear()
+        probe.spin_for(1.2)
+        d0 = dict(probe.diag.get('dob_controller: loop', {}))
+        e0 = dict(probe.diag.get('robot_emulator', {}))
         c0 = {n: _cpu_s(p.pid) for n, p in (('robot_emulator', emu), ('dob_controller', ctl))}
         w0 = time.monotonic()
         probe.spin_for(seconds)
+        probe.diag.clear()
+        probe.g.spin_until(lambda: 'dob_controller: loop' in probe.diag
+                           and 'robot_emulator' in probe.diag, 5, 'diagnostics')
         wall = time.monotonic() - w0
         c1 = {n: _cpu_s(p.pid) for n, p in (('robot_emulator', emu), ('dob_controller', ctl))}
-        probe.record = False
-        probe.spin_for(1.5)                      # diagnostics of the window
         alive = emu.alive() and ctl.alive()
     finally:
         ctl.stop()
         emu.stop()
         probe.close()
-    stamps = sorted(probe.meas)
-    stamps = stamps[1:-1]
-    lat, late, missing = [], 0, 0
-    for i, s in enumerate(stamps):
-        c = probe.cmds.get(s)
-        if c is None:
-            missing += 1
-            continue
-        lat.append((c - probe.meas[s]) * 1e-3)
-        if i + 1 < len(stamps) and c > probe.meas[stamps[i + 1]]:
-            late += 1
-    lat = np.array(lat)
-    ctl_d = probe.diag.get('dob_controller: loop', {})
-    emu_d = probe.diag.get('robot_emulator', {})
+    d = probe.diag['dob_controller: loop']
+    e = probe.diag['robot_emulator']
+    answered = int(d['answered']) - int(d0.get('answered', 0))
     return {
-        'rate_hz': rate_hz, 'seconds': round(wall, 2), 'measurements': len(stamps),
-        'latency_us': {'p50': float(np.percentile(lat, 50)), 'p99': float(np.percentile(lat, 99)),
-                       'max': float(lat.max())} if lat.size else None,
-        'late_commands': late, 'missing_commands': missing,
-        'controller_callback_us': {k: float(ctl_d[f'callback_latency_{k}_us'])
-                                   for k in ('p50', 'p99', 'max')
-                                   if f'callback_latency_{k}_us' in ctl_d},
-        'emulator_missed_periods': emu_d.get('missed_periods'),
-        'emulator_period_lateness_us': {k: emu_d.get(f'period_lateness_us_{k}')
+        'rate_hz': rate_hz, 'seconds': round(wall, 2),
+        'answered_per_s': round(answered / wall, 1),
+        'latency_us': {k: float(d[f'measurement_to_command_{k}_us']) for k in ('p50', 'p99', 'max')},
+        'latency_window_answers': int(d['latency_window_samples']),
+        'late_commands': int(d['late_commands']) - int(d0.get('late_commands', 0)),
+        'controller_callback_us': {k: float(d[f'callback_latency_{k}_us'])
+                                   for k in ('p50', 'p99', 'max')},
+        'emulator_missed_periods': int(e['missed_periods']) - int(e0.get('missed_periods', 0)),
+        'emulator_period_lateness_us': {k: e.get(f'period_lateness_us_{k}')
                                         for k in ('p50', 'p99', 'max')},
         'cpu_pct_of_one_core': {n: round(100 * (c1[n] - c0[n]) / wall, 1) for n in c0},
         'nodes_alive': alive,
@@ -165,7 +144,6 @@ def bench_lockstep(seconds, log_dir):
         probe.g.wait_for_node('/dob_controller', 60)
         probe.g.wait_for_subscriber(probe.pub_ref, 30)
         probe.reference(0.0393)
-        probe.spin_until = probe.g.spin_until
         probe.g.spin_until(lambda: float(probe.diag.get('robot_emulator', {}).get(
             'sim_time_s', 0)) > 0.5, 60, 'the lockstep run to start')
         s0, w0 = float(probe.diag['robot_emulator']['sim_time_s']), time.monotonic()

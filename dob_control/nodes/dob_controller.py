@@ -12,7 +12,11 @@ Subscribes ``/robot/velocity`` (TwistStamped, measured TCP velocity), ``/robot/p
 takes effect at its header stamp, 0 = now) and ``/diagnostics`` (robot faults).
 Publishes ``/robot/pose_command`` (PoseStamped in ``frame_id``, stamp = the measurement it
 answers), ``/dob_controller/command_velocity`` (``Vi``), ``/dob_controller/disturbance``
-(Vector3Stamped ``d_hat``) and ``/diagnostics`` (status ``dob_controller: loop``).
+(Vector3Stamped ``d_hat``) and ``/diagnostics`` (status ``dob_controller: loop``, 1 Hz and on
+HOLD: state, model, counters of `CommandIntegrator.counts`, the measurement-to-command latency
+p50/p99/max over the last 5000 answers, from the measurement's DDS source timestamp to the
+command's publish on the same host clock, ``late_commands`` answered more than one period
+after the measurement was sent, and the callback time).
 
 With ``require_reference`` (default true) nothing is commanded before a first reference
 message has arrived: in lockstep the run (sim time) starts only when the experiment node
@@ -89,7 +93,9 @@ def _make_node():
             self._d.header.frame_id = self.frame_id
             self._unanswered = None          # latest new measurement not answered yet
             self._last_measurement_wall = None
-            self._latency_us = deque(maxlen=5000)
+            self._latency_us = deque(maxlen=5000)       # callback entry -> command sent
+            self._m2c_us = deque(maxlen=5000)           # measurement sent -> command sent
+            self._late = 0
             self._stamp_steps = deque(maxlen=500)
             self._last_stamp = None
             self._fault_reason = ''
@@ -166,7 +172,7 @@ def _make_node():
                 self._pose_sub = None
 
         # -- inputs ----------------------------------------------------------------------
-        def _on_velocity(self, msg):
+        def _on_velocity(self, msg, info):      # info: rclpy MessageInfo (2-argument callback)
             t0 = time.perf_counter_ns()
             try:
                 stamp = _stamp_ns(msg.header.stamp)
@@ -182,13 +188,19 @@ def _make_node():
                     self._update_pose_subscription()      # a restart needs a fresh pose
                     return
                 self._unanswered = None
-                self._publish(answer, msg.header.stamp)
+                t_cmd = self._publish(answer, msg.header.stamp)
+                self._latency_us.append((time.perf_counter_ns() - t0) * 1e-3)
+                src = info.get('source_timestamp') if info else None
+                if src:    # the robot's publish time (same host, same clock)
+                    m2c = (t_cmd - src) * 1e-3
+                    self._m2c_us.append(m2c)
+                    if m2c > self.integrator.period_s * 1e6:
+                        self._late += 1
                 if self._pose_sub is not None:
                     self._update_pose_subscription()
                 if self._last_stamp is not None:
                     self._stamp_steps.append(stamp - self._last_stamp)
                 self._last_stamp = stamp
-                self._latency_us.append((time.perf_counter_ns() - t0) * 1e-3)
                 if not np.all(np.isfinite(v)):
                     self._log_limited('nonfinite', f'non-finite measured velocity {v}: '
                                       'observer reset, holding position')
@@ -214,6 +226,7 @@ def _make_node():
             pos.x, pos.y, pos.z = float(a.position[0]), float(a.position[1]), float(a.position[2])
             ori.x, ori.y, ori.z, ori.w = (float(c) for c in a.orientation)
             self.pub_cmd.publish(cmd)
+            t_cmd = time.time_ns()
             vi = self._vi
             vi.header.stamp = ros_stamp
             lin = vi.twist.linear
@@ -224,6 +237,7 @@ def _make_node():
             d.vector.x, d.vector.y, d.vector.z = (float(a.d_hat[0]), float(a.d_hat[1]),
                                                   float(a.d_hat[2]))
             self.pub_d.publish(d)
+            return t_cmd
 
         def _on_pose(self, msg):
             try:
@@ -311,6 +325,7 @@ def _make_node():
             else:
                 st.level, st.message = DiagnosticStatus.OK, 'running'
             lat = np.array(self._latency_us) if self._latency_us else np.zeros(1)
+            m2c = np.array(self._m2c_us) if self._m2c_us else np.zeros(1)
             steps = np.array(self._stamp_steps) if self._stamp_steps else np.zeros(1)
             kv = {
                 'nominal_model': values['nominal_model'], 'q_cutoff_hz': values['q_cutoff_hz'],
@@ -319,6 +334,11 @@ def _make_node():
                 'callback_latency_p50_us': f'{np.percentile(lat, 50):.1f}',
                 'callback_latency_p99_us': f'{np.percentile(lat, 99):.1f}',
                 'callback_latency_max_us': f'{lat.max():.1f}',
+                'measurement_to_command_p50_us': f'{np.percentile(m2c, 50):.1f}',
+                'measurement_to_command_p99_us': f'{np.percentile(m2c, 99):.1f}',
+                'measurement_to_command_max_us': f'{m2c.max():.1f}',
+                'late_commands': self._late,
+                'latency_window_samples': len(self._m2c_us),
                 'measured_period_median_ms': f'{np.median(steps) * 1e-6:.4f}',
                 'pending_references': ig.references.pending,
                 'references_rejected': ig.references.rejected + ig.references.stale,
