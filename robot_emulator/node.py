@@ -645,24 +645,22 @@ class RobotEmulatorNode(Node):
         self._stop.set()
         self._thread.join(timeout=1.0)
 
+    close = shutdown     # what entry.run_node calls on the way out
 
-def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = RobotEmulatorNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    except SystemExit as exc:
-        print(f'robot_emulator: {exc}', flush=True)
-        raise
-    finally:
-        if node is not None:
-            node.shutdown()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+
+def parameter_rows():
+    """``(name, default, unit, description)`` of every parameter, for --help."""
+    rows = []
+    for name, (text, _range, read_only) in PARAMS.items():
+        default = EXTRA_DEFAULTS.get(name, getattr(_D, name, None))
+        rows.append((name, default, '', text + (' (read-only)' if read_only else '')))
+    return rows
+
+
+def main(args=None) -> int:
+    from dob_control.nodes.entry import run_node
+    return run_node(RobotEmulatorNode, 'robot_emulator', __doc__.split('\n\n')[0],
+                    parameter_rows(), args)
 
 
 if __name__ == '__main__':

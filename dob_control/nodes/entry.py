@@ -37,6 +37,7 @@ def run_node(node_factory, prog: str, description: str, parameters=(), argv=None
     parser.parse_args(remove_ros_args(argv)[1:])
 
     import rclpy
+    from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
     rclpy.init(args=argv)
     node = None
@@ -46,8 +47,15 @@ def run_node(node_factory, prog: str, description: str, parameters=(), argv=None
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except SystemExit as done:          # a node that finishes its job exits this way
-        code = int(done.code or 0)
+    except ParameterException as err:   # a start-up value outside its declared range
+        print(f'{prog}: {err}', file=sys.stderr)
+        code = 2
+    except SystemExit as done:          # a node that finishes its job (or refuses) exits so
+        if isinstance(done.code, str):
+            print(f'{prog}: {done.code}', file=sys.stderr)
+            code = 2
+        else:
+            code = int(done.code or 0)
     finally:
         if node is not None:
             close = getattr(node, 'close', None)
