@@ -19,7 +19,10 @@ through `dob_control.recording` (no ROS graph); `run_metrics` computes, along th
   shows what a DOB with a given fQ can act on: friction offset and slow sway at the bottom,
   cogging ripple at ``v / pitch`` (a few Hz at the slow speed).
 
-Times count from the step ``t_s`` (``step_time_s`` of the metadata, simulated time).
+Times count from the step ``t_s`` (``step_time_s`` of the metadata, simulated time). The
+recording is cut at the planned ``duration_s`` (the recorder stops a little after it), and
+``gaps`` counts missing measurement stamps (the recorder is not part of the lockstep loop and
+could fall behind; the CLI warns).
 """
 from __future__ import annotations
 
@@ -69,6 +72,7 @@ class StepRun:
     d_hat: np.ndarray = field(default_factory=lambda: np.zeros(0))
     params: dict = field(default_factory=dict)
     truncated: bool = False
+    gaps: int = 0                 # missing measurement stamps (a recorder that fell behind)
 
     @property
     def speed(self) -> str:
@@ -145,6 +149,12 @@ def load_run(path) -> StepRun:
     t, v = t[order], np.asarray(v)[order]
     keep = np.concatenate([[True], np.diff(t) > 0])       # a stamp once (resting republish)
     t, v = t[keep], v[keep]
+    duration = _float(meta.get('duration_s'))
+    if duration is not None:      # the recorder may stop a little after the planned end
+        keep = t <= duration + 1e-9
+        t, v = t[keep], v[keep]
+    period = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    gaps = int(np.sum(np.diff(t) > 1.5 * period)) if period > 0 else 0
     n = min(len(tc), len(vi))
     return StepRun(path=path, model=str(params.get('nominal_model', 'unknown')),
                    tau_n=_float(params.get('tau_n')), q_cutoff_hz=_float(params.get('q_cutoff_hz')),
@@ -152,7 +162,7 @@ def load_run(path) -> StepRun:
                    step_time_s=float(meta.get('step_time_s', 2.0)), axis=axis, t=t, v=v,
                    t_cmd=np.asarray(tc[:n]), vi=np.asarray(vi[:n]),
                    d_hat=np.asarray(d[:min(len(d), n)]), params=params,
-                   truncated=state.truncated)
+                   truncated=state.truncated, gaps=gaps)
 
 
 def _float(x):
@@ -208,7 +218,7 @@ def summarise(runs: list[StepRun]) -> list[dict]:
                    model=r.model, method=r.method, short_method=r.short_method,
                    tau_n=r.tau_n if r.model == 'proposed' else None,
                    q_cutoff_hz=None if r.model == 'none' else r.q_cutoff_hz,
-                   truncated=r.truncated)
+                   truncated=r.truncated, gaps=r.gaps)
         row.update(run_metrics(r))
         rows.append(row)
     base = {row['speed']: row['rms_error'] for row in rows if row['model'] == 'none'}

@@ -73,6 +73,10 @@ class StepsVerb:
             out.mkdir(parents=True, exist_ok=True)
         except OSError as err:
             raise CliError(f'cannot create {out}: {err.strerror}') from None
+        for r in rows:
+            if r['gaps'] or r['truncated']:
+                print(f"warning: {r['file']}: {r['gaps']} gap(s) in the measurements"
+                      + (', truncated file' if r['truncated'] else ''), file=sys.stderr)
         table = markdown_table(rows)
         bands = bands_table(rows)
         plots = []
