@@ -69,6 +69,29 @@ def test_realistic_step_comparison(tmp_path):
         bands = ', '.join(f'{k}: {v * 1e3:.2f}' for k, v in none['error_bands'].items())
         pytest.xfail(f'proposed/No-DOB steady RMS ratio {ratio:.2f} > 1/5. No DOB steady error '
                      f'by band (mm/s) {bands}: the realistic emulator puts most of it in '
-                     'position-periodic ripple of about 1-10 Hz at 0.0393 m/s, where a DOB with '
-                     'fQ 7.5 Hz attenuates by far less than 5x (theory |S| 0.12 at 1 Hz, '
-                     '0.8 at 7 Hz); reported to the lead, the emulator is not tuned here')
+                     'position-periodic cogging lines (about 1.7, 2.3-3 and 6.7-7.3 Hz at '
+                     '0.0393 m/s), which a DOB with fQ 7.5 Hz attenuates by |S| = 0.18, '
+                     '0.23-0.29 and 0.77-0.83 (theory; measured line by line the same); '
+                     'reported to the lead, the emulator is not tuned here')
+
+
+def _compare_in_process(run):
+    from robot_emulator.emulator import Config, Emulator
+    from robot_emulator.safety import Command
+    from dob_control.command_integrator import CommandIntegrator
+    from dob_control.controller_params import validate
+    params = {k: v for k, v in run.params.items()
+              if k not in ('use_sim_time', 'start_type_description_service')}
+    ig = CommandIntegrator(validate(params))
+    emu = Emulator(Config.from_preset('realistic', seed=1, lockstep=True))
+    out = emu.outputs()
+    ig.add_reference(0, [0.0, 0.0, 0.0])
+    ig.add_reference(2_000_000_000, [VR, 0.0, 0.0])
+    v = []
+    for _ in range(len(run.t)):
+        ig.on_pose(out.position, out.orientation)
+        a = ig.on_velocity(out.stamp_ns, out.velocity)
+        v.append(out.velocity[0])
+        emu.submit(Command('base_link', out.stamp_ns, a.position, a.orientation))
+        out = emu.advance(a.position)
+    np.testing.assert_array_equal(np.array(v), run.v)
