@@ -21,7 +21,6 @@
 #                                 one lockstep step experiment -> OUT/NAME.mcap (see below)
 
 DOB_PIDS=''
-DOB_FAILED=0
 
 # dob_f NUMBER: the number as a ROS double literal (6 -> 6.0): a bare integer would be
 # typed INTEGER and refused by a double parameter.
