@@ -4,7 +4,7 @@ VENV    := .venv
 PY      := $(VENV)/bin/python
 STAMP   := $(VENV)/.setup-done
 OUT     ?= out
-EXES    := robot_emulator dob_controller identification
+EXES    := robot_emulator dob_controller identification dob-analyze
 
 .PHONY: setup demo test bench clean
 
@@ -16,7 +16,7 @@ setup: $(STAMP)
 $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	python3 -m venv $(VENV)
 	$(VENV)/bin/pip install -q --disable-pip-version-check -r requirements.txt
-	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps -e .
+	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps --use-pep517 -e .
 	sh scripts/install_ament_prefix.sh $(VENV) $(EXES)
 	touch $@
 
