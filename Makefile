@@ -13,7 +13,7 @@ setup: $(STAMP)
 # Editable install (code changes need no reinstall) plus what `colcon build --symlink-install`
 # would lay out: the ament index marker, share/dob_control/{package.xml,config} and the node
 # executables under lib/dob_control/, so that the ament index (and `ros2 run`) finds them.
-$(STAMP): requirements.txt setup.py setup.cfg package.xml
+$(STAMP): requirements.txt setup.py setup.cfg package.xml Makefile scripts/install_ament_prefix.sh
 	python3 -m venv $(VENV)
 	$(VENV)/bin/pip install -q --disable-pip-version-check -r requirements.txt
 	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps --use-pep517 -e .
