@@ -267,6 +267,14 @@ def write_plots(res: IdentifyResult, out_dir: Path) -> dict:
     import matplotlib.pyplot as plt
     out_dir.mkdir(parents=True, exist_ok=True)
     plots = {}
+
+    def save(fig, name):          # -> out_dir/identify_<name>.png, listed as plots[name]
+        fig.tight_layout()
+        path = out_dir / f'identify_{name}.png'
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        plots[name] = str(path)
+
     axes = sorted({k[1] for k in res.responses})
     for axis in axes:
         keys = [k for k in res.responses if k[1] == axis]
@@ -300,11 +308,7 @@ def write_plots(res: IdentifyResult, out_dir: Path) -> dict:
         am.grid(True, which='both', alpha=0.3)
         ap.grid(True, which='both', alpha=0.3)
         am.legend(fontsize=7, ncol=2)
-        fig.tight_layout()
-        path = out_dir / f'identify_frf_{axis}.png'
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        plots[f'frf_{axis}'] = str(path)
+        save(fig, f'frf_{axis}')
 
         fig, ax = plt.subplots(figsize=(8, 5))
         for key in keys:
@@ -332,11 +336,7 @@ def write_plots(res: IdentifyResult, out_dir: Path) -> dict:
                      f'{res.options.tau_n:g} s, nominal R = {ref[0]} fit')
         ax.grid(True, which='both', alpha=0.3)
         ax.legend(fontsize=7, ncol=2)
-        fig.tight_layout()
-        path = out_dir / f'identify_small_gain_{axis}.png'
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        plots[f'small_gain_{axis}'] = str(path)
+        save(fig, f'small_gain_{axis}')
     return plots
 
 
