@@ -9,6 +9,11 @@
 #
 # Functions:
 #   dob_setup_env                 private domain, localhost discovery, python, exe prefix
+#   dob_experiment_begin          dob_setup_env, then CFG=<root>/config, OUT created and
+#                                 made absolute, fail=0 n=0 (the run counters)
+#   dob_experiment_end ANALYZE    log "<ok> of <n> runs ok"; if ANALYZE is 1 and no run
+#                                 failed, dob-analyze steps OUT/step_*.mcap into
+#                                 OUT/analysis; status 0 only when nothing failed
 #   dob_start NAME LOG EXE ARGS.. start EXE in the background; its PID in $DOB_LAST_PID
 #   dob_stop PID                  SIGINT, wait up to 10 s, then SIGKILL (only that PID)
 #   dob_stop_all                  stop every process dob_start started (the EXIT trap)
@@ -50,6 +55,24 @@ dob_setup_env() {
   fi
   trap 'dob_stop_all' EXIT
   trap 'exit 130' INT TERM
+}
+
+# dob_experiment_begin / dob_experiment_end: the frame of an experiment script around its
+# dob_step_run calls (reads and sets OUT, CFG, fail, n).
+dob_experiment_begin() {
+  dob_setup_env
+  CFG="$DOB_ROOT/config"
+  mkdir -p "$OUT"
+  OUT=$(cd "$OUT" && pwd)
+  fail=0; n=0
+}
+
+dob_experiment_end() {
+  dob_log "$((n - fail)) of $n runs ok; recordings in $OUT"
+  if [ "$1" -eq 1 ] && [ "$fail" -eq 0 ]; then
+    dob-analyze steps "$OUT"/step_*.mcap --out "$OUT/analysis" || fail=$((fail + 1))
+  fi
+  [ "$fail" -eq 0 ]
 }
 
 # dob_start NAME LOGFILE EXE ARGS...

@@ -37,11 +37,7 @@ while getopts 'o:d:F:s:f:m:ah' opt; do
     *) echo "usage: $0 [-o OUTDIR] [-d DURATION_S] [-F FAST_DURATION_S] [-s SPEEDS] [-f FQS] [-m METHODS] [-a]" >&2; exit 2 ;;
   esac
 done
-dob_setup_env
-CFG="$DOB_ROOT/config"
-mkdir -p "$OUT"
-OUT=$(cd "$OUT" && pwd)
-fail=0; n=0
+dob_experiment_begin
 for speed in $(echo "$SPEEDS" | tr ',' ' '); do
   case $speed in
     slow) vr=0.0393; dur=$DUR ;; fast) vr=0.1185; dur=$DUR_FAST ;;
@@ -69,8 +65,4 @@ for speed in $(echo "$SPEEDS" | tr ',' ' '); do
     first_fq=0
   done
 done
-dob_log "$((n - fail)) of $n runs ok; recordings in $OUT"
-if [ "$ANALYZE" -eq 1 ] && [ "$fail" -eq 0 ]; then
-  dob-analyze steps "$OUT"/step_*.mcap --out "$OUT/analysis" || fail=$((fail + 1))
-fi
-[ "$fail" -eq 0 ]
+dob_experiment_end "$ANALYZE"

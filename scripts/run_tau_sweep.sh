@@ -20,11 +20,7 @@ while getopts 'o:d:t:f:ah' opt; do
     *) echo "usage: $0 [-o OUTDIR] [-d DURATION_S] [-t TAUS] [-f FQ] [-a]" >&2; exit 2 ;;
   esac
 done
-dob_setup_env
-CFG="$DOB_ROOT/config"
-mkdir -p "$OUT"
-OUT=$(cd "$OUT" && pwd)
-fail=0; n=0
+dob_experiment_begin
 dob_step_run "$OUT" step_slow_none 0.0393 "$DUR" "$CFG/dob_none.yaml" "q_cutoff_hz:=$FQ" || fail=$((fail + 1))
 dob_step_run "$OUT" "step_slow_reduced_fq$FQ" 0.0393 "$DUR" "$CFG/dob_reduced.yaml" "q_cutoff_hz:=$FQ" || fail=$((fail + 1))
 n=2
@@ -33,8 +29,4 @@ for tau in $(echo "$TAUS" | tr ',' ' '); do
   dob_step_run "$OUT" "step_slow_proposed_tau${tau}_fq$FQ" 0.0393 "$DUR" \
     "$CFG/dob_proposed.yaml" "q_cutoff_hz:=$FQ" "tau_n:=$tau" || fail=$((fail + 1))
 done
-dob_log "$((n - fail)) of $n runs ok; recordings in $OUT"
-if [ "$ANALYZE" -eq 1 ] && [ "$fail" -eq 0 ]; then
-  dob-analyze steps "$OUT"/step_*.mcap --out "$OUT/analysis" || fail=$((fail + 1))
-fi
-[ "$fail" -eq 0 ]
+dob_experiment_end "$ANALYZE"
