@@ -545,19 +545,20 @@ def _columns_from_cdr(datas: list[bytes]):
     return sec * 1_000_000_000 + nsec, xyz
 
 
-def read_stamped_vectors(path, topics: Iterable[str]):
+def read_stamped_vectors(path, topics: Iterable[str], state: _ReadState | None = None):
     """``{topic: (stamps_ns int64 array, xyz float64 (n, 3) array)}`` for PoseStamped
     (position), TwistStamped (linear) and Vector3Stamped topics of ``path``, in file order.
 
     Reads the CDR bytes directly into numpy columns (the layout is checked; anything
     unexpected falls back to decoding each message with rclpy), which is what makes offline
-    analysis of long recordings fast. Topics absent from the file map to empty arrays.
+    analysis of long recordings fast. Topics absent from the file map to empty arrays. A
+    truncated file sets ``state.truncated`` (as `iter_raw`).
     """
     import numpy as np
     topics = list(topics)
     raw: dict[str, list[bytes]] = {t: [] for t in topics}
     types: dict[str, str] = {}
-    for ch, schema, rec in iter_raw(path, topics):
+    for ch, schema, rec in iter_raw(path, topics, state):
         raw[ch.topic].append(rec.data)
         types[ch.topic] = schema.name if schema is not None else ''
     out = {}

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dob_control.recording import read_experiment, read_messages
+from dob_control.recording import _ReadState, read_experiment, read_stamped_vectors
 from dob_control.step_metrics import step_metrics
 
 STEADY_START_S = 1.0
@@ -124,29 +124,19 @@ def load_run(path) -> StepRun:
     if not params:
         params = {k[len('controller_'):]: v for k, v in meta.items()
                   if k.startswith('controller_') and k != 'controller_node'}
-    t, v, tc, vi, td, d = [], [], [], [], [], []
-    from dob_control.recording import _ReadState
     state = _ReadState()
     try:
-        for m in read_messages(path, TOPICS, state):
-            msg = m.message
-            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-            if m.topic == '/robot/velocity':
-                t.append(stamp)
-                v.append(getattr(msg.twist.linear, axis))
-            elif m.topic == '/dob_controller/command_velocity':
-                tc.append(stamp)
-                vi.append(getattr(msg.twist.linear, axis))
-            elif m.topic == '/dob_controller/disturbance':
-                td.append(stamp)
-                d.append(getattr(msg.vector, axis))
+        cols = read_stamped_vectors(path, TOPICS, state)
     except Exception as err:       # noqa: BLE001
         raise RunError(f'{path}: cannot decode ({err})') from None
+    t, v = _seconds(cols['/robot/velocity'][0]), cols['/robot/velocity'][1][:, i]
+    tc, vi = _seconds(cols['/dob_controller/command_velocity'][0]), \
+        cols['/dob_controller/command_velocity'][1][:, i]
+    d = cols['/dob_controller/disturbance'][1][:, i]
     if len(t) < 10:
         raise RunError(f'{path}: only {len(t)} velocity samples')
-    t = np.asarray(t)
     order = np.argsort(t, kind='stable')
-    t, v = t[order], np.asarray(v)[order]
+    t, v = t[order], v[order]
     keep = np.concatenate([[True], np.diff(t) > 0])       # a stamp once (resting republish)
     t, v = t[keep], v[keep]
     duration = _float(meta.get('duration_s'))
@@ -160,9 +150,13 @@ def load_run(path) -> StepRun:
                    tau_n=_float(params.get('tau_n')), q_cutoff_hz=_float(params.get('q_cutoff_hz')),
                    step_velocity=float(meta.get('step_velocity', float('nan'))),
                    step_time_s=float(meta.get('step_time_s', 2.0)), axis=axis, t=t, v=v,
-                   t_cmd=np.asarray(tc[:n]), vi=np.asarray(vi[:n]),
-                   d_hat=np.asarray(d[:min(len(d), n)]), params=params,
+                   t_cmd=tc[:n], vi=vi[:n], d_hat=d[:min(len(d), n)], params=params,
                    truncated=state.truncated, gaps=gaps)
+
+
+def _seconds(stamps_ns):
+    """Header stamps in s, computed as ``sec + nanosec * 1e-9`` (the message fields)."""
+    return (stamps_ns // 1_000_000_000).astype(float) + (stamps_ns % 1_000_000_000) * 1e-9
 
 
 def _float(x):
