@@ -207,15 +207,6 @@ def _one_experiment(path, settings, ev, cmd, meas, pose, output) -> Experiment:
                       settings)
 
 
-def group_responses(experiments: list[Experiment]) -> dict[tuple[str, str], FrequencyResponse]:
-    """Average the responses of the experiments of each (pose, axis)."""
-    groups: dict[tuple[str, str], list[FrequencyResponse]] = {}
-    for e in experiments:
-        groups.setdefault((e.pose, e.axis), []).append(e.frf())
-    return {key: average(v, label=f'{key[0]} {key[1]} mean of {len(v)}')
-            for key, v in sorted(groups.items())}
-
-
 def load_recordings(paths, output: str = 'pose', progress=None) -> list[Experiment]:
     """`extract_experiments` over several files, checking they exist."""
     out = []

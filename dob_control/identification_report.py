@@ -36,8 +36,6 @@ from dob_control.nominal_models import (TAU_N_USABLE_RANGE_S, FullOrder, NoDob, 
 from dob_control.plant import RobotPlant, freqresp
 from dob_control.robust_stability import inverse_multiplicative_uncertainty, small_gain
 
-MODEL_ORDER = ('none', 'full', 'reduced', 'proposed')
-
 
 @dataclass
 class IdentifyOptions:

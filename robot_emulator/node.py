@@ -101,7 +101,6 @@ QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.K
 RESTING_REPUBLISH_S = 0.05
 LATENESS_BIN_US = 10.0
 LATENESS_BINS = 5001  # 0 .. 50 ms, the last bin collects everything later
-BIG = 1e12
 
 # name: (description with unit, range (lo, hi) or choices, read_only)
 _D = Config()

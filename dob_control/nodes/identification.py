@@ -96,7 +96,6 @@ PARAMETERS = [
     ('duration_s', 6.0, 's', 'step: the run ends after this time'),
     ('controller_node', '/dob_controller', '', "step: node whose parameters are recorded"),
 ]
-_DEFAULTS = {p[0]: p[1] for p in PARAMETERS}
 RANGES = {'wait_timeout_s': (0.1, 3600.0), 'repetitions': (1, 1000), 'rate_hz': (1.0, 10000.0),
           'period_samples': (4, 1000000), 'f_min_hz': (0.0, 5000.0),
           'f_max_hz': (0.0, 5000.0), 'amplitude': (0.0, 10.0), 'n_periods': (1, 10000),
