@@ -53,11 +53,13 @@ class NodeProcess:
         return self.proc.poll() is None
 
     def log(self) -> str:
-        self._log.flush()
+        if not self._log.closed:      # still running: flush what it wrote so far
+            self._log.flush()
         return self.log_path.read_text(errors='replace')
 
-    def stop(self, timeout: float = 10.0) -> int | None:
-        """SIGINT (a clean shutdown, as Ctrl-C), then SIGKILL if it does not end."""
+    def stop(self, timeout: float = 30.0) -> int | None:
+        """SIGINT (a clean shutdown, as Ctrl-C), then SIGKILL if it does not end within
+        `timeout` s (generous: a loaded machine can take a while to finalise a recording)."""
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGINT)
             try:
@@ -65,7 +67,8 @@ class NodeProcess:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait(timeout)
-        self._log.close()
+        if not self._log.closed:
+            self._log.close()
         return self.proc.returncode
 
     def kill(self) -> None:
