@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
-from dob_control.nominal_models import QFilter, inverse_split
+from dob_control.nominal_models import NoDob, QFilter, inverse_split
 
 
 def continuous_observer(model, q: QFilter):
@@ -127,7 +127,7 @@ class DiscreteDob:
         self._model, self._q = model, self._checked_q(q_cutoff_hz)
         check_observer_stable(model, self._q)
         self._disc = _Discrete.build(model, self._q, self.period_s)
-        self._disc_off = _Discrete.build(_NONE, self._q, self.period_s)
+        self._disc_off = _Discrete.build(NoDob(), self._q, self.period_s)
         self._x = None          # (n, n_axes) observer state; None until the first sample
         self._x_off = np.zeros((1, self.n_axes))   # fading estimate of disabled axes
         self._pending = None
@@ -204,7 +204,7 @@ class DiscreteDob:
         mask = self._pending_mask
         if self._pending is not None:
             self._model, self._q, self._disc = self._pending
-            self._disc_off = _Discrete.build(_NONE, self._q, self.period_s)
+            self._disc_off = _Discrete.build(NoDob(), self._q, self.period_s)
             self._pending = None
             self._x = self._initial_state(self._disc, v, d)
         if mask is not None:
@@ -260,10 +260,3 @@ def check_observer_stable(model, q: QFilter) -> None:
         if np.any(pn_poles.real >= 0):
             raise ValueError(f'{model.name}: Pn is unstable (poles {np.round(pn_poles, 3)}); '
                              'Pn must be stable with positive parameters')
-
-
-class _NoneModel:
-    name = 'none'
-
-
-_NONE = _NoneModel()
