@@ -9,13 +9,21 @@ Calibration (SPEC 1.2). With ``q`` the pose's joint configuration and ``q1`` pos
 
 - motor side ``M1 = m1``, ``B1 = b1`` on every axis (pose independent: the rotor inertia
   reflected to the TCP is folded into the identified M1 of SPEC 1);
-- link side ``M2_ij = m2 Lambda_ij(q) / sqrt(Lambda_ii(q1) Lambda_jj(q1))`` with ``Lambda``
-  the translational operational-space inertia of the links (``arm_model``);
-- spring ``K_ij = k_spring Kt_ij(q) / sqrt(Kt_ii(q1) Kt_jj(q1))`` with ``Kt`` the joint
-  stiffness seen through the Jacobian;
+- link side ``M2 = m2 Lambda_1^-1/2 Lambda(q) Lambda_1^-1/2`` with ``Lambda`` the
+  translational operational-space inertia of the links (``arm_model``) and ``Lambda_1`` its
+  value at pose 1 (symmetric square roots);
+- spring ``K = k_spring Kt_1^-1/2 Kt(q) Kt_1^-1/2`` with ``Kt`` the joint stiffness seen
+  through the Jacobian, ``Kt_1`` at pose 1;
 - ``B2 = b2`` on every axis.
-Off-diagonal terms (axis coupling) are kept only when ``coupling`` is on. So pose 1 without
-coupling is exactly SPEC 1 on each axis, whatever the arm estimates are.
+So the arm model gives how the link side changes *relative to pose 1*, and pose 1 itself is
+exactly SPEC 1 on each axis, uncoupled, whatever the arm estimates are: SPEC 1.2 asks that
+pose 1 reproduce SPEC 1 "with all nonlinear effects off", and the coupling is linear. (Taking
+the absolute correlations of ``Lambda`` and ``Kt`` at pose 1 instead would make them rest on
+the rough rotor-inertia and joint-stiffness estimates: with ours, ``Kt_xz = 0.81 Kt_xx`` at
+pose 1 splits the x axis into two modes a factor ~3 apart in frequency, unlike the single
+two-mass system SPEC 1 identifies on each axis of the real robot.) Away from pose 1 the
+matrices are full: ``coupling`` on keeps their off-diagonal terms (normalised xz/xy/yz
+couplings 0.2..0.8 at poses 2..6), off keeps the diagonal only.
 
 Pose tracking (``pose_tracking``, realistic preset): the joint configuration follows the TCP
 by one damped-least-squares IK iteration every ``kinematics_update_steps`` steps (in between,
@@ -134,6 +142,19 @@ class Config:
         base.update(kw)
         return cls(preset=preset, **base)
 
+    @classmethod
+    def from_parameters(cls, params: dict) -> 'Config':
+        """From the node's parameter values (``name: value``; lists for the per-joint and
+        per-axis figures, as ROS stores them), ignoring names that are not figures here
+        (e.g. ``use_sim_time``, ``rt_priority``). This is how a recording's
+        ``emulator_parameters`` rebuild the emulator offline."""
+        names = {f.name for f in fields(cls)}
+        kw = {k: tuple(v) if isinstance(v, (list, tuple)) else v
+              for k, v in params.items() if k in names}
+        if 'pose' in kw:
+            kw['pose'] = str(kw['pose'])
+        return cls(**kw)
+
     def replace(self, **kw) -> 'Config':
         d = {f.name: getattr(self, f.name) for f in fields(self)}
         d.update(kw)
@@ -168,6 +189,8 @@ class Emulator:
         self.poses = poses or load_poses()
         self.pose = resolve_pose(self.poses, str(cfg.pose))
         self.ref = self.arm.task_figures(resolve_pose(self.poses, '1')['joints'])
+        self._ref_link_inv_sqrt = _inv_sqrt_spd(self.ref.link_inertia)
+        self._ref_stiffness_inv_sqrt = _inv_sqrt_spd(self.ref.stiffness)
         self.T_ns = int(round(1e9 / cfg.rate_hz))
         self.T = self.T_ns * 1e-9
         self.start_ns = int(start_ns)
@@ -188,16 +211,35 @@ class Emulator:
 
     # ---- figures ----------------------------------------------------------------------
     def figures(self, tf) -> LoopFigures:
+        """Loop figures at the arm configuration of ``tf`` (see the module docstring)."""
         c = self.cfg
-        lam, kt = tf.link_inertia, tf.stiffness
-        nl = 1.0 / np.sqrt(np.diag(self.ref.link_inertia))
-        nk = 1.0 / np.sqrt(np.diag(self.ref.stiffness))
-        M2 = c.m2 * lam * np.outer(nl, nl)
-        K = c.k_spring * kt * np.outer(nk, nk)
+        M2 = c.m2 * _relative_to(tf.link_inertia, self._ref_link_inv_sqrt)
+        K = c.k_spring * _relative_to(tf.stiffness, self._ref_stiffness_inv_sqrt)
         if not c.coupling:
             M2, K = np.diag(np.diag(M2)), np.diag(np.diag(K))
         I3 = np.eye(3)
         return LoopFigures(float(c.kp), float(c.ki), c.m1 * I3, c.b1 * I3, M2, c.b2 * I3, K)
+
+    def linear_axis_figures(self) -> dict:
+        """Per axis, the figures of SPEC 1's model that this emulator really has now:
+        what an identification should recover (``{'x': {delay_s, M1, B1, M2, B2, k}, ...}``,
+        s, kg, N s/m, N/m).
+
+        The diagonal of the loop matrices at the current configuration, with the joint
+        viscous friction (``friction`` on) added to ``B1``: it is linear, acts on the
+        motor-side mass, and reaches the TCP as ``J^-T diag(Bv) J^-1``. Coulomb and
+        Stribeck friction, cogging and the off-diagonal (coupling) terms are not in it:
+        they are not part of the two-mass model and an identification has to keep them
+        out (for friction, by keeping the joints sliding: ``drift_velocity``).
+        """
+        fig, c = self.loop.fig, self.cfg
+        B1 = fig.B1.copy()
+        if c.friction:
+            B1 = B1 + self.Jinv3.T @ np.diag(self.friction.viscous) @ self.Jinv3
+        return {name: {'delay_s': float(c.delay_s), 'M1': float(fig.M1[i, i]),
+                       'B1': float(B1[i, i]), 'M2': float(fig.M2[i, i]),
+                       'B2': float(fig.B2[i, i]), 'k': float(fig.K[i, i])}
+                for i, name in enumerate('xyz')}
 
     def _make_effects(self) -> None:
         c = self.cfg
@@ -393,3 +435,15 @@ class Emulator:
 
 
 _ZERO3 = np.zeros(3)
+
+
+def _inv_sqrt_spd(A: np.ndarray) -> np.ndarray:
+    """``A^-1/2`` of a symmetric positive definite matrix (symmetric square root)."""
+    w, V = np.linalg.eigh(A)
+    return (V / np.sqrt(w)) @ V.T
+
+
+def _relative_to(A: np.ndarray, ref_inv_sqrt: np.ndarray) -> np.ndarray:
+    """``A_ref^-1/2 A A_ref^-1/2``: ``A`` relative to pose 1's matrix (identity there)."""
+    X = ref_inv_sqrt @ A @ ref_inv_sqrt
+    return 0.5 * (X + X.T)

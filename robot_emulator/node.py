@@ -334,13 +334,8 @@ class RobotEmulatorNode(Node):
         return None
 
     def _config_from_params(self) -> Config:
-        kw = {}
-        for name in PARAMS:
-            if hasattr(_D, name):
-                v = self.get_parameter(name).value
-                kw[name] = tuple(v) if name in ARRAY_LEN else v
-        kw['pose'] = str(kw['pose'])
-        return Config(**kw)
+        return Config.from_parameters({name: self.get_parameter(name).value
+                                       for name in PARAMS})
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         changes = {}

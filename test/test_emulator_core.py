@@ -1,5 +1,6 @@
 """The ROS-free step core (robot_emulator.emulator): calibration, poses, effects, safety."""
 import numpy as np
+from scipy.linalg import sqrtm
 import pytest
 
 from dob_control.plant import PIController, TwoMass, freqresp, inner_loop_tf
@@ -76,20 +77,37 @@ def test_six_poses_agree_below_5hz_and_spread_above_13hz():
     mag_db = 20 * np.log10(np.abs(P_lo / P_lo[0]))
     assert np.abs(mag_db).max() < 1.0          # within 1 dB below 5 Hz
     assert dev_lo.max() < 0.12
-    assert dev_lo[:, :, lo <= 2].max() < 0.05  # and closer still at the lowest frequencies
+    # and closer still at the lowest frequencies
+    assert dev_lo[:, :, lo <= 2].max() < 0.5 * dev_lo.max()
     for n in range(1, 6):
         assert dev_hi[n].max() > 0.3           # every other pose departs above 13 Hz
     assert dev_hi[1:].max() > 3 * dev_lo.max()
 
 
-def test_coupling_from_off_diagonal_inertia(poses):
+def test_pose1_is_spec1_on_each_axis_even_with_coupling_on():
+    """SPEC 1.2: pose 1 reproduces SPEC 1 with the nonlinear effects off; the coupling is
+    linear, so it is on here and must still leave three identical uncoupled axes."""
     e = Emulator(Config.from_preset('linear', coupling=True))
-    off = e.loop.fig.M2 - np.diag(np.diag(e.loop.fig.M2))
-    assert np.abs(off).max() > 0.01 * NOM.M2
-    np.testing.assert_allclose(np.diag(e.loop.fig.M2), NOM.M2, rtol=1e-14)
+    fig = e.loop.fig
+    np.testing.assert_allclose(fig.M2, NOM.M2 * np.eye(3), rtol=0, atol=1e-12 * NOM.M2)
+    np.testing.assert_allclose(fig.K, NOM.k * np.eye(3), rtol=0, atol=1e-12 * NOM.k)
+
+
+def test_coupling_away_from_pose1_follows_the_arm(poses):
+    """At pose 2 the link inertia and stiffness relative to pose 1 are full matrices."""
+    e = Emulator(Config.from_preset('linear', coupling=True, pose='2'))
+    arm = e.arm
+    ref, here = arm.task_figures(poses[0]['joints']), arm.task_figures(poses[1]['joints'])
+    # independent check of the calibration: M2 = m2 L1^-1/2 L L1^-1/2 <=> L1^1/2 M2 L1^1/2 = m2 L
+    for got, A1, A, scale in ((e.loop.fig.M2, ref.link_inertia, here.link_inertia, NOM.M2),
+                              (e.loop.fig.K, ref.stiffness, here.stiffness, NOM.k)):
+        root = sqrtm(A1).real
+        np.testing.assert_allclose(root @ got @ root, scale * A, rtol=1e-10)
+        off = got - np.diag(np.diag(got))
+        assert np.abs(off).max() > 0.1 * np.abs(np.diag(got)).min()
     # a command along x moves y/z a little when coupled, not at all when not
     for coupled in (True, False):
-        e = Emulator(Config.from_preset('linear', coupling=coupled))
+        e = Emulator(Config.from_preset('linear', coupling=coupled, pose='2'))
         p = e.outputs().position.copy()
         vmax = 0.0
         for k in range(300):
