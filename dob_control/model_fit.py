@@ -141,6 +141,8 @@ class TwoMassFit:
     k: float
     cost: float = float('nan')
     rms_rel_error: float = float('nan')
+    std_errors: dict | None = None
+    """Standard error of each fitted figure (same keys and units; see `standard_errors`)."""
 
     @property
     def dynamics(self) -> TwoMass:
@@ -289,8 +291,33 @@ def fit_two_mass(f_hz, H, std=None, kp=2000.0, ki=40000.0, sampling=SamplingMode
     M1, B1, M2, B2, k = np.exp(th[:5])
     model = _two_mass_model(th, pi, f, sampling)
     rel = float(np.sqrt(np.mean(np.abs(model / H - 1) ** 2)))
+    se = standard_errors(best.jac, best.fun)
+    std_errors = {name: float(se[i] * v) for i, (name, v) in
+                  enumerate(zip(('M1', 'B1', 'M2', 'B2', 'k'), (M1, B1, M2, B2, k)))}
+    std_errors['delay_s'] = float(se[5])
     return TwoMassFit(kp, ki, float(th[5]), float(M1), float(B1), float(M2), float(B2),
-                      float(k), float(best.cost), rel)
+                      float(k), float(best.cost), rel, std_errors)
+
+
+def standard_errors(jac, residual) -> np.ndarray:
+    """Standard errors of least-squares parameters from the Jacobian at the solution.
+
+    ``cov = s^2 (J^T J)^-1`` with ``s^2 = |r|^2 / (m - n)`` the residual variance: the
+    weights already divide by the measured noise, so ``s^2`` near 1 means the noise explains
+    the misfit; more than 1 also charges the model error to the parameters (the honest
+    reading when the robot is not exactly a two-mass system). For log-parameters the result
+    is the relative standard error. It is linearised and takes the weights as exact; with
+    the noise estimated from few periods it reads low (0.6-0.7 of the actual scatter of
+    repeated fits with 10 periods, ``test_model_fit``), so read it as an order of magnitude.
+    """
+    J = np.asarray(jac, float)
+    m, n = J.shape
+    s2 = float(np.dot(residual, residual)) / max(m - n, 1)
+    try:
+        cov = np.linalg.pinv(J.T @ J) * s2
+    except np.linalg.LinAlgError:
+        return np.full(n, np.inf)
+    return np.sqrt(np.clip(np.diag(cov), 0.0, None))
 
 
 def model_response(fit: TwoMassFit, f_hz, sampling: SamplingModel | None = None):

@@ -266,3 +266,28 @@ def test_joint_states_follow_the_tcp_by_ik():
     print(f'joint states vs reported pose: {worst * 1e6:.2f} um at worst')
     assert worst < 1e-5
     assert e.arm.limit_violation(o.joint_positions) is None
+
+
+def test_linear_axis_figures_add_the_joint_viscous_friction_to_b1(poses):
+    e = Emulator(Config.from_preset('realistic'))
+    got = e.linear_axis_figures()
+    J = e.arm.jacobian(poses[0]['joints'])           # independent: the full 6x6 inverse
+    Jinv3 = np.linalg.inv(J)[:, :3]
+    D = Jinv3.T @ np.diag(fx.FRICTION_VISCOUS_NMS) @ Jinv3
+    for i, ax in enumerate('xyz'):
+        assert got[ax]['B1'] == pytest.approx(NOM.B1 + D[i, i], rel=1e-12)
+        assert got[ax]['M2'] == pytest.approx(NOM.M2, rel=1e-12)
+        assert got[ax]['k'] == pytest.approx(NOM.k, rel=1e-12)
+        assert got[ax]['delay_s'] == 0.003 and got[ax]['M1'] == NOM.M1
+    assert 50 < D[0, 0] < 500         # a real part of B1, not a rounding
+    lin = Emulator(Config.from_preset('linear')).linear_axis_figures()
+    assert lin['x'] == {'delay_s': 0.003, 'M1': NOM.M1, 'B1': NOM.B1, 'M2': pytest.approx(NOM.M2),
+                        'B2': NOM.B2, 'k': pytest.approx(NOM.k)}
+
+
+def test_config_from_recorded_parameters_round_trips():
+    c = Config.from_preset('realistic', pose='3', seed=7, m2=30.0)
+    params = {f: (list(v) if isinstance(v, tuple) else v) for f, v in vars(c).items()}
+    params.update(use_sim_time=False, rt_priority=0)   # node-only names are ignored
+    params['pose'] = 3                                   # as an integer, as YAML may give it
+    assert Config.from_parameters(params) == c

@@ -5,6 +5,7 @@ import pytest
 
 from dob_control.model_fit import (SamplingModel, discrete_response, fit_reduced,
                                    fit_two_mass, relative_errors)
+from dob_control.multisine import MultisineDesign
 from dob_control.plant import PIController, TwoMass, inner_loop_tf
 from test_fr_estimation import measured
 
@@ -46,3 +47,22 @@ def test_reduced_fit_tends_to_the_stiff_spring_limit_at_low_frequency():
     assert red.Mrn == pytest.approx(dyn.M1 + dyn.M2, rel=0.03)
     assert red.Brn == pytest.approx(dyn.B1 + dyn.B2, rel=0.03)
     assert red.tau_n == pytest.approx(red.Brn / 40000.0)
+
+
+def test_standard_errors_match_the_scatter_of_independent_fits():
+    """The reported standard error of each figure against the spread of the fits of 12
+    noisy runs (10 periods each) that differ only in their noise. Linearised, with the
+    measured noise taken as exact weights, it reads low (0.6-0.7 of the scatter here:
+    weights estimated from few periods over-trust some lines); B1 is the worst figure."""
+    truth = dict(delay_s=0.003, **TwoMass().__dict__)
+    design = MultisineDesign(n_periods=10)
+    fits = []
+    for seed in range(12):
+        fr = measured(design, noise=2e-3, seed=seed)
+        fits.append(fit_two_mass(fr.f_hz, fr.H, fr.std, sampling=POSE))
+    for name in truth:
+        values = np.array([getattr(f, name) for f in fits])
+        ratio = np.median([f.std_errors[name] for f in fits]) / values.std(ddof=1)
+        assert 0.5 < ratio < 1.5, (name, ratio)
+    rel = {n: np.median([f.std_errors[n] / getattr(f, n) for f in fits]) for n in truth}
+    assert max(rel, key=rel.get) == 'B1', rel
