@@ -231,6 +231,7 @@ def to_json(res: IdentifyResult, plots: dict | None = None) -> dict:
     feas = res.tau_n_feasible
     return {
         'fit': res.main_fit(),
+        'fit_std': res.fits[res.main_key].std_errors,
         'fit_of': f'{res.main_key[0]} {res.main_key[1]}',
         'fits': fits,
         'tau_n': {'value': res.main_fit()['tau_n'], 'rule': 'Brn / kin',
@@ -364,11 +365,18 @@ def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None
                          f"{d['tau_n']:.4f} |")
     if truth:
         m = js['fit']
-        lines += ['', f"## {js['fit_of']} fit against the figures the robot was run with", '',
-                  '| figure | fitted | true | error |', '|---|---|---|---|']
+        se = js['fit_std'] or {}
+        lines += ['', f"## {js['fit_of']} fit against the figures the robot really had", '',
+                  'True: the emulator rebuilt from the recorded parameters, SPEC 1 figures on '
+                  'this axis at the pose (B1 with the joint viscous friction). Standard error: '
+                  'from the fit\'s Jacobian and residual; a figure with a large one is poorly '
+                  'determined by these data.', '',
+                  '| figure | fitted | standard error | true | error |', '|---|---|---|---|---|']
         for k, v in truth.items():
             if k in m:
-                lines.append(f'| {k} | {_fmt(m[k], 6)} | {_fmt(v, 6)} | {m[k] / v - 1:+.3%} |')
+                rel = se.get(k, float('nan')) / abs(m[k])
+                lines.append(f'| {k} | {_fmt(m[k], 6)} | {rel:.2%} | {_fmt(v, 6)} | '
+                             f'{m[k] / v - 1:+.3%} |')
     t = js['tau_n']
     feas = t['small_gain_feasible_s']
     lines += ['', '## tau_n', '',

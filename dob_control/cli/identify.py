@@ -58,8 +58,9 @@ class IdentifyVerb:
         parser.add_argument('--reference-pose', default='pose1', metavar='POSE',
                             help='pose whose fit is the nominal R (default pose1)')
         parser.add_argument('--truth', action='store_true',
-                            help='compare the main fit with the figures the emulator was '
-                                 'started with (from the recordings\' metadata)')
+                            help='compare the main fit with the figures the emulator really '
+                                 'had (rebuilt from the recordings\' metadata; B1 includes '
+                                 'its joint viscous friction)')
         parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
 
     def main(self, args) -> int:
@@ -122,13 +123,16 @@ class IdentifyVerb:
 
 
 def _truth(res) -> dict | None:
-    """The emulator figures recorded with the main experiment (None if not an emulator)."""
+    """What the emulator behind the main experiment really had on that axis (None if the
+    recording is not from the emulator): its parameters, recorded with the experiment,
+    rebuild it offline, and `Emulator.linear_axis_figures` gives SPEC 1's figures there
+    (B1 with the joint viscous friction of the realistic preset)."""
     pose, axis = res.main_key
     for e in res.experiments:
         if (e.pose, e.axis) == (pose, axis):
             p = e.settings.get('emulator_parameters') or {}
             if not p:
                 return None
-            return {'delay_s': p.get('delay_s'), 'M1': p.get('m1'), 'B1': p.get('b1'),
-                    'M2': p.get('m2'), 'B2': p.get('b2'), 'k': p.get('k_spring')}
+            from robot_emulator.emulator import Config, Emulator
+            return Emulator(Config.from_parameters(p)).linear_axis_figures()[axis]
     return None
