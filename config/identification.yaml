@@ -20,6 +20,7 @@ identification:
     n_periods: 3
     transient_periods: 1
     fadeout_periods: 1
-    drift_velocity: 0.0
+    drift_velocity: 0.0       # > 0 on a robot with friction: see identification_realistic.yaml
+    drift_alternate: true
     move_speed: 0.1           # m/s
     settle_s: 1.0

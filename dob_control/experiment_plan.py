@@ -10,7 +10,10 @@ one command it returns. The protocol, for each pose of the list:
 2. for each axis and each repetition:
    a. **settle**: hold the pose for ``settle_s``;
    b. **excite**: play the multisine of `dob_control.multisine` along the axis as the
-      desired position around the pose (faded in, whole periods, faded out).
+      desired position around the pose (faded in, whole periods, faded out). With a
+      ``drift_velocity`` the run moves at that speed underneath, so that the joints keep
+      sliding and Coulomb friction is a constant force instead of a nonlinearity; the run is
+      centred on the pose and, with ``alternate_drift``, even repetitions go the other way.
 
 Each (pose, axis, repetition) is one *experiment* and one recording (``begin``/``end``
 actions tell the node when to open and close it). Moving with commands, rather than asking an
@@ -23,7 +26,7 @@ the speed limit or leave the workspace box.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -113,6 +116,16 @@ class PlanSettings:
     move_rot_speed: float = 0.5
     settle_s: float = 1.0
     prefix: str = 'ident'
+    alternate_drift: bool = True
+    """Even repetitions drift the other way (``-drift_velocity``): the pairs then cover the
+    same stretch in both directions, so direction-dependent effects (friction asymmetry,
+    the dynamics changing along the stretch) average out instead of biasing the fit."""
+
+    def design_for(self, exp: 'Experiment') -> MultisineDesign:
+        """The multisine design of one experiment (its drift sign, see ``alternate_drift``)."""
+        if self.alternate_drift and exp.repetition % 2 == 0 and self.design.drift_velocity:
+            return replace(self.design, drift_velocity=-self.design.drift_velocity)
+        return self.design
 
 
 def experiments(settings: PlanSettings) -> list[Experiment]:
@@ -248,11 +261,19 @@ class Sequencer:
             raise ValueError(f'multisine designed for {self.design.rate_hz} Hz but the robot '
                              f'runs at {self.rate_hz} Hz')
         self.multisine: Multisine = generate(self.design)
+        self._multisines = {self.design: self.multisine}
         self.experiments = experiments(settings)
         self._settle_steps = int(round(settings.settle_s * self.rate_hz))
         self._gen = None
         self.current: Experiment | None = None
         self.done = False
+
+    def multisine_for(self, exp: Experiment) -> Multisine:
+        """The generated multisine of one experiment (cached per design)."""
+        d = self.settings.design_for(exp)
+        if d not in self._multisines:
+            self._multisines[d] = generate(d)
+        return self._multisines[d]
 
     def total_steps(self, first_move_steps: int = 0) -> int:
         """Steps of the protocol from now (moves estimated from the pose distances)."""
@@ -297,8 +318,10 @@ class Sequencer:
             for exp in (e for e in self.experiments if e.pose == pose):
                 self.current = exp
                 axis = AXIS_INDEX[exp.axis]
+                d = s.design_for(exp)
+                ms = self.multisine_for(exp)
                 base = goal.copy()
-                base[axis] += self.multisine.centre_offset()   # centre a drifting run
+                base[axis] += ms.centre_offset()   # centre a drifting run
                 acts = [('begin', exp)]
                 to_base = MovePath.plan(goal, q_goal, base, q_goal, self.rate_hz,
                                         s.move_speed, s.move_rot_speed)
@@ -310,7 +333,6 @@ class Sequencer:
                 for i in range(self._settle_steps):
                     stamp = yield Command(base, q_goal, acts)
                     acts = []
-                d = self.design
                 start = dict(event='excitation_start', stamp_ns=stamp, pose=pose.label,
                              pose_name=pose.name, axis=exp.axis, repetition=exp.repetition,
                              index=exp.index, rate_hz=d.rate_hz,
@@ -318,18 +340,18 @@ class Sequencer:
                              transient_periods=d.transient_periods,
                              fadeout_periods=d.fadeout_periods,
                              drift_velocity=d.drift_velocity,
-                             lines=self.design.lines().tolist(),
-                             line_amplitude=self.multisine.line_amplitude,
+                             lines=d.lines().tolist(),
+                             line_amplitude=ms.line_amplitude,
                              base_position=base.tolist())
                 acts = [('event', start)]
-                for offset in self.multisine.position:
+                for offset in ms.position:
                     p = base.copy()
                     p[axis] += offset
                     stamp = yield Command(p, q_goal, acts)
                     acts = []
                 # back to the pose (a drifting run ends away from it)
                 last = base.copy()
-                last[axis] += self.multisine.position[-1]
+                last[axis] += ms.position[-1]
                 back = MovePath.plan(last, q_goal, goal, q_goal, self.rate_hz, s.move_speed,
                                      s.move_rot_speed)
                 acts = [('event', dict(event='excitation_end', stamp_ns=stamp,

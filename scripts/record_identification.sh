@@ -10,10 +10,16 @@
 #   AXES     default "x" (the full protocol is "x y z")
 #   REPS     default 1 (the full protocol is 5)
 # Environment: POSES (default "1 2 3 4 5 6"), PRESETS (default "linear realistic"; realistic
-#   is recorded at pose 1 only), IDENT_EXTRA (extra identification -p args),
+#   is recorded at pose 1 only, with config/identification_realistic.yaml: four experiments
+#   on a drift that keeps friction one-signed; AXES applies, REPS does not),
+#   IDENT_EXTRA (extra identification -p args),
 #   ROS_DOMAIN_ID (default: a random one, so that nothing else on this machine joins).
 set -eu
 here=$(cd "$(dirname "$0")/.." && pwd)
+case "${1:-}" in
+  -h|--help) sed -n '2,/^set -eu/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
+  -*) echo "record_identification.sh: unknown option $1 (see $0 -h)" >&2; exit 2 ;;
+esac
 out=${1:-$here/bags/identification}
 axes=${2:-x}
 reps=${3:-1}
@@ -38,20 +44,25 @@ stop() {  # SIGINT (clean shutdown), then SIGKILL after 10 s; by PID only
 }
 cleanup() { [ -n "$emu_pid" ] && stop "$emu_pid"; emu_pid=""; }
 trap cleanup EXIT INT TERM
-run() {  # preset pose prefix
-  $(exe robot_emulator) --ros-args -p lockstep:=true -p preset:="$1" -p pose:="'$2'" \
-      > "$logs/emulator_$3_$2.log" 2>&1 &
+run() {  # preset pose prefix identification-args...
+  preset=$1 pose=$2 prefix=$3
+  shift 3
+  $(exe robot_emulator) --ros-args -p lockstep:=true -p preset:="$preset" -p pose:="'$pose'" \
+      > "$logs/emulator_${prefix}_$pose.log" 2>&1 &
   emu_pid=$!
   # shellcheck disable=SC2086
-  $(exe identification) --ros-args -p poses:="[$2]" -p axes:="[$axes_list]" \
-      -p repetitions:="$reps" -p output_dir:="$out" -p file_prefix:="$3" $design \
-      ${IDENT_EXTRA:-} > "$logs/identification_$3_$2.log" 2>&1 || {
-        echo "identification failed for $3, see $logs/identification_$3_$2.log" >&2; exit 1; }
+  $(exe identification) --ros-args "$@" -p poses:="[$pose]" -p axes:="[$axes_list]" \
+      -p output_dir:="$out" -p file_prefix:="$prefix" \
+      ${IDENT_EXTRA:-} > "$logs/identification_${prefix}_$pose.log" 2>&1 || {
+        echo "identification failed for $prefix, see $logs/identification_${prefix}_$pose.log" >&2
+        exit 1; }
   stop "$emu_pid"; emu_pid=""
-  echo "recorded $3"
+  echo "recorded $prefix pose $pose"
 }
 presets=${PRESETS:-linear realistic}
 case " $presets " in *" linear "*)
-  for pose in ${POSES:-1 2 3 4 5 6}; do run linear "$pose" "linear"; done ;; esac
-case " $presets " in *" realistic "*) run realistic 1 "realistic" ;; esac
+  # shellcheck disable=SC2086
+  for pose in ${POSES:-1 2 3 4 5 6}; do run linear "$pose" linear $design -p repetitions:="$reps"; done ;; esac
+case " $presets " in *" realistic "*)
+  run realistic 1 realistic --params-file "$here/config/identification_realistic.yaml" ;; esac
 ls -la "$out"

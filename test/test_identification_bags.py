@@ -93,16 +93,25 @@ def test_bad_arguments_exit_non_zero_with_one_line(args, words):
     assert len(lines) == 1 and words in lines[0], proc.stderr
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "the realistic emulator's x axis at pose 1 is not SPEC 1's two-mass system: its axis "
-    'coupling puts K_xz = 0.81 K_xx (and M2_xz = 0.21 M2_xx), joint viscous friction adds '
-    '~132 N s/m to B1 = 222 N s/m, and Coulomb friction reads as damping; the SISO fit '
-    'then misses M2/B2/k by 20-60 % and B1 by >100 % (see the report). Strict: if the '
-    'emulator changes so that this passes, this marker must go.'))
+REALISTIC = sorted(BAGS.glob('realistic_pose1_x_rep*.mcap'))
+
+
 def test_realistic_pose1_fit_within_10_percent_of_the_emulator_figures(tmp_path):
-    proc = subprocess.run(CLI + [str(BAGS / 'realistic_pose1_x_rep1.mcap'), '--out',
-                                 str(tmp_path), '--json', '--truth', '--quiet'],
-                          capture_output=True, text=True, timeout=300)
+    """config/identification_realistic.yaml (a multisine on a drift that keeps the joints
+    sliding, alternating direction) against the realistic emulator at pose 1: every figure
+    within 10 % of what the emulator really has there (B1 with its joint viscous friction).
+    B1 is the least determined figure: its standard error is the largest, by far."""
+    assert len(REALISTIC) >= 2
+    proc = subprocess.run(CLI + [str(p) for p in REALISTIC] + [
+        '--out', str(tmp_path), '--json', '--truth', '--quiet'],
+        capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    err = json.loads(proc.stdout)['fit_error']
+    js = json.loads(proc.stdout)
+    err, fit, se = js['fit_error'], js['fit'], js['fit_std']
+    assert set(err) == {'delay_s', 'M1', 'B1', 'M2', 'B2', 'k'}
     assert max(abs(e) for e in err.values()) < 0.10, err
+    assert js['truth']['B1'] > 1.2 * 222.42      # the viscous friction is in the truth
+    rel_se = {k: se[k] / fit[k] for k in err}
+    assert max(rel_se, key=rel_se.get) == 'B1', rel_se
+    summary = (tmp_path / 'identify_summary.md').read_text()
+    assert 'standard error' in summary and 'really had' in summary

@@ -96,3 +96,24 @@ def test_drift_run_is_centred_and_one_signed():
     x = cmds[k:k + len(seq.multisine.velocity), 0]
     centre = 0.5 * (x.min() + x.max())
     assert centre == pytest.approx(s.poses[0].position[0], abs=1e-9)
+
+
+@pytest.mark.parametrize('alternate', [True, False])
+def test_even_repetitions_drift_the_other_way_when_alternating(alternate):
+    d = MultisineDesign(period_samples=250, f_min_hz=2.0, f_max_hz=40.0, amplitude=0.02,
+                        n_periods=2, drift_velocity=0.04)
+    s = _settings(design=d, poses=select_poses(load_poses(), ['1']), axes=('x',),
+                  repetitions=3, alternate_drift=alternate)
+    cmds, actions = _run(s)
+    starts = [(k, a[1]) for k, a in actions
+              if a[0] == 'event' and a[1]['event'] == 'excitation_start']
+    n = len(Sequencer(s, 500.0).multisine.velocity)
+    signs = []
+    for k, ev in starts:
+        v = np.diff(cmds[k - 1:k + n, 0]) * 500.0
+        mean = v[d.transient_periods * d.period_samples:][:d.n_periods * d.period_samples].mean()
+        assert mean == pytest.approx(ev['drift_velocity'], rel=1e-9)   # the event says it
+        x = cmds[k:k + n, 0]
+        assert 0.5 * (x.min() + x.max()) == pytest.approx(s.poses[0].position[0], abs=1e-9)
+        signs.append(np.sign(mean))
+    assert signs == ([1, -1, 1] if alternate else [1, 1, 1])

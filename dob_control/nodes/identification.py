@@ -83,6 +83,8 @@ PARAMETERS = [
     ('fadeout_periods', 1, '', 'faded-out periods after them'),
     ('drift_velocity', 0.0, 'm/s', 'constant velocity under the multisine (keeps friction '
      'one-signed; the run is centred on the pose)'),
+    ('drift_alternate', True, '', 'even repetitions drift the other way (-drift_velocity), '
+     'so that direction-dependent effects average out'),
     ('move_speed', 0.1, 'm/s', 'peak TCP speed of the moves between poses'),
     ('move_rot_speed', 0.5, 'rad/s', 'peak rotation speed of the moves'),
     ('settle_s', 1.0, 's', 'hold time before each excitation'),
@@ -303,7 +305,8 @@ def _make():
                 self._fail(2, f'bad identification parameters: {err}')
             self.plan = ep.PlanSettings(
                 poses=poses, axes=tuple(p['axes']), repetitions=int(p['repetitions']),
-                design=design, move_speed=float(p['move_speed']),
+                design=design, alternate_drift=bool(p['drift_alternate']),
+                move_speed=float(p['move_speed']),
                 move_rot_speed=float(p['move_rot_speed']), settle_s=float(p['settle_s']),
                 prefix=p['file_prefix'] or 'ident')
             self.limits = self._limits()
@@ -385,12 +388,12 @@ def _make():
 
         def _begin(self, exp, stamp):
             path = self.out_dir / (exp.file_stem(self.plan.prefix) + '.mcap')
-            d = self.plan.design
+            d = self.plan.design_for(exp)
             settings = self._settings(
                 pose=exp.pose.label, pose_name=exp.pose.name, pose_number=exp.pose.number,
                 axis=exp.axis, repetition=exp.repetition, index=exp.index,
                 of=self.n_exp, design={k: getattr(d, k) for k in d.__dataclass_fields__},
-                lines=d.lines().tolist(), line_amplitude=self.sequencer.multisine.line_amplitude,
+                lines=d.lines().tolist(), line_amplitude=self.sequencer.multisine_for(exp).line_amplitude,
                 limits={'max_speed': self.limits.max_speed,
                         'workspace_min': list(self.limits.workspace_min),
                         'workspace_max': list(self.limits.workspace_max)})
