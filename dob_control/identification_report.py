@@ -343,6 +343,29 @@ def _fmt(v, nd=4):
     return f'{v:.{nd}g}'
 
 
+POORLY_DETERMINED_REL_SE = 0.10
+"""Relative standard error above which the summary calls a fitted figure poorly determined."""
+
+
+def _poorly_determined(res: IdentifyResult) -> str:
+    """One line naming the fitted figures whose standard error exceeds 10 %."""
+    weak, b1 = [], False
+    for (pose, axis), fit in res.fits.items():
+        for name, se in (fit.std_errors or {}).items():
+            rel = se / abs(getattr(fit, name))
+            if not rel <= POORLY_DETERMINED_REL_SE:
+                weak.append(f'{pose} {axis} {name} ({rel:.0%})')
+                b1 = b1 or name == 'B1'
+    if not weak:
+        return (f'Every fitted figure has a standard error below '
+                f'{POORLY_DETERMINED_REL_SE:.0%}.')
+    why = (' B1 moves the response least (it sits beside kp in the motor-side equation).'
+           if b1 else '')
+    return (f'Poorly determined by these data (standard error above '
+            f'{POORLY_DETERMINED_REL_SE:.0%}): {", ".join(weak)}.{why} More data, or data '
+            'with less friction and ripple in them, narrow it.')
+
+
 def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None) -> str:
     o = res.options
     js = to_json(res, plots)
@@ -363,6 +386,7 @@ def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None
                          f"{_fmt(d['B2'])} | {_fmt(d['k'])} | {d['rms_rel_error']:.2%} | "
                          f"{d['median_rel_noise']:.2%} | {_fmt(d['Mrn'])} | {_fmt(d['Brn'])} | "
                          f"{d['tau_n']:.4f} |")
+    lines += ['', _poorly_determined(res)]
     if truth:
         m = js['fit']
         se = js['fit_std'] or {}

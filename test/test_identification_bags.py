@@ -115,3 +115,4 @@ def test_realistic_pose1_fit_within_10_percent_of_the_emulator_figures(tmp_path)
     assert max(rel_se, key=rel_se.get) == 'B1', rel_se
     summary = (tmp_path / 'identify_summary.md').read_text()
     assert 'standard error' in summary and 'really had' in summary
+    assert 'Poorly determined by these data' in summary and 'pose1 x B1' in summary
