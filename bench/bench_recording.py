@@ -147,18 +147,26 @@ def bench_dds(tmp: Path, rates, seconds):
                         break
                     except subprocess.TimeoutExpired:
                         pass
-                code = proc.wait(30)
+                try:
+                    code = proc.wait(30)
+                except subprocess.TimeoutExpired:
+                    code = None      # still draining its queue 30 s on: not sustained
             finally:
                 if proc.poll() is None:
                     proc.kill()
                     proc.wait(10)
-            got = read_stamped_vectors(out / 'bench.mcap', ['/robot/velocity'])
-            received = len(got['/robot/velocity'][0])
+            try:
+                got = read_stamped_vectors(out / 'bench.mcap', ['/robot/velocity'])
+                received = len(got['/robot/velocity'][0])
+            except Exception as err:  # noqa: BLE001 - a killed run: report, do not crash
+                print(f'  DDS {rate:6d} msgs/s: the recording could not be read ({err})')
+                received = 0
             ok = code == 0 and received == n
             results.append((rate, achieved, n, received, ok))
+            verdict = ('(no loss)' if ok else '(LOSS)' if code is not None
+                       else '(recorder still busy 30 s after the end: killed)')
             print(f'  DDS {rate:6d} msgs/s requested, {achieved:8.0f} published, '
-                  f'{received}/{n} recorded {"(no loss)" if received == n else "(LOSS)"}',
-                  flush=True)
+                  f'{received}/{n} recorded {verdict}', flush=True)
             if not ok:
                 break
     finally:
