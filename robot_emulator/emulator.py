@@ -22,8 +22,8 @@ the absolute correlations of ``Lambda`` and ``Kt`` at pose 1 instead would make 
 the rough rotor-inertia and joint-stiffness estimates: with ours, ``Kt_xz = 0.81 Kt_xx`` at
 pose 1 splits the x axis into two modes a factor ~3 apart in frequency, unlike the single
 two-mass system SPEC 1 identifies on each axis of the real robot.) Away from pose 1 the
-matrices are full: ``coupling`` on keeps their off-diagonal terms (normalised xz/xy/yz
-couplings 0.2..0.8 at poses 2..6), off keeps the diagonal only.
+matrices are full: ``coupling`` on keeps their off-diagonal terms (the largest normalised
+coupling is 0.45..0.79 at poses 2..6), off keeps the diagonal only.
 
 Pose tracking (``pose_tracking``, realistic preset): the joint configuration follows the TCP
 by one damped-least-squares IK iteration every ``kinematics_update_steps`` steps (in between,
