@@ -138,25 +138,47 @@ def experiments(settings: PlanSettings) -> list[Experiment]:
 
 
 def check_plan(settings: PlanSettings, limits: Limits, start_position=None) -> list[str]:
-    """Reasons the plan cannot run within ``limits`` (empty list: it can)."""
+    """Reasons the plan cannot run within ``limits`` (empty list: it can). Every multisine
+    the plan plays is checked: with ``alternate_drift`` that is both drift directions."""
     problems = []
-    ms = generate(settings.design)
     v_allowed = limits.margin * limits.max_speed
-    if ms.peak_velocity() > v_allowed:
-        problems.append(f'the multisine peaks at {ms.peak_velocity():.4g} m/s, above '
-                        f'{limits.margin:g} x max_speed = {v_allowed:.4g} m/s')
     if settings.move_speed > v_allowed:
         problems.append(f'move_speed {settings.move_speed:g} m/s is above {limits.margin:g} x '
                         f'max_speed = {v_allowed:.4g} m/s')
     for axis in settings.axes:
         if axis not in AXIS_INDEX:
             problems.append(f'unknown axis {axis!r} (use x, y, z)')
+    designs = list(dict.fromkeys(settings.design_for(e) for e in experiments(settings)))
+    for design in designs or [settings.design]:
+        for why in _check_multisine(generate(design), settings, limits, v_allowed):
+            if why not in problems:
+                problems.append(why)
+    if start_position is not None:
+        s = np.asarray(start_position, float)
+        lo_w, hi_w = np.asarray(limits.workspace_min, float), np.asarray(limits.workspace_max,
+                                                                         float)
+        if np.any(s < lo_w) or np.any(s > hi_w):
+            problems.append(f'the robot is at {s.round(4).tolist()}, outside the workspace')
+    return problems
+
+
+def _check_multisine(ms: Multisine, settings: PlanSettings, limits: Limits,
+                     v_allowed: float) -> list[str]:
+    """Speed, direction and workspace problems of one multisine at every pose and axis."""
+    problems = []
+    d = ms.design.drift_velocity
+    if ms.peak_velocity() > v_allowed:
+        problems.append(f'the multisine{f" (drift {d:+g} m/s)" if d else ""} peaks at '
+                        f'{ms.peak_velocity():.4g} m/s, above {limits.margin:g} x max_speed = '
+                        f'{v_allowed:.4g} m/s')
+    if d:
+        slowest = float(np.min(np.sign(d) * ms.velocity[ms.measure_slice]))
+        if slowest <= 0:
+            problems.append(f'drift_velocity {abs(d):g} m/s does not exceed the multisine\'s '
+                            f'excursion against it: the motion would still reverse (down to '
+                            f'{slowest:+.4g} m/s along the drift)')
     lo, hi = ms.position_range()
     lo, hi = lo + ms.centre_offset(), hi + ms.centre_offset()
-    if settings.design.drift_velocity and abs(settings.design.drift_velocity) <= (
-            ms.peak_velocity() - abs(settings.design.drift_velocity)):
-        problems.append(f'drift_velocity {settings.design.drift_velocity:g} m/s does not '
-                        'exceed the multisine peak: the motion would still reverse')
     lo_w, hi_w = np.asarray(limits.workspace_min, float), np.asarray(limits.workspace_max, float)
     for pose in settings.poses:
         p = np.asarray(pose.position, float)
@@ -172,10 +194,6 @@ def check_plan(settings: PlanSettings, limits: Limits, start_position=None) -> l
                 problems.append(f'the {axis} excitation at {pose.label} spans '
                                 f'{p[i] + lo:.4f}..{p[i] + hi:.4f} m, outside the workspace '
                                 f'{lo_w[i]:g}..{hi_w[i]:g} m')
-    if start_position is not None:
-        s = np.asarray(start_position, float)
-        if np.any(s < lo_w) or np.any(s > hi_w):
-            problems.append(f'the robot is at {s.round(4).tolist()}, outside the workspace')
     return problems
 
 

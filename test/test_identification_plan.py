@@ -6,7 +6,7 @@ import pytest
 
 from dob_control.experiment_plan import (Limits, PlanSettings, Sequencer, check_plan,
                                          load_poses, select_poses)
-from dob_control.multisine import MultisineDesign
+from dob_control.multisine import MultisineDesign, generate
 
 DESIGN = MultisineDesign(period_samples=250, f_min_hz=2.0, f_max_hz=40.0, amplitude=0.02,
                          n_periods=2)
@@ -117,3 +117,23 @@ def test_even_repetitions_drift_the_other_way_when_alternating(alternate):
         assert 0.5 * (x.min() + x.max()) == pytest.approx(s.poses[0].position[0], abs=1e-9)
         signs.append(np.sign(mean))
     assert signs == ([1, -1, 1] if alternate else [1, 1, 1])
+
+
+def test_a_drift_that_the_multisine_still_reverses_is_refused():
+    """The Schroeder signal is lopsided (peak +0.0184, trough -0.0200 m/s at 0.02 m/s peak):
+    a drift between the two passes a peak-only check but reverses the motion."""
+    base = dict(period_samples=500, f_min_hz=1.0, f_max_hz=50.0, amplitude=0.02, n_periods=3)
+    ms = generate(MultisineDesign(**base))
+    per = ms.period_velocity
+    between = 0.5 * (per.max() + (-per.min()))
+    assert per.max() < between < -per.min()           # the case a peak-only check misses
+    limits = Limits(1.0, (0.3, -0.7, 0.3), (1.35, 0.7, 1.4))
+    # (drift, alternate, refused): -between alone clears the +0.0184 peak, but alternating
+    # also plays +between, which the -0.0200 trough reverses
+    for drift, alternate, refused in ((between, False, True), (-between, False, False),
+                                      (-between, True, True), (0.04, True, False)):
+        s = _settings(design=MultisineDesign(**base, drift_velocity=drift),
+                      poses=select_poses(load_poses(), ['1']), axes=('x',), repetitions=2,
+                      alternate_drift=alternate)
+        problems = check_plan(s, limits)
+        assert bool([p for p in problems if 'reverse' in p]) == refused, (drift, problems)
