@@ -299,7 +299,7 @@ def fit_two_mass(f_hz, H, std=None, kp=2000.0, ki=40000.0, sampling=SamplingMode
                       float(k), float(best.cost), rel, std_errors)
 
 
-def standard_errors(jac, residual) -> np.ndarray:
+def standard_errors(jac, residual, rtol: float = 1e-10) -> np.ndarray:
     """Standard errors of least-squares parameters from the Jacobian at the solution.
 
     ``cov = s^2 (J^T J)^-1`` with ``s^2 = |r|^2 / (m - n)`` the residual variance: the
@@ -307,17 +307,20 @@ def standard_errors(jac, residual) -> np.ndarray:
     the misfit; more than 1 also charges the model error to the parameters (the honest
     reading when the robot is not exactly a two-mass system). For log-parameters the result
     is the relative standard error. It is linearised and takes the weights as exact; with
-    the noise estimated from few periods it reads low (0.6-0.7 of the actual scatter of
+    the noise estimated from few periods it reads low (0.64-0.78 of the actual scatter of
     repeated fits with 10 periods, ``test_model_fit``), so read it as an order of magnitude.
+    A parameter that loads on a direction the data do not fix (singular value of ``J``
+    below ``rtol`` times the largest) gets ``inf``, not the pseudo-inverse's zero.
     """
     J = np.asarray(jac, float)
     m, n = J.shape
     s2 = float(np.dot(residual, residual)) / max(m - n, 1)
-    try:
-        cov = np.linalg.pinv(J.T @ J) * s2
-    except np.linalg.LinAlgError:
-        return np.full(n, np.inf)
-    return np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    _, sv, Vt = np.linalg.svd(J, full_matrices=False)
+    fixed = sv > rtol * sv.max() if sv.size and sv.max() > 0 else np.zeros(n, bool)
+    se = np.sqrt(s2 * ((Vt[fixed].T / sv[fixed]) ** 2).sum(axis=1))
+    loose = np.abs(Vt[~fixed]).max(axis=0) > 1e-8 if (~fixed).any() else np.zeros(n, bool)
+    se[loose] = np.inf
+    return se
 
 
 def model_response(fit: TwoMassFit, f_hz, sampling: SamplingModel | None = None):

@@ -66,3 +66,16 @@ def test_standard_errors_match_the_scatter_of_independent_fits():
         assert 0.5 < ratio < 1.5, (name, ratio)
     rel = {n: np.median([f.std_errors[n] / getattr(f, n) for f in fits]) for n in truth}
     assert max(rel, key=rel.get) == 'B1', rel
+
+
+def test_standard_error_of_an_undetermined_parameter_is_infinite():
+    """Two parameters that only enter as their sum: neither is determined, the sum is."""
+    from dob_control.model_fit import standard_errors
+    J = np.array([[1.0, 1.0, 0.0], [2.0, 2.0, 1.0], [3.0, 3.0, -1.0], [1.0, 1.0, 2.0]])
+    r = np.array([0.1, -0.1, 0.05, 0.0])
+    se = standard_errors(J, r)
+    assert np.isinf(se[0]) and np.isinf(se[1]) and np.isfinite(se[2])
+    full = standard_errors(J[:, 1:], r)            # drop one: the rest is determined
+    assert np.all(np.isfinite(full))
+    s2 = r @ r / (4 - 2)
+    np.testing.assert_allclose(full, np.sqrt(s2 * np.diag(np.linalg.inv(J[:, 1:].T @ J[:, 1:]))))
