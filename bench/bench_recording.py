@@ -163,8 +163,9 @@ def bench_dds(tmp: Path, rates, seconds):
                 received = 0
             ok = code == 0 and received == n
             results.append((rate, achieved, n, received, ok))
-            verdict = ('(no loss)' if ok else '(LOSS)' if code is not None
-                       else '(recorder still busy 30 s after the end: killed)')
+            verdict = ('(no loss)' if ok
+                       else '(recorder still busy 30 s after the end: killed)' if code is None
+                       else '(LOSS)' if received != n else f'(recorder exit code {code})')
             print(f'  DDS {rate:6d} msgs/s requested, {achieved:8.0f} published, '
                   f'{received}/{n} recorded {verdict}', flush=True)
             if not ok:

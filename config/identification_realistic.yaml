@@ -1,8 +1,10 @@
 # Identification node against a robot with friction (the realistic emulator, or a real arm):
 # pose 1, x axis, four experiments (two in each direction) of a 1 Hz-resolution 1..50 Hz
 # multisine of 0.02 m/s peak riding on a 0.04 m/s drift (twice the peak: the TCP never
-# reverses, so every joint the axis moves keeps sliding and Coulomb friction stays a
-# constant force), each run centred on the pose (about +-0.08 m of travel).
+# reverses, so the joints the axis moves keep their direction and Coulomb friction is a
+# constant force on them; the wrist joint 5 turns slowly, near the friction model's
+# smoothing speed, and stays a small nonlinearity), each run centred on the pose (about
+# +-0.08 m of travel).
 # This is what bags/identification/realistic_* were recorded with
 # (scripts/record_identification.sh).
 # Usage: identification --ros-args --params-file config/identification_realistic.yaml

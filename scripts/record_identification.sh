@@ -32,7 +32,8 @@ logs=$(mktemp -d "${TMPDIR:-/tmp}/record_identification.XXXXXX")
 echo "logs in $logs"
 # quoted: YAML reads a bare y as a boolean
 axes_list=$(for a in $axes; do printf "'%s'," "$a"; done | sed 's/,$//')
-# Design: 1 Hz resolution, 1..50 Hz, 0.02 m/s peak, 1 transient + 3 measured + 1 fade-out periods.
+# Design of the linear runs: 1 Hz resolution, 1..50 Hz, 0.02 m/s peak, 1 transient + 3
+# measured + 1 fade-out periods (the realistic run takes its design from its config file).
 design="-p period_samples:=500 -p f_min_hz:=1.0 -p f_max_hz:=50.0 -p amplitude:=0.02 -p n_periods:=3 -p settle_s:=0.5"
 emu_pid=""
 stop() {  # SIGINT (clean shutdown), then SIGKILL after 10 s; by PID only
@@ -44,20 +45,20 @@ stop() {  # SIGINT (clean shutdown), then SIGKILL after 10 s; by PID only
 }
 cleanup() { [ -n "$emu_pid" ] && stop "$emu_pid"; emu_pid=""; }
 trap cleanup EXIT INT TERM
-run() {  # preset pose prefix identification-args...
-  preset=$1 pose=$2 prefix=$3
+run() {  # preset pose prefix identification-args... (POSIX sh: run_* are globals)
+  run_preset=$1 run_pose=$2 run_prefix=$3
   shift 3
-  $(exe robot_emulator) --ros-args -p lockstep:=true -p preset:="$preset" -p pose:="'$pose'" \
-      > "$logs/emulator_${prefix}_$pose.log" 2>&1 &
+  run_log="$logs/identification_${run_prefix}_$run_pose.log"
+  $(exe robot_emulator) --ros-args -p lockstep:=true -p preset:="$run_preset" \
+      -p pose:="'$run_pose'" > "$logs/emulator_${run_prefix}_$run_pose.log" 2>&1 &
   emu_pid=$!
   # shellcheck disable=SC2086
-  $(exe identification) --ros-args "$@" -p poses:="[$pose]" -p axes:="[$axes_list]" \
-      -p output_dir:="$out" -p file_prefix:="$prefix" \
-      ${IDENT_EXTRA:-} > "$logs/identification_${prefix}_$pose.log" 2>&1 || {
-        echo "identification failed for $prefix, see $logs/identification_${prefix}_$pose.log" >&2
-        exit 1; }
+  $(exe identification) --ros-args "$@" -p poses:="[$run_pose]" -p axes:="[$axes_list]" \
+      -p output_dir:="$out" -p file_prefix:="$run_prefix" \
+      ${IDENT_EXTRA:-} > "$run_log" 2>&1 || {
+        echo "identification failed for $run_prefix, see $run_log" >&2; exit 1; }
   stop "$emu_pid"; emu_pid=""
-  echo "recorded $prefix pose $pose"
+  echo "recorded $run_prefix pose $run_pose"
 }
 presets=${PRESETS:-linear realistic}
 case " $presets " in *" linear "*)

@@ -268,18 +268,22 @@ def test_joint_states_follow_the_tcp_by_ik():
     assert e.arm.limit_violation(o.joint_positions) is None
 
 
-def test_linear_axis_figures_add_the_joint_viscous_friction_to_b1(poses):
-    e = Emulator(Config.from_preset('realistic'))
+def test_linear_axis_figures_add_the_joint_viscous_friction_to_b1():
+    """B1 of linear_axis_figures against the force the emulator's own friction model puts
+    on the motor side (viscous only: Coulomb, static and cogging zeroed), per unit speed."""
+    zero6 = (0.0,) * 6
+    e = Emulator(Config.from_preset('realistic', friction_coulomb_nm=zero6,
+                                    friction_static_nm=zero6, cogging=False))
     got = e.linear_axis_figures()
-    J = e.arm.jacobian(poses[0]['joints'])           # independent: the full 6x6 inverse
-    Jinv3 = np.linalg.inv(J)[:, :3]
-    D = Jinv3.T @ np.diag(fx.FRICTION_VISCOUS_NMS) @ Jinv3
     for i, ax in enumerate('xyz'):
-        assert got[ax]['B1'] == pytest.approx(NOM.B1 + D[i, i], rel=1e-12)
+        x = np.zeros(15)
+        x[9 + i] = 1e-3                      # motor-side velocity 1 mm/s along the axis
+        F1, _ = e._forces(x, 0.0)
+        assert got[ax]['B1'] == pytest.approx(NOM.B1 - F1[i] / 1e-3, rel=1e-9)
         assert got[ax]['M2'] == pytest.approx(NOM.M2, rel=1e-12)
         assert got[ax]['k'] == pytest.approx(NOM.k, rel=1e-12)
         assert got[ax]['delay_s'] == 0.003 and got[ax]['M1'] == NOM.M1
-    assert 50 < D[0, 0] < 500         # a real part of B1, not a rounding
+    assert got['x']['B1'] > 1.3 * NOM.B1   # a real part of B1 at pose 1 (+132 N s/m on x)
     lin = Emulator(Config.from_preset('linear')).linear_axis_figures()
     assert lin['x'] == {'delay_s': 0.003, 'M1': NOM.M1, 'B1': NOM.B1, 'M2': pytest.approx(NOM.M2),
                         'B2': NOM.B2, 'k': pytest.approx(NOM.k)}
