@@ -336,8 +336,8 @@ class Sequencer:
             for exp in (e for e in self.experiments if e.pose == pose):
                 self.current = exp
                 axis = AXIS_INDEX[exp.axis]
-                d = s.design_for(exp)
                 ms = self.multisine_for(exp)
+                d = ms.design
                 base = goal.copy()
                 base[axis] += ms.centre_offset()   # centre a drifting run
                 acts = [('begin', exp)]

@@ -21,8 +21,7 @@ pose 1 reproduce SPEC 1 "with all nonlinear effects off", and the coupling is li
 the absolute correlations of ``Lambda`` and ``Kt`` at pose 1 instead would make them rest on
 the rough rotor-inertia and joint-stiffness estimates: with ours, a normalised xz stiffness
 coupling of 0.81 at pose 1 splits the x axis into two modes a factor ~3 apart in frequency,
-unlike the single
-two-mass system SPEC 1 identifies on each axis of the real robot.) Away from pose 1 the
+unlike the single two-mass system SPEC 1 identifies on each axis of the real robot.) Away from pose 1 the
 matrices are full: ``coupling`` on keeps their off-diagonal terms (the largest normalised
 coupling is 0.45..0.79 at poses 2..6), off keeps the diagonal only.
 

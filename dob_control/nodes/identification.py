@@ -388,12 +388,13 @@ def _make():
 
         def _begin(self, exp, stamp):
             path = self.out_dir / (exp.file_stem(self.plan.prefix) + '.mcap')
-            d = self.plan.design_for(exp)
+            ms = self.sequencer.multisine_for(exp)
+            d = ms.design
             settings = self._settings(
                 pose=exp.pose.label, pose_name=exp.pose.name, pose_number=exp.pose.number,
                 axis=exp.axis, repetition=exp.repetition, index=exp.index,
                 of=self.n_exp, design={k: getattr(d, k) for k in d.__dataclass_fields__},
-                lines=d.lines().tolist(), line_amplitude=self.sequencer.multisine_for(exp).line_amplitude,
+                lines=d.lines().tolist(), line_amplitude=ms.line_amplitude,
                 limits={'max_speed': self.limits.max_speed,
                         'workspace_min': list(self.limits.workspace_min),
                         'workspace_max': list(self.limits.workspace_max)})
