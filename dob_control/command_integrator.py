@@ -5,14 +5,23 @@ converts messages. Per measurement of the TCP velocity ``V`` with stamp ``t_k``:
 
 1. a stamp equal to one already answered (the lockstep emulator republishes its resting state
    until the first command) or older is ignored: each distinct stamp is answered exactly once;
-2. no answer before a pose is known (the integrator starts from the measured position) and,
-   with ``require_reference``, before a first reference has arrived;
-3. ``Vr`` in effect at ``t_k`` (`ReferenceSchedule`), one `DiscreteDob` update for all axes
-   gives ``Vi`` and ``d_hat`` (both clamped: ``d_limit``, ``max_command_speed``);
+2. no answer before the measured pose of that sample is known (a pose stamped ``t_k`` or
+   later; a pose given without a stamp counts for every sample) and, with
+   ``require_reference``, before a first reference has arrived;
+3. ``Vr`` in effect at ``t_k`` (`ReferenceSchedule`; with ``reference_timeout_s`` a stopped
+   reference stream ramps to zero over ``reference_ramp_s``), one `DiscreteDob` update for
+   all axes gives ``Vi`` and ``d_hat`` (clamped: ``d_limit``, ``max_command_speed``, and the
+   lead bound of `LeadGuard`: the command never leads the measured position by more than
+   ``max_command_lead_m``; an axis that would is stalled, re-anchored and its observer
+   restarted until the reference leads away or ``stall_retry_s`` passes);
 4. the position command for ``[t_k, t_{k+1})`` is ``p_cmd += Vi T`` (``T = 1/rate_hz``); the
    robot interface turns successive commands back into ``Vi`` by finite difference, so the
    command velocity it sees is exactly the ``Vi`` computed here. The orientation is held at
    the first measured orientation. The answer carries ``t_k`` as its stamp.
+
+``enabled: false`` stops commanding motion at once: ``Vi = 0`` on every axis (the robot comes
+to rest at the last command, within ``max_command_lead_m`` of its measured position),
+observers restarted; ``enabled: true`` resumes from there with fresh observers.
 
 Reactions (each counted, the node reports them on /diagnostics):
 
@@ -36,10 +45,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dob_control.command_guard import LeadGuard
 from dob_control.controller_params import ControllerConfig
 from dob_control.dob import DiscreteDob
 from dob_control.reference_schedule import ReferenceSchedule
-
 
 
 @dataclass
@@ -66,16 +75,20 @@ class CommandIntegrator:
         self.dob.set_enabled(config.axes_mask)
         self.config = config
         self.references = ReferenceSchedule(3)
+        self.guard = LeadGuard(3)
         self.position_cmd: np.ndarray | None = None
         self.orientation = np.array([0.0, 0.0, 0.0, 1.0])
         self.measured_position: np.ndarray | None = None
+        self.pose_stamp_ns: int | None = None
+        self._was_disabled = False
         self.last_stamp_ns: int | None = None
         self.holding = False
         self.faulted = False
         self._restart_from_measured = False
         self.counts = dict(answered=0, repeated=0, older=0, waiting_pose=0,
                            waiting_reference=0, nonfinite=0, d_clamped=0, vi_clamped=0,
-                           gaps=0, holds=0, resets=0, reanchors=0, restarts=0, bad_pose=0)
+                           gaps=0, holds=0, resets=0, reanchors=0, restarts=0, bad_pose=0,
+                           stalls=0, reference_timeouts=0)
         self.last_answer: Answer | None = None
 
     # -- configuration -------------------------------------------------------------------
@@ -92,14 +105,16 @@ class CommandIntegrator:
         self.config = config
 
     # -- inputs --------------------------------------------------------------------------
-    def on_pose(self, position, orientation) -> bool:
-        """Latest measured TCP pose (m; quaternion x, y, z, w). False if unusable."""
+    def on_pose(self, position, orientation, stamp_ns: int | None = None) -> bool:
+        """Latest measured TCP pose (m; quaternion x, y, z, w) and its stamp (ns; None: valid
+        for every sample). False if unusable."""
         p = np.asarray(position, float)
         q = np.asarray(orientation, float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             self.counts['bad_pose'] += 1
             return False
         self.measured_position = p
+        self.pose_stamp_ns = stamp_ns
         if self.position_cmd is None:
             n = float(np.linalg.norm(q)) if np.all(np.isfinite(q)) else 0.0
             self.orientation = q / n if n > 1e-6 else np.array([0.0, 0.0, 0.0, 1.0])
@@ -141,7 +156,8 @@ class CommandIntegrator:
             self.last_stamp_ns = None
             self._restart_from_measured = True
             self.measured_position = None           # wait for a pose of the new session
-        if self.measured_position is None:
+        if self.measured_position is None or (self.pose_stamp_ns is not None
+                                               and self.pose_stamp_ns < stamp_ns):
             self.counts['waiting_pose'] += 1
             return None
         if self.require_reference and not self.references.any_received:
@@ -155,6 +171,7 @@ class CommandIntegrator:
         first = self.position_cmd is None
         if first or self._restart_from_measured:
             self.position_cmd = self.measured_position.copy()
+            self.guard.clear()
             if not first:
                 self.counts['reanchors'] += 1
                 self.reset_observer()
@@ -163,7 +180,10 @@ class CommandIntegrator:
             self.holding = False
             self.reset_observer()
         self.last_stamp_ns = stamp_ns
-        vr = self.references.at(stamp_ns)
+        values = self.config.values
+        vr = self.references.at(stamp_ns, int(values['reference_timeout_s'] * 1e9),
+                                int(values['reference_ramp_s'] * 1e9))
+        self.counts['reference_timeouts'] = self.references.timeouts
         zero = np.zeros(3)
         if self.faulted:
             self.position_cmd = self.measured_position.copy()
@@ -173,7 +193,7 @@ class CommandIntegrator:
             self.reset_observer()
             answer = Answer(stamp_ns, self.position_cmd.copy(), self.orientation, zero, zero, vr)
         else:
-            vi, d = self.dob.update(v, vr)
+            vi, d = self._guarded_update(stamp_ns, v, vr)
             if not (np.all(np.isfinite(vi)) and np.all(np.isfinite(d))):   # defensive
                 self.counts['nonfinite'] += 1
                 self.reset_observer()
@@ -187,3 +207,54 @@ class CommandIntegrator:
         self.counts['answered'] += 1
         self.last_answer = answer
         return answer
+
+    def _guarded_update(self, stamp_ns: int, v, vr):
+        """The DOB update with the lead bound and the hold of ``enabled: false``."""
+        values = self.config.values
+        hold = not values['enabled']
+        guard = self.guard
+        lo, hi, resumed = guard.bounds(
+            stamp_ns, self.position_cmd, self.measured_position, vr,
+            period_s=self.period_s, max_lead=values['max_command_lead_m'],
+            max_speed=values['max_command_speed'], retry_s=values['stall_retry_s'],
+            hold=hold)
+        restart = resumed | guard.stalled
+        if hold or self._was_disabled:
+            restart[:] = True
+            guard.clear()
+        self._was_disabled = hold
+        if restart.any():
+            self.dob.reset_axes(restart)
+        vi, d = self.dob.update(v, vr, lo, hi)
+        guard.after(stamp_ns, self.dob.last_vi_request, lo, hi,
+                    self.position_cmd + vi * self.period_s, self.measured_position, hold)
+        self.counts['stalls'] = guard.stalls
+        return vi, d
+
+    def conditions(self) -> list[tuple[int, str]]:
+        """What is wrong now, worst first: ``(level, text)`` with level 1 WARN, 2 ERROR.
+
+        The node reports the first on /diagnostics (level and message) and all of them in its
+        values; an empty list is OK.
+        """
+        out = []
+        v = self.config.values
+        if self.faulted:
+            out.append((2, 'robot fault: commanding the measured position'))
+        if self.holding:
+            out.append((1, 'HOLD: measurements stopped'))
+        if not v['enabled']:
+            out.append((1, 'disabled (enabled: false): holding position, Vi = 0'))
+        g = self.guard
+        if g.stalled.any():
+            axes = ', '.join(f"{a} ({'+' if g.direction[i] > 0 else '-'})"
+                             for i, a in enumerate('xyz') if g.stalled[i])
+            out.append((1, f'robot not following on {axes}: the command would lead the '
+                        f"measured position by more than max_command_lead_m "
+                        f"{v['max_command_lead_m']:g} m; re-anchored, observer restarted, "
+                        'holding until the reference leads away or stall_retry_s '
+                        f"{v['stall_retry_s']:g} s passes"))
+        if self.references.timed_out:
+            out.append((1, f"reference stream stopped (nothing for reference_timeout_s "
+                        f"{v['reference_timeout_s']:g} s): Vr ramped to zero"))
+        return out

@@ -101,7 +101,9 @@ PARAMS: tuple[ParamSpec, ...] = (
               '(a removed axis fades its estimate out with the Q time constant)',
               choices=AXES),
     ParamSpec('enabled', 'bool', True,
-              'Master switch of the observer; false = Vi = Vr on every axis (bumpless)'),
+              'Commanding motion; false = stop at once: Vi = 0, the robot holds the last '
+              'command (within max_command_lead_m of its measured pose), observer '
+              'restarted; true again resumes from there with a fresh observer'),
     ParamSpec('rate_hz', 'double', 500.0,
               'Interface rate; must equal the emulator/robot rate_hz (the pose command is '
               'integrated with T = 1/rate_hz)', 'Hz', 1.0, 10000.0, read_only=True),
@@ -110,6 +112,24 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('max_command_speed', 'double', 0.25,
               'Clamp on |Vi| per axis; keep it below the robot/emulator max_speed', 'm/s',
               0.0, 10.0),
+    ParamSpec('max_command_lead_m', 'double', 0.02,
+              'Largest distance per axis between the position command and the measured '
+              'position; a command that would lead further means the robot is not following: '
+              'the axis stalls (re-anchors on the measured position, observer restarted, '
+              'WARN on /diagnostics) until the reference leads away or stall_retry_s passes. '
+              'The default covers the lag of the delay and inner loop (about 3.5 mm at '
+              '0.12 m/s) and what the DOB adds against friction', 'm', 1e-4, 1.0),
+    ParamSpec('stall_retry_s', 'double', 1.0,
+              'Robot time after which a stalled axis tries to follow its reference again',
+              's', 0.01, 60.0),
+    ParamSpec('reference_timeout_s', 'double', 0.5,
+              'A reference stream silent for this long (robot time) is a stopped input: Vr '
+              'ramps to zero over reference_ramp_s (WARN on /diagnostics); publish at 10 Hz or '
+              'more (ros2 topic pub -r 10); 0 = off, for lockstep experiments that schedule '
+              'their references ahead', 's', 0.0, 3600.0),
+    ParamSpec('reference_ramp_s', 'double', 0.25,
+              'Duration of the ramp of Vr to zero after a reference timeout (0 = at once)',
+              's', 0.0, 10.0),
     ParamSpec('measurement_timeout_s', 'double', 0.1,
               'No new measurement for this long (wall clock) -> HOLD: stop commanding, report; '
               'on resumption the observer is reset and the command restarts from the last one',
@@ -142,7 +162,7 @@ class ControllerConfig:
     model: Any                       # the selected nominal model
     q_cutoff_hz: float
     period_s: float
-    axes_mask: np.ndarray            # bool (3,), True where the observer acts
+    axes_mask: np.ndarray            # bool (3,), True where the observer acts (``axes``)
     models: dict = field(default_factory=dict)   # every model the set describes
 
 
@@ -250,8 +270,6 @@ def validate(values: dict) -> ControllerConfig:
         models[name] = m
     models['none'] = build_model('none', v)
     mask = np.array([a in v['axes'] for a in AXES], bool)
-    if not v['enabled']:
-        mask[:] = False
     return ControllerConfig(values=v, model=models[v['nominal_model']],
                             q_cutoff_hz=v['q_cutoff_hz'], period_s=1.0 / v['rate_hz'],
                             axes_mask=mask, models=models)

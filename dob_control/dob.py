@@ -130,6 +130,8 @@ class DiscreteDob:
         self._disc_off = _Discrete.build(NoDob(), self._q, self.period_s)
         self._x = None          # (n, n_axes) observer state; None until the first sample
         self._x_off = np.zeros((1, self.n_axes))   # fading estimate of disabled axes
+        self._reset_mask = np.zeros(self.n_axes, bool)   # axes to restart at the next update
+        self.last_vi_request = np.zeros(self.n_axes)     # Vi before the per-sample bounds
         self._pending = None
         self._pending_mask = None
         self._z = np.empty((0, self.n_axes))   # work buffer [x; V; Vi]
@@ -174,16 +176,34 @@ class DiscreteDob:
         """Forget the state: the next update starts from ``d_hat = 0`` (e.g. after a fault)."""
         self._x = None
         self._x_off[:] = 0.0
+        self._reset_mask[:] = False
         self._all_enabled = bool(self.enabled.all())
 
+    def reset_axes(self, mask) -> None:
+        """Forget the state of the axes in `mask` only: at the next update they start from
+        ``d_hat = 0`` with the H states settled for the measured velocity."""
+        self._reset_mask |= np.broadcast_to(np.asarray(mask, bool), (self.n_axes,))
+
     # -- the update ----------------------------------------------------------------------
-    def update(self, v, vr) -> tuple[np.ndarray, np.ndarray]:
+    def update(self, v, vr, vi_low=None, vi_high=None) -> tuple[np.ndarray, np.ndarray]:
         """One sample: measured velocity `v` and reference `vr` (m/s, per axis) in,
-        ``(vi, d_hat)`` out. `vi` is the command velocity to send for the next period."""
+        ``(vi, d_hat)`` out. `vi` is the command velocity to send for the next period.
+
+        `vi_low`, `vi_high` (m/s per axis, optional) bound this sample's ``Vi`` after the
+        ``vi_limit`` clamp (the controller keeps its command near the measured position with
+        them). The observer is advanced with the bounded command, the one actually sent, so
+        a bound never winds the estimate up. ``last_vi_request`` keeps ``Vi`` before them.
+        """
         v = np.asarray(v, float)
         vr = np.asarray(vr, float)
         if self._x is None:
             self._x = self._initial_state(self._disc, v, np.zeros(self.n_axes))
+            self._reset_mask[:] = False
+        elif self._reset_mask.any():
+            m = self._reset_mask
+            self._x[:, m] = self._initial_state(self._disc, v, np.zeros(self.n_axes))[:, m]
+            self._x_off[0, m] = 0.0
+            self._reset_mask = np.zeros(self.n_axes, bool)
         disc = self._disc
         d = self._x[-1] if disc.decay_only else self._x[-1] + disc.d_v * v
         if not self._all_enabled:
@@ -196,6 +216,9 @@ class DiscreteDob:
         vi = vr - d
         if self.vi_limit < np.inf:
             vi = np.minimum(np.maximum(vi, -self.vi_limit), self.vi_limit)
+        if vi_low is not None:
+            self.last_vi_request = vi
+            vi = np.minimum(np.maximum(vi, vi_low), vi_high)
         self._advance(disc, v, vi, d)
         return vi, d
 

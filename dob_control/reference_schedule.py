@@ -10,6 +10,13 @@ The timing contract of `/dob_controller/reference_velocity` (TwistStamped ``Vr``
 An experiment node that knows its plan publishes every reference ahead of time with the sim
 time it is meant for, so a lockstep run does not depend on when messages arrive: the same
 inputs give the same log, bit for bit.
+
+A stream that stops is a stopped input (`at` with ``timeout_ns > 0``): a message is fresh
+from the robot time it was received (the newest measurement stamp then) or, if later, its own
+stamp; once the newest message is older than ``timeout_ns``, ``Vr`` ramps linearly to zero
+over ``ramp_ns`` and stays there until the next message (which takes effect as usual). All
+times are robot time (measurement stamps), so lockstep runs stay deterministic. Experiments
+that schedule their whole plan ahead run with the timeout off (0).
 """
 from __future__ import annotations
 
@@ -30,6 +37,9 @@ class ReferenceSchedule:
         self._pending: list[tuple[int, int, np.ndarray]] = []   # (stamp, seq, value)
         self._seq = 0
         self.received = 0
+        self.fresh_ns = -1            # robot time of the newest message (receipt or stamp)
+        self.timed_out = False        # the stream stopped: Vr ramped towards zero
+        self.timeouts = 0
         self.rejected = 0
         self.stale = 0
         self.last_rejection = ''
@@ -68,10 +78,14 @@ class ReferenceSchedule:
         self._seq += 1
         bisect.insort(self._pending, (stamp_ns, self._seq, value))
         self.received += 1
+        self.fresh_ns = max(self.fresh_ns, now_ns, stamp_ns)
         return True
 
-    def at(self, stamp_ns: int) -> np.ndarray:
-        """The reference in effect at measurement stamp `stamp_ns` (applies what is due)."""
+    def at(self, stamp_ns: int, timeout_ns: int = 0, ramp_ns: int = 0) -> np.ndarray:
+        """The reference in effect at measurement stamp `stamp_ns` (applies what is due).
+
+        With ``timeout_ns > 0`` a stopped stream ramps to zero (see the module docstring).
+        """
         if self._pending and self._pending[0][0] <= stamp_ns:
             i = bisect.bisect_right(self._pending, (stamp_ns, math.inf))
             due = self._pending[:i]
@@ -79,9 +93,22 @@ class ReferenceSchedule:
             stamp, _, value = due[-1]
             self.current = value
             self.current_stamp_ns = stamp
-        return self.current
+        if timeout_ns <= 0 or self.fresh_ns < 0:
+            self.timed_out = False
+            return self.current
+        late = stamp_ns - self.fresh_ns - timeout_ns
+        if late <= 0:
+            self.timed_out = False
+            return self.current
+        if not self.timed_out:
+            self.timed_out = True
+            self.timeouts += 1
+        if late >= ramp_ns:
+            return np.zeros(self.n_axes)
+        return self.current * (1.0 - late / ramp_ns)
 
     def clear(self) -> None:
         """Forget pending references and return to Vr = 0."""
         self._pending.clear()
         self.current = np.zeros(self.n_axes)
+        self.timed_out = False

@@ -49,9 +49,9 @@ def test_cutoff_limit_follows_the_rate():
         validate({'rate_hz': 500.0, 'q_cutoff_hz': 400.0})
 
 
-def test_axes_and_enabled_give_the_mask():
+def test_axes_give_the_mask():
     assert validate({'axes': ['x', 'z']}).axes_mask.tolist() == [True, False, True]
-    assert validate({'enabled': False}).axes_mask.tolist() == [False] * 3
+    assert validate({'enabled': False}).axes_mask.tolist() == [True] * 3   # enabled: hold
 
 
 def test_reference_schedule_applies_newest_due_stamp():
@@ -71,7 +71,8 @@ def test_reference_schedule_applies_newest_due_stamp():
 
 
 def _integrator(**values):
-    v = dict(DEFAULTS, **values)
+    v = dict(DEFAULTS, reference_timeout_s=0.0)   # references published once, kept
+    v.update(values)
     return CommandIntegrator(validate(v))
 
 
@@ -93,13 +94,23 @@ def test_each_stamp_answered_once_and_integration_from_measured_pose():
     assert ig.on_velocity(T_NS // 2, [0, 0, 0]) is None and ig.counts['older'] == 1
 
 
-def _run(ig, n, plant_state, dist=0.01, start=0):
-    """First-order robot v+ = a v + (1 - a)(vi - dist) in the loop; returns the answers."""
+def _run(ig, n, plant_state, dist=0.01, start=0, wall=np.inf):
+    """First-order robot v+ = a v + (1 - a)(vi - dist) in the loop, measured pose of each
+    sample given with its stamp; a command beyond x = `wall` is rejected (the robot holds
+    its last accepted command). Returns the answers."""
     a_ = np.exp(-0.002 / 0.02)
     out = []
+    if 'p' not in plant_state:
+        plant_state['p'] = ig.measured_position.copy()
+        plant_state['accepted'] = plant_state['p'].copy()
     for k in range(start, start + n):
+        ig.on_pose(plant_state['p'], [0, 0, 0, 1], k * T_NS)
         ans = ig.on_velocity(k * T_NS, plant_state['v'].copy())
-        plant_state['v'] = a_ * plant_state['v'] + (1 - a_) * (ans.vi - dist)
+        cmd = ans.position if ans.position[0] <= wall else plant_state['accepted']
+        vi = (cmd - plant_state['accepted']) / 0.002
+        plant_state['accepted'] = cmd.copy()
+        plant_state['v'] = a_ * plant_state['v'] + (1 - a_) * (vi - dist)
+        plant_state['p'] = plant_state['p'] + plant_state['v'] * 0.002
         out.append(ans)
     return out
 
@@ -110,10 +121,12 @@ def _run(ig, n, plant_state, dist=0.01, start=0):
     dict(nominal_model='none'),
     dict(q_cutoff_hz=7.5),
     dict(axes=['y']),
-    dict(enabled=False),
 ])
 def test_changes_are_bumpless(new):
-    ig = _integrator(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=7.5)
+    # the test robot's constant velocity disturbance (0.01 m/s) moves it away from its
+    # command without bound (a force disturbance would not): no lead bound here
+    ig = _integrator(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=7.5,
+                     max_command_lead_m=1.0)
     ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1])
     ig.add_reference(0, [0.0393, 0, 0])
     state = {'v': np.zeros(3)}
@@ -161,6 +174,8 @@ def test_hold_resets_and_continues_from_the_last_command():
     last = _run(ig, 50, state)[-1]
     ig.hold()
     assert ig.holding
+    assert ig.on_velocity(60 * T_NS, [0, 0, 0]) is None     # waits for the pose of stamp 60
+    ig.on_pose(state['p'], [0, 0, 0, 1], 60 * T_NS)
     a = ig.on_velocity(60 * T_NS, [0, 0, 0])
     assert not ig.holding and ig.counts['holds'] == 1 and ig.counts['gaps'] == 1
     np.testing.assert_allclose(a.position, last.position + a.vi * 0.002)
@@ -211,3 +226,153 @@ def test_older_stamps_while_holding_start_a_new_session():
     a = ig.on_velocity(0, [0, 0, 0])
     np.testing.assert_allclose(a.position, [0.7 + 0.04 * 0.002, 0, 0.9])
     assert ig.counts['restarts'] == 1 and not ig.holding
+
+
+# -- staying with the robot (LeadGuard), enabled: false, reference timeout -------------------
+
+def test_a_robot_at_a_limit_stalls_the_axis_and_backs_out_at_once():
+    """A wall at x = 0.85 m: the robot rejects every command beyond it and holds."""
+    ig = _integrator(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=7.5)
+    bound = ig.config.values['max_command_lead_m']
+    ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1])
+    ig.add_reference(0, [0.1, 0, 0])
+    state = {'v': np.zeros(3)}
+    out, leads = [], []
+    for k in range(1300):                      # stalls at ~0.65 s, retries after 1 s
+        p = state.get('p', ig.measured_position).copy()
+        out += _run(ig, 1, state, dist=0.0, wall=0.85, start=k)
+        leads.append(abs(out[-1].position[0] - p[0]))
+    assert ig.guard.stalled[0] and ig.conditions()[0][0] == 1
+    assert 'x (+)' in ig.conditions()[0][1] and 'max_command_lead_m' in ig.conditions()[0][1]
+    assert max(leads) <= bound + 1e-12 and ig.counts['stalls'] == 2
+    # while stalled (the last 0.4 s, inside stall_retry_s): the command sits at the measured
+    # position and no estimate builds up
+    tail = out[-200:]
+    assert max(abs(a.d_hat[0]) for a in tail) == 0.0
+    assert max(abs(a.position[0] - 0.85) for a in tail) < 1e-3
+    # the reference reverses: the very next command leads away from the wall
+    ig.add_reference(0, [-0.1, 0, 0])
+    back = _run(ig, 500, state, dist=0.0, wall=0.85, start=1500)
+    assert back[0].position[0] < out[-1].position[0] and not ig.guard.stalled[0]
+    assert state['p'][0] < 0.85 - 0.04                      # the robot came back
+
+
+def test_the_command_never_leads_the_measured_position_by_more_than_the_bound():
+    ig = _integrator(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=7.5,
+                     max_command_lead_m=0.01)
+    ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1])
+    ig.add_reference(0, [0.15, 0, 0])
+    state = {'v': np.zeros(3)}
+    prev = ig.measured_position.copy()
+    for k in range(2000):          # a wall, and a disturbance that drifts the robot away
+        if k == 1000:
+            ig.add_reference(0, [-0.15, 0, 0])
+        p = state.get('p', ig.measured_position).copy()
+        a = _run(ig, 1, state, dist=0.05, start=k, wall=0.9)[0]
+        lead, before = np.abs(a.position - p), np.abs(prev - p)
+        # within the bound, or (the robot drifted off while held) not moving away from it
+        assert np.all((lead <= 0.01 + 1e-12) | (lead <= before + 1e-12)), (k, lead, before)
+        prev = a.position.copy()
+    assert ig.counts['stalls'] >= 1
+
+
+def test_a_stall_retries_after_stall_retry_s():
+    ig = _integrator(nominal_model='none', stall_retry_s=0.2)
+    ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1])
+    ig.add_reference(0, [0.1, 0, 0])
+    state = {'v': np.zeros(3)}
+    _run(ig, 600, state, dist=0.0, wall=0.82)
+    stalls = ig.counts['stalls']
+    _run(ig, 1000, state, dist=0.0, wall=0.82, start=600)
+    assert ig.counts['stalls'] > stalls                      # tried again, stalled again
+    # the wall goes away (the robot was only held): the axis moves on after a retry
+    _run(ig, 1000, state, dist=0.0, start=1600)
+    assert state['p'][0] > 0.9
+
+
+def test_enabled_false_holds_at_the_measured_pose_at_once():
+    ig = _integrator(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=7.5)
+    ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1])
+    ig.add_reference(0, [0.1, 0.05, 0])
+    state = {'v': np.zeros(3)}
+    before = _run(ig, 500, state, dist=0.0)
+    ig.apply_config(validate(dict(ig.config.values, enabled=False)))
+    vmax = ig.config.values['max_command_speed']
+    p_disable = state['p'].copy()
+    held = _run(ig, 500, state, start=500, dist=0.0)
+    # motion stops at once: from the first answer on, the command stands still and the
+    # robot comes to rest at it, within the lead bound of where it was measured
+    assert all(a.vi.tolist() == [0, 0, 0] for a in held) and vmax > 0
+    np.testing.assert_array_equal(held[-1].position, before[-1].position)
+    lead = ig.config.values['max_command_lead_m']
+    assert np.abs(held[-1].position - p_disable).max() <= lead
+    assert np.abs(state['v']).max() < 1e-3 and held[-1].d_hat.tolist() == [0, 0, 0]
+    assert 'enabled: false' in ig.conditions()[0][1]
+    ig.apply_config(validate(dict(ig.config.values, enabled=True)))
+    after = _run(ig, 300, state, start=1000, dist=0.0)
+    assert after[-1].vi[0] > 0.09 and not ig.conditions()
+
+
+def test_a_stopped_reference_stream_ramps_to_zero():
+    ig = _integrator(nominal_model='none', reference_timeout_s=0.5, reference_ramp_s=0.2)
+    ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1])
+    ig.add_reference(0, [0.05, 0, 0])
+    state = {'v': np.zeros(3)}
+    out = _run(ig, 500, state, dist=0.0)                     # 1.0 s
+    vr = np.array([a.vr[0] for a in out])
+    t = np.arange(500) * 0.002
+    np.testing.assert_allclose(vr[t <= 0.5], 0.05)
+    ramp = (t > 0.5) & (t < 0.7)
+    np.testing.assert_allclose(vr[ramp], 0.05 * (1 - (t[ramp] - 0.5) / 0.2), atol=1e-12)
+    assert np.all(vr[t >= 0.7] == 0)
+    assert ig.references.timed_out and 'reference stream stopped' in ig.conditions()[0][1]
+    assert ig.counts['reference_timeouts'] == 1
+    ig.add_reference(0, [0.03, 0, 0], )                      # the stream resumes
+    a = _run(ig, 1, state, dist=0.0, start=500)[0]
+    assert a.vr[0] == 0.03 and not ig.conditions()
+
+
+def test_reference_timeout_off_keeps_the_last_reference():
+    ig = _integrator(nominal_model='none', reference_timeout_s=0.0)
+    ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1])
+    ig.add_reference(0, [0.05, 0, 0])
+    out = _run(ig, 1000, {'v': np.zeros(3)}, dist=0.0)
+    assert out[-1].vr[0] == 0.05
+
+
+def test_a_future_reference_is_fresh_from_its_stamp():
+    s = ReferenceSchedule(3)
+    s.add(2_000_000_000, [1, 0, 0], now_ns=0)
+    timeout = 500_000_000
+    assert s.at(2_400_000_000, timeout, 0).tolist() == [1, 0, 0]
+    assert s.at(2_600_000_000, timeout, 0).tolist() == [0, 0, 0] and s.timed_out
+
+
+def test_a_measurement_waits_for_the_pose_of_its_stamp():
+    ig = _integrator(nominal_model='none')
+    ig.add_reference(0, [0.05, 0, 0])
+    ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1], 0)
+    assert ig.on_velocity(0, [0, 0, 0]) is not None
+    assert ig.on_velocity(T_NS, [0, 0, 0]) is None and ig.counts['waiting_pose'] == 1
+    ig.on_pose([0.8001, 0, 0.9], [0, 0, 0, 1], T_NS)
+    assert ig.on_velocity(T_NS, [0, 0, 0]) is not None
+
+
+def test_lead_guard_bounds_against_a_direct_computation():
+    from dob_control.command_guard import LeadGuard
+    g = LeadGuard(3)
+    cmd, meas = np.array([1.0, 2.0, 3.0]), np.array([0.9802, 2.0, 3.001])
+    lo, hi, resumed = g.bounds(0, cmd, meas, [0, 0, 0], period_s=0.002, max_lead=0.02,
+                               max_speed=0.25, retry_s=1.0)
+    # window [meas - 0.02, meas + 0.02] reached in one period, clipped to +-0.25 m/s
+    np.testing.assert_allclose(lo, np.clip((meas - 0.02 - cmd) / 0.002, -0.25, 0.25))
+    np.testing.assert_allclose(hi, np.clip((meas + 0.02 - cmd) / 0.002, -0.25, 0.25))
+    assert not resumed.any()
+    new = g.after(0, [0.25, 0, 0], lo, hi, cmd, meas)
+    assert new.tolist() == [True, False, False] and g.direction[0] == 1
+    lo, hi, _ = g.bounds(1, cmd, meas, [0.1, 0, 0], period_s=0.002, max_lead=0.02,
+                         max_speed=0.25, retry_s=1.0)
+    assert lo[0] == hi[0] == -0.25                 # back towards the anchor at 0.25 m/s
+    _, _, resumed = g.bounds(2, cmd, meas, [-0.1, 0, 0], period_s=0.002, max_lead=0.02,
+                             max_speed=0.25, retry_s=1.0)
+    assert resumed.tolist() == [True, False, False]          # the reference leads away

@@ -109,7 +109,8 @@ class Robot:
 
 
 def _controller(node_log_dir, **params):
-    base = dict(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=7.5, rate_hz=500.0)
+    base = dict(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=7.5, rate_hz=500.0,
+                reference_timeout_s=0.0)   # references published once, kept
     base.update(params)
     return NodeProcess('dob_controller', params=base, log_dir=node_log_dir)
 
@@ -142,9 +143,8 @@ def test_lockstep_answers_and_switching_model_and_tau_n_is_bumpless(probe, node_
     assert len(robot.cmds) == 1
     for _ in range(600):
         robot.step()
-    # while commanding, the pose is not needed (the command is integrated): unsubscribed
-    probe.spin_until(lambda: probe.node.count_subscribers('/robot/pose') == 0, 10,
-                     'the controller to drop its /robot/pose subscription')
+    # the pose of every sample is needed: the command is bounded against it
+    assert probe.node.count_subscribers('/robot/pose') == 1
     switches = [dict(nominal_model='reduced', kpn=100.0, kin=400.0, mrn=2.5, brn=20.0),
                 dict(tau_n=0.0265), dict(nominal_model='proposed'), dict(tau_n=0.05),
                 dict(nominal_model='none'), dict(nominal_model='proposed')]
@@ -235,14 +235,10 @@ def test_bad_measurements_hold_fault_and_diagnostics(probe, node_log_dir):
                                      message='fault latched: speed')]
     robot.pub_diag.publish(fault)
     probe.spin_until(lambda: status(DiagnosticStatus.ERROR), 10, 'the fault diagnostic')
-    probe.spin_until(lambda: probe.node.count_subscribers('/robot/pose') == 1, 10,
-                     'the pose subscription during the fault')
-    robot.step()            # the first pose after re-subscribing may still be on its way
     published = robot.p[0]
     c = robot.step()
-    # the newest measured pose (or the one before, if the velocity overtook it on the wire)
-    assert min(abs(c.pose.position.x - published),
-               abs(c.pose.position.x - robot.p_prev[0])) < 1e-12
+    # the measured pose of that very sample (answered once the pose of its stamp is in)
+    assert c.pose.position.x == published
     probe.spin_until(lambda: robot.ds and _stamp_ns(robot.ds[-1]) == _stamp_ns(c), 10,
                      'the disturbance of the fault step')
     assert robot.ds[-1].vector.x == 0.0

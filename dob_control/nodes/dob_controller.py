@@ -8,12 +8,17 @@ messages.
 Topics
 ------
 Subscribes ``/robot/velocity`` (TwistStamped, measured TCP velocity), ``/robot/pose``
-(PoseStamped), ``/dob_controller/reference_velocity`` (TwistStamped ``Vr``; linear part used;
-takes effect at its header stamp, 0 = now) and ``/diagnostics`` (robot faults).
+(PoseStamped; a measurement is answered once the pose of the same stamp has arrived: the
+command is bounded against it), ``/dob_controller/reference_velocity`` (TwistStamped ``Vr``;
+linear part used; takes effect at its header stamp, 0 = now; a stream silent for
+``reference_timeout_s`` ramps to zero) and ``/diagnostics`` (robot faults and status).
 Publishes ``/robot/pose_command`` (PoseStamped in ``frame_id``, stamp = the measurement it
 answers), ``/dob_controller/command_velocity`` (``Vi``), ``/dob_controller/disturbance``
-(Vector3Stamped ``d_hat``) and ``/diagnostics`` (status ``dob_controller: loop``, 1 Hz and on
-HOLD: state, model, counters of `CommandIntegrator.counts`, the measurement-to-command latency
+(Vector3Stamped ``d_hat``) and ``/diagnostics`` (status ``dob_controller: loop``, 1 Hz and
+within 0.2 s of a change of condition: OK ``running``; WARN naming the first of a HOLD,
+``enabled: false``, a stalled axis (the robot not following: its command would lead the
+measured position by more than ``max_command_lead_m``), a reference timeout; ERROR for a
+robot fault; values: every condition, the robot's own status, state, model, counters of `CommandIntegrator.counts`, the measurement-to-command latency
 p50/p99/max over the last 5000 answers, from the measurement's DDS source timestamp to the
 command's publish on the same host clock, ``late_commands`` answered more than one period
 after the measurement was sent, and the callback time).
@@ -72,14 +77,8 @@ def _make_node():
                 TwistStamped, '/dob_controller/command_velocity', qos)
             self.pub_d = self.create_publisher(Vector3Stamped, '/dob_controller/disturbance', qos)
             self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-            # /robot/pose is subscribed only while it is needed: before the first command
-            # (the integrator starts from it), during HOLD (a restart re-anchors) and a robot
-            # fault (the measured position is commanded). While commanding, the command is
-            # integrated and a second message per period would only cost an executor wake-up
-            # (the largest share of the node's CPU per period; see bench_closed_loop.py).
-            self._qos, self._PoseStamped = qos, PoseStamped
-            self._pose_sub = None
-            self._update_pose_subscription()
+            # the measured pose of every sample: the command is bounded against it
+            self.create_subscription(PoseStamped, '/robot/pose', self._on_pose, qos)
             self.create_subscription(TwistStamped, '/robot/velocity', self._on_velocity, qos)
             self.create_subscription(TwistStamped, '/dob_controller/reference_velocity',
                                      self._on_reference, qos)
@@ -99,6 +98,9 @@ def _make_node():
             self._stamp_steps = deque(maxlen=500)
             self._last_stamp = None
             self._fault_reason = ''
+            self._robot_status = ''             # the robot's last non-OK status message
+            self._conditions = []               # CommandIntegrator.conditions() last answer
+            self._last_event_diag = -1e9
             self._events = deque(maxlen=20)
             self._log_times: dict[str, float] = {}
             timeout = config.values['measurement_timeout_s']
@@ -160,17 +162,6 @@ def _make_node():
                 self._events.append(f'set {text}')
             return SetParametersResult(successful=True)
 
-        def _update_pose_subscription(self):
-            ig = self.integrator
-            want = (ig.last_answer is None or ig.holding or ig.faulted
-                    or ig.measured_position is None)
-            if want and self._pose_sub is None:
-                self._pose_sub = self.create_subscription(
-                    self._PoseStamped, '/robot/pose', self._on_pose, self._qos)
-            elif not want and self._pose_sub is not None:
-                self.destroy_subscription(self._pose_sub)
-                self._pose_sub = None
-
         # -- inputs ----------------------------------------------------------------------
         def _on_velocity(self, msg, info):      # info: rclpy MessageInfo (2-argument callback)
             t0 = time.perf_counter_ns()
@@ -185,7 +176,6 @@ def _make_node():
                 answer = self.integrator.on_velocity(stamp, v)
                 if answer is None:
                     self._unanswered = (stamp, v, msg.header.stamp)
-                    self._update_pose_subscription()      # a restart needs a fresh pose
                     return
                 self._unanswered = None
                 t_cmd = self._publish(answer, msg.header.stamp)
@@ -196,11 +186,10 @@ def _make_node():
                     self._m2c_us.append(m2c)
                     if m2c > self.integrator.period_s * 1e6:
                         self._late += 1
-                if self._pose_sub is not None:
-                    self._update_pose_subscription()
                 if self._last_stamp is not None:
                     self._stamp_steps.append(stamp - self._last_stamp)
                 self._last_stamp = stamp
+                self._after_answer()
                 if not np.all(np.isfinite(v)):
                     self._log_limited('nonfinite', f'non-finite measured velocity {v}: '
                                       'observer reset, holding position')
@@ -217,7 +206,28 @@ def _make_node():
                 self._unanswered = None
                 self._last_stamp = stamp
                 self._publish(answer, ros_stamp)
-                self._update_pose_subscription()
+                self._after_answer()
+
+        def _after_answer(self):
+            """Log and report (at once, at most 5 times a second) when the conditions change."""
+            now = self.integrator.conditions()
+            if now == self._conditions:
+                return
+            for level, text in now:
+                if (level, text) not in self._conditions:
+                    (self.get_logger().error if level == 2 else
+                     self.get_logger().warning)(text)
+                    self._events.append(text)
+            if not now and self._conditions:
+                text = 'running: ' + ', '.join(t.split(':')[0] for _, t in self._conditions) + \
+                    ' cleared'
+                self.get_logger().info(text)
+                self._events.append(text)
+            self._conditions = now
+            t = time.monotonic()
+            if t - self._last_event_diag >= 0.2:
+                self._last_event_diag = t
+                self._publish_diagnostics()
 
         def _publish(self, a, ros_stamp):
             cmd = self._cmd
@@ -242,7 +252,8 @@ def _make_node():
         def _on_pose(self, msg):
             try:
                 p, q = msg.pose.position, msg.pose.orientation
-                if not self.integrator.on_pose((p.x, p.y, p.z), (q.x, q.y, q.z, q.w)):
+                if not self.integrator.on_pose((p.x, p.y, p.z), (q.x, q.y, q.z, q.w),
+                                               _stamp_ns(msg.header.stamp)):
                     self._log_limited('pose', f'unusable measured pose ({p.x}, {p.y}, {p.z})')
                     return
                 self._retry_unanswered()
@@ -267,12 +278,14 @@ def _make_node():
                 for st in msg.status:
                     if not st.name.startswith(FAULT_SOURCES):
                         continue
+                    level = int.from_bytes(st.level, 'little') if isinstance(
+                        st.level, bytes) else int(st.level)
+                    self._robot_status = (f'{st.name}: {st.message}' if level else '')
                     faulted = st.level == DiagnosticStatus.ERROR
                     if faulted != self.integrator.faulted:
                         if faulted and not self.get_parameter('reset_on_fault').value:
                             continue
                         self.integrator.set_fault(faulted)
-                        self._update_pose_subscription()
                         self._fault_reason = f'{st.name}: {st.message}' if faulted else ''
                         if faulted:
                             text = (f'robot fault ({st.name}: {st.message}): observer reset, '
@@ -295,7 +308,6 @@ def _make_node():
             timeout = self.integrator.config.values['measurement_timeout_s']
             if time.monotonic() - last > timeout:
                 self.integrator.hold()
-                self._update_pose_subscription()
                 text = (f'no measurement for {timeout:g} s: HOLD (no command sent); the next '
                         'measurement resets the observer')
                 self.get_logger().warning(text)
@@ -314,10 +326,11 @@ def _make_node():
             c = ig.counts
             values = ig.config.values
             st = DiagnosticStatus(name=DIAG_NAME, hardware_id=self.get_fully_qualified_name())
+            conditions = ig.conditions()
             if ig.faulted:
                 st.level, st.message = DiagnosticStatus.ERROR, f'robot fault: {self._fault_reason}'
-            elif ig.holding:
-                st.level, st.message = DiagnosticStatus.WARN, 'HOLD: measurements stopped'
+            elif conditions:
+                st.level, st.message = DiagnosticStatus.WARN, conditions[0][1]
             elif ig.last_answer is None:
                 st.level = DiagnosticStatus.WARN
                 st.message = ('waiting for a first reference' if c['waiting_reference'] else
@@ -343,6 +356,11 @@ def _make_node():
                 'pending_references': ig.references.pending,
                 'references_rejected': ig.references.rejected + ig.references.stale,
                 'last_event': self._events[-1] if self._events else '',
+                'conditions': ' | '.join(t for _, t in conditions) or 'none',
+                'robot_status': self._robot_status or 'ok',
+                'stalled_axes': ','.join(a for a, s in zip('xyz', ig.guard.stalled) if s),
+                'command_lead_m': np.round(ig.guard.last_lead, 6).tolist(),
+                'reference_timed_out': ig.references.timed_out,
             }
             kv.update(c)
             if ig.last_answer is not None:

@@ -1,0 +1,133 @@
+"""Keeping the controller's position command with the robot (ROS-free).
+
+The DOB integrates its command, ``p_k = p_{k-1} + Vi_k T``. When the robot does not follow,
+because it rejects commands at a limit, holds after a watchdog, or is blocked, that integral
+runs away from the robot: the observer reads the missing motion as a disturbance and adds to
+the command, which the robot rejects again. `LeadGuard` stops this with one rule per axis:
+
+    the command never moves to more than ``max_lead`` (m) from the measured position.
+
+(A robot that moves away on its own while its axis is held, e.g. pushed, can end up further
+from the command than that; the command then stands still or moves towards it, never away.)
+
+Each sample it gives bounds on ``Vi`` (``DiscreteDob.update(..., vi_low, vi_high)``), so that
+the observer is advanced with the command actually sent and cannot wind up. An axis whose
+command would cross the bound is *stalled*: the robot is not following. A stalled axis
+
+- re-anchors: its command moves back to the position measured when it stalled (the anchor)
+  at no more than ``max_command_speed`` (a re-anchor is never a jump) and then holds it
+  (``Vi = 0``). The anchor is fixed: chasing the live measurement would close a position
+  loop of gain ``1/T`` around the robot's lag, which is unstable, and would feed back the
+  motion of a robot that moves on its own (pushed, or drifting under a velocity
+  disturbance while the observer is off);
+- has its observer restarted every sample (``d_hat = 0``: no integration while held);
+- resumes, with a fresh observer, as soon as the reference leads away from the limit (its
+  sign opposite to the lead that stalled the axis), or after ``retry_s`` of robot time
+  (a robot that was only held for a moment moves on; one still at its limit stalls again
+  within ``max_lead / |Vr|``).
+
+`hold` (the node's ``enabled: false``) stops commanding motion at once: ``Vi = 0`` on every
+axis, so the robot comes to rest at the last command, within ``max_lead`` of where it was
+measured.
+
+The guard sees the measurement stream only (stamps, measured positions, references), never
+the robot's /diagnostics, so a lockstep run stays deterministic; while the bound is not
+reached it changes nothing at all.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+class LeadGuard:
+    """Per-axis lead bound, stall detection and re-anchoring (see the module docstring).
+
+    Parameters
+    ----------
+    n_axes : int
+        Number of axes (3).
+    """
+
+    def __init__(self, n_axes: int = 3):
+        self.n_axes = n_axes
+        self.stalled = np.zeros(n_axes, bool)
+        self.direction = np.zeros(n_axes)           # sign of the lead that stalled the axis
+        self.since_ns = np.zeros(n_axes, np.int64)  # stamp at which the axis stalled
+        self.anchor = np.zeros(n_axes)              # measured position when it stalled, m
+        self.stalls = 0                             # stall entries, all axes
+        self.last_lead = np.zeros(n_axes)           # command - measured of the last sample, m
+
+    def clear(self) -> None:
+        """Forget every stall (a new session, a fault cleared)."""
+        self.stalled[:] = False
+        self.direction[:] = 0.0
+
+    def bounds(self, stamp_ns: int, command, measured, vr, *, period_s: float,
+               max_lead: float, max_speed: float, retry_s: float, hold: bool = False):
+        """Bounds ``(vi_low, vi_high)`` on this sample's ``Vi`` (m/s) and the axes resumed.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            Measurement stamp, ns (robot time).
+        command, measured : array (n_axes,)
+            Last position command sent and the measured position at `stamp_ns`, m.
+        vr : array (n_axes,)
+            Reference in effect, m/s.
+        period_s : float
+            Interface period T, s.
+        max_lead : float
+            Largest allowed ``|command - measured|`` per axis, m.
+        max_speed : float
+            Largest ``|Vi|``, m/s (``max_command_speed``): re-anchoring moves the command
+            back at no more than this.
+        retry_s : float
+            Robot time after which a stalled axis tries again, s.
+        hold : bool
+            ``Vi = 0`` on every axis (no resumption, no stall counted).
+
+        Returns
+        -------
+        vi_low, vi_high : array (n_axes,)
+            Bounds on ``Vi``, m/s.
+        resumed : array (n_axes,) of bool
+            Axes that left the stall at this sample (their observer starts afresh).
+        """
+        command = np.asarray(command, float)
+        measured = np.asarray(measured, float)
+        vr = np.asarray(vr, float)
+        resumed = np.zeros(self.n_axes, bool)
+        if not hold and self.stalled.any():
+            waited = (stamp_ns - self.since_ns) * 1e-9 >= retry_s
+            resumed = self.stalled & ((vr * self.direction < 0) | waited)
+            self.stalled &= ~resumed
+        if hold:
+            zero = np.zeros(self.n_axes)
+            return zero, zero, resumed
+        centre = np.where(self.stalled, self.anchor, measured)
+        width = np.where(self.stalled, 0.0, max_lead)
+        lo = (centre - width - command) / period_s
+        hi = (centre + width - command) / period_s
+        lo = np.minimum(np.maximum(lo, -max_speed), max_speed)
+        hi = np.minimum(np.maximum(hi, -max_speed), max_speed)
+        return lo, hi, resumed
+
+    def after(self, stamp_ns: int, requested_vi, vi_low, vi_high, command, measured,
+              hold: bool = False) -> np.ndarray:
+        """Record the sample: axes whose requested ``Vi`` (after ``max_command_speed``, before
+        these bounds) crossed the lead bound stall. Returns the axes that stalled now.
+        """
+        requested_vi = np.asarray(requested_vi, float)
+        over = requested_vi > vi_high
+        under = requested_vi < vi_low
+        new = (over | under) & ~self.stalled
+        if hold:
+            new[:] = False
+        if new.any():
+            self.stalled |= new
+            self.direction[new] = np.where(over[new], 1.0, -1.0)
+            self.since_ns[new] = stamp_ns
+            self.anchor[new] = np.asarray(measured, float)[new]
+            self.stalls += int(new.sum())
+        self.last_lead = np.asarray(command, float) - np.asarray(measured, float)
+        return new
