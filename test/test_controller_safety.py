@@ -1,0 +1,167 @@
+"""The controller stays with the robot, over real DDS with the real emulator.
+
+A reference held into the arm's reach limit, then reversed (lockstep); a reference stream
+that stops (real time, as `ros2 topic pub` stopped with Ctrl-C); ``enabled:=false`` while the
+robot moves. Assertions are on robot time and positions, never on wall-clock time.
+"""
+import numpy as np
+
+from ros_harness import NodeProcess
+
+LEAD = 0.02          # the controller's max_command_lead_m (its default)
+
+
+def _ns(stamp):
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+class Cell:
+    """The probe's view of a running emulator + controller pair."""
+
+    def __init__(self, probe):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PoseStamped, TwistStamped
+        from rclpy.parameter_client import AsyncParameterClient
+        self.probe = probe
+        node = probe.node
+        self.poses, self.cmds, self.vis, self.diags = {}, [], [], []
+        node.create_subscription(
+            PoseStamped, '/robot/pose',
+            lambda m: self.poses.__setitem__(_ns(m.header.stamp), m.pose.position.x), 100)
+        node.create_subscription(PoseStamped, '/robot/pose_command', self.cmds.append, 100)
+        node.create_subscription(TwistStamped, '/dob_controller/command_velocity',
+                                 self.vis.append, 100)
+        node.create_subscription(DiagnosticArray, '/diagnostics', self.diags.append, 100)
+        self.pub_ref = node.create_publisher(TwistStamped, '/dob_controller/reference_velocity',
+                                             10)
+        self.params = AsyncParameterClient(node, 'dob_controller')
+        self.TwistStamped = TwistStamped
+
+    def wait_connected(self):
+        pr = self.probe
+        pr.wait_for_node('/robot_emulator')
+        pr.wait_for_node('/dob_controller')
+        pr.wait_for_subscriber(self.pub_ref)
+        pr.spin_until(lambda: self.params.wait_for_services(0.01), 30, 'parameter services')
+
+    def reference(self, vx):
+        m = self.TwistStamped()            # stamp 0: now
+        m.twist.linear.x = float(vx)
+        self.pub_ref.publish(m)
+
+    def x(self):
+        return self.poses[max(self.poses)] if self.poses else None
+
+    def controller_status(self, words):
+        for arr in self.diags:
+            for st in arr.status:
+                if st.name.startswith('dob_controller') and words in st.message:
+                    return st
+        return None
+
+    def set(self, **values):
+        from rclpy.parameter import Parameter
+        fut = self.params.set_parameters([Parameter(k, value=v) for k, v in values.items()])
+        self.probe.spin_until(fut.done, 30, 'set_parameters')
+        return fut.result().results
+
+    def leads(self):
+        """|command - measured| along x for every command whose sample's pose was seen."""
+        out = []
+        for c in self.cmds:
+            s = _ns(c.header.stamp)
+            if s in self.poses:
+                out.append(abs(c.pose.position.x - self.poses[s]))
+        return np.array(out)
+
+
+def test_driven_into_the_reach_limit_and_reversed_the_robot_comes_back(probe, node_log_dir):
+    NodeProcess('robot_emulator', params=dict(lockstep=True, preset='linear'),
+                log_dir=node_log_dir)
+    NodeProcess('dob_controller', params=dict(nominal_model='proposed', tau_n=0.05,
+                                              q_cutoff_hz=7.5, reference_timeout_s=0.0),
+                log_dir=node_log_dir)
+    cell = Cell(probe)
+    cell.wait_connected()
+    cell.reference(0.1)
+    probe.spin_until(lambda: len(cell.cmds) > 10, 60, 'commands')
+    x0 = cell.x()
+    # into the limit: the controller reports that the robot does not follow
+    probe.spin_until(lambda: cell.controller_status('not following'), 300,
+                     'the controller to report the robot not following')
+    n_stall = len(cell.cmds)
+    probe.spin_until(lambda: len(cell.cmds) > n_stall + 500, 120, '1 s more at the limit')
+    x_limit = max(cell.poses.values())
+    assert x_limit > x0 + 0.05
+    st = cell.controller_status('not following')
+    assert 'x (+)' in st.message and 'max_command_lead_m' in st.message
+    # reversed: the robot backs out along the reversed reference
+    cell.reference(-0.1)
+    probe.spin_until(lambda: cell.x() < x_limit - 0.05, 120, 'the robot to come back 5 cm')
+    leads = cell.leads()
+    assert len(leads) > 1000 and leads.max() <= LEAD + 1e-9, leads.max()
+
+
+def test_a_stopped_reference_stream_stops_the_robot(probe, node_log_dir):
+    NodeProcess('robot_emulator', params=dict(lockstep=False, preset='linear'),
+                log_dir=node_log_dir)
+    NodeProcess('dob_controller', params=dict(nominal_model='proposed', tau_n=0.05,
+                                              q_cutoff_hz=7.5, reference_timeout_s=0.5,
+                                              reference_ramp_s=0.25,
+                                              measurement_timeout_s=5.0),
+                log_dir=node_log_dir)
+    cell = Cell(probe)
+    cell.wait_connected()
+    import time
+    vr = 0.02
+    last = time.monotonic()
+    cell.reference(vr)
+    probe.spin_until(lambda: len(cell.vis) > 10, 60, 'commands')
+    # publish at 20 Hz (wall clock paces the publisher only) for about 1 s of robot time
+    start = max(cell.poses)
+    while max(cell.poses) - start < 1_000_000_000:
+        if time.monotonic() - last >= 0.05:
+            cell.reference(vr)
+            last = time.monotonic()
+        probe.spin_once(0.005)
+    stopped_at = max(cell.poses)          # the stream stops here (robot time, roughly)
+    x_stop = cell.x()
+    probe.spin_until(lambda: cell.controller_status('reference stream stopped'), 60,
+                     'the controller to report the stopped reference stream')
+    probe.spin_until(lambda: max(cell.poses) - stopped_at > 3_000_000_000, 60,
+                     '3 s of robot time after the stream stopped')
+    # Vi is zero once the ramp is over, and the robot stands still
+    after = [v.twist.linear.x for v in cell.vis if _ns(v.header.stamp) > stopped_at +
+             2_000_000_000]
+    assert after and max(abs(a) for a in after) < 1e-6
+    late = sorted(s for s in cell.poses if s > stopped_at + 2_000_000_000)
+    assert abs(cell.poses[late[-1]] - cell.poses[late[0]]) < 1e-5
+    # it travelled no more than the timeout, the ramp and a generous delivery margin allow
+    assert cell.x() - x_stop < vr * (0.5 + 0.25 + 1.0)
+
+
+def test_enabled_false_stops_motion_at_once(probe, node_log_dir):
+    NodeProcess('robot_emulator', params=dict(lockstep=True, preset='linear'),
+                log_dir=node_log_dir)
+    NodeProcess('dob_controller', params=dict(nominal_model='proposed', tau_n=0.05,
+                                              q_cutoff_hz=7.5, reference_timeout_s=0.0,
+                                              measurement_timeout_s=5.0),
+                log_dir=node_log_dir)
+    cell = Cell(probe)
+    cell.wait_connected()
+    cell.reference(0.05)
+    probe.spin_until(lambda: len(cell.vis) > 500, 120, '1 s of commands')
+    results = cell.set(enabled=False)
+    assert all(r.successful for r in results)
+    n_set = len(cell.vis)
+    probe.spin_until(lambda: len(cell.vis) > n_set + 500, 120, '1 s more of commands')
+    vx = np.array([v.twist.linear.x for v in cell.vis])
+    first_zero = int(np.argmax(vx == 0.0))
+    # every command answered after the parameter service replied (and the few already on
+    # the wire then) is Vi = 0, and so is each one after it
+    assert first_zero <= n_set + 5 and np.all(vx[first_zero:] == 0.0)
+    probe.spin_until(lambda: cell.controller_status('enabled: false'), 30,
+                     'the controller to report the hold')
+    late = sorted(cell.poses)[-200:]
+    assert abs(cell.poses[late[-1]] - cell.poses[late[0]]) < 1e-5     # the robot stands still
+    assert cell.leads().max() <= LEAD + 1e-9
