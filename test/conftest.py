@@ -1,8 +1,12 @@
 """Session set-up shared by all tests.
 
 ROS traffic of a test session stays private: its own ROS_DOMAIN_ID and discovery limited to
-localhost, set before any rclpy context is created here or in a started node.
+localhost, set before any rclpy context is created here or in a started node. The domain is
+one no other test session on this machine holds: each session takes an exclusive lock on
+``/tmp/dob_control-domain-N.lock`` for its whole life (released by the kernel when it ends,
+also on a crash), so two suites side by side never share a domain.
 """
+import fcntl
 import os
 import random
 import sys
@@ -12,7 +16,24 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 200))
+
+def _private_domain() -> int:
+    """The first free domain id in a random order of 1..200, locked for this process."""
+    ids = list(range(1, 201))
+    random.SystemRandom().shuffle(ids)
+    for n in ids:
+        f = open(f'/tmp/dob_control-domain-{n}.lock', 'a')
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            continue
+        _private_domain.lock = f          # held until the process exits
+        return n
+    raise RuntimeError('no free ROS_DOMAIN_ID in 1..200 (every lock file is held)')
+
+
+os.environ['ROS_DOMAIN_ID'] = str(_private_domain())
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_STATIC_PEERS', None)
 os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
