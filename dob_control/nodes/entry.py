@@ -1,66 +1,374 @@
 """The shared `main()` of every node executable: --help, rclpy start-up and clean shutdown.
 
-`ros2 run dob_control <exe> --help` prints what the node does and its parameters without
-starting ROS; everything after ``--ros-args`` goes to rclpy as usual. Ctrl-C (SIGINT) and an
-external shutdown end the node cleanly, running its ``close()`` if it has one (recorders
-finalise their files there).
+`ros2 run dob_control <exe> --help` prints what the node does, its parameters and its exit
+codes without starting ROS; everything after ``--ros-args`` goes to rclpy as usual. A bad
+command line (an unknown ROS argument, a ``-p`` value rcl cannot parse, a ``--params-file``
+that is missing or not a ROS 2 parameter file) is one line on stderr and exit status 2,
+before anything starts.
+
+Exit status (every node executable)
+    0    done (or stopped by an external ``rclpy`` shutdown)
+    1    failure (the node reports why in its log)
+    2    bad arguments or parameters, or a refused request; nothing was done
+    130  interrupted by SIGINT (Ctrl-C), 128 + 2
+    143  stopped by SIGTERM, 128 + 15
+
+Signals. rclpy's own SIGINT/SIGTERM handlers are not installed
+(``SignalHandlerOptions.NO``): they raise ``KeyboardInterrupt`` in the main thread wherever
+it is, which inside an rclpy C call (``take_message``, node creation) surfaces as a
+``RuntimeError`` or ``RCLError`` with exit status 1, or shut the context down under a node
+that is being built. Instead this module installs, as soon as it is imported, a Python
+handler that only *records* the signal, and wakes the executor through a wake-up pipe
+(``signal.set_wakeup_fd``) read by a small thread. Nothing is ever raised asynchronously:
+the spin loop of `run_node` and the waits of a node (`sleep`, `wait_until`,
+`spin_until_done`, `check_stop`) see the request at a point of their choosing, the node's
+``close()`` runs (recorders finalise their files there), the node is destroyed, rclpy is
+shut down and the process exits with 130 (SIGINT) or 143 (SIGTERM). Further signals while
+stopping are ignored (the shutdown is bounded; SIGKILL still works and a recording keeps
+every completed chunk). A signal that arrives before this module is imported (Python start-up
+and the imports of the executable's module) ends the process the default way, by the signal.
 """
 from __future__ import annotations
 
 import argparse
+import ast
+import os
+import re
+import signal
 import sys
+import threading
+import time
 
 from dob_control.cli.parser import OneLineParser
 
+EXIT_DONE = 0
+EXIT_FAILURE = 1
+EXIT_USAGE = 2
+EXIT_SIGNAL_BASE = 128
+HANDLED_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+EXIT_CODES_HELP = ('exit status: 0 done; 1 failure; 2 bad arguments or parameters (nothing '
+                   'was done); 130 interrupted by SIGINT (Ctrl-C); 143 stopped by SIGTERM. '
+                   'On Ctrl-C or SIGTERM the node stops cleanly: open recordings are '
+                   'finalised.')
+
+POLL_S = 0.1
+"""Longest a wait of this module sleeps before looking at a stop request again, s."""
+
+
+class Interrupted(BaseException):
+    """Raised by `check_stop` (never by a signal handler) when SIGINT/SIGTERM was received.
+
+    A `BaseException`, like `KeyboardInterrupt`, so that ``except Exception`` in a node does
+    not swallow it; `run_node` turns it into exit status 128 + signal number.
+    """
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+# ---------------------------------------------------------------------------------------------
+# signal handling (the process-wide state; everything else reads it)
+# ---------------------------------------------------------------------------------------------
+
+class _StopState:
+    def __init__(self):
+        self.signum: int | None = None
+        self.executors: list = []        # woken when a signal arrives
+        self.installed = False
+        self.wakeup = False              # the wake-up pipe and its thread are running
+
+
+_STATE = _StopState()
+
+
+def stop_requested() -> int | None:
+    """The number of the first SIGINT/SIGTERM received, or None."""
+    return _STATE.signum
+
+
+def exit_code_for(signum: int) -> int:
+    """Exit status of a process stopped by ``signum``: 128 + signum (130, 143)."""
+    return EXIT_SIGNAL_BASE + int(signum)
+
+
+def check_stop() -> None:
+    """Raise `Interrupted` if a stop was requested (call it at safe points of long work)."""
+    if _STATE.signum is not None:
+        raise Interrupted(_STATE.signum)
+
+
+def _request(signum: int) -> None:
+    if _STATE.signum is None:
+        _STATE.signum = int(signum)
+    for ex in list(_STATE.executors):
+        try:
+            ex.wake()
+        except Exception:  # noqa: BLE001 - an executor already shut down
+            pass
+
+
+def _on_signal(signum, _frame) -> None:
+    """Python-level handler (main thread, between bytecodes): record, never raise."""
+    _request(signum)
+
+
+def _wakeup_reader(fd: int) -> None:
+    """Thread: the C-level handler writes each signal's number into the pipe even while the
+    main thread waits inside rcl; wake the executors so the spin loop sees the request."""
+    while True:
+        try:
+            data = os.read(fd, 64)
+        except InterruptedError:
+            continue
+        except OSError:
+            return
+        if not data:
+            return
+        for signum in data:
+            if signum in HANDLED_SIGNALS:
+                _request(signum)
+
+
+def install_signal_handlers() -> None:
+    """Install the recording SIGINT/SIGTERM handlers and the wake-up pipe (idempotent; only
+    from the main thread, elsewhere it does nothing)."""
+    if _STATE.installed or threading.current_thread() is not threading.main_thread():
+        return
+    for sig in HANDLED_SIGNALS:
+        signal.signal(sig, _on_signal)
+    _STATE.installed = True
+    try:
+        r, w = os.pipe()
+        os.set_blocking(w, False)
+        signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+    except (OSError, ValueError):
+        return                           # no wake-up: the spin loop polls instead
+    threading.Thread(target=_wakeup_reader, args=(r,), name='signal-wakeup',
+                     daemon=True).start()
+    _STATE.wakeup = True
+
+
+def sleep(seconds: float) -> None:
+    """`time.sleep` that returns early (raising `Interrupted`) on a stop request."""
+    deadline = time.monotonic() + seconds
+    while True:
+        check_stop()
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return
+        time.sleep(min(left, POLL_S))
+
+
+def wait_until(predicate, timeout: float, poll: float = 0.05) -> bool:
+    """Poll ``predicate()`` until true (True) or ``timeout`` s pass (False); `Interrupted`
+    on a stop request."""
+    deadline = time.monotonic() + timeout
+    while True:
+        check_stop()
+        if predicate():
+            return True
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(min(poll, max(deadline - time.monotonic(), 0.0)))
+
+
+def spin_until_done(node, future, timeout: float) -> bool:
+    """Spin ``node`` on rclpy's global executor until ``future`` is done (True) or
+    ``timeout`` s pass (False); `Interrupted` on a stop request."""
+    import rclpy
+    executor = rclpy.get_global_executor()
+    executor.add_node(node)
+    deadline = time.monotonic() + timeout
+    while not future.done():
+        check_stop()
+        left = deadline - time.monotonic()
+        if left <= 0 or not node.context.ok():
+            return False
+        executor.spin_once(timeout_sec=min(left, POLL_S))
+    return True
+
+
+install_signal_handlers()     # as early as the executable imports this module
+
+
+# ---------------------------------------------------------------------------------------------
+# the command line
+# ---------------------------------------------------------------------------------------------
 
 def parameter_epilog(parameters) -> str:
-    """Format ``(name, default, unit, description)`` rows for --help."""
-    if not parameters:
-        return ''
-    width = max(len(p[0]) for p in parameters)
-    lines = ['parameters (set at start with --ros-args -p NAME:=VALUE or --params-file FILE; '
-             'those the node does not declare read-only also at run time with '
-             'ros2 param set):']
-    for name, default, unit, text in parameters:
-        unit = f' [{unit}]' if unit else ''
-        lines.append(f'  {name:<{width}}  {text}{unit} (default: {default})')
+    """Format ``(name, default, unit, description)`` rows for --help, then the exit codes."""
+    lines = []
+    if parameters:
+        width = max(len(p[0]) for p in parameters)
+        lines.append('parameters (set at start with --ros-args -p NAME:=VALUE or --params-file '
+                     'FILE; those the node does not declare read-only also at run time with '
+                     'ros2 param set):')
+        for name, default, unit, text in parameters:
+            unit = f' [{unit}]' if unit else ''
+            lines.append(f'  {name:<{width}}  {text}{unit} (default: {default})')
+        lines.append('')
+    lines.append(EXIT_CODES_HELP)
     return '\n'.join(lines)
 
 
+def ros_section(argv) -> list[str]:
+    """The arguments rcl reads: after each ``--ros-args`` up to ``--`` or the next one."""
+    out, inside = [], False
+    for a in argv:
+        if a == '--ros-args':
+            inside = True
+        elif a == '--' and inside:
+            inside = False
+        elif inside:
+            out.append(a)
+    return out
+
+
+def params_file_problem(argv) -> str | None:
+    """One line about the first ``--params-file`` of ``argv`` that cannot be read, else None
+    (whether the file's content is a parameter file is for rcl to say)."""
+    ros = ros_section(argv)
+    for i, a in enumerate(ros):
+        if a != '--params-file':
+            continue
+        if i + 1 >= len(ros):
+            return '--params-file needs a FILE after it'
+        path = ros[i + 1]
+        if not os.path.exists(path):
+            return f'--params-file {path}: no such file'
+        if not os.path.isfile(path):
+            return f'--params-file {path}: not a regular file'
+        if not os.access(path, os.R_OK):
+            return f'--params-file {path}: not readable'
+    return None
+
+
+_RCL_TAIL = re.compile(r',? at /\S+:\d+.*$', re.S)
+_RULE = re.compile(r"Couldn't parse parameter override rule: '(?:-p )?([^']*)'\. Error: (.*)",
+                   re.S)
+_FILE = re.compile(r"Couldn't parse params file: '--params-file ([^']*)'\. Error: (.*)", re.S)
+_BOOL_WORDS = ('y', 'n', 'yes', 'no', 'on', 'off', 'true', 'false')
+
+
+def _clean(text: str) -> str:
+    text = _RCL_TAIL.sub('', str(text)).strip()
+    return ' '.join(text.split()).rstrip('.')
+
+
+def ros_args_message(err) -> str:
+    """One line (without the program name) for an rclpy argument-parsing error."""
+    if type(err).__name__ == 'UnknownROSArgsError':
+        raw = err.args[0] if err.args else []
+        if isinstance(raw, str):          # rclpy passes the list's repr
+            try:
+                raw = ast.literal_eval(raw)
+            except (ValueError, SyntaxError):
+                raw = [raw]
+        args = ' '.join(str(a) for a in raw)
+        return (f'unknown ROS argument(s) after --ros-args: {args} (node options go before '
+                '--ros-args; see --help)')
+    text = str(err)
+    m = _RULE.search(text)
+    if m:
+        rule, why = m.group(1), _clean(m.group(2))
+        name, _, value = rule.partition(':=')
+        if value.strip() == '':
+            return (f'parameter {name}: -p {rule} has no value; write one after := (an empty '
+                    f"string is -p \"{name}:=''\")")
+        hint = ''
+        items = [v.strip() for v in value.strip().strip('[]').split(',')]
+        if any(v.lower() in _BOOL_WORDS for v in items):
+            quoted = ','.join(f"'{v}'" for v in items)
+            hint = (f'; bare {"/".join(_BOOL_WORDS[:4])}/... are booleans to rcl: quote '
+                    f'strings, e.g. -p "{name}:=[{quoted}]"')
+        return f'parameter {name}: cannot parse -p {rule} ({why}){hint}'
+    m = _FILE.search(text)
+    if m:
+        return (f'--params-file {m.group(1)} is not a ROS 2 parameter file '
+                f'({_clean(m.group(2))})')
+    return f'bad ROS arguments: {_clean(text)}'
+
+
+# ---------------------------------------------------------------------------------------------
+# run
+# ---------------------------------------------------------------------------------------------
+
 def run_node(node_factory, prog: str, description: str, parameters=(), argv=None) -> int:
-    """Parse --help, start rclpy, spin the node made by `node_factory()`, shut down cleanly."""
+    """Parse --help, start rclpy, spin the node made by ``node_factory()``, shut down cleanly.
+
+    Returns the exit status of the module docstring. ``node_factory`` may raise
+    ``SystemExit(code)`` (a string code: printed, status 2), `ParameterException` (2) or
+    `Interrupted` (from `check_stop`); the node's own callbacks may raise ``SystemExit`` to
+    end the run with that status.
+    """
+    install_signal_handlers()
     argv = list(sys.argv if argv is None else argv)
     from rclpy.utilities import remove_ros_args
     parser = OneLineParser(
         prog=prog, description=description, epilog=parameter_epilog(parameters),
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.parse_args(remove_ros_args(argv)[1:])
+    problem = params_file_problem(argv)
+    if problem:
+        print(f'{prog}: error: {problem}', file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        rest = remove_ros_args(argv)
+    except Exception as err:  # noqa: BLE001 - RCLInvalidROSArgsError, UnknownROSArgsError
+        print(f'{prog}: error: {ros_args_message(err)}', file=sys.stderr)
+        return EXIT_USAGE
+    parser.parse_args(rest[1:])
+    if stop_requested() is not None:
+        return exit_code_for(stop_requested())
 
     import rclpy
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
-    rclpy.init(args=argv)
-    node = None
-    code = 0
+    from rclpy.signals import SignalHandlerOptions
     try:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as err:  # noqa: BLE001 - what remove_ros_args let through
+        print(f'{prog}: error: {ros_args_message(err)}', file=sys.stderr)
+        return EXIT_USAGE
+    node = None
+    code = None                         # None: the run did not end by itself
+    executor = None
+    try:
+        check_stop()
         node = node_factory()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        executor = rclpy.get_global_executor()
+        _STATE.executors.append(executor)
+        executor.add_node(node)
+        timeout = None if _STATE.wakeup else POLL_S
+        while stop_requested() is None and node.context.ok():
+            executor.spin_once(timeout_sec=timeout)
+        if stop_requested() is None:
+            code = EXIT_DONE            # the context was shut down from outside
+    except Interrupted:
         pass
+    except ExternalShutdownException:
+        code = EXIT_DONE
     except ParameterException as err:   # a start-up value outside its declared range
         print(f'{prog}: {err}', file=sys.stderr)
-        code = 2
+        code = EXIT_USAGE
     except SystemExit as done:          # a node that finishes its job (or refuses) exits so
         if isinstance(done.code, str):
             print(f'{prog}: {done.code}', file=sys.stderr)
-            code = 2
+            code = EXIT_USAGE
         else:
             code = int(done.code or 0)
     finally:
-        if node is not None:
-            close = getattr(node, 'close', None)
-            if close is not None:
-                close()
-            node.destroy_node()
-        rclpy.try_shutdown()
+        if executor is not None and executor in _STATE.executors:
+            _STATE.executors.remove(executor)
+        try:
+            if node is not None:
+                close = getattr(node, 'close', None)
+                if close is not None:
+                    close()
+                node.destroy_node()
+        finally:
+            rclpy.try_shutdown()
+    if code is None:                    # stopped by a signal before the run ended
+        return exit_code_for(stop_requested() or signal.SIGINT)
     return code
