@@ -29,15 +29,30 @@ A thin rclpy shell: the protocol is `dob_control.experiment_plan`, the excitatio
     whose stamp is not after the measurement's. Records the robot's and the controller's
     topics and ``/diagnostics``, with the controller's and emulator's parameters in the
     ``experiment`` metadata, into ``<output_dir>/<file_prefix>.mcap``, and exits 0 once a
-    measurement stamped after ``duration_s`` arrives. Start it before the controller (in
-    lockstep, simulated time starts when the controller answers the first step).
+    measurement stamped after ``duration_s`` arrives and every recorded topic has caught up
+    with it. Start it before the controller (in lockstep, simulated time starts when the
+    controller answers the first step). The references are sent ahead and not repeated, so a
+    controller whose ``reference_timeout_s`` is on and shorter than the run is refused (exit
+    2): start it with ``-p reference_timeout_s:=0.0``.
+
+End of a recording: it ends on the run's last stamp, not on a wall-clock grace. The node's
+subscriptions deliver each topic in order but not in step with each other (on a busy machine
+one lags the others), so after the last step a recording stays open until every recorded
+per-step topic (``/diagnostics`` excepted) has delivered that stamp; later stamps are not
+written. If one has not within ``wait_timeout_s`` (wall), the file is finalised with what
+arrived and the node exits 1 naming the topics and the last stamp each reached.
+
+Every parameter is checked before the node waits for any robot or controller: a bad value is
+one line and exit status 2 at once.
 
 Time is the emulator's stamps (simulated time in lockstep). Step times count from 0 when the
 first stamp seen is earlier than ``step_time_s`` (lockstep), else from the first stamp
 (real-time mode on the wall clock). Every recorded message's log time is its header stamp.
 
-Exit status: 0 done; 1 failure (no measurements within ``wait_timeout_s``, robot faults);
-2 refused plan or bad parameters; 130 interrupted by Ctrl-C (the recordings are finalised).
+Exit status: 0 done; 1 failure (no measurements within ``wait_timeout_s``, a recorded topic
+that does not reach the run's end, robot faults); 2 refused plan or bad parameters; 130
+interrupted by SIGINT (Ctrl-C), 143 by SIGTERM, at any moment (start-up, waiting for the
+robot, mid-run): the open recordings are finalised (see `dob_control.nodes.entry`).
 """
 from __future__ import annotations
 
@@ -45,14 +60,19 @@ import json
 import struct
 import sys
 import time
+from collections import deque
 from pathlib import Path
 
+from dob_control.nodes import entry
 from dob_control.nodes.entry import run_node
 
 TOPICS_ROBOT = ('/robot/pose', '/robot/velocity', '/robot/joint_states', '/diagnostics')
 TOPICS_STEP = ('/robot/pose_command', '/robot/pose', '/robot/velocity', '/robot/joint_states',
                '/dob_controller/command_velocity', '/dob_controller/disturbance',
                '/diagnostics')
+UNSTEPPED = ('/diagnostics',)
+"""Recorded topics not published once per measurement step (several publishers, own
+stamps): a recording does not wait for them at its end."""
 COMMAND_TOPIC = '/robot/pose_command'
 REFERENCE_TOPIC = '/dob_controller/reference_velocity'
 EVENTS_TOPIC = '/identification/events'
@@ -66,7 +86,8 @@ PARAMETERS = [
      "'step_<axis>' (step)"),
     ('emulator_node', '/robot_emulator', '', "node whose parameters (limits, rate, figures) "
      "are read and recorded; '' for a real robot"),
-    ('wait_timeout_s', 30.0, 's', 'wall time to wait for measurements / the controller'),
+    ('wait_timeout_s', 30.0, 's', 'wall time to wait for measurements / the controller / '
+     'the recorded topics to reach the end of a run'),
     ('poses', ['1', '2', '3', '4', '5', '6'], '', 'poses (numbers or names of '
      'config/poses.yaml) visited in order'),
     ('axes', ['x', 'y', 'z'], '', 'axes excited at each pose'),
@@ -120,20 +141,21 @@ def _stamp_from_cdr(data: bytes) -> int:
 
 def _make():
     import numpy as np
-    import rclpy
     from geometry_msgs.msg import PoseStamped, TwistStamped
     from rcl_interfaces.msg import (FloatingPointRange, IntegerRange,
                                     ParameterDescriptor)
-    from rcl_interfaces.srv import GetParameters, ListParameters
+    from rclpy.client import Client
     from rclpy.node import Node
     from rclpy.parameter import parameter_value_to_python
+    from rclpy.parameter_client import AsyncParameterClient
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.serialization import deserialize_message, serialize_message
     from std_msgs.msg import String
 
     from dob_control import experiment_plan as ep
     from dob_control.multisine import MultisineDesign
-    from dob_control.recording import Recorder, message_class
+    from dob_control.recording import (Recorder, StampDrain, message_class,
+                                       output_dir_problem)
 
     TYPES = {'/robot/pose': 'geometry_msgs/msg/PoseStamped',
              '/robot/pose_command': 'geometry_msgs/msg/PoseStamped',
@@ -169,12 +191,25 @@ def _make():
                 try:
                     self.declare_parameter(name, default, desc)
                 except Exception as err:  # noqa: BLE001 - wrong type or out of range
-                    rng = f' (allowed {lo_hi[0]}..{lo_hi[1]})' if lo_hi else ''
-                    self._fail(2, f'parameter {name}: {err}{rng}')
+                    given = self._parameter_overrides.get(name)
+                    given = given.value if given is not None else '?'
+                    if lo_hi and type(err).__name__ == 'InvalidParameterValueException':
+                        self._fail(2, f'parameter {name}: {given!r} is out of range '
+                                      f'(allowed {lo_hi[0]}..{lo_hi[1]})')
+                    kind = {int: 'an integer', float: 'a number with a decimal point '
+                            '(1.0, not 1)', str: 'a string', bool: 'true or false',
+                            list: 'a list'}.get(type(default), type(default).__name__)
+                    self._fail(2, f'parameter {name}: {given!r} is not {kind}')
             self.p = {name: self.get_parameter(name).value for name, *_ in PARAMETERS}
             for name in ('poses', 'axes'):          # poses:=[1,4] and poses:="['1','4']"
                 v = self.p[name]
                 self.p[name] = [str(x) for x in (v if isinstance(v, (list, tuple)) else [v])]
+            self._recent = deque(maxlen=256)        # (topic, stamp, data) of the last steps
+            self._seen: dict = {}                   # topic -> newest stamp delivered
+            self._finishing = []                    # (Recorder, StampDrain, wall deadline)
+            self._all_done = False
+            self._window_start = None               # first stamp the open recorder takes
+            self._validate()                        # before waiting for anything
             self.qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
             # the recording subscriptions buffer ~2 s of a 500 Hz robot's traffic, so a
             # recorder descheduled on a busy machine catches up instead of losing messages
@@ -187,60 +222,101 @@ def _make():
                                                          float(self.p['wait_timeout_s']))
             if self.p['experiment'] == 'multisine':
                 self._setup_multisine()
-            elif self.p['experiment'] == 'step':
-                self._setup_step()
             else:
-                self._fail(2, f"experiment must be 'multisine' or 'step', got "
-                              f"{self.p['experiment']!r}")
+                self._setup_step()
             self._watchdog = self.create_timer(1.0, self._check_alive)
+
+        def _validate(self):
+            """Refuse (exit 2, one line) every parameter value that is wrong whatever the
+            robot: checked before the node waits for the emulator or the controller."""
+            p = self.p
+            if p['experiment'] not in ('multisine', 'step'):
+                self._fail(2, f"experiment must be 'multisine' or 'step', got "
+                              f"{p['experiment']!r}")
+            why = output_dir_problem(p['output_dir'])
+            if why:
+                self._fail(2, f"output_dir {p['output_dir']!r}: {why}")
+            if '/' in p['file_prefix']:
+                self._fail(2, f"file_prefix {p['file_prefix']!r}: a file name prefix, without "
+                              "'/' (the directory is output_dir)")
+            if p['experiment'] == 'step':
+                if p['step_axis'] not in ('x', 'y', 'z'):
+                    self._fail(2, f"step_axis must be x, y or z, got {p['step_axis']!r}")
+                if not (p['duration_s'] > p['step_time_s'] >= 0):
+                    self._fail(2, f"need duration_s > step_time_s >= 0, got "
+                                  f"{p['duration_s']} and {p['step_time_s']}")
+                return
+            try:
+                ep.select_poses(ep.load_poses(), list(p['poses']))
+                ep.check_axes(p['axes'])
+                self._design(float(p['rate_hz']))
+            except ValueError as err:
+                self._fail(2, f'bad identification parameters: {err}')
+
+        def _design(self, rate: float) -> 'MultisineDesign':
+            p = self.p
+            return MultisineDesign(
+                rate_hz=rate, period_samples=int(p['period_samples']),
+                f_min_hz=float(p['f_min_hz']), f_max_hz=float(p['f_max_hz']),
+                amplitude=float(p['amplitude']), amplitude_kind=p['amplitude_kind'],
+                n_periods=int(p['n_periods']), transient_periods=int(p['transient_periods']),
+                fadeout_periods=int(p['fadeout_periods']),
+                drift_velocity=float(p['drift_velocity']))
 
         # ---- helpers ------------------------------------------------------------------
         def _fail(self, code: int, message: str):
-            self.get_logger().error(message)
+            """End the run with ``code``: 2 (a refusal) is one line ``identification: error:
+            MESSAGE`` on stderr (printed by `entry.run_node`), 1 an error in the log."""
             self.exit_code = code
+            if code == 2:
+                raise SystemExit(f'error: {message}')
+            self.get_logger().error(message)
             raise SystemExit(code)
 
         def _read_parameters(self, node_name: str, timeout: float, early: bool = True) -> dict:
-            """All parameters of ``node_name`` through its parameter services ({} if absent)."""
+            """All parameters of ``node_name`` through its parameter services ({} if absent).
+
+            Every wait here looks at Ctrl-C (`entry.Interrupted`), so the node stops at once
+            also while it waits for the graph.
+            """
             if not node_name:
                 return {}
             # wait until the node is in the graph; give up early when the robot's topics are
             # up without it for a while (a real robot: nothing to read)
             deadline = time.monotonic() + timeout
-            seen_robot_at = None
-            while time.monotonic() < deadline:
+            seen_robot_at = [None]
+
+            def present():
                 names = {(ns.rstrip('/') + '/' + n) for n, ns in
                          self.get_node_names_and_namespaces()}
                 if node_name in names:
-                    break
+                    return True
                 if early and self.count_publishers('/robot/pose') > 0:
-                    seen_robot_at = seen_robot_at or time.monotonic()
-                    if time.monotonic() - seen_robot_at > 3.0:
-                        break
-                time.sleep(0.05)
-            lc = self.create_client(ListParameters, f'{node_name}/list_parameters')
-            gc = self.create_client(GetParameters, f'{node_name}/get_parameters')
+                    seen_robot_at[0] = seen_robot_at[0] or time.monotonic()
+                    return time.monotonic() - seen_robot_at[0] > 3.0
+                return False
+
+            entry.wait_until(present, timeout)
+            client = AsyncParameterClient(self, node_name)
             try:
                 left = max(deadline - time.monotonic(), 0.5)
-                if not (lc.wait_for_service(timeout_sec=left)
-                        and gc.wait_for_service(timeout_sec=left)):
+                if not entry.wait_until(client.services_are_ready, left):
                     self.get_logger().info(f'{node_name} does not answer: its parameters are '
                                            'not used or recorded')
                     return {}
-                fut = lc.call_async(ListParameters.Request())
-                rclpy.spin_until_future_complete(self, fut, timeout_sec=timeout)
-                if fut.result() is None:
+                fut = client.list_parameters()
+                if not entry.spin_until_done(self, fut, timeout) or fut.result() is None:
                     return {}
                 names = list(fut.result().result.names)
-                fut = gc.call_async(GetParameters.Request(names=names))
-                rclpy.spin_until_future_complete(self, fut, timeout_sec=timeout)
-                if fut.result() is None:
+                fut = client.get_parameters(names)
+                if not entry.spin_until_done(self, fut, timeout) or fut.result() is None:
                     return {}
                 return {n: parameter_value_to_python(v)
                         for n, v in zip(names, fut.result().values)}
-            finally:
-                self.destroy_client(lc)
-                self.destroy_client(gc)
+            finally:            # its six clients would stay in every wait of the run
+                for c in list(vars(client).values()):
+                    if isinstance(c, Client):
+                        self.destroy_client(c)
 
         def _settings(self, **extra) -> dict:
             s = {'experiment': self.p['experiment'], 'node': '/identification',
@@ -257,9 +333,76 @@ def _make():
             return s
 
         def _record_raw(self, topic, data):
-            if self.recorder is not None:
-                st = _stamp_from_cdr(data) or self._latest_stamp
-                self.recorder.write_serialized(topic, TYPES[topic], data, st)
+            """A message of a recorded topic: into the recording whose window holds its stamp
+            (a finishing one up to its end stamp, else the open one from its first stamp), and
+            counted towards the end of the finishing ones."""
+            st = _stamp_from_cdr(data) or self._latest_stamp
+            if topic in UNSTEPPED:
+                rec = self.recorder or (self._finishing[-1][0] if self._finishing else None)
+                if rec is not None:
+                    rec.write_serialized(topic, TYPES[topic], data, st)
+                return
+            if st > self._seen.get(topic, -1):
+                self._seen[topic] = st
+            for rec, drain, _ in self._finishing:
+                if st <= drain.end_ns:
+                    rec.write_serialized(topic, TYPES[topic], data, st)
+                    break
+            else:
+                if self.recorder is not None and st >= self._window_start:
+                    self.recorder.write_serialized(topic, TYPES[topic], data, st)
+                else:
+                    self._recent.append((topic, st, data))
+            if self._finishing:
+                for _, drain, _ in self._finishing:
+                    drain.note(topic, st)
+                self._close_drained()
+
+        def _open(self, path, metadata, start_ns):
+            """Open the recording of a run whose first stamp is ``start_ns`` (what already
+            arrived of it is written first)."""
+            self.recorder = Recorder(path, metadata=metadata)
+            self._window_start = start_ns
+            for topic, st, data in self._recent:
+                if st >= start_ns:
+                    self.recorder.write_serialized(topic, TYPES[topic], data, st)
+            self._recent.clear()
+
+        def _finish(self, end_ns, topics):
+            """The run of the open recording ended at ``end_ns``: keep it open until every one
+            of ``topics`` that is published has delivered that stamp."""
+            rec, self.recorder = self.recorder, None
+            if rec is None:
+                return
+            expected = [t for t in topics if t not in UNSTEPPED and
+                        (t in self._seen or self.count_publishers(t) > 0)]
+            drain = StampDrain(end_ns, expected, self._seen)
+            deadline = time.monotonic() + float(self.p['wait_timeout_s'])
+            self._finishing.append((rec, drain, deadline))
+            self._close_drained()
+
+        def _close_drained(self):
+            keep = []
+            for rec, drain, deadline in self._finishing:
+                if drain.complete:
+                    rec.close()
+                    self._closed_recording(rec)
+                elif time.monotonic() > deadline:
+                    rec.close()
+                    self._fail(1, f'{rec.path} finalised without the end of the run: '
+                                  f'{drain.describe_missing()} did not reach '
+                                  f'{drain.end_ns * 1e-9:.3f} s within wait_timeout_s '
+                                  f"{self.p['wait_timeout_s']:g} s")
+                else:
+                    keep.append((rec, drain, deadline))
+            self._finishing = keep
+            if self._all_done and not self._finishing and self.recorder is None:
+                self.exit_code = 0
+                raise SystemExit(0)
+
+        def _closed_recording(self, rec):
+            self.get_logger().info(f'recorded {rec.path} ({rec.message_count} messages, '
+                                   f'{rec.bytes_written / 1e6:.2f} MB)')
 
         def _subscribe_raw(self, topics):
             for topic in topics:
@@ -276,6 +419,8 @@ def _make():
                                                payload.get('stamp_ns') or self._latest_stamp)
 
         def _check_alive(self):
+            if self._finishing:
+                self._close_drained()
             if self._last_stamp < 0 and time.monotonic() - self._wall0 > self.p['wait_timeout_s']:
                 self._fail(1, f"no measurement on /robot/pose within "
                               f"{self.p['wait_timeout_s']:g} s: is the robot (emulator) up?")
@@ -291,20 +436,15 @@ def _make():
             p = self.p
             rate = float(self.emulator_params.get('rate_hz', p['rate_hz']))
             try:
-                design = MultisineDesign(
-                    rate_hz=rate, period_samples=int(p['period_samples']),
-                    f_min_hz=float(p['f_min_hz']), f_max_hz=float(p['f_max_hz']),
-                    amplitude=float(p['amplitude']), amplitude_kind=p['amplitude_kind'],
-                    n_periods=int(p['n_periods']), transient_periods=int(p['transient_periods']),
-                    fadeout_periods=int(p['fadeout_periods']),
-                    drift_velocity=float(p['drift_velocity']))
+                design = self._design(rate)
                 poses = ep.select_poses(ep.load_poses(), list(p['poses']))
                 if int(p['repetitions']) < 1:
                     raise ValueError('repetitions must be >= 1')
             except ValueError as err:
                 self._fail(2, f'bad identification parameters: {err}')
             self.plan = ep.PlanSettings(
-                poses=poses, axes=tuple(p['axes']), repetitions=int(p['repetitions']),
+                poses=poses, axes=ep.check_axes(p['axes']),
+                repetitions=int(p['repetitions']),
                 design=design, alternate_drift=bool(p['drift_alternate']),
                 move_speed=float(p['move_speed']),
                 move_rot_speed=float(p['move_rot_speed']), settle_s=float(p['settle_s']),
@@ -361,7 +501,7 @@ def _make():
                         self.get_logger().error(f'refused: {w}')
                     self._fail(2, 'refused before moving')
             cmd = self.sequencer.step(stamp, pos, quat)
-            if cmd is None:
+            if cmd is None or self._all_done:
                 return
             for kind, arg in cmd.actions:
                 if kind == 'begin':
@@ -382,7 +522,7 @@ def _make():
                 self.recorder.write_serialized(COMMAND_TOPIC, self._pose_cls, data, stamp)
             for kind, arg in cmd.actions:
                 if kind == 'end':
-                    self._end(arg)
+                    self._end(arg, stamp)
                 elif kind == 'done':
                     self._done()
 
@@ -398,7 +538,7 @@ def _make():
                 limits={'max_speed': self.limits.max_speed,
                         'workspace_min': list(self.limits.workspace_min),
                         'workspace_max': list(self.limits.workspace_max)})
-            self.recorder = Recorder(path, metadata=settings)
+            self._open(path, settings, stamp)
             left = self.sequencer.total_steps() / self.sequencer.rate_hz
             done_exp = exp.index - 1
             elapsed = time.monotonic() - self._wall0
@@ -412,27 +552,19 @@ def _make():
                 + (f', ~{remaining_steps * per_step:.0f} s wall' if self._steps > 100 else '')
                 + f' (whole run {left:.0f} s robot time)')
 
-        def _end(self, exp):
-            if self.recorder is not None:
-                rec, self.recorder = self.recorder, None
-                rec.close()
-                self.get_logger().info(f'experiment {exp.index} of {self.n_exp} recorded: '
-                                       f'{rec.path} ({rec.message_count} messages, '
-                                       f'{rec.bytes_written / 1e6:.2f} MB)')
+        def _end(self, exp, stamp):
+            self.get_logger().info(f'experiment {exp.index} of {self.n_exp} ends at '
+                                   f'{stamp * 1e-9:.3f} s')
+            self._finish(stamp, TOPICS_ROBOT[1:])  # /robot/pose is written in step already
 
         def _done(self):
             self.get_logger().info(f'all {self.n_exp} experiments done')
-            self.exit_code = 0
-            raise SystemExit(0)
+            self._all_done = True
+            self._close_drained()
 
         # ---- step -----------------------------------------------------------------------
         def _setup_step(self):
             p = self.p
-            if p['step_axis'] not in ('x', 'y', 'z'):
-                self._fail(2, f"step_axis must be x, y or z, got {p['step_axis']!r}")
-            if not (p['duration_s'] > p['step_time_s'] >= 0):
-                self._fail(2, f"need duration_s > step_time_s >= 0, got {p['duration_s']} and "
-                              f"{p['step_time_s']}")
             self.controller_params = self._read_parameters(p['controller_node'],
                                                            float(p['wait_timeout_s']),
                                                            early=False)
@@ -440,22 +572,26 @@ def _make():
                 self.get_logger().warn(f"{p['controller_node']} did not answer within "
                                        f"{p['wait_timeout_s']:g} s: its settings are not "
                                        'recorded')
+            why = ep.reference_timeout_problem(
+                self.controller_params.get('reference_timeout_s'), float(p['duration_s']),
+                p['controller_node'])
+            if why:
+                self._fail(2, f'refused: {why}')
             prefix = p['file_prefix'] or f"step_{p['step_axis']}"
             path = self.out_dir / f'{prefix}.mcap'
-            self.recorder = Recorder(path, metadata=self._settings(
+            self._open(path, start_ns=-1, metadata=self._settings(
                 controller_node=p['controller_node'],
                 controller_parameters=self.controller_params,
                 step_axis=p['step_axis'], step_velocity=p['step_velocity'],
                 step_time_s=p['step_time_s'], duration_s=p['duration_s'],
                 **{f'controller_{k}': v for k, v in self.controller_params.items()
                    if k in ('nominal_model', 'tau_n', 'q_cutoff_hz', 'kpn', 'kin', 'mrn',
-                            'brn', 'enabled', 'axes')}))
+                            'brn', 'enabled', 'axes', 'reference_timeout_s')}))
             self.ref_pub = self.create_publisher(TwistStamped, REFERENCE_TOPIC, self.qos)
             self._subscribe_raw(TOPICS_STEP)
             self.create_subscription(PoseStamped, '/robot/pose', self._on_pose_step, self.qos)
             self._zero_sent = False
             self._step_due = False
-            self._finishing = False
             self.create_timer(0.2, self._send_reference)
             self.get_logger().info(
                 f"step experiment: Vr {p['step_velocity']:g} m/s along {p['step_axis']} at "
@@ -501,23 +637,22 @@ def _make():
                                   f"({self.p['step_time_s']:g} s) before the controller "
                                   'subscribed to the reference: start this node first')
                 self._step_due = True
-            if t > int(round(self.p['duration_s'] * 1e9)) and not self._finishing:
-                # let what is already queued on the other topics arrive, then finish
-                self._finishing = True
-                self.create_timer(0.3, self._finish_step)
-
-        def _finish_step(self):
-            self.get_logger().info(f'step experiment done: {self.recorder.path} '
-                                   f'({self.recorder.message_count} messages)')
-            self.exit_code = 0
-            self.close()
-            raise SystemExit(0)
+            if t > int(round(self.p['duration_s'] * 1e9)) and not self._all_done:
+                # the run's last stamp: the recording ends when every topic has reached it
+                self.get_logger().info(f'step experiment: run ends at {stamp * 1e-9:.3f} s')
+                self._all_done = True
+                self._finish(stamp, TOPICS_STEP)
 
         # ---- shutdown -------------------------------------------------------------------
         def close(self):
-            """Finalise any open recording (Ctrl-C, failure, or the end of the run)."""
-            if self.recorder is not None:
-                rec, self.recorder = self.recorder, None
+            """Finalise every open recording at once (Ctrl-C, failure, or the end of the run):
+            no waiting here, whatever has arrived is kept."""
+            recs = [r for r, _, _ in getattr(self, '_finishing', [])]
+            self._finishing = []
+            if getattr(self, 'recorder', None) is not None:
+                recs.append(self.recorder)
+                self.recorder = None
+            for rec in recs:
                 rec.close()
                 if self.exit_code is None:
                     self.get_logger().warn(f'interrupted: {rec.path} finalised with '
@@ -527,21 +662,25 @@ def _make():
 
 
 def main(argv=None) -> int:
+    """Run the node; the exit status is the module docstring's (0, 1, 2, 130, 143)."""
     holder = {}
 
     def factory():
         cls = _make()
         node = cls.__new__(cls)
         holder['node'] = node
-        cls.__init__(node)
+        try:
+            cls.__init__(node)
+        except BaseException:
+            if hasattr(node, 'recorder'):
+                node.close()             # a recording opened before the failure or Ctrl-C
+            raise
         return node
 
     code = run_node(factory, 'identification', __doc__.split('\n\n')[0], PARAMETERS, argv)
     node = holder.get('node')
     if node is not None and node.exit_code is not None:
         return node.exit_code
-    if node is not None and code == 0 and node.exit_code is None:
-        return 130                       # interrupted before the run was complete
     return code
 
 
