@@ -7,6 +7,9 @@ messages.
 
 Topics
 ------
+Names are relative to the node's namespace (``-r __ns:=/arm1`` moves the whole cell: the
+robot's topics become ``/arm1/robot/...``, the controller's ``/arm1/dob_controller/...``); the
+node's own signals are private (``~/``); ``/diagnostics`` is global. In the root namespace:
 Subscribes ``/robot/velocity`` (TwistStamped, measured TCP velocity), ``/robot/pose``
 (PoseStamped; a measurement is answered once the pose of the same stamp has arrived: the
 command is bounded against it), ``/dob_controller/reference_velocity`` (TwistStamped ``Vr``;
@@ -14,7 +17,9 @@ linear part used; takes effect at its header stamp, 0 = now; a stream silent for
 ``reference_timeout_s`` ramps to zero) and ``/diagnostics`` (robot faults and status).
 Publishes ``/robot/pose_command`` (PoseStamped in ``frame_id``, stamp = the measurement it
 answers), ``/dob_controller/command_velocity`` (``Vi``), ``/dob_controller/disturbance``
-(Vector3Stamped ``d_hat``) and ``/diagnostics`` (status ``dob_controller: loop``, 1 Hz and
+(Vector3Stamped ``d_hat``) and ``/diagnostics`` (status ``dob_controller: loop``, in a
+namespace ``arm1/dob_controller: loop``; it reads the robot's status ``robot_emulator`` of
+its own namespace; 1 Hz and
 within 0.2 s of a change of condition: OK ``running``; WARN naming the first of a HOLD,
 ``enabled: false``, a stalled axis (the robot not following: its command would lead the
 measured position by more than ``max_command_lead_m``), a reference timeout; ERROR for a
@@ -38,10 +43,15 @@ from dob_control.controller_params import PARAMS, SPECS, ParamError, validate
 from dob_control.command_integrator import CommandIntegrator
 
 NODE_NAME = 'dob_controller'
-DIAG_NAME = 'dob_controller: loop'
-FAULT_SOURCES = ('robot_emulator',)
-"""/diagnostics statuses whose name starts with one of these and whose level is ERROR count
-as a robot fault (the emulator's statuses are named ``robot_emulator: ...``)."""
+ROBOT_STATUS = 'robot_emulator'
+"""/diagnostics statuses named ``<namespace>/robot_emulator...`` (the robot in this node's own
+namespace; ``robot_emulator...`` in the root namespace) are the robot's: ERROR is a fault."""
+
+
+def status_prefix(namespace: str, name: str) -> str:
+    """The diagnostic status name of node `name` in `namespace`: ``'arm1/robot_emulator'``
+    for ``/arm1``, plain ``'robot_emulator'`` in the root namespace."""
+    return f"{namespace.strip('/')}/{name}".lstrip('/')
 
 
 def _stamp_ns(stamp) -> int:
@@ -72,15 +82,18 @@ def _make_node():
 
             qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                              history=HistoryPolicy.KEEP_LAST)
-            self.pub_cmd = self.create_publisher(PoseStamped, '/robot/pose_command', qos)
-            self.pub_vi = self.create_publisher(
-                TwistStamped, '/dob_controller/command_velocity', qos)
-            self.pub_d = self.create_publisher(Vector3Stamped, '/dob_controller/disturbance', qos)
+            # names relative to the namespace (-r __ns:=/arm1 moves the whole cell), the
+            # node's own signals private; /diagnostics global as in the ROS ecosystem
+            self.diag_name = status_prefix(self.get_namespace(), self.get_name()) + ': loop'
+            self.robot_status = status_prefix(self.get_namespace(), ROBOT_STATUS)
+            self.pub_cmd = self.create_publisher(PoseStamped, 'robot/pose_command', qos)
+            self.pub_vi = self.create_publisher(TwistStamped, '~/command_velocity', qos)
+            self.pub_d = self.create_publisher(Vector3Stamped, '~/disturbance', qos)
             self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
             # the measured pose of every sample: the command is bounded against it
-            self.create_subscription(PoseStamped, '/robot/pose', self._on_pose, qos)
-            self.create_subscription(TwistStamped, '/robot/velocity', self._on_velocity, qos)
-            self.create_subscription(TwistStamped, '/dob_controller/reference_velocity',
+            self.create_subscription(PoseStamped, 'robot/pose', self._on_pose, qos)
+            self.create_subscription(TwistStamped, 'robot/velocity', self._on_velocity, qos)
+            self.create_subscription(TwistStamped, '~/reference_velocity',
                                      self._on_reference, qos)
             self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 50)
 
@@ -276,7 +289,7 @@ def _make_node():
         def _on_diagnostics(self, msg):
             try:
                 for st in msg.status:
-                    if not st.name.startswith(FAULT_SOURCES):
+                    if st.name.split(':')[0] != self.robot_status:
                         continue
                     level = int.from_bytes(st.level, 'little') if isinstance(
                         st.level, bytes) else int(st.level)
@@ -325,7 +338,8 @@ def _make_node():
             ig = self.integrator
             c = ig.counts
             values = ig.config.values
-            st = DiagnosticStatus(name=DIAG_NAME, hardware_id=self.get_fully_qualified_name())
+            st = DiagnosticStatus(name=self.diag_name,
+                                  hardware_id=self.get_fully_qualified_name())
             conditions = ig.conditions()
             if ig.faulted:
                 st.level, st.message = DiagnosticStatus.ERROR, f'robot fault: {self._fault_reason}'
