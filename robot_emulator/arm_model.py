@@ -14,7 +14,14 @@ URDF for the kinematic figures and the mass/inertia estimates) with
 - the task stiffness of the joint stiffness seen through the Jacobian, the position block of
   ``K_task(q) = (J Kj^-1 J^T)^-1``;
 - damped-least-squares inverse kinematics from the previous configuration (position and the
-  held orientation, i.e. 6 constraints on 6 joints).
+  held orientation, i.e. 6 constraints on 6 joints). Near a singularity (smallest singular
+  value ``sigma`` of ``J`` below ``IK_DAMPING_SIGMA``) the damping grows smoothly,
+  ``lambda^2 = IK_DAMPING_MAX^2 (1 - (sigma / IK_DAMPING_SIGMA)^2)`` (Nakamura and Hanafusa's
+  adaptive damping), and one iteration moves no joint by more than ``IK_MAX_STEP_RAD``: the
+  solution stays on the branch it started from and moves continuously with the target, even
+  at or beyond the singularity (where it is the least-squares closest configuration). Away
+  from singularities the update is the plain one, number for number. ``damped_inverse``
+  is the same inverse for linearised steps.
 
 The rotor inertias, gear ratios and joint stiffnesses below are documented estimates for a
 7 kg-payload arm of this size (servo motors of 0.5..2.5 kg cm^2, reducers 50..120:1, torsional
@@ -42,6 +49,28 @@ JOINT_STIFFNESS = np.array([4.0e5, 4.0e5, 2.0e5, 4.0e4, 3.0e4, 2.0e4])
 """Torsional stiffness of each joint's transmission, N m/rad, estimate."""
 MOTOR_POLE_PAIRS = np.array([4, 4, 4, 3, 3, 3])
 """Pole pairs of each servo motor: cogging is periodic in motor angle with this count."""
+IK_DAMPING_SIGMA = 0.04
+"""Below this smallest singular value of the 6x6 Jacobian the IK damping grows (half the
+default ``min_sigma`` of the emulator: commands never lead there; the arm gets there only by
+overshooting a stop or with a lowered ``min_sigma``)."""
+IK_DAMPING_MAX = 0.04
+"""Damping ``lambda`` at the singularity itself (same mixed m/rad units as ``J``)."""
+IK_MAX_STEP_RAD = 0.2
+"""Largest joint move of one IK iteration, rad (never reached away from singularities)."""
+
+
+def damped_inverse(J: np.ndarray, sigma: np.ndarray | None = None) -> np.ndarray:
+    """``J^-1``, or near a singularity the damped inverse ``V diag(s/(s^2+lambda^2)) U^T``
+    with the adaptive ``lambda`` of the module docstring (continuous across the threshold:
+    ``lambda`` is 0 at ``sigma = IK_DAMPING_SIGMA``)."""
+    if sigma is None:
+        sigma = np.linalg.svd(J, compute_uv=False)
+    s_min = float(sigma[-1])
+    if s_min >= IK_DAMPING_SIGMA:
+        return np.linalg.inv(J)
+    U, s, Vt = np.linalg.svd(J)
+    lam2 = IK_DAMPING_MAX ** 2 * (1.0 - (s_min / IK_DAMPING_SIGMA) ** 2)
+    return (Vt.T * (s / (s * s + lam2))) @ U.T
 
 
 @dataclass
@@ -97,8 +126,11 @@ class ArmModel:
     # ---- inverse kinematics -----------------------------------------------------------
     def ik(self, p_target, R_target, q0, tol: float = 1e-10, max_iter: int = 100,
            damping: float = 1e-6) -> tuple[np.ndarray, bool, float]:
-        """Damped least squares from ``q0`` to TCP position ``p_target`` with rotation
-        ``R_target``. Returns ``(q, converged, error_norm)``; q is clipped to the limits."""
+        """Damped least squares from ``q0`` to TCP position ``p_target`` (m) with rotation
+        ``R_target``; ``damping`` (m^2) is the floor of ``lambda^2``, the adaptive damping of
+        the module docstring comes on top near a singularity. Returns ``(q, converged,
+        error_norm)``, q in rad clipped to the joint limits; a target beyond reach gives the
+        closest configuration on the starting branch and ``converged`` False."""
         q = np.array(q0, float)
         target = pin.SE3(np.asarray(R_target, float), np.asarray(p_target, float))
         err = np.inf
@@ -113,7 +145,15 @@ class ArmModel:
                 return q, True, err
             J = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id,
                                          pin.LOCAL_WORLD_ALIGNED)
-            dq = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(6), e)
+            U, s, Vt = np.linalg.svd(J)
+            if s[-1] >= IK_DAMPING_SIGMA:
+                dq = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(6), e)
+            else:
+                lam2 = damping + IK_DAMPING_MAX ** 2 * (1.0 - (s[-1] / IK_DAMPING_SIGMA) ** 2)
+                dq = Vt.T @ ((s / (s * s + lam2)) * (U.T @ e))
+            big = float(np.abs(dq).max())
+            if big > IK_MAX_STEP_RAD:
+                dq = dq * (IK_MAX_STEP_RAD / big)
             q = np.clip(q + dq, self.lower, self.upper)
         return q, err < 1e-6, err
 

@@ -60,3 +60,21 @@ def test_task_figures_symmetric_positive_definite(arm):
         for A in (tf.link_inertia, tf.motor_inertia, tf.stiffness):
             np.testing.assert_allclose(A, A.T, rtol=1e-12, atol=1e-9)
             assert np.all(np.linalg.eigvalsh(A) > 0)
+
+
+def test_ik_keeps_its_branch_through_the_elbow_singularity(arm):
+    """Walk the target along +x from pose 1 past full stretch (beyond reach) and back, 1 mm
+    at a time, each IK from the previous solution: the joints move continuously, the elbow
+    never folds the other way, and the walk back ends where it started."""
+    q0 = load_poses()[0]['joints']
+    p0, R = arm.fk(q0)
+    stretch_q3 = -np.pi / 2 + np.arctan2(0.08925, 0.593)
+    path = np.r_[np.arange(0, 0.40, 1e-3), np.arange(0.40, -1e-9, -1e-3)]
+    q, qs = q0.copy(), []
+    for s in path:
+        q, _, _ = arm.ik(p0 + [s, 0, 0], R, q)
+        qs.append(q.copy())
+    qs = np.array(qs)
+    assert np.abs(np.diff(qs, axis=0)).max() < 0.2      # IK_MAX_STEP_RAD bounds any jump
+    assert np.all(qs[:, 2] >= stretch_q3 - 0.05)         # never past straight
+    np.testing.assert_allclose(qs[-1], q0, atol=1e-8)
