@@ -23,7 +23,7 @@ the rough rotor-inertia and joint-stiffness estimates: with ours, a normalised x
 coupling of 0.81 at pose 1 splits the x axis into two modes a factor ~3 apart in frequency,
 unlike the single two-mass system SPEC 1 identifies on each axis of the real robot.) Away from pose 1 the
 matrices are full: ``coupling`` on keeps their off-diagonal terms (the largest normalised
-coupling is 0.45..0.79 at poses 2..6), off keeps the diagonal only.
+coupling is 0.31..0.60 at poses 2..6), off keeps the diagonal only.
 
 Pose tracking (``pose_tracking``, realistic preset): the joint configuration follows the TCP
 by one damped-least-squares IK iteration every ``kinematics_update_steps`` steps (in between,
@@ -42,8 +42,9 @@ import yaml
 from dob_control.plant import NOMINAL_DELAY_S, PIController, TwoMass
 
 from . import effects as fx
-from .arm_model import ArmModel
+from .arm_model import ArmModel, damped_inverse
 from .axis_dynamics import LoopDynamics, LoopFigures
+from .kinematic_limits import JACOBIAN_LIPSCHITZ, back_out_verdict, joint_excess
 from .safety import Command, Limits, Verdict, check_command
 
 _NOM = TwoMass()
@@ -208,6 +209,7 @@ class Emulator:
         self.last_stamp_ns = None
         self._out = self._compute_outputs()
         self.p_cmd_prev = self._out.position.copy()
+        self._prev_excess = None  # (position, JointExcess) of the previous accepted command
 
     # ---- figures ----------------------------------------------------------------------
     def figures(self, tf) -> LoopFigures:
@@ -269,6 +271,7 @@ class Emulator:
         if bad:
             raise ValueError(f'{sorted(bad)} need a restart')
         self.cfg = self.cfg.replace(**changes)
+        self._prev_excess = None  # limits may have changed
         self.loop.set_figures(self.figures(self.tf_dyn))
         self._make_effects()
 
@@ -276,9 +279,11 @@ class Emulator:
     def _set_kinematics(self, q, p) -> None:
         self.q_ref, self.p_ref = q, p
         J = self.arm.jacobian(q)
-        self.Jinv3 = np.linalg.inv(J)[:, :3]  # TCP linear velocity -> joint rates
+        sv = np.linalg.svd(J, compute_uv=False)
+        # TCP linear velocity -> joint rates; damped near a singularity (arm_model)
+        self.Jinv3 = damped_inverse(J, sv)[:, :3]
         self._q_off = q + self.Jinv3 @ (self.p0 - p)  # joints = _q_off + Jinv3 @ x1
-        self.sigma_min = float(np.linalg.svd(J, compute_uv=False)[-1])
+        self.sigma_min = float(sv[-1])
         self._build_force_map()
 
     def joints_for(self, p) -> np.ndarray:
@@ -356,34 +361,59 @@ class Emulator:
         return tau @ self.Jinv3, _ZERO3
 
     def submit(self, cmd: Command) -> Verdict:
-        """Validate ``cmd`` as the answer to the current step (does not advance)."""
+        """Validate ``cmd`` as the answer to the current step (does not advance).
+
+        Limits (workspace box, joint limits, ``min_sigma``) are checked on the TARGET's
+        configuration, with the back-out rule of ``kinematic_limits``: a target beyond a
+        limit is accepted when it is no worse than both the robot's reported position and
+        the previous accepted command, so a robot at a limit can always be backed out (and
+        a command equal to the reported position is always accepted)."""
         if self.status.fault is not None:  # latched: ignore everything until reset
             v = Verdict(False, 'fault', f'in fault state ({self.status.fault}); call ~/reset')
             self.note(v.code, v.message)
             return v
         v = check_command(cmd, self.limits, period_s=self.T, lockstep=self.cfg.lockstep,
                           step_stamp_ns=self.stamp_ns, last_stamp_ns=self.last_stamp_ns,
-                          previous_position=self.p_cmd_prev)
+                          previous_position=self.p_cmd_prev,
+                          reference_positions=(self._out.position, self.p_cmd_prev))
+        target = None
         if v.ok:
-            q = self.joints_for(cmd.position)
-            m = self.cfg.joint_limit_margin_rad
-            why = None
-            if np.any(q < self.arm.lower + m) or np.any(q > self.arm.upper - m):
-                why = self.arm.limit_violation(q, m)
-            if why is None and self.sigma_min < self.cfg.min_sigma:
-                why = (f'Jacobian smallest singular value {self.sigma_min:.4f} below '
-                       f'min_sigma {self.cfg.min_sigma:g} (near a singularity)')
-            if why is not None:
-                v = Verdict(False, 'joint_limits', f'IK for {np.round(cmd.position, 4)} '
-                            f'violates the joint limits: {why}')
+            target = self._excess(cmd.position)
+            if not target.inside:
+                why = back_out_verdict(self.arm, target,
+                                       [self._excess(self._out.position),
+                                        self._previous_excess()],
+                                       cmd.position, self.cfg.joint_limit_margin_rad,
+                                       self.cfg.min_sigma)
+                if why is not None:
+                    v = Verdict(False, *why)
         if v.ok:
             if cmd.stamp_ns != 0:
                 self.last_stamp_ns = cmd.stamp_ns
+            self._prev_excess = (np.array(cmd.position, float), target)
         else:
             self.note(v.code, v.message)
             if self.cfg.fault_reaction == 'fault':
                 self.status.fault = f'{v.code}: {v.message}'
         return v
+
+    def _excess(self, p):
+        """Joint-limit and singularity excess of TCP position ``p`` (m): its configuration
+        by the linearised IK about the last kinematics refresh (``joints_for``); the
+        Jacobian's singular values only when the target may be near ``min_sigma``."""
+        q = self.joints_for(p)
+        d = q - self.q_ref
+        bound = self.sigma_min - JACOBIAN_LIPSCHITZ * float(np.sqrt(d @ d))
+        return joint_excess(self.arm, q, self.cfg.joint_limit_margin_rad, self.cfg.min_sigma,
+                            bound)
+
+    def _previous_excess(self):
+        """Excess of the previous accepted command (cached; recomputed if the command was
+        applied without ``submit`` or the limits changed)."""
+        prev = self._prev_excess
+        if prev is None or not np.array_equal(prev[0], self.p_cmd_prev) or prev[1] is None:
+            return self._excess(self.p_cmd_prev)
+        return prev[1]
 
     def note(self, code: str, message: str) -> None:
         self.status.counts[code] = self.status.counts.get(code, 0) + 1
@@ -431,6 +461,7 @@ class Emulator:
         self.status.fault = None
         self.last_stamp_ns = None
         self.p_cmd_prev = self._out.position.copy()
+        self._prev_excess = None
         return was or 'no fault was latched'
 
 

@@ -14,8 +14,15 @@ code            what is wrong
 ``workspace``   position outside the box ``workspace_min`` .. ``workspace_max``
 ``speed``       jump from the previous accepted command beyond ``max_speed * T``
 ``joint_limits`` the joint configuration for the target (IK) is outside the joint limits
-                (minus a margin) or too close to a singularity
+                minus ``joint_limit_margin_rad``
+``singularity`` the target's configuration is too close to a singularity (smallest
+                singular value of the 6x6 Jacobian below ``min_sigma``)
 ==============  =====================================================================
+
+The last three are the limits: a target beyond one is still accepted when it is no worse
+than both the robot's reported position and the previous accepted command (back-out rule,
+``robot_emulator.kinematic_limits``), so a robot at or beyond a limit can always be backed
+out and a command equal to the reported position is always accepted.
 
 Reaction (``fault_reaction``): ``reject`` drops the sample and holds the previous command
 (command velocity 0 for that period); ``fault`` does the same and latches a fault: every
@@ -36,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 CODES = ('frame', 'nonfinite', 'quaternion', 'stale', 'out_of_order', 'workspace', 'speed',
-         'joint_limits', 'lockstep_timeout', 'watchdog')
+         'joint_limits', 'singularity', 'lockstep_timeout', 'watchdog')
 NOT_AN_ANSWER = ('stale', 'out_of_order')
 
 
@@ -69,10 +76,20 @@ class Limits:
     max_speed: float = 1.0
 
 
+def box_excess(p, lo, hi) -> float:
+    """Distance (m) of position ``p`` outside the box ``lo .. hi`` (0 inside)."""
+    d = np.maximum(np.maximum(np.asarray(lo, float) - p, np.asarray(p, float) - hi), 0.0)
+    return float(np.sqrt(d @ d))
+
+
 def check_command(cmd: Command, lim: Limits, *, period_s: float, lockstep: bool,
                   step_stamp_ns: int, last_stamp_ns: int | None,
-                  previous_position: np.ndarray) -> Verdict:
-    """All checks but the joint limits (see module docstring)."""
+                  previous_position: np.ndarray, reference_positions=()) -> Verdict:
+    """All checks but the joint limits and the singularity (see module docstring).
+
+    ``reference_positions`` (m): where the robot is and was last told to go; a target
+    outside the workspace box is accepted when it is no farther outside than the farthest
+    of them (back-out)."""
     if cmd.frame_id != lim.frame_id:
         return Verdict(False, 'frame', f"frame_id '{cmd.frame_id}' is not '{lim.frame_id}'")
     p, qt = cmd.position, cmd.quaternion
@@ -97,8 +114,14 @@ def check_command(cmd: Command, lim: Limits, *, period_s: float, lockstep: bool,
                            f'after the last accepted {last_stamp_ns * 1e-9:.6f} s')
     lo, hi = lim.workspace_min, lim.workspace_max
     if not (lo[0] <= pl[0] <= hi[0] and lo[1] <= pl[1] <= hi[1] and lo[2] <= pl[2] <= hi[2]):
-        return Verdict(False, 'workspace', f'position {np.round(p, 4).tolist()} m outside '
-                       f'the workspace box {list(lim.workspace_min)}..{list(lim.workspace_max)}')
+        out = box_excess(p, lo, hi)
+        ref = max([box_excess(r, lo, hi) for r in reference_positions], default=0.0)
+        if out > ref + 1e-12:
+            here = (f'; the robot is {ref:.4f} m outside, so targets that lead back toward '
+                    'the box are accepted' if ref > 0 else '')
+            return Verdict(False, 'workspace', f'position {np.round(p, 4).tolist()} m is '
+                           f'{out:.4f} m outside the workspace box {list(lim.workspace_min)}..'
+                           f'{list(lim.workspace_max)} m (allowed: inside it){here}')
     q0 = previous_position.tolist()
     jump = math.sqrt((pl[0] - q0[0]) ** 2 + (pl[1] - q0[1]) ** 2 + (pl[2] - q0[2]) ** 2)
     if jump > lim.max_speed * period_s:

@@ -134,7 +134,7 @@ def test_realistic_steady_motion_has_cogging_ripple_and_stays_bounded(preset):
     e = Emulator(cfg)
     p = e.outputs().position.copy()
     vs = []
-    for k in range(2000):  # 0.157 m along x from pose 1 (reach singularity at ~0.2 m)
+    for k in range(2000):  # 0.157 m along x from pose 1 (min_sigma reached at 0.298 m)
         p = p + np.array([0.0393 * e.T, 0, 0])
         v = e.submit(_cmd(e, p))
         assert v.ok, v
@@ -206,10 +206,10 @@ def test_out_of_order_and_joint_limit_commands():
     v = e.submit(_cmd(e, p))
     assert v.code == 'out_of_order'
     # joint limits: a pose the linearised IK puts beyond joint_3's upper limit (0 rad)
-    e = Emulator(Config.from_preset('linear', joint_limit_margin_rad=0.345, max_speed=5.0))
+    e = Emulator(Config.from_preset('linear', joint_limit_margin_rad=0.255, max_speed=5.0))
     p = e.p_cmd_prev.copy()
     assert e.submit(_cmd(e, p + [-1e-3, 0, 0], stamp=0)).ok
-    v = e.submit(_cmd(e, p + [-3e-3, 0, 0], stamp=0))  # q3 -0.35 -> -0.343 > -0.345
+    v = e.submit(_cmd(e, p + [-4e-3, 0, 0], stamp=0))  # q3 -0.26 -> -0.254 > -0.255
     assert v.code == 'joint_limits', v
     assert 'joint_3' in v.message
 
@@ -283,7 +283,7 @@ def test_linear_axis_figures_add_the_joint_viscous_friction_to_b1():
         assert got[ax]['M2'] == pytest.approx(NOM.M2, rel=1e-12)
         assert got[ax]['k'] == pytest.approx(NOM.k, rel=1e-12)
         assert got[ax]['delay_s'] == 0.003 and got[ax]['M1'] == NOM.M1
-    assert got['x']['B1'] > 1.3 * NOM.B1   # a real part of B1 at pose 1 (+132 N s/m on x)
+    assert got['x']['B1'] > 1.3 * NOM.B1   # a real part of B1 at pose 1 (+78 N s/m on x)
     lin = Emulator(Config.from_preset('linear')).linear_axis_figures()
     assert lin['x'] == {'delay_s': 0.003, 'M1': NOM.M1, 'B1': NOM.B1, 'M2': pytest.approx(NOM.M2),
                         'B2': NOM.B2, 'k': pytest.approx(NOM.k)}
