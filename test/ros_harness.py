@@ -57,11 +57,35 @@ class NodeProcess:
             self._log.flush()
         return self.log_path.read_text(errors='replace')
 
-    def stop(self, timeout: float = 30.0) -> int | None:
-        """SIGINT (a clean shutdown, as Ctrl-C), then SIGKILL if it does not end within
-        `timeout` s (generous: a loaded machine can take a while to finalise a recording)."""
+    def caught_signals(self) -> set[int]:
+        """Signals the process has a handler for now (Linux /proc SigCgt; empty once it
+        has exited or where /proc is missing)."""
+        try:
+            text = Path(f'/proc/{self.pid}/status').read_text()
+        except OSError:
+            return set()
+        for line in text.splitlines():
+            if line.startswith('SigCgt:'):
+                mask = int(line.split()[1], 16)
+                return {n + 1 for n in range(64) if mask >> n & 1}
+        return set()
+
+    def wait_until_catching(self, sig: int = signal.SIGTERM, timeout: float = 60.0) -> bool:
+        """Poll until the process handles `sig` (the nodes' own SIGINT/SIGTERM handling of
+        dob_control.nodes.entry is installed); False if it exited or `timeout` s passed."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and self.alive():
+            if sig in self.caught_signals():
+                return True
+            time.sleep(0.01)
+        return False
+
+    def stop(self, timeout: float = 30.0, sig: int = signal.SIGINT) -> int | None:
+        """SIGINT (a clean shutdown, as Ctrl-C; or `sig`), then SIGKILL if it does not end
+        within `timeout` s (generous: a loaded machine can take a while to finalise a
+        recording). Returns the exit status (negative: killed by that signal)."""
         if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
+            self.proc.send_signal(sig)
             try:
                 self.proc.wait(timeout)
             except subprocess.TimeoutExpired:

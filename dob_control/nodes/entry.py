@@ -24,9 +24,10 @@ the spin loop of `run_node` and the waits of a node (`sleep`, `wait_until`,
 `spin_until_done`, `check_stop`) see the request at a point of their choosing, the node's
 ``close()`` runs (recorders finalise their files there), the node is destroyed, rclpy is
 shut down and the process exits with 130 (SIGINT) or 143 (SIGTERM). Further signals while
-stopping are ignored (the shutdown is bounded; SIGKILL still works and a recording keeps
-every completed chunk). A signal that arrives before this module is imported (Python start-up
-and the imports of the executable's module) ends the process the default way, by the signal.
+stopping and exiting are ignored (the shutdown is bounded; SIGKILL still works and a
+recording keeps every completed chunk). A signal that arrives before this module is imported
+(Python start-up and the imports of the executable's module) ends the process the default
+way, by the signal.
 """
 from __future__ import annotations
 
@@ -148,6 +149,17 @@ def install_signal_handlers() -> None:
     threading.Thread(target=_wakeup_reader, args=(r,), name='signal-wakeup',
                      daemon=True).start()
     _STATE.wakeup = True
+
+
+def _ignore_signals_while_exiting() -> None:
+    """The node is closed: further SIGINT/SIGTERM are ignored until the process has exited.
+    (Python's finalisation would put SIG_DFL back under a Python handler, and a second Ctrl-C
+    then would end the process by the signal instead of its exit status.)"""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    for sig in HANDLED_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
+    _STATE.installed = False
 
 
 def sleep(seconds: float) -> None:
@@ -369,6 +381,7 @@ def run_node(node_factory, prog: str, description: str, parameters=(), argv=None
                 node.destroy_node()
         finally:
             rclpy.try_shutdown()
+            _ignore_signals_while_exiting()
     if code is None:                    # stopped by a signal before the run ended
         return exit_code_for(stop_requested() or signal.SIGINT)
     return code

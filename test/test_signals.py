@@ -1,0 +1,176 @@
+"""Ctrl-C (SIGINT) and SIGTERM at random moments: every node exits with its documented code
+and every recording it had open is finalised (dob_control.nodes.entry).
+
+Each executable is stopped many times (over 50 stops in all): at start-up, while it waits for
+the graph (no robot, no controller), mid-run in a closed lockstep loop, and while the
+identification node records (multisine and step mode). The moments are random (the seed is
+printed) but nothing is asserted about time: only exit codes, logs and files. The wait
+before a stop starts once the process handles SIGTERM (``/proc`` SigCgt), i.e. once the
+node's signal handling is installed: what happens before that (the Python interpreter
+starting, the executable module's own imports) is the default SIGINT behaviour of Python.
+Processes are started in small parallel batches where they cannot disturb each other.
+"""
+from __future__ import annotations
+
+import random
+import signal
+import time
+from collections import Counter
+
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from ros_harness import NodeProcess
+
+SEED = random.SystemRandom().randrange(1 << 30)
+RNG = random.Random(SEED)
+EXPECTED = {signal.SIGINT: 130, signal.SIGTERM: 143}
+TALLY: Counter = Counter()          # (exe, exit code) over the whole module
+
+SMALL = dict(poses=['1'], axes=['x'], repetitions=1, period_samples=500, f_min_hz=1.0,
+             f_max_hz=50.0, settle_s=0.2)
+LONG = dict(SMALL, n_periods=40)     # far longer than any stop below waits
+
+
+def _signal_for(i: int) -> int:
+    return signal.SIGTERM if i % 6 == 5 else signal.SIGINT
+
+
+def _stop_at_random(procs, lo: float, hi: float, sigs) -> list[tuple]:
+    """Wait until each process handles signals, then a random delay, then its signal; return
+    (process, signal, exit status) per process."""
+    for p in procs:
+        assert p.wait_until_catching(), f'{p.cmd[0]} never installed its handlers:\n' + \
+            p.log()[-2000:]
+    when = sorted((RNG.uniform(lo, hi), i) for i in range(len(procs)))
+    t0 = time.monotonic()
+    out = [None] * len(procs)
+    for delay, i in when:
+        time.sleep(max(0.0, t0 + delay - time.monotonic()))
+        procs[i].proc.send_signal(sigs[i])
+    for i, p in enumerate(procs):
+        out[i] = (p, sigs[i], p.stop(60.0))
+    return out
+
+
+def _check(results, exe: str) -> None:
+    for p, sig, code in results:
+        TALLY[(exe, code)] += 1
+        log = p.log()
+        assert code == EXPECTED[sig], (f'seed {SEED}: {exe} stopped by {sig.name} exited '
+                                       f'{code}:\n{log[-3000:]}')
+        assert 'Traceback' not in log, f'seed {SEED}: {exe}:\n{log[-3000:]}'
+
+
+def _check_recordings(directory) -> int:
+    """Every MCAP file in `directory` has its summary (finalised) and every message decodes
+    with mcap-ros2-support's decoder (not ours). Returns the number of files."""
+    n = 0
+    for path in sorted(directory.glob('*.mcap')):
+        n += 1
+        with open(path, 'rb') as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            summary = reader.get_summary()
+            assert summary is not None, f'seed {SEED}: {path} is not finalised'
+            count = sum(1 for _ in reader.iter_decoded_messages(log_time_order=False))
+        assert count == summary.statistics.message_count, (path, count)
+    return n
+
+
+def test_startup_and_waiting_for_the_graph(tmp_path):
+    """No robot on the domain: the controller waits for measurements, the identification
+    node for the emulator (multisine) or the controller (step) to appear."""
+    kinds = ['dob_controller', 'ident_multisine', 'ident_step'] * 8
+    for batch in range(0, len(kinds), 6):
+        procs, exes, sigs = [], [], []
+        for j, kind in enumerate(kinds[batch:batch + 6]):
+            out = tmp_path / f'{kind}_{batch + j}'
+            if kind == 'dob_controller':
+                procs.append(NodeProcess('dob_controller',
+                                         params=dict(reference_timeout_s=0.0)))
+            elif kind == 'ident_multisine':
+                procs.append(NodeProcess('identification', params=dict(
+                    output_dir=str(out), emulator_node='/no_emulator_here', **SMALL)))
+            else:
+                procs.append(NodeProcess('identification', params=dict(
+                    experiment='step', output_dir=str(out),
+                    controller_node='/no_controller_here', duration_s=3.0,
+                    step_time_s=1.0)))
+            exes.append(procs[-1].cmd[0].rsplit('/', 1)[-1])
+            sigs.append(_signal_for(batch + j))
+        results = _stop_at_random(procs, 0.0, 2.5, sigs)
+        for r, exe in zip(results, exes):
+            _check([r], exe)
+    for d in tmp_path.iterdir():
+        _check_recordings(d)
+
+
+def test_emulator_idle_lockstep_and_real_time():
+    """The emulator's own thread (lockstep: waiting on its command subscription; real time:
+    taking commands every period) stops cleanly with the node."""
+    for batch in range(2):
+        procs = [NodeProcess('robot_emulator', params=dict(lockstep=lock, preset='linear'))
+                 for lock in (True, False, True, False, True)]
+        sigs = [_signal_for(batch * 5 + i) for i in range(5)]
+        _check(_stop_at_random(procs, 0.0, 2.0, sigs), 'robot_emulator')
+
+
+def test_closed_loop_mid_run(probe):
+    """The controller drives the lockstep emulator (no reference needed); it is stopped mid-
+    run and restarted; at the end the emulator is stopped while the controller drives it."""
+    from geometry_msgs.msg import PoseStamped
+    commands = []
+    probe.node.create_subscription(PoseStamped, '/robot/pose_command', commands.append, 10)
+    emu = NodeProcess('robot_emulator', params=dict(lockstep=True, preset='linear'))
+    probe.wait_for_node('/robot_emulator', 60)
+    params = dict(require_reference=False, reference_timeout_s=0.0)
+    for i in range(8):
+        ctrl = NodeProcess('dob_controller', params=params)
+        n0 = len(commands)
+        probe.spin_until(lambda: len(commands) > n0 + 5 or not ctrl.alive(), 60,
+                         'the controller commanding the robot')
+        _check(_stop_at_random([ctrl], 0.0, 1.0, [_signal_for(i)]), 'dob_controller')
+    ctrl = NodeProcess('dob_controller', params=params)
+    n0 = len(commands)
+    probe.spin_until(lambda: len(commands) > n0 + 5 or not ctrl.alive(), 60,
+                     'the controller commanding the robot')
+    _check(_stop_at_random([emu], 0.0, 1.0, [signal.SIGINT]), 'robot_emulator')
+    _check(_stop_at_random([ctrl], 0.0, 0.5, [signal.SIGINT]), 'dob_controller')
+
+
+def test_identification_while_recording(tmp_path):
+    """A multisine run against the lockstep emulator, and beside it a step-mode recorder
+    (no controller to wait for: it records the same topics), both stopped at random moments
+    after their recordings exist; every file is finalised and decodes."""
+    emu = NodeProcess('robot_emulator', params=dict(lockstep=True, preset='linear'))
+    files = 0
+    for i in range(10):
+        out = tmp_path / f'run{i}'
+        ms = NodeProcess('identification', params=dict(output_dir=str(out / 'ms'), **LONG))
+        st = NodeProcess('identification', params=dict(
+            experiment='step', output_dir=str(out / 'st'), controller_node="''",
+            duration_s=1000.0, step_time_s=500.0))
+        for p, d in ((ms, out / 'ms'), (st, out / 'st')):
+            deadline = time.monotonic() + 90
+            while not list(d.glob('*.mcap')) and time.monotonic() < deadline:
+                assert p.alive(), p.log()[-3000:]
+                time.sleep(0.02)
+        results = _stop_at_random([ms, st], 0.0, 1.5, [_signal_for(i), signal.SIGINT])
+        _check(results, 'identification')
+        for p, _, _ in results:
+            assert 'finalised' in p.log(), p.log()[-2000:]
+        files += _check_recordings(out / 'ms') + _check_recordings(out / 'st')
+    assert files == 20
+    assert emu.alive()
+
+
+def test_zz_tally():
+    """The figures of this module (printed with -s; the report quotes them)."""
+    if not TALLY:
+        pytest.skip('run with the other tests of this module')
+    stops = Counter()
+    for (exe, _), n in TALLY.items():
+        stops[exe] += n
+    print(f'\nseed {SEED}; stops per executable {dict(stops)}; (exe, exit code) '
+          f'{dict(sorted(TALLY.items()))}')
+    assert sum(stops.values()) >= 50
