@@ -66,6 +66,10 @@ class IdentifyVerb:
     def main(self, args) -> int:
         from dob_control.identification_report import (IdentifyOptions, identify,
                                                        summary_markdown, to_json, write_plots)
+        from dob_control.recording import mcap_problem, output_dir_problem, read_experiment
+        why = output_dir_problem(args.out)
+        if why:
+            raise CliError(f'--out {args.out}: {why}')
         paths = []
         for b in args.bags:
             p = Path(b)
@@ -78,12 +82,27 @@ class IdentifyVerb:
                 paths.append(p)
             else:
                 raise CliError(f'no such recording or directory: {p}')
+        for p in paths:
+            why = mcap_problem(p)
+            if why:
+                raise CliError(f'{why}; give multisine recordings of the identification node')
         for name, v in (('--kp', args.kp), ('--ki', args.ki), ('--fq', args.fq),
                         ('--tau-n', args.tau_n), ('--reduced-band', args.reduced_band)):
             if not v > 0:
                 raise CliError(f'{name} must be positive, got {v}')
         if args.latency_samples < 0:
             raise CliError(f'--latency-samples must be >= 0, got {args.latency_samples}')
+        rates = set()
+        for p in paths:                   # the Nyquist check before the fit, from metadata
+            try:
+                design = read_experiment(p).get('design') or {}
+            except Exception:  # noqa: BLE001 - identify() says what is wrong with the file
+                design = {}
+            if isinstance(design, dict) and design.get('rate_hz'):
+                rates.add(float(design['rate_hz']))
+        if rates and args.fq >= min(rates) / 2:
+            raise CliError(f'--fq {args.fq:g} Hz is at or above the Nyquist frequency of '
+                           f'{min(rates):g} Hz')
         opts = IdentifyOptions(kp=args.kp, ki=args.ki, output=args.output,
                                latency_samples=args.latency_samples,
                                reduced_band_hz=args.reduced_band, fq_hz=args.fq,
@@ -93,10 +112,11 @@ class IdentifyVerb:
             if not args.quiet:
                 print(f'identify: {msg}', file=sys.stderr, flush=True)
 
+        from mcap.exceptions import McapError
         try:
             res = identify(paths, opts, progress)
-        except (ValueError, FileNotFoundError) as err:
-            raise CliError(str(err)) from None
+        except (ValueError, FileNotFoundError, McapError) as err:
+            raise CliError(' '.join(str(err).split())) from None
         if args.fq >= res.sampling.rate_hz / 2:
             raise CliError(f'--fq {args.fq:g} Hz is at or above the Nyquist frequency of '
                            f'{res.sampling.rate_hz:g} Hz')

@@ -4,7 +4,6 @@ from __future__ import annotations
 import argparse
 import inspect
 import math
-import os
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -77,14 +76,10 @@ class ReportVerb:
 
 def _check_writable(out: Path) -> None:
     """Refuse an output path that cannot become a writable directory (before writing)."""
-    if out.exists() and not out.is_dir():
-        raise CliError(f'--out {out} exists and is not a directory; give a directory path')
-    probe = out
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
-        raise CliError(f'--out {out}: {probe} is not a writable directory; choose another '
-                       'path')
+    from dob_control.recording import output_dir_problem
+    why = output_dir_problem(out)
+    if why:
+        raise CliError(f'--out {out}: {why}')
 
 
 ReportVerb.__doc__ = inspect.cleandoc(ReportVerb.__doc__)  # argparse shows it verbatim

@@ -58,6 +58,14 @@ class StepsVerb:
     def main(self, args) -> int:
         from dob_control.step_results import (RunError, bands_table, load_run, markdown_table,
                                               summarise)
+        from dob_control.recording import mcap_problem, output_dir_problem
+        why = output_dir_problem(args.out)
+        if why:
+            raise CliError(f'--out {args.out}: {why}')
+        for b in args.bags:
+            why = mcap_problem(b)
+            if why:
+                raise CliError(f'{why}; give step recordings of the identification node')
         runs = []
         for b in args.bags:
             try:
