@@ -1,0 +1,115 @@
+"""Bad input to the executables: exit status 2, exactly one line on stderr, nothing written,
+and for the nodes before any waiting (no robot runs on the domain here, so a node that
+waited for one would sit out its 30 s wait_timeout_s; the subprocess time-out is far longer
+than a refusal takes even on a busy machine, and shorter than that wait would be).
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+from ros_harness import executable_path
+
+ROOT = Path(__file__).resolve().parents[1]
+BAG = ROOT / 'bags' / 'identification' / 'linear_pose1_x_rep1.mcap'
+README = ROOT / 'README.md'
+
+
+def _run(exe, *args, cwd, timeout=25.0):
+    proc = subprocess.run([str(executable_path(exe)), *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=timeout, stdin=subprocess.DEVNULL,
+                          env=dict(os.environ, RCUTILS_LOGGING_BUFFERED_STREAM='0'))
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+def _files(directory: Path) -> set:
+    return {p.relative_to(directory) for p in directory.rglob('*')}
+
+
+@pytest.fixture
+def scratch(tmp_path):
+    (tmp_path / 'bad.yaml').write_text('foo: [\n')
+    (tmp_path / 'a_file').write_text('not a directory\n')
+    return tmp_path
+
+
+NODE_CASES = [
+    # (executable, arguments, words of the one line)
+    *[(exe, ['--ros-args', '--params-file', 'missing.yaml'], 'missing.yaml: no such file')
+      for exe in ('robot_emulator', 'dob_controller', 'identification')],
+    *[(exe, ['--ros-args', '--params-file', 'bad.yaml'], 'not a ROS 2 parameter file')
+      for exe in ('robot_emulator', 'dob_controller', 'identification')],
+    ('identification', ['--ros-args', '--params-file', str(README)],
+     'not a ROS 2 parameter file'),
+    ('dob_controller', ['--ros-args', '-p', 'axes:=[x,y]'], 'parameter axes'),
+    ('identification', ['--ros-args', '-p', 'output_dir:='], 'parameter output_dir'),
+    ('identification', ['--ros-args', '-p', "output_dir:=''"], 'output_dir'),
+    ('identification', ['--ros-args', '-p', 'output_dir:=a_file/sub'], 'a_file is not a '
+     'directory'),
+    ('identification', ['--ros-args', '-h'], 'unknown ROS argument'),
+    ('dob_controller', ['--ros-args', '--bogus'], 'unknown ROS argument'),
+    ('identification', ['--ros-args', '-p', 'experiment:=bogus'],
+     "experiment must be 'multisine' or 'step'"),
+    ('identification', ['--ros-args', '-p', 'poses:=[9]'], 'unknown pose'),
+    ('identification', ['--ros-args', '-p', "axes:=['q']"], 'axes'),
+    ('identification', ['--ros-args', '-p', 'repetitions:=0'], 'allowed 1..1000'),
+    ('identification', ['--ros-args', '-p', 'wait_timeout_s:=5'], 'wait_timeout_s'),
+    ('identification', ['--ros-args', '-p', 'experiment:=step', '-p', 'step_axis:=w'],
+     'step_axis'),
+    ('identification', ['--ros-args', '-p', 'experiment:=step', '-p', 'duration_s:=1.0',
+                        '-p', 'step_time_s:=2.0'], 'duration_s > step_time_s'),
+    ('identification', ['--no-such-option'], 'unrecognized arguments'),
+]
+
+
+@pytest.mark.parametrize('exe,args,words', NODE_CASES,
+                         ids=[f'{c[0]}:{" ".join(c[1])}' for c in NODE_CASES])
+def test_node_refuses_in_one_line(scratch, exe, args, words):
+    before = _files(scratch)
+    code, out, err = _run(exe, *args, cwd=scratch)
+    lines = err.splitlines()
+    assert code == 2, (code, err)
+    assert len(lines) == 1, err
+    assert words in lines[0], lines[0]
+    assert 'Traceback' not in err + out
+    assert _files(scratch) == before
+
+
+def _cli_cases(d: Path):
+    out = str(d / 'out')
+    under_file = str(d / 'a_file' / 'sub')
+    return [
+        (['identify', str(README), '--out', out], 'not an MCAP file'),
+        (['identify', str(d / 'nothing.mcap'), '--out', out], 'no such recording'),
+        (['identify', str(BAG), '--out', under_file], 'a_file is not a directory'),
+        (['identify', str(BAG), '--out', str(d / 'a_file')], 'not a directory'),
+        (['identify', str(BAG), '--out', out, '--kp', '-1'], '--kp must be positive'),
+        (['identify', str(BAG), '--out', out, '--fq', '400'], 'Nyquist'),
+        (['identify', str(BAG), '--out', out, '--output', 'force'], 'invalid choice'),
+        (['identify', '--out', out], 'required'),
+        (['steps', str(README), '--out', out], 'not an MCAP file'),
+        (['steps', str(BAG), '--out', out], 'not a step experiment'),
+        (['steps', str(BAG), '--out', under_file], 'a_file is not a directory'),
+        (['report', '--out', under_file], 'a_file is not a directory'),
+        (['report', '--out', out, '--fq', '0'], '--fq'),
+        (['step', '--fq', '-1'], '--fq'),
+        (['step', '--models', 'bogus'], 'unknown nominal model'),
+        (['step', '--tau-n', 'abc'], 'invalid float value'),
+        (['bogus'], 'invalid choice'),
+        ([], 'required'),
+    ]
+
+
+@pytest.mark.parametrize('index', range(len(_cli_cases(Path('/x')))))
+def test_dob_analyze_refuses_in_one_line(scratch, index):
+    args, words = _cli_cases(scratch)[index]
+    before = _files(scratch)
+    code, out, err = _run('dob-analyze', *args, cwd=scratch, timeout=120.0)
+    lines = err.splitlines()
+    assert code == 2, (args, code, err)
+    assert len(lines) == 1, (args, err)
+    assert words in lines[0], (args, lines[0])
+    assert out == ''
+    assert _files(scratch) == before, args
