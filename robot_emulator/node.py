@@ -57,7 +57,21 @@ position and reports on ``/diagnostics`` until commands resume.
 
 Bad input: see ``robot_emulator.safety`` (codes, reactions ``reject``/``fault``); each
 rejection is logged (at most once per second per code, with a count of suppressed lines) and
-counted on ``/diagnostics``. Parameters: every one declared with a descriptor (description
+counted on ``/diagnostics``.
+
+Limits (``workspace``, ``joint_limits``, ``singularity``): a target is checked at its own
+joint configuration (continuous, damped IK: the arm never changes branch), and refused with
+a line naming the limit, the value and what is allowed. The robot then holds the last
+accepted command, on the valid side of the limit (up to the inner loop's own settling,
+about 1 % of the speed times 1 s). Back-out: at or beyond a limit every command that is no
+worse than both the reported pose and the last accepted command is accepted (leading away
+from the limit, back toward the last accepted command, or equal to the reported position),
+with ``fault_reaction`` ``reject`` and with ``fault`` after ``~/reset``; see
+``robot_emulator.kinematic_limits`` for the rule, ``min_sigma``'s choice, and the reach of
+each pose (``python -m robot_emulator.kinematic_limits``; table in ``--help``).
+
+Clock: the emulator owns time (lockstep: it publishes ``/clock``; real time: the wall
+clock), so ``use_sim_time`` true is refused, at start (exit status 2) and at run time. Parameters: every one declared with a descriptor (description
 with unit, range, read-only when a restart is needed); invalid values are refused with a
 reason naming the value and the allowed range. Figures changed at run time rebuild the
 discretisation keeping the state.
@@ -65,7 +79,8 @@ discretisation keeping the state.
 /diagnostics keys: mode, step, sim_time_s, pose, preset, fault, last_rejection,
 lockstep_timeouts, watchdog, missed_periods, periods, period_lateness_us_p50/_p99 (whole
 run, 10 us bins), period_lateness_us_max_all, compute_us_p50/_p99/_max (last 5000 steps),
-dynamics_rebuilds, count_<code> per rejection code.
+dynamics_rebuilds, count_<code> per rejection code. The status message names the last
+rejection's code and reason.
 """
 from __future__ import annotations
 
@@ -94,6 +109,7 @@ from std_srvs.srv import Trigger
 
 from .arm_model import JOINT_NAMES
 from .emulator import EFFECTS, PRESETS, Config, Emulator, load_poses
+from .kinematic_limits import __doc__ as _LIMITS_DOC
 from .safety import Command, RateLimiter
 
 QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
@@ -282,7 +298,7 @@ class RobotEmulatorNode(Node):
             self.declare_parameter(name, default, self._descriptor(name, ptype))
         if preset not in PRESETS:
             raise SystemExit(f"invalid preset '{preset}': allowed {sorted(PRESETS)}")
-        bad = [self._check(n, self.get_parameter(n).value) for n in PARAMS]
+        bad = [self._check(n, self.get_parameter(n).value) for n in (*PARAMS, 'use_sim_time')]
         bad = [b for b in bad if b]
         if bad:
             raise SystemExit('invalid parameters: ' + '; '.join(bad))
@@ -310,6 +326,10 @@ class RobotEmulatorNode(Node):
 
     def _check(self, name, value) -> str | None:
         """Why ``value`` is not allowed for ``name`` (None when it is)."""
+        if name == 'use_sim_time':
+            return (None if value is False else
+                    f'use_sim_time = {value} is not allowed: robot_emulator owns the clock '
+                    '(lockstep publishes /clock, real time runs on the wall clock); only false')
         if name not in PARAMS:
             return None
         _, rng, _ = PARAMS[name]
@@ -608,7 +628,7 @@ class RobotEmulatorNode(Node):
                 kv[f'count_{code}'] = str(n)
             compute = list(self.compute_us)
             hist = self.lateness_hist.copy()
-            fault, last_code = st.fault, st.last_code
+            fault, last_code, last_message = st.fault, st.last_code, st.last_message
         # statistics outside the lock (the real-time thread must not wait for them)
         if compute:
             a = np.array(compute)
@@ -625,7 +645,8 @@ class RobotEmulatorNode(Node):
         elif self.watchdog_active:
             level, message = DiagnosticStatus.WARN, 'command stream stopped: holding'
         elif last_code:
-            level, message = DiagnosticStatus.WARN, f'rejected commands ({last_code})'
+            level = DiagnosticStatus.WARN
+            message = f'rejected commands ({last_code}: {last_message})'
         else:
             level, message = DiagnosticStatus.OK, 'running'
         arr = DiagnosticArray()
@@ -651,9 +672,18 @@ def parameter_rows():
     return rows
 
 
+def help_description() -> str:
+    """--help text: what the node is, then its limits and the reach of each pose."""
+    reach = _LIMITS_DOC[_LIMITS_DOC.index('Reach ('):].strip().replace('\n::\n', '')
+    return (__doc__.split('\n\n')[0] + '\n\nLimits: a command beyond the workspace box, the '
+            'joint limits (minus joint_limit_margin_rad) or min_sigma is refused, except one '
+            'that backs out (no worse than where the robot is); see '
+            'robot_emulator/kinematic_limits.py.\n\n' + reach)
+
+
 def main(args=None) -> int:
     from dob_control.nodes.entry import run_node
-    return run_node(RobotEmulatorNode, 'robot_emulator', __doc__.split('\n\n')[0],
+    return run_node(RobotEmulatorNode, 'robot_emulator', help_description(),
                     parameter_rows(), args)
 
 

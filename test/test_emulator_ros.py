@@ -264,7 +264,7 @@ class Diagnostics:
 
 def test_every_bad_input_is_refused_and_the_node_stays_up(probe, node_log_dir):
     proc = start({'lockstep': True, 'preset': 'linear', 'lockstep_timeout_s': 0.3,
-                  'joint_limit_margin_rad': 0.345, 'max_speed': 5.0}, probe)
+                  'joint_limit_margin_rad': 0.255, 'max_speed': 5.0}, probe)
     diag = Diagnostics(probe)
     client = LockstepClient(probe)
     client.connect()
@@ -426,4 +426,89 @@ def test_real_time_mode_publishes_and_the_watchdog_holds(probe, node_log_dir):
     st, kv = diag.wait_for(lambda st, kv: kv.get('count_watchdog', '0') != '0', 10,
                            'watchdog on /diagnostics')
     assert 'period_lateness_us_p99' in kv and kv['mode'] == 'real time'
+    assert proc.alive()
+
+
+def _ramp(client, s, p, q, step, n):
+    """n commands p + step, p + 2 step, ...; returns the last stamp, command and pose."""
+    for _ in range(n):
+        p = p + step
+        client.send(s, p, q)
+        s, pose, _, js = client.next_step(10)
+    return s, p, pose, js
+
+
+def _reset(probe):
+    cli = probe.node.create_client(Trigger, '/robot_emulator/reset')
+    assert cli.wait_for_service(timeout_sec=10)
+    fut = cli.call_async(Trigger.Request())
+    probe.spin_until(fut.done, 10, 'reset response')
+    return fut.result()
+
+
+def test_stop_at_the_singularity_and_back_out_over_dds(probe, node_log_dir):
+    """min_sigma 0.25 (pose 1 has 0.263) puts the limit 4 cm along +x. A ramp into it is
+    stopped with a 'singularity' line on /diagnostics and in the log; a reversed ramp from the
+    reported pose is accepted at once and the robot comes back: with fault_reaction reject,
+    and with fault after ~/reset."""
+    for reaction in ('reject', 'fault'):
+        proc = start({'lockstep': True, 'preset': 'linear', 'min_sigma': 0.25,
+                      'fault_reaction': reaction}, probe)
+        diag = Diagnostics(probe)
+        client = LockstepClient(probe)
+        client.connect()
+        s, pose, _, _ = client.next_step(30)
+        p0, q = pos(pose), quat(pose)
+        s, p, pose, _ = _ramp(client, s, p0, q, np.array([1e-4, 0, 0]), 600)  # 6 cm at 0.05 m/s
+        x_stop = pos(pose)[0]
+        assert 0.03 < x_stop - p0[0] < 0.05
+        if reaction == 'fault':
+            st, kv = diag.wait_for(lambda st, kv: st.level == DiagnosticStatus.ERROR, 10,
+                                   'fault on /diagnostics')
+            assert 'singularity' in kv['fault'] and 'min_sigma 0.25' in kv['fault']
+            assert _reset(probe).success
+        else:
+            st, kv = diag.wait_for(lambda st, kv: 'count_singularity' in kv, 10,
+                                   'singularity on /diagnostics')
+            assert 'singularity' in st.message and 'min_sigma 0.25' in kv['last_rejection']
+            assert 'allowed' in kv['last_rejection']
+        assert '[singularity]' in proc.log()
+        # hold on the reported pose, then reverse from it: every command accepted
+        p = pos(pose)
+        s, p, pose, _ = _ramp(client, s, p, q, np.zeros(3), 20)
+        st, kv = diag.wait_for(lambda st, kv: int(kv['step']) * 2_000_000 >= s, 10, 'diag')
+        before = {k: v for k, v in kv.items() if k.startswith('count_')}
+        s, p, pose, _ = _ramp(client, s, p, q, np.array([-1e-4, 0, 0]), 300)
+        assert x_stop - pos(pose)[0] > 0.025         # it came back (3 cm commanded)
+        st, kv = diag.wait_for(lambda st, kv: int(kv['step']) * 2_000_000 >= s, 10, 'diag')
+        assert {k: v for k, v in kv.items() if k.startswith('count_')} == before
+        assert kv['fault'] == 'none'
+        assert proc.alive()
+        proc.stop()
+        probe.node.destroy_publisher(client.pub)
+        for sub in client.subs.values():
+            probe.node.destroy_subscription(sub)
+
+
+def test_use_sim_time_is_refused(probe, node_log_dir):
+    """The emulator owns the clock: use_sim_time true ends the start with one line (exit 2)
+    and is refused at run time with a reason."""
+    proc = NodeProcess('robot_emulator', params={'use_sim_time': True, 'lockstep': True})
+    assert proc.proc.wait(60) == 2
+    lines = [ln for ln in proc.log().strip().splitlines() if ln.strip()]
+    assert len(lines) == 1 and 'use_sim_time' in lines[0] and 'clock' in lines[0], lines
+    proc = start({'lockstep': True, 'preset': 'linear'}, probe)
+    cli = probe.node.create_client(SetParameters, '/robot_emulator/set_parameters')
+    assert cli.wait_for_service(timeout_sec=10)
+    pv = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=True)
+    fut = cli.call_async(SetParameters.Request(
+        parameters=[Parameter(name='use_sim_time', value=pv)]))
+    probe.spin_until(fut.done, 10, 'set use_sim_time')
+    r = fut.result().results[0]
+    assert not r.successful and 'use_sim_time' in r.reason and 'clock' in r.reason
+    pv = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=False)
+    fut = cli.call_async(SetParameters.Request(
+        parameters=[Parameter(name='use_sim_time', value=pv)]))
+    probe.spin_until(fut.done, 10, 'set use_sim_time false')
+    assert fut.result().results[0].successful
     assert proc.alive()
