@@ -87,6 +87,23 @@ def bench_compute(steps: int) -> None:
         ts = np.array(ts) * 1e6
         res[preset] = np.median(ts)
         print(f'   {preset:9s}: p50 {np.median(ts):7.1f} us  p99 {np.percentile(ts, 99):7.1f} us')
+    # near the singularity stop the target's singular values are computed at every command
+    # (elsewhere a Lipschitz bound spares them): linear, holding 1 mm short of the stop
+    e = Emulator(Config.from_preset('linear', lockstep=True))
+    p = e.outputs().position.copy()
+    for k in range(int(0.297 / (0.05 * e.T))):
+        p = p + [0.05 * e.T, 0, 0]
+        e.advance(p)
+    ts = []
+    for k in range(min(steps, 2000)):
+        q = p + [1e-4 * np.sin(k / 50), 0, 0]
+        t0 = time.perf_counter()
+        v = e.submit(Command('base_link', e.stamp_ns, q, e.orientation))
+        e.advance(q if v.ok else None)
+        ts.append(time.perf_counter() - t0)
+    ts = np.array(ts) * 1e6
+    print(f'   at limit : p50 {np.median(ts):7.1f} us  p99 {np.percentile(ts, 99):7.1f} us '
+          f'(linear, sigma_min {e.sigma_min:.3f}, min_sigma {e.cfg.min_sigma:g})')
     e = Emulator(Config.from_preset('linear'))
     A, B = continuous_matrices(e.loop.fig)
     T = e.T
