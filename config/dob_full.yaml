@@ -1,5 +1,5 @@
 # dob_controller with the full-order nominal model R = Rc Rd/(1 + Rc Rd) (SPEC 1 figures).
-dob_controller:
+/**:                      # any node name and namespace (-r __ns:=/arm1)
   ros__parameters:
     nominal_model: full
     full_kp: 2000.0        # N s/m

@@ -1,5 +1,5 @@
 # dob_controller without observer: Vi = Vr (the "No DOB" baseline of SPEC 4).
-dob_controller:
+/**:                      # any node name and namespace (-r __ns:=/arm1)
   ros__parameters:
     nominal_model: none
     q_cutoff_hz: 7.5       # Hz (used only to fade an estimate out when switching to none)

@@ -4,12 +4,12 @@
 # Usage: ros2 run dob_control dob_controller --ros-args --params-file config/dob_proposed.yaml
 # Note: the paper's experimental tau_n values (2.25..3.18) are not on the same scale as its
 # analysis values (0.0163..0.0300 s); 0.05 s here follows from the experimental kin/Brn.
-dob_controller:
+/**:                      # any node name and namespace (-r __ns:=/arm1)
   ros__parameters:
     nominal_model: proposed
     tau_n: 0.05            # s
     q_cutoff_hz: 7.5       # Hz
-    axes: ['x', 'y', 'z']   # quoted: YAML reads a bare y as true
+    axes: [true, true, true]   # x, y, z
     enabled: true
     rate_hz: 500.0         # Hz, must equal the robot's rate_hz
     d_limit: 0.1           # m/s

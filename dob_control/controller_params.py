@@ -10,8 +10,9 @@ Validation order (the reason reports the first failure):
 
 1. ranges of single values (the node's descriptors enforce the same ranges first; repeated
    here so the ROS-free check is complete and NaN/inf is refused);
-2. ``nominal_model`` one of ``none, full, reduced, proposed``; ``axes`` a subset of x, y, z
-   without repeats;
+2. ``nominal_model`` one of ``none, full, reduced, proposed``; ``axes`` three booleans for
+   x, y, z (a bool array survives YAML both ways: rcl's parser reads a bare ``y`` as a
+   boolean, and PyYAML, which ``ros2 param dump`` uses, writes the string ``y`` bare);
 3. ``q_cutoff_hz`` strictly between 0 and the Nyquist rate ``rate_hz / 2``;
 4. every model (``full``, ``reduced``, ``proposed``, not only the selected one, so that a
    later switch cannot fail) has relative degree one (``Q Pn^-1`` proper) and ``Q Pn^-1``
@@ -37,7 +38,7 @@ AXES = ('x', 'y', 'z')
 
 @dataclass(frozen=True)
 class ParamSpec:
-    """One parameter: ``kind`` in {'double', 'string', 'bool', 'string_array'}."""
+    """One parameter: ``kind`` in {'double', 'string', 'bool', 'bool_array'}."""
 
     name: str
     kind: str
@@ -55,9 +56,10 @@ class ParamSpec:
         return f'{self.description}{unit}'
 
     def range_text(self) -> str:
+        if self.kind == 'bool_array':
+            return f"{len(self.choices)} booleans for {', '.join(self.choices)}"
         if self.choices:
-            return ('subset of ' if self.kind == 'string_array' else 'one of ') + \
-                ', '.join(self.choices)
+            return 'one of ' + ', '.join(self.choices)
         if self.low is not None:
             return f'{self.low:g} .. {self.high:g} {self.unit}'.rstrip()
         return ''
@@ -96,10 +98,10 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('full_b2', 'double', _TD.B2, 'Full model: link-side damping B2', 'N s/m',
               0.0, 1e7),
     ParamSpec('full_k', 'double', _TD.k, 'Full model: joint stiffness k', 'N/m', 0.0, 1e10, constraints='> 0'),
-    ParamSpec('axes', 'string_array', list(AXES),
-              'Axes the DOB acts on (subset of x, y, z); the others pass Vr through '
-              '(a removed axis fades its estimate out with the Q time constant)',
-              choices=AXES),
+    ParamSpec('axes', 'bool_array', [True, True, True],
+              'Axes the DOB acts on, one boolean each for x, y, z (e.g. [true, false, false]: '
+              'x only); the others pass Vr through (a removed axis fades its estimate out '
+              'with the Q time constant)', choices=AXES),
     ParamSpec('enabled', 'bool', True,
               'Commanding motion; false = stop at once: Vi = 0, the robot holds the last '
               'command (within max_command_lead_m of its measured pose), observer '
@@ -229,14 +231,32 @@ def _check_single(spec: ParamSpec, value) -> Any:
             raise ParamError(f"{spec.name} = '{value}': unknown; allowed "
                              f"{spec.range_text()}")
         return value
-    if spec.kind == 'string_array':
-        value = list(value)
-        bad = [v for v in value if v not in spec.choices]
-        if bad or len(set(value)) != len(value):
-            raise ParamError(f'{spec.name} = {value}: must be distinct values out of '
-                             f"{', '.join(spec.choices)}")
+    if spec.kind == 'bool_array':
+        try:
+            value = list(value)
+        except TypeError:
+            raise ParamError(f'{spec.name} = {value!r}: must be {spec.range_text()}') from None
+        bad = [f'element {i} ({spec.choices[i] if i < len(spec.choices) else "extra"}) = '
+               f'{v!r}' for i, v in enumerate(value) if not isinstance(v, bool)]
+        if bad or len(value) != len(spec.choices):
+            what = bad[0] + ' is not true or false' if bad else f'{len(value)} values given'
+            raise ParamError(f'{spec.name} = {plain(value)}: {what}; must be '
+                             f'{spec.range_text()}, e.g. [true, false, true]')
         return value
     raise AssertionError(spec.kind)
+
+
+def plain(value) -> str:
+    """A value as a user typed it: lists as [a, b], booleans lower case, no Python reprs."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, str):
+        return f"'{value}'"
+    if isinstance(value, float):
+        return f'{value:g}'
+    if hasattr(value, '__iter__'):       # list, tuple, array('d'), numpy array
+        return '[' + ', '.join(plain(v) for v in value) + ']'
+    return str(value)
 
 
 def validate(values: dict) -> ControllerConfig:
@@ -269,7 +289,7 @@ def validate(values: dict) -> ControllerConfig:
             check_model(m, q, v)
         models[name] = m
     models['none'] = build_model('none', v)
-    mask = np.array([a in v['axes'] for a in AXES], bool)
+    mask = np.array(v['axes'], bool)
     return ControllerConfig(values=v, model=models[v['nominal_model']],
                             q_cutoff_hz=v['q_cutoff_hz'], period_s=1.0 / v['rate_hz'],
                             axes_mask=mask, models=models)
@@ -288,5 +308,5 @@ def describe_markdown() -> str:
 
 
 __all__ = ['PARAMS', 'SPECS', 'DEFAULTS', 'ParamSpec', 'ParamError', 'ControllerConfig',
-           'validate', 'build_model', 'check_model', 'describe_markdown', 'AXES',
+           'plain', 'validate', 'build_model', 'check_model', 'describe_markdown', 'AXES',
            'FullOrder', 'Reduced', 'Proposed']

@@ -31,8 +31,9 @@ def test_defaults_validate_and_every_parameter_is_documented():
     ({'full_ki': 0.0}, ['full model', 'full_ki=0', 'unstable']),
     ({'kpn': 0.0}, ['kpn = 0', '> 0']),
     ({'mrn': 0.0}, ['reduced model', 'mrn=0', 'relative degree one']),
-    ({'axes': ['x', 'q']}, ['axes', 'x, y, z']),
-    ({'axes': ['x', 'x']}, ['axes', 'distinct']),
+    ({'axes': [True, 'y', True]}, ['axes', "element 1 (y) = 'y' is not true or false",
+                                    '3 booleans for x, y, z']),
+    ({'axes': [True, True]}, ['axes = [true, true]', '2 values given']),
     ({'enabled': 1}, ['enabled', 'true or false']),
     ({'rate_hz': 0.5}, ['rate_hz', 'out of range']),
 ])
@@ -50,7 +51,7 @@ def test_cutoff_limit_follows_the_rate():
 
 
 def test_axes_give_the_mask():
-    assert validate({'axes': ['x', 'z']}).axes_mask.tolist() == [True, False, True]
+    assert validate({'axes': [True, False, True]}).axes_mask.tolist() == [True, False, True]
     assert validate({'enabled': False}).axes_mask.tolist() == [True] * 3   # enabled: hold
 
 
@@ -120,7 +121,7 @@ def _run(ig, n, plant_state, dist=0.01, start=0, wall=np.inf):
     dict(nominal_model='proposed', tau_n=0.03),
     dict(nominal_model='none'),
     dict(q_cutoff_hz=7.5),
-    dict(axes=['y']),
+    dict(axes=[False, True, False]),
 ])
 def test_changes_are_bumpless(new):
     # the test robot's constant velocity disturbance (0.01 m/s) moves it away from its
@@ -206,11 +207,11 @@ def test_parameter_files_validate(name):
     import yaml
     from pathlib import Path
     path = Path(__file__).resolve().parents[1] / 'config' / f'{name}.yaml'
-    values = yaml.safe_load(path.read_text())['dob_controller']['ros__parameters']
+    values = yaml.safe_load(path.read_text())['/**']['ros__parameters']
     cfg = validate(values)
     assert cfg.values['nominal_model'] == name.split('_')[1]
     if 'axes' in values:
-        assert values['axes'] == ['x', 'y', 'z']        # not [x, True, z]
+        assert values['axes'] == [True, True, True]
 
 
 def test_older_stamps_while_holding_start_a_new_session():

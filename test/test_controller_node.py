@@ -174,7 +174,7 @@ REFUSALS = [
     (dict(full_ki=0.0), 'unstable'),
     (dict(mrn=0.0), 'relative degree'),
     (dict(kpn=0.0), 'kpn = 0'),
-    (dict(axes=['x', 'w']), 'axes'),
+    (dict(axes=[True, False]), 'axes = [true, false]: 2 values given'),
     (dict(rate_hz=1000.0), 'read-only'),
     (dict(tau_n=1), 'type'),
     (dict(tau_n=float('nan')), 'tau_n'),
@@ -283,4 +283,4 @@ def test_params_file_is_read(probe, node_log_dir):
     robot = Robot(probe)
     robot.wait_connected()
     assert robot.get('nominal_model', 'kpn', 'kin', 'mrn', 'brn', 'q_cutoff_hz', 'axes') == \
-        ['reduced', 100.0, 400.0, 2.5, 20.0, 7.5, ['x', 'y', 'z']]
+        ['reduced', 100.0, 400.0, 2.5, 20.0, 7.5, [True, True, True]]

@@ -39,7 +39,7 @@ from collections import deque
 
 import numpy as np
 
-from dob_control.controller_params import PARAMS, SPECS, ParamError, validate
+from dob_control.controller_params import PARAMS, SPECS, ParamError, plain, validate
 from dob_control.command_integrator import CommandIntegrator
 
 NODE_NAME = 'dob_controller'
@@ -122,7 +122,7 @@ def _make_node():
             self.get_logger().info(
                 f"DOB controller up: model {config.values['nominal_model']}, "
                 f"fQ {config.q_cutoff_hz:g} Hz, {config.values['rate_hz']:g} Hz, axes "
-                f"{config.values['axes']}, enabled {config.values['enabled']}")
+                f"{plain(config.values['axes'])}, enabled {config.values['enabled']}")
 
         # -- parameters ----------------------------------------------------------------
         def _declare(self):
@@ -153,7 +153,8 @@ def _make_node():
         def _values(self, changes=()) -> dict:
             values = {name: self.get_parameter(name).value for name in SPECS}
             for p in changes:
-                values[p.name] = p.value
+                if p.name in SPECS:         # use_sim_time and rclpy's own are not ours
+                    values[p.name] = p.value
             if values['axes'] is not None:
                 values['axes'] = list(values['axes'])
             return values
@@ -166,10 +167,12 @@ def _make_node():
                 self.get_logger().warning(reason)
                 return SetParametersResult(successful=False, reason=reason)
             old = self.integrator.config.values
-            changed = {p.name: p.value for p in params if old.get(p.name) != p.value}
+            changed = {p.name: p.value for p in params
+                       if p.name in SPECS and old.get(p.name) != p.value}
             self.integrator.apply_config(config)
             if changed:
-                text = ', '.join(f'{k}: {old.get(k)} -> {v}' for k, v in changed.items())
+                text = ', '.join(f'{k}: {plain(old.get(k))} -> {plain(v)}'
+                                 for k, v in changed.items())
                 self.get_logger().info(f'parameters changed ({text}); effective at the next '
                                        'sample, bumpless')
                 self._events.append(f'set {text}')
@@ -357,7 +360,7 @@ def _make_node():
             kv = {
                 'nominal_model': values['nominal_model'], 'q_cutoff_hz': values['q_cutoff_hz'],
                 'tau_n': values['tau_n'], 'enabled': values['enabled'],
-                'axes': ','.join(values['axes']),
+                'axes': ','.join(a for a, on in zip('xyz', values['axes']) if on),
                 'callback_latency_p50_us': f'{np.percentile(lat, 50):.1f}',
                 'callback_latency_p99_us': f'{np.percentile(lat, 99):.1f}',
                 'callback_latency_max_us': f'{lat.max():.1f}',

@@ -1,0 +1,122 @@
+"""Parameters as ROS users keep them: files through rcl's own parser, dump and reload, load.
+
+`ros2 param dump` lists a node's parameters and writes them with PyYAML
+(``yaml.dump({node: {'ros__parameters': values}}, default_flow_style=False)``); a restart
+with ``--params-file`` of that file goes through rcl's YAML parser; `ros2 param load` sets
+every parameter of the file through the node's parameter services. The ros2 tools are not
+installed here: these tests do what they do with the same services and the same libraries.
+"""
+from pathlib import Path
+
+import pytest
+import yaml
+
+from ros_harness import NodeProcess
+
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
+PARAM_FILES = sorted(p for p in CONFIG.glob('*.yaml') if p.name != 'poses.yaml')
+
+
+@pytest.mark.parametrize('path', PARAM_FILES, ids=lambda p: p.name)
+def test_every_config_file_loads_through_rcl(path):
+    import rclpy
+    from rclpy.context import Context
+    ctx = Context()
+    rclpy.init(args=['check', '--ros-args', '--params-file', str(path)], context=ctx)
+    rclpy.shutdown(context=ctx)
+    data = yaml.safe_load(path.read_text())
+    assert list(data) == ['/**'], f'{path.name}: keyed {list(data)}, not /** (any namespace)'
+
+
+class Params:
+    """What `ros2 param dump` / `load` do, through a probe's parameter client."""
+
+    def __init__(self, probe, node_name):
+        from rclpy.parameter_client import AsyncParameterClient
+        self.probe = probe
+        self.node_name = node_name
+        self.client = AsyncParameterClient(probe.node, node_name)
+        probe.spin_until(lambda: self.client.wait_for_services(0.01), 60,
+                         f'parameter services of {node_name}')
+
+    def _call(self, fut, what):
+        self.probe.spin_until(fut.done, 30, what)
+        return fut.result()
+
+    def dump(self) -> dict:
+        from rclpy.parameter import parameter_value_to_python
+        names = sorted(self._call(self.client.list_parameters(), 'list').result.names)
+        values = self._call(self.client.get_parameters(names), 'get').values
+        out = {}
+        for n, v in zip(names, values):
+            value = parameter_value_to_python(v)
+            out[n] = list(value) if isinstance(value, (list, tuple)) or \
+                hasattr(value, 'tolist') or type(value).__name__ == 'array' else value
+        return out
+
+    def read_only(self, names) -> set:
+        desc = self._call(self.client.describe_parameters(names), 'describe').descriptors
+        return {d.name for d in desc if d.read_only}
+
+    def load(self, values: dict):
+        from rclpy.parameter import Parameter
+        params = [Parameter(k, value=v) for k, v in values.items()]
+        return self._call(self.client.set_parameters(params), 'set').results
+
+
+def _node_names(probe):
+    return {(ns.rstrip('/') + '/' + n) for n, ns in probe.node.get_node_names_and_namespaces()}
+
+
+def _write_dump(tmp_path, node_name, values):
+    text = yaml.dump({node_name: {'ros__parameters': values}}, default_flow_style=False)
+    path = tmp_path / f"{node_name.strip('/').replace('/', '__')}.yaml"
+    path.write_text(text)
+    return path
+
+
+NODES = {
+    'dob_controller': dict(ros_args=['--params-file', str(CONFIG / 'dob_proposed.yaml')]),
+    'robot_emulator': dict(params=dict(lockstep=True, preset='linear')),
+}
+
+
+@pytest.mark.parametrize('exe', sorted(NODES))
+def test_dump_restart_and_load_round_trip(exe, probe, node_log_dir, tmp_path):
+    first = NodeProcess(exe, log_dir=node_log_dir, **NODES[exe])
+    p = Params(probe, f'/{exe}')
+    dumped = p.dump()
+    path = _write_dump(tmp_path, f'/{exe}', dumped)
+    # rcl reads back exactly what PyYAML wrote (no bare y, no mixed arrays)
+    first.stop()
+    assert first.proc.returncode == 130, first.log()[-2000:]   # stopped by SIGINT
+    probe.spin_until(lambda: f'/{exe}' not in _node_names(probe), 30, f'/{exe} to leave')
+    second = NodeProcess(exe, log_dir=node_log_dir, ros_args=['--params-file', str(path)])
+    p2 = Params(probe, f'/{exe}')
+    assert second.alive(), second.log()[-2000:]
+    again = p2.dump()
+    assert again == dumped
+    # `ros2 param load` of the dump: every parameter that is not read-only is accepted
+    writable = {k: v for k, v in dumped.items() if k not in p2.read_only(list(dumped))}
+    results = p2.load(writable)
+    refused = {k: r.reason for k, r in zip(writable, results) if not r.successful}
+    assert not refused
+    assert second.alive()
+
+
+def test_use_sim_time_on_the_controller_is_accepted(probe, node_log_dir):
+    NodeProcess('dob_controller', log_dir=node_log_dir)
+    p = Params(probe, '/dob_controller')
+    for value in (True, False):
+        (r,) = p.load({'use_sim_time': value})
+        assert r.successful, r.reason
+    assert p.dump()['use_sim_time'] is False
+
+
+def test_use_sim_time_on_the_emulator_is_refused_with_a_reason(probe, node_log_dir):
+    NodeProcess('robot_emulator', log_dir=node_log_dir, params=dict(lockstep=True))
+    p = Params(probe, '/robot_emulator')
+    (r,) = p.load({'use_sim_time': True})
+    assert not r.successful and 'clock' in r.reason
+    (r,) = p.load({'use_sim_time': False})
+    assert r.successful, r.reason
