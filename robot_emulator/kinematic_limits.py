@@ -13,9 +13,9 @@ Each limit has an *excess*, 0 inside: the radians beyond the joint range (worst 
 ``min_sigma - sigma_min``; the box's is the metres outside it (``safety.box_excess``).
 
 Back-out (hysteresis). A target outside the limits is still accepted when it is no worse,
-on every limit (each joint on its own), than the worse of where the robot is (the configuration of its reported
-position) and where it was last told to go (the previous accepted command): each excess of
-the target is at most the larger of those two. So when the robot sits at or beyond a limit
+on every limit (each joint on its own), than the worse of where the robot is (the
+configuration of its reported position) and where it was last told to go (the previous
+accepted command): each excess of the target is at most the larger of those two. So when the robot sits at or beyond a limit
 (an overshoot past a stop, a limit lowered at run time, a pose reached before a ``~/reset``)
 every command that leads away from it (higher ``sigma_min``, back toward the joint range or
 the box, back toward the previous accepted command) or holds (a command equal to the
