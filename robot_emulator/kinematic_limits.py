@@ -12,19 +12,19 @@ from the current configuration) is *inside the limits* when
 Each limit has an *excess*, 0 inside: the radians beyond the joint range (worst joint) and
 ``min_sigma - sigma_min``; the box's is the metres outside it (``safety.box_excess``).
 
-Back-out (hysteresis). A target outside the limits is still accepted when it is no worse,
-on every limit (each joint on its own), than the worse of where the robot is (the
-configuration of its reported position) and where it was last told to go (the previous
-accepted command): each excess of the target is at most the larger of those two. So when the robot sits at or beyond a limit
-(an overshoot past a stop, a limit lowered at run time, a pose reached before a ``~/reset``)
-every command that leads away from it (higher ``sigma_min``, back toward the joint range or
-the box, back toward the previous accepted command) or holds (a command equal to the
-reported position) is accepted, and none that leads further in. Inside the limits the rule
-never matters: a valid target is always accepted.
+Back-out (hysteresis). A target outside the limits is still accepted when it is no worse, on
+every limit (each joint on its own), than the worse of where the robot is (the configuration
+of its reported position) and where it was last told to go (the previous accepted command):
+each excess of the target is at most the larger of those two. So when the robot sits at or
+beyond a limit (an overshoot past a stop, a limit lowered at run time, a pose reached before
+a ``~/reset``) every command that leads away from it (higher ``sigma_min``, back toward the
+joint range or the box, back toward the previous accepted command) or holds (a command equal
+to the reported position) is accepted, and none that leads further in. Inside the limits the
+rule never matters: a valid target is always accepted.
 
 ``min_sigma`` (default 0.08; the 6x6 Jacobian mixes m/rad rows for the TCP's translation
 with rad/rad rows for its rotation; its largest singular value is about 2 at the six poses,
-the smallest 0.24..0.27): along the paper's fast step (+x) from pose 1 the limit is the
+the smallest 0.18..0.26): along the paper's fast step (+x) from pose 1 the limit is the
 elbow stretching, and ``sigma_min ~ 0.25 sin(bend)`` there, so 0.08 stops the arm with the
 elbow 19 degrees short of straight. Why not closer: (1) joint rates ``|qd| <= v / sigma_min``
 stay at most 1.5 rad/s for the fast step's 0.1185 m/s, half the rated 3.0 rad/s of joint 2

@@ -65,13 +65,14 @@ discretisation keeping the state.
 Limits (``workspace``, ``joint_limits``, ``singularity``): a target is checked at its own
 joint configuration (continuous, damped IK: the arm never changes branch), and refused with
 a line naming the limit, the value and what is allowed. The robot then holds the last
-accepted command, on the valid side of the limit up to the inner loop's own settling
-(the PI loop undershoots a sudden stop: 12 ms times the speed back, 1.4 mm at 0.1185 m/s).
-Back-out: at or beyond a limit every command that is no worse than both the reported pose and the last accepted command is accepted (leading away
-from the limit, back toward the last accepted command, or equal to the reported position),
-with ``fault_reaction`` ``reject`` and with ``fault`` after ``~/reset``; see
-``robot_emulator.kinematic_limits`` for the rule, ``min_sigma``'s choice, and the reach of
-each pose (``python -m robot_emulator.kinematic_limits``; table in ``--help``).
+accepted command, on the valid side of the limit up to the inner loop's own settling (the PI
+loop undershoots a sudden stop: 12 ms times the speed back, 1.4 mm at 0.1185 m/s). Back-out:
+at or beyond a limit every command that is no worse than both the reported pose and the last
+accepted command is accepted (leading away from the limit, back toward the last accepted
+command, or equal to the reported position), with ``fault_reaction`` ``reject`` and with
+``fault`` after ``~/reset``; see ``robot_emulator.kinematic_limits`` for the rule,
+``min_sigma``'s choice, and the reach of each pose (``python -m
+robot_emulator.kinematic_limits``; table in ``--help``).
 
 Clock: the emulator owns time (lockstep: it publishes ``/clock``; real time: the wall
 clock), so ``use_sim_time`` true is refused, at start (exit status 2) and at run time.
