@@ -154,3 +154,47 @@ def test_report_refuses_a_file_as_out_dir(tmp_path, capsys):
 
 def test_paper_cutoffs():
     assert PAPER_FQ_HZ == (1.0, 5.0, 15.0, 30.0)
+
+
+def _synthetic_step_recording(path, duration_s=4.0, step_time_s=1.0, vr=0.0393, rate=500.0):
+    """A step-mode recording as the identification node writes it (first-order response),
+    in many small chunks."""
+    from geometry_msgs.msg import TwistStamped
+
+    from dob_control.recording import Recorder
+    meta = dict(experiment='step', step_axis='x', step_velocity=vr, step_time_s=step_time_s,
+                duration_s=duration_s, controller_parameters=dict(nominal_model='proposed',
+                                                                  tau_n=0.05, q_cutoff_hz=7.5))
+    with Recorder(path, chunk_size=4096, metadata=meta) as rec:
+        for k in range(int(duration_s * rate) + 1):
+            t_ns = int(round(k * 1e9 / rate))
+            t = t_ns * 1e-9
+            msg = TwistStamped()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+            msg.twist.linear.x = vr * (1 - np.exp(-(t - step_time_s) / 0.03)) \
+                if t >= step_time_s else 0.0
+            rec.write('/robot/velocity', msg, t_ns)
+            ref = TwistStamped()
+            ref.header.stamp = msg.header.stamp
+            ref.twist.linear.x = vr if t >= step_time_s else 0.0
+            rec.write('/dob_controller/command_velocity', ref, t_ns)
+
+
+def test_steps_reads_a_truncated_recording_and_says_so_once(tmp_path, capsys):
+    whole = tmp_path / 'step_slow_proposed.mcap'
+    _synthetic_step_recording(whole)
+    cut = tmp_path / 'cut' / 'step_slow_proposed.mcap'
+    cut.parent.mkdir()
+    data = whole.read_bytes()
+    cut.write_bytes(data[:int(len(data) * 0.8)])        # a recorder killed late in the run
+    status, out, err = run(capsys, 'steps', str(cut), '--out', str(tmp_path / 'a'),
+                           '--no-plots', '--json')
+    assert status == 0, err
+    lines = err.splitlines()
+    assert len(lines) == 1 and 'truncated' in lines[0] and str(cut) in lines[0], err
+    row = json.loads(out)['runs'][0]
+    assert row['truncated'] is True
+    full = run(capsys, 'steps', str(whole), '--out', str(tmp_path / 'b'), '--no-plots',
+               '--json')
+    assert full[0] == 0 and full[2] == ''
+    assert json.loads(full[1])['runs'][0]['truncated'] is False

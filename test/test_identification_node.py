@@ -129,15 +129,40 @@ def test_sigkill_leaves_every_completed_chunk_readable(tmp_path):
     assert len(list(read_messages(path))) == expected
 
 
-def test_step_mode_publishes_the_reference_ahead_and_records(tmp_path, probe):
-    """The probe plays the controller: it is /dob_controller (with a parameter to record),
-    answers every emulator step with a hold command, and collects the references."""
+def _fake_controller(probe, **params):
     import rclpy
-    from geometry_msgs.msg import PoseStamped, TwistStamped
     node = rclpy.create_node('dob_controller', context=probe.context)
-    node.declare_parameter('nominal_model', 'proposed')
-    node.declare_parameter('tau_n', 0.0265)
+    for name, value in params.items():
+        node.declare_parameter(name, value)
     probe.executor.add_node(node)
+    return node
+
+
+def test_step_mode_refuses_a_controller_reference_timeout_shorter_than_the_run(tmp_path,
+                                                                               probe):
+    node = _fake_controller(probe, nominal_model='proposed', reference_timeout_s=0.5)
+    ident = NodeProcess('identification', params=dict(
+        experiment='step', output_dir=str(tmp_path), emulator_node="''", duration_s=3.0,
+        step_time_s=1.0))
+    deadline = time.monotonic() + 90
+    while ident.alive() and time.monotonic() < deadline:
+        probe.spin_once(0.01)
+    log = ident.log()
+    assert ident.proc.wait(10) == 2, log
+    assert 'reference_timeout_s 0.5 s' in log and '-p reference_timeout_s:=0.0' in log
+    assert not list(tmp_path.iterdir())
+    probe.executor.remove_node(node)
+    node.destroy_node()
+
+
+def test_step_mode_publishes_the_reference_ahead_and_records(tmp_path, probe):
+    """The probe plays the controller: it is /dob_controller (with parameters to record;
+    reference_timeout_s off, as a lockstep step run needs), answers every emulator step with
+    a hold command, and collects the references. The recording ends on the run's last stamp
+    on every per-step topic, however late the recorder's subscriptions deliver."""
+    from geometry_msgs.msg import PoseStamped, TwistStamped
+    node = _fake_controller(probe, nominal_model='proposed', tau_n=0.0265,
+                            reference_timeout_s=0.0)
     refs = []
     node.create_subscription(TwistStamped, '/dob_controller/reference_velocity',
                              refs.append, 10)
@@ -171,6 +196,12 @@ def test_step_mode_publishes_the_reference_ahead_and_records(tmp_path, probe):
             '/dob_controller/reference_velocity'} <= topics
     last_pose = max(m.log_time_ns for m in read_messages(path, ['/robot/pose']))
     assert last_pose > 1.0e9
+    per_step = ('/robot/pose', '/robot/velocity', '/robot/joint_states', '/robot/pose_command')
+    last = {t: max(m.log_time_ns for m in read_messages(path, [t])) for t in per_step}
+    assert len(set(last.values())) == 1, last       # every topic up to the same last stamp
+    stamps = sorted({m.log_time_ns for m in read_messages(path, ['/robot/velocity'])})
+    assert all(b - a == 2_000_000 for a, b in zip(stamps, stamps[1:])), 'a gap'
+    assert 'run ends at' in ident.log()
     probe.executor.remove_node(node)
     node.destroy_node()
 

@@ -137,3 +137,20 @@ def test_a_drift_that_the_multisine_still_reverses_is_refused():
                       alternate_drift=alternate)
         problems = check_plan(s, limits)
         assert bool([p for p in problems if 'reverse' in p]) == refused, (drift, problems)
+
+
+def test_reference_timeout_problem():
+    from dob_control.experiment_plan import reference_timeout_problem
+    assert reference_timeout_problem(None, 6.0) is None        # not declared
+    assert reference_timeout_problem(0.0, 6.0) is None         # off
+    assert reference_timeout_problem(10.0, 6.0) is None        # longer than the run
+    why = reference_timeout_problem(0.5, 6.0, '/dob_controller')
+    assert '0.5 s' in why and '6 s' in why and '-p reference_timeout_s:=0.0' in why
+
+
+def test_check_axes():
+    from dob_control.experiment_plan import check_axes
+    assert check_axes(['x', 'z']) == ('x', 'z')
+    for bad in ([], ['q'], ['x', 'x'], ['True']):
+        with pytest.raises(ValueError, match='axes'):
+            check_axes(bad)

@@ -189,3 +189,27 @@ def test_closed_recorder_refuses_writes(tmp_path):
     rec.close()
     with pytest.raises(RuntimeError, match='closed'):
         rec.write('/s', String(), 0)
+
+
+def test_stamp_drain_waits_for_every_topic_to_reach_the_end():
+    from dob_control.recording import StampDrain
+    d = StampDrain(1_000, ['/a', '/b'], {'/a': 400})
+    assert d.missing() == ['/a', '/b'] and not d.complete
+    d.note('/b', 1_200)                 # later than the end counts
+    d.note('/a', 900)
+    d.note('/c', 5_000)                 # not expected: ignored
+    assert d.missing() == ['/a']
+    assert d.describe_missing() == '/a (last 0.000 s)'
+    d.note('/a', 1_000)
+    assert d.complete and StampDrain(5, []).complete
+
+
+def test_output_dir_problem(tmp_path):
+    from dob_control.recording import output_dir_problem
+    (tmp_path / 'f').write_text('x')
+    assert output_dir_problem(tmp_path / 'new' / 'deeper') is None
+    assert output_dir_problem(tmp_path) is None
+    assert 'not a directory' in output_dir_problem(tmp_path / 'f')
+    assert 'cannot be created' in output_dir_problem(tmp_path / 'f' / 'sub')
+    assert 'empty' in output_dir_problem('')
+    assert not (tmp_path / 'new').exists()

@@ -81,10 +81,16 @@ class StepsVerb:
             out.mkdir(parents=True, exist_ok=True)
         except OSError as err:
             raise CliError(f'cannot create {out}: {err.strerror}') from None
-        for r in rows:
-            if r['gaps'] or r['truncated']:
-                print(f"warning: {r['file']}: {r['gaps']} gap(s) in the measurements"
-                      + (', truncated file' if r['truncated'] else ''), file=sys.stderr)
+        ends = {str(run.path): float(run.t[-1]) for run in runs}
+        for r in rows:               # one line per run that is not whole
+            why = []
+            if r['truncated']:
+                why.append(f"truncated file (not finalised: its completed chunks are read, up "
+                           f"to {ends.get(r['file'], float('nan')):.3f} s)")
+            if r['gaps']:
+                why.append(f"{r['gaps']} gap(s) in the measurements")
+            if why:
+                print(f"warning: {r['file']}: {'; '.join(why)}", file=sys.stderr)
         table = markdown_table(rows)
         bands = bands_table(rows)
         plots = []
