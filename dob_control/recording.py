@@ -48,6 +48,9 @@ SCHEMA_ENCODING = 'ros2msg'
 MESSAGE_ENCODING = 'cdr'
 EXPERIMENT_METADATA = 'experiment'
 LIBRARY = 'dob_control.recording'
+_TRUNCATED = (EndOfFile, struct.error)
+"""What the mcap stream reader raises where a file ends inside a record (a killed recorder):
+EndOfFile, or struct.error when the cut falls inside a record's fixed-size fields."""
 
 _PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
                'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
@@ -447,7 +450,7 @@ def iter_raw(path, topics: Iterable[str] | None = None,
                     schemas[rec.id] = rec
                 elif isinstance(rec, Channel):
                     add_channel(rec)
-        except EndOfFile:  # no footer: the file ends inside (or right after) a record
+        except _TRUNCATED:  # no footer: the file ends inside (or right after) a record
             if state is not None:
                 state.truncated = True
 
@@ -476,7 +479,7 @@ def read_metadata(path) -> dict[str, dict[str, str]]:
             for rec in StreamReader(f, emit_chunks=True, record_size_limit=None).records:
                 if isinstance(rec, Metadata):
                     out.setdefault(rec.name, {}).update(rec.metadata)
-        except EndOfFile:
+        except _TRUNCATED:
             pass
     return out
 
@@ -508,7 +511,7 @@ def topic_types(path) -> dict[str, str]:
                     schemas[rec.id] = rec.name
                 elif isinstance(rec, Channel):
                     out[rec.topic] = schemas.get(rec.schema_id, '')
-        except EndOfFile:
+        except _TRUNCATED:
             pass
     return out
 
@@ -657,4 +660,24 @@ def output_dir_problem(path) -> str | None:
         return f'{probe} is not a directory, so {p} cannot be created; choose another path'
     if not os.access(probe, os.W_OK | os.X_OK):
         return f'{probe} is not writable, so {p} cannot be created there; choose another path'
+    return None
+
+
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+
+
+def mcap_problem(path) -> str | None:
+    """Why ``path`` is not an MCAP recording one can read (one line), or None."""
+    p = Path(path)
+    if not p.exists():
+        return f'{p}: no such file'
+    if not p.is_file():
+        return f'{p}: not a regular file'
+    try:
+        with open(p, 'rb') as f:
+            head = f.read(len(MCAP_MAGIC))
+    except OSError as err:
+        return f'{p}: cannot read ({err.strerror})'
+    if head != MCAP_MAGIC:
+        return f'{p}: not an MCAP file (it does not start with the MCAP magic bytes)'
     return None

@@ -165,7 +165,7 @@ def _synthetic_step_recording(path, duration_s=4.0, step_time_s=1.0, vr=0.0393, 
     meta = dict(experiment='step', step_axis='x', step_velocity=vr, step_time_s=step_time_s,
                 duration_s=duration_s, controller_parameters=dict(nominal_model='proposed',
                                                                   tau_n=0.05, q_cutoff_hz=7.5))
-    with Recorder(path, chunk_size=4096, metadata=meta) as rec:
+    with Recorder(path, chunk_size=4096, flush_interval_s=0, metadata=meta) as rec:
         for k in range(int(duration_s * rate) + 1):
             t_ns = int(round(k * 1e9 / rate))
             t = t_ns * 1e-9
@@ -180,13 +180,14 @@ def _synthetic_step_recording(path, duration_s=4.0, step_time_s=1.0, vr=0.0393, 
             rec.write('/dob_controller/command_velocity', ref, t_ns)
 
 
-def test_steps_reads_a_truncated_recording_and_says_so_once(tmp_path, capsys):
+@pytest.mark.parametrize('fraction', [0.8, 0.9, 0.95, 0.97])
+def test_steps_reads_a_truncated_recording_and_says_so_once(tmp_path, capsys, fraction):
     whole = tmp_path / 'step_slow_proposed.mcap'
     _synthetic_step_recording(whole)
     cut = tmp_path / 'cut' / 'step_slow_proposed.mcap'
     cut.parent.mkdir()
     data = whole.read_bytes()
-    cut.write_bytes(data[:int(len(data) * 0.8)])        # a recorder killed late in the run
+    cut.write_bytes(data[:int(len(data) * fraction)])  # a recorder killed late in the run
     status, out, err = run(capsys, 'steps', str(cut), '--out', str(tmp_path / 'a'),
                            '--no-plots', '--json')
     assert status == 0, err
