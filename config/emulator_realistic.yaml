@@ -1,7 +1,7 @@
 # robot_emulator in real time with every effect of SPEC 1.2 on (the defaults, written out).
 #   ros2 run dob_control robot_emulator --ros-args --params-file config/emulator_realistic.yaml
 # Units in the names; see robot_emulator/node.py (PARAMS) for each description and range.
-robot_emulator:
+/**:                      # any node name and namespace (-r __ns:=/arm1)
   ros__parameters:
     rate_hz: 500.0              # read-only
     delay_s: 0.003              # read-only

@@ -4,6 +4,13 @@ A thin rclpy shell around ``robot_emulator.emulator.Emulator`` (ROS-free core).
 
 Interfaces (defaults, remappable)
 ---------------------------------
+Topic names are relative to the node's namespace (``-r __ns:=/arm1`` gives
+``/arm1/robot/pose`` ...) and the service private; ``/diagnostics`` and ``/clock`` are global,
+as in the ROS ecosystem (the status is named ``robot_emulator``, in a namespace
+``arm1/robot_emulator``). Several lockstep cells on one domain each publish ``/clock``: none
+of this package's nodes reads it (they go by message stamps); a sim-time consumer of one cell
+needs its own domain. In the root namespace:
+
 - sub ``/robot/pose_command`` geometry_msgs/PoseStamped, frame ``base_link``: TCP position
   command. Its orientation must be a finite unit quaternion but is otherwise not used: the
   emulator holds the orientation of the selected pose.
@@ -237,14 +244,17 @@ class RobotEmulatorNode(Node):
         self.lateness_hist = np.zeros(LATENESS_BINS, np.int64)  # whole run, 10 us bins
         self.compute_us: deque = deque(maxlen=5000)
         self.last_cmd_wall = None
+        # the /diagnostics status name: 'robot_emulator', in a namespace 'arm1/robot_emulator'
+        self.status_name = f'{self.get_namespace().strip("/")}/{self.get_name()}'.lstrip('/')
 
         # No default QoS-event handlers: each would add a waitable to every executor wait,
         # which costs more than the whole emulator step.
         pub = lambda t, n: self.create_publisher(  # noqa: E731
             t, n, QOS, event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
-        self.pub_pose = pub(PoseStamped, '/robot/pose')
-        self.pub_vel = pub(TwistStamped, '/robot/velocity')
-        self.pub_js = pub(JointState, '/robot/joint_states')
+        # relative to the namespace (-r __ns:=/arm1 moves the cell); /diagnostics, /clock global
+        self.pub_pose = pub(PoseStamped, 'robot/pose')
+        self.pub_vel = pub(TwistStamped, 'robot/velocity')
+        self.pub_js = pub(JointState, 'robot/joint_states')
         self.pub_diag = pub(DiagnosticArray, '/diagnostics')
         self.pub_clock = pub(Clock, '/clock') if self.lockstep else None
         # The stepping thread takes the commands from the subscription itself (lockstep: it
@@ -252,7 +262,7 @@ class RobotEmulatorNode(Node):
         # its per-wait bookkeeping would dominate the lockstep round trip, and in real time
         # it would hold the GIL against the periodic thread at every command.
         self.cmd_sub = self.create_subscription(
-            PoseStamped, '/robot/pose_command', self._on_command, QOS,
+            PoseStamped, 'robot/pose_command', self._on_command, QOS,
             callback_group=_OwnThread(),
             event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         self.create_service(Trigger, '~/reset', self._on_reset)
@@ -652,7 +662,7 @@ class RobotEmulatorNode(Node):
             level, message = DiagnosticStatus.OK, 'running'
         arr = DiagnosticArray()
         arr.header.stamp = _stamp(stamp_ns)
-        arr.status = [DiagnosticStatus(level=level, name='robot_emulator', message=message,
+        arr.status = [DiagnosticStatus(level=level, name=self.status_name, message=message,
                                        hardware_id='emulated racer7_like',
                                        values=[KeyValue(key=k, value=v) for k, v in kv.items()])]
         self.pub_diag.publish(arr)
