@@ -1,31 +1,58 @@
-# Shared shell functions of the experiment scripts (POSIX sh; source it, do not run it).
+# Shared shell functions of the experiment scripts (POSIX sh, `set -u` clean; source it, do
+# not run it).
 #
 # Every node is started on its own, as `ros2 run dob_control <exe>` where the ros2 tool
 # exists, else as the installed executable that `ros2 run` would resolve through the ament
 # index (<prefix of dob_control>/lib/dob_control/<exe>). Each started process is recorded by
-# its PID and stopped by that PID (SIGINT, then SIGKILL) when the script exits, whatever the
-# reason (trap on EXIT). Traffic stays private: its own ROS_DOMAIN_ID (DOB_DOMAIN_ID to
-# choose one) and discovery limited to localhost.
+# its PID and stopped by that PID when the script exits, whatever the reason: on EXIT, and on
+# SIGINT / SIGTERM (then the script exits 130 / 143). Stopping is SIGINT to every node at once
+# (SIGTERM to a helper script), a bounded wait (DOB_STOP_WAIT_S, default 10 s), then SIGKILL.
+# Traffic stays private: its own ROS_DOMAIN_ID (DOB_DOMAIN_ID to choose one) and discovery
+# limited to localhost. Nothing is written or removed outside OUT.
 #
 # Functions:
-#   dob_setup_env                 private domain, localhost discovery, python, exe prefix
-#   dob_experiment_begin          dob_setup_env, then CFG=<root>/config, OUT created and
-#                                 made absolute, fail=0 n=0 (the run counters)
+#   dob_usage                     print the calling script's header comment block
+#   dob_usage_error MSG           one line "<script>: MSG (see <script> -h)" on stderr, exit 2
+#   dob_check_long_options ARG..  --help prints the usage (exit 0); any other --word is an
+#                                 unknown option (exit 2); stops at "--"
+#   dob_check_number OPT VALUE LOW_OP LOW HIGH_OP HIGH [UNIT]
+#                                 VALUE is a plain decimal number with VALUE LOW_OP LOW and
+#                                 VALUE HIGH_OP HIGH (awk operators), else dob_usage_error
+#   dob_check_number_list OPT LIST LOW_OP LOW HIGH_OP HIGH [UNIT]
+#                                 the same for every item of a comma LIST (none empty)
+#   dob_check_list OPT LIST ALLOWED...
+#                                 every item of the comma LIST is one of ALLOWED
+#   dob_prepare_out OPT           check OUT (not empty, not '/', not starting with '-', not an
+#                                 existing non-folder, creatable, writable), create it and make
+#                                 it absolute; a refusal is dob_usage_error (exit 2)
+#   dob_check_domain              DOB_DOMAIN_ID, when set, is 0..232 (else dob_usage_error)
+#   dob_setup_env                 private domain, localhost discovery, python, exe prefix, traps
+#   dob_experiment_begin          dob_check_domain, dob_prepare_out -o, dob_setup_env, CFG=<root>/config, fail=0
+#                                 n=0 (the run counters)
 #   dob_experiment_end ANALYZE    log "<ok> of <n> runs ok"; if ANALYZE is 1 and no run
 #                                 failed, dob-analyze steps OUT/step_*.mcap into
 #                                 OUT/analysis; status 0 only when nothing failed
 #   dob_start NAME LOG EXE ARGS.. start EXE in the background; its PID in $DOB_LAST_PID
-#   dob_stop PID                  SIGINT, wait up to 10 s, then SIGKILL (only that PID)
-#   dob_stop_all                  stop every process dob_start started (the EXIT trap)
-#   dob_wait_graph T NODE... SRV  wait up to T s (wall) until every NODE is in the graph
-#   dob_alive PID                 true when PID still runs
+#   dob_run_child CMD...          run CMD in the background (stopped with SIGTERM on a signal)
+#                                 and wait for it; its status
+#   dob_alive PID                 true when PID still runs (a zombie does not)
+#   dob_reap PID                  wait for a finished PID: status in DOB_STATUS, forgotten
+#   dob_stop PID                  SIGINT, wait up to DOB_STOP_WAIT_S, then SIGKILL (that PID)
+#   dob_stop_all                  stop every process still recorded (the traps)
+#   dob_rm_in_out PATH            rm -f PATH, only when PATH is inside OUT
+#   dob_wait_graph T NODE... SRV  wait up to T s (wall) until every NODE is in the graph;
+#                                 gives up when a PID in DOB_WATCH_PIDS has died
 #   dob_step_run OUT NAME VR DUR CONFIG [CTL_PARAM...]
 #                                 (env: DOB_PRESET emulator preset, default realistic;
-#                                 DOB_SEED; DOB_EMULATOR_ARGS extra "-p name:=value" args;
-#                                 DOB_STEP_TIME_S, default 2)
+#                                 DOB_SEED; DOB_EMULATOR_ARGS / DOB_CONTROLLER_ARGS extra
+#                                 "-p name:=value" args; DOB_STEP_TIME_S, default 2)
 #                                 one lockstep step experiment -> OUT/NAME.mcap (see below)
 
-DOB_PIDS=''
+DOB_PIDS=''        # every started process not yet reaped
+DOB_TERM_PIDS=''   # the subset stopped with SIGTERM (helper scripts: SIGINT is ignored in
+                   # the background jobs of a non-interactive shell and cannot be trapped)
+DOB_LAST_PID=''
+DOB_STATUS=0
 
 # dob_f NUMBER: the number as a ROS double literal (6 -> 6.0): a bare integer would be
 # typed INTEGER and refused by a double parameter.
@@ -33,9 +60,93 @@ dob_f() { case $1 in *[.eE]*|*nan*|*inf*) printf '%s' "$1" ;; *) printf '%s.0' "
 
 dob_log() { printf '%s %s\n' "$(date +%H:%M:%S)" "$*" >&2; }
 
+# The header comment block of the calling script (after the #! line, up to the first line
+# that is not a comment), without the leading '# '.
+dob_usage() { sed -n '2,${/^#/!q;s/^# \{0,1\}//;p;}' "$0"; }
+
+dob_usage_error() {
+  printf '%s: %s (see %s -h)\n' "${0##*/}" "$*" "$0" >&2
+  exit 2
+}
+
+dob_check_long_options() {
+  for _lo in "$@"; do
+    case $_lo in
+      --) return 0 ;;
+      --help) dob_usage; exit 0 ;;
+      --*) dob_usage_error "unknown option $_lo" ;;
+    esac
+  done
+}
+
+# dob_is_number VALUE: a plain non-negative decimal (1, 0.5, .5, 5., 1e-2); no sign, inf, nan.
+dob_is_number() {
+  case $1 in ''|*[!0-9.eE+-]*) return 1 ;; esac
+  printf '%s\n' "$1" | grep -Eq '^([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][-+]?[0-9]+)?$'
+}
+
+dob_check_number() {
+  _cn_opt=$1; _cn_v=$2; _cn_lop=$3; _cn_lo=$4; _cn_hop=$5; _cn_hi=$6; _cn_u=${7:+ $7}
+  dob_is_number "$_cn_v" || dob_usage_error "$_cn_opt '$_cn_v': not a number"
+  awk -v x="$_cn_v" -v lo="$_cn_lo" -v hi="$_cn_hi" \
+      "BEGIN { exit !((x + 0 $_cn_lop lo + 0) && (x + 0 $_cn_hop hi + 0)) }" ||
+    dob_usage_error "$_cn_opt $_cn_v: out of range, must be $_cn_lop $_cn_lo$_cn_u and $_cn_hop $_cn_hi$_cn_u"
+}
+
+# dob_check_number_list OPT LIST LOW_OP LOW HIGH_OP HIGH [UNIT]: every item of the comma LIST
+dob_check_number_list() {
+  _nl_opt=$1; _nl_list=$2; shift 2
+  case ",$_nl_list," in *,,*) dob_usage_error "$_nl_opt '$_nl_list': empty item in the list" ;; esac
+  for _nl in $(echo "$_nl_list" | tr ',' ' '); do dob_check_number "$_nl_opt" "$_nl" "$@"; done
+}
+
+dob_check_list() {
+  _cl_opt=$1; _cl_list=$2; shift 2
+  case ",$_cl_list," in *,,*) dob_usage_error "$_cl_opt '$_cl_list': empty item in the list" ;; esac
+  _cl_rest=$_cl_list
+  while [ -n "$_cl_rest" ]; do
+    _cl_item=${_cl_rest%%,*}
+    case $_cl_rest in *,*) _cl_rest=${_cl_rest#*,} ;; *) _cl_rest='' ;; esac
+    _cl_ok=0
+    for _cl_a in "$@"; do [ "$_cl_item" = "$_cl_a" ] && _cl_ok=1; done
+    [ $_cl_ok -eq 1 ] || dob_usage_error "$_cl_opt: unknown '$_cl_item' (allowed: $(echo "$*" | tr ' ' ','))"
+  done
+}
+
+dob_prepare_out() {
+  _po_opt=$1; _po=$OUT
+  [ -n "$_po" ] || dob_usage_error "$_po_opt '': the output folder is empty"
+  case $_po in
+    -*) dob_usage_error "$_po_opt $_po: an output folder may not start with '-' (write ./$_po)" ;;
+    *'
+'*) dob_usage_error "$_po_opt: an output folder name may not contain a newline" ;;
+  esac
+  if [ -e "$_po" ] || [ -L "$_po" ]; then
+    [ -d "$_po" ] || dob_usage_error "$_po_opt $_po: exists and is not a folder"
+  else
+    _po_a=$(dirname "$_po")     # the nearest existing ancestor must be a writable folder
+    while [ ! -e "$_po_a" ] && [ ! -L "$_po_a" ]; do _po_a=$(dirname "$_po_a"); done
+    [ -d "$_po_a" ] || dob_usage_error "$_po_opt $_po: cannot be created, $_po_a is not a folder"
+    [ -w "$_po_a" ] || dob_usage_error "$_po_opt $_po: cannot be created, $_po_a is not writable"
+    mkdir -p "$_po" 2>/dev/null || dob_usage_error "$_po_opt $_po: the output folder cannot be created"
+  fi
+  _po_abs=$(cd "$_po" 2>/dev/null && pwd) || dob_usage_error "$_po_opt $_po: cannot enter the output folder"
+  [ "$_po_abs" != / ] || dob_usage_error "$_po_opt $_po: refusing the filesystem root as output folder"
+  { [ -w "$_po_abs" ] && [ -x "$_po_abs" ]; } || dob_usage_error "$_po_opt $_po: the output folder is not writable"
+  OUT=$_po_abs
+}
+
+dob_check_domain() {
+  case ${DOB_DOMAIN_ID:-0} in
+    *[!0-9]*) dob_usage_error "DOB_DOMAIN_ID '${DOB_DOMAIN_ID:-}': not a domain id (0..232)" ;;
+  esac
+  [ "${DOB_DOMAIN_ID:-0}" -le 232 ] || dob_usage_error "DOB_DOMAIN_ID $DOB_DOMAIN_ID: out of range 0..232"
+}
+
 dob_setup_env() {
   DOB_ROOT=$(cd "$(dirname "$0")/.." && pwd)
   DOB_PY=${DOB_PY:-python3}
+  dob_check_domain
   if ! "$DOB_PY" -c 'import rclpy' 2>/dev/null; then
     dob_log "error: $DOB_PY cannot import rclpy; source .venv/setup.sh (make setup) or a ROS install"
     exit 2
@@ -49,72 +160,151 @@ dob_setup_env() {
     DOB_RUN='ros2'
   else
     DOB_RUN=''
-    DOB_PREFIX=$("$DOB_PY" -c 'from ament_index_python.packages import get_package_prefix as g; print(g("dob_control"))') || {
+    DOB_PREFIX=$("$DOB_PY" -c 'from ament_index_python.packages import get_package_prefix as g; print(g("dob_control"))' 2>/dev/null) || {
       dob_log 'error: dob_control is not in the ament index (AMENT_PREFIX_PATH); run make setup'
       exit 2; }
   fi
   trap 'dob_stop_all' EXIT
-  trap 'exit 130' INT TERM
+  trap 'dob_on_signal 130 SIGINT' INT
+  trap 'dob_on_signal 143 SIGTERM' TERM
+}
+
+# A signal: no second one interrupts the clean-up; stop everything, exit 128 + signal.
+dob_on_signal() {
+  trap '' INT TERM
+  # shellcheck disable=SC2086  # a list of PIDs
+  set -- "$1" "$2" $DOB_PIDS
+  _os_code=$1; _os_sig=$2; shift 2
+  [ $# -eq 0 ] || dob_log "$_os_sig: stopping $# started process(es): $*"
+  dob_stop_all
+  trap - EXIT
+  exit "$_os_code"
 }
 
 # dob_experiment_begin / dob_experiment_end: the frame of an experiment script around its
-# dob_step_run calls (reads and sets OUT, CFG, fail, n).
+# dob_step_run calls (reads and sets OUT, CFG, fail, n). Call it after every option value is
+# checked: it creates OUT, then starts the environment.
 dob_experiment_begin() {
+  dob_check_domain
+  dob_prepare_out -o
   dob_setup_env
+  # shellcheck disable=SC2034  # read by the calling script
   CFG="$DOB_ROOT/config"
-  mkdir -p "$OUT"
-  OUT=$(cd "$OUT" && pwd)
   fail=0; n=0
 }
 
 dob_experiment_end() {
   dob_log "$((n - fail)) of $n runs ok; recordings in $OUT"
   if [ "$1" -eq 1 ] && [ "$fail" -eq 0 ]; then
-    dob-analyze steps "$OUT"/step_*.mcap --out "$OUT/analysis" || fail=$((fail + 1))
+    dob_run_child dob-analyze steps "$OUT"/step_*.mcap --out "$OUT/analysis" || fail=$((fail + 1))
   fi
   [ "$fail" -eq 0 ]
+}
+
+# dob_exec_int CMD...: exec CMD with SIGINT at its default. A background job of a
+# non-interactive shell starts with SIGINT ignored; a node stopped while still importing
+# (before rclpy installs its handler) would ignore the SIGINT and wait for the SIGKILL.
+dob_exec_int() {
+  if env --default-signal=INT true 2>/dev/null; then
+    exec env --default-signal=INT "$@"
+  fi
+  exec "$DOB_PY" -c 'import os, signal, sys
+signal.signal(signal.SIGINT, signal.SIG_DFL); os.execvp(sys.argv[1], sys.argv[1:])' "$@"
 }
 
 # dob_start NAME LOGFILE EXE ARGS...
 dob_start() {
   _s_name=$1; _logf=$2; _exe=$3; shift 3
   if [ -n "$DOB_RUN" ]; then
-    ros2 run dob_control "$_exe" "$@" >"$_logf" 2>&1 </dev/null &
+    dob_exec_int ros2 run dob_control "$_exe" "$@" >"$_logf" 2>&1 </dev/null &
   else
-    "$DOB_PREFIX/lib/dob_control/$_exe" "$@" >"$_logf" 2>&1 </dev/null &
+    dob_exec_int "$DOB_PREFIX/lib/dob_control/$_exe" "$@" >"$_logf" 2>&1 </dev/null &
   fi
   DOB_LAST_PID=$!
   DOB_PIDS="$DOB_PIDS $DOB_LAST_PID"
   dob_log "started $_s_name (pid $DOB_LAST_PID, log $_logf)"
 }
 
-dob_alive() { kill -0 "$1" 2>/dev/null; }
+# dob_run_child CMD...: CMD as a background job, so that a signal to this script is handled
+# at once (a foreground command would delay the trap until it ends).
+dob_run_child() {
+  "$@" </dev/null &
+  _rc_pid=$!
+  DOB_PIDS="$DOB_PIDS $_rc_pid"; DOB_TERM_PIDS="$DOB_TERM_PIDS $_rc_pid"
+  dob_reap "$_rc_pid"
+  return "$DOB_STATUS"
+}
 
-dob_stop() {
-  _pid=$1
-  if dob_alive "$_pid"; then
-    kill -INT "$_pid" 2>/dev/null
-    _i=0
-    while dob_alive "$_pid" && [ $_i -lt 100 ]; do sleep 0.1; _i=$((_i + 1)); done
-    if dob_alive "$_pid"; then
-      dob_log "pid $_pid did not stop on SIGINT: SIGKILL"
-      kill -KILL "$_pid" 2>/dev/null
+dob_alive() {
+  kill -0 "$1" 2>/dev/null || return 1
+  [ -r "/proc/$1/stat" ] || return 0
+  read -r _al_stat < "/proc/$1/stat" 2>/dev/null || return 1
+  _al_stat=${_al_stat##*) }
+  case $_al_stat in Z*|X*) return 1 ;; esac
+  return 0
+}
+
+dob_forget() {
+  _fg_new=''; for _fg in $DOB_PIDS; do [ "$_fg" = "$1" ] || _fg_new="$_fg_new $_fg"; done
+  DOB_PIDS=$_fg_new
+  _fg_new=''; for _fg in $DOB_TERM_PIDS; do [ "$_fg" = "$1" ] || _fg_new="$_fg_new $_fg"; done
+  DOB_TERM_PIDS=$_fg_new
+}
+
+dob_reap() {
+  DOB_STATUS=0
+  wait "$1" || DOB_STATUS=$?
+  dob_forget "$1"
+}
+
+dob_signal_for() { case " $DOB_TERM_PIDS " in *" $1 "*) echo TERM ;; *) echo INT ;; esac; }
+
+# dob_stop_pids PID...: the signal to each at once, one bounded wait, SIGKILL what is left.
+dob_stop_pids() {
+  [ $# -gt 0 ] || return 0
+  for _sp in "$@"; do kill -"$(dob_signal_for "$_sp")" "$_sp" 2>/dev/null; done
+  _sp_i=0; _sp_n=$(( ${DOB_STOP_WAIT_S:-10} * 10 ))
+  while [ $_sp_i -lt $_sp_n ]; do
+    _sp_left=0
+    for _sp in "$@"; do dob_alive "$_sp" && _sp_left=1; done
+    [ $_sp_left -eq 1 ] || break
+    sleep 0.1; _sp_i=$((_sp_i + 1))
+  done
+  for _sp in "$@"; do
+    if dob_alive "$_sp"; then
+      dob_log "pid $_sp did not stop on SIG$(dob_signal_for "$_sp"): SIGKILL"
+      kill -KILL "$_sp" 2>/dev/null
     fi
-  fi
-  wait "$_pid" 2>/dev/null
-  _new=''
-  for _p in $DOB_PIDS; do [ "$_p" = "$_pid" ] || _new="$_new $_p"; done
-  DOB_PIDS=$_new
+  done
+  for _sp in "$@"; do wait "$_sp" 2>/dev/null; dob_forget "$_sp"; done
 }
 
+dob_stop() { dob_stop_pids "$1"; }
+
+# Newest first: the experiment node finalises its recording while the robot still runs.
 dob_stop_all() {
-  for _p in $DOB_PIDS; do dob_stop "$_p"; done
+  _sa=''; for _p in $DOB_PIDS; do _sa="$_p $_sa"; done
+  # shellcheck disable=SC2086
+  dob_stop_pids $_sa
 }
 
-# dob_wait_graph TIMEOUT_S /node ... [service:/srv ...]: polls the ROS graph with rclpy;
-# gives up at once when one of the PIDs in $DOB_WATCH_PIDS has died.
+# dob_rm_in_out PATH: remove the file PATH only when it is inside OUT (never '/', never empty).
+dob_rm_in_out() {
+  case ${OUT:-} in
+    ''|/) dob_log "error: output folder '${OUT:-}' refused; not removing $1"; return 1 ;;
+  esac
+  case $1 in
+    */../*|*/..|*/./*) dob_log "error: $1: not a plain path; not removed"; return 1 ;;
+    "$OUT"/?*) rm -f -- "$1" ;;
+    *) dob_log "error: $1 is outside $OUT; not removed"; return 1 ;;
+  esac
+}
+
+# dob_wait_graph TIMEOUT_S /node ... [service:/srv ...]: polls the ROS graph with rclpy (in the
+# background: a signal to the script is handled at once); gives up at once when one of the
+# PIDs in $DOB_WATCH_PIDS has died.
 dob_wait_graph() {
-  DOB_WATCH_PIDS="${DOB_WATCH_PIDS:-}" "$DOB_PY" - "$@" <<'PY'
+  DOB_WATCH_PIDS="${DOB_WATCH_PIDS:-}" "$DOB_PY" - "$@" <<'PY' &
 import os, sys, time
 import rclpy
 timeout = float(sys.argv[1]); wanted = sys.argv[2:]
@@ -124,12 +314,13 @@ def dead():
     for p in watch:
         try:
             os.kill(p, 0)
-            if open(f'/proc/{p}/stat').read().split()[2] == 'Z':
+            if open(f'/proc/{p}/stat').read().rsplit(')', 1)[1].split()[0] in 'ZX':
                 out.append(p)
         except (OSError, IndexError):
             out.append(p)
     return out
-rclpy.init()
+from rclpy.signals import SignalHandlerOptions
+rclpy.init(signal_handler_options=SignalHandlerOptions.NO)   # stopped by signal: no traceback
 node = rclpy.create_node('dob_script_wait')
 deadline = time.monotonic() + timeout
 missing = wanted
@@ -143,29 +334,49 @@ while time.monotonic() < deadline:
     rclpy.spin_once(node, timeout_sec=0.05)
 node.destroy_node(); rclpy.shutdown()
 if dead():
-    print(f'process(es) {dead()} exited before the graph was up', file=sys.stderr)
     sys.exit(1)
 if missing:
     print(f'graph not up after {timeout:g} s: missing {" ".join(missing)}', file=sys.stderr)
     sys.exit(1)
 PY
+  _wg_pid=$!
+  DOB_PIDS="$DOB_PIDS $_wg_pid"; DOB_TERM_PIDS="$DOB_TERM_PIDS $_wg_pid"
+  dob_reap "$_wg_pid"
+  return "$DOB_STATUS"
+}
+
+# dob_check_died RUN EXE PID LOG: when PID has ended, log which node died, its exit status and
+# its log; status 0 then (it died), 1 while it runs.
+dob_check_died() {
+  dob_alive "$3" && return 1
+  dob_reap "$3"
+  dob_log "FAIL $1: $2 (pid $3) exited with status $DOB_STATUS; log: $4"
+  return 0
+}
+
+dob_tail_logs() {
+  for _f in "$1".*.log; do [ -f "$_f" ] || continue; printf '== %s\n' "$_f" >&2; tail -n 5 "$_f" >&2; done
 }
 
 # dob_step_run OUTDIR NAME VR DURATION_S CONFIG_YAML [CONTROLLER_PARAM:=VALUE ...]
 # One closed-loop step run in lockstep on the realistic emulator: robot_emulator, then
 # dob_controller (--params-file CONFIG_YAML plus the overrides), then identification in step
 # mode (Vr along x at DOB_STEP_TIME_S, default 2 s), which records OUTDIR/NAME.mcap and exits
-# at DURATION_S of simulated time. Returns non-zero if a node failed or died.
+# at DURATION_S of simulated time. Returns non-zero if a node failed or died; the emulator and
+# the controller are watched all along (a dead one ends the run at once, named with its log).
 # The controller's measurement_timeout_s is 5 s here: in lockstep simulated time stands still
 # while a process is descheduled, so a wall-clock gap is no hazard, and a HOLD (which resets
-# the observer) on a loaded machine would make the run depend on the machine's load.
+# the observer) on a loaded machine would make the run depend on the machine's load. Its
+# reference_timeout_s is off (0): the experiment schedules its references ahead of time.
 dob_step_run() {
   _out=$1; _name=$2; _vr=$(dob_f "$3"); _dur=$(dob_f "$4"); _cfg=$5; shift 5
+  case $_name in ''|*/*) dob_log "error: bad run name '$_name'"; return 1 ;; esac
+  case $_out in "$OUT") ;; *) dob_log "error: $_out is not the output folder $OUT"; return 1 ;; esac
   _ctl_args=''
   for _a in "$@"; do _ctl_args="$_ctl_args -p ${_a%%:=*}:=$(dob_f "${_a#*:=}")"; done
-  mkdir -p "$_out/logs"
+  mkdir -p "$_out/logs" || return 1
   _lg="$_out/logs/$_name"
-  rm -f "$_out/$_name.mcap"
+  dob_rm_in_out "$_out/$_name.mcap" || return 1
   # shellcheck disable=SC2086
   dob_start robot_emulator "$_lg.emulator.log" robot_emulator --ros-args \
     -p lockstep:=true -p "preset:=${DOB_PRESET:-realistic}" -p "seed:=${DOB_SEED:-1}" \
@@ -173,12 +384,17 @@ dob_step_run() {
   _emu=$DOB_LAST_PID
   # shellcheck disable=SC2086
   dob_start dob_controller "$_lg.controller.log" dob_controller --ros-args \
-    --params-file "$_cfg" -p measurement_timeout_s:=5.0 $_ctl_args
+    --params-file "$_cfg" -p measurement_timeout_s:=5.0 -p reference_timeout_s:=0.0 \
+    $_ctl_args ${DOB_CONTROLLER_ARGS:-}
   _ctl=$DOB_LAST_PID
   if ! DOB_WATCH_PIDS="$_emu $_ctl" dob_wait_graph 60 /robot_emulator /dob_controller \
        service:/dob_controller/get_parameters; then
-    dob_log "FAIL $_name: graph did not come up"; dob_stop "$_ctl"; dob_stop "$_emu"
-    for _f in "$_lg".*.log; do printf '== %s\n' "$_f" >&2; tail -n 5 "$_f" >&2; done
+    _died=0
+    dob_check_died "$_name" robot_emulator "$_emu" "$_lg.emulator.log" && _died=1
+    dob_check_died "$_name" dob_controller "$_ctl" "$_lg.controller.log" && _died=1
+    [ $_died -eq 1 ] || dob_log "FAIL $_name: graph did not come up; logs: $_lg.*.log"
+    dob_stop_all
+    dob_tail_logs "$_lg"
     return 1
   fi
   dob_start identification "$_lg.identification.log" identification --ros-args \
@@ -186,16 +402,24 @@ dob_step_run() {
     -p "step_time_s:=$(dob_f "${DOB_STEP_TIME_S:-2.0}")" -p "duration_s:=$_dur" \
     -p "output_dir:=$_out" -p "file_prefix:=$_name" -p wait_timeout_s:=60.0
   _idn=$DOB_LAST_PID
-  _rc=0
-  wait "$_idn" || _rc=$?
-  DOB_PIDS=$(for _p in $DOB_PIDS; do [ "$_p" = "$_idn" ] || printf ' %s' "$_p"; done)
-  for _p in $_ctl $_emu; do
-    if ! dob_alive "$_p"; then dob_log "FAIL $_name: pid $_p died early"; _rc=1; fi
+  # Poll instead of `wait`: identification would wait for a robot that is already gone.
+  _rc=''; _died=0
+  while [ -z "$_rc" ]; do
+    if ! dob_alive "$_idn"; then dob_reap "$_idn"; _rc=$DOB_STATUS; break; fi
+    if dob_check_died "$_name" robot_emulator "$_emu" "$_lg.emulator.log" ||
+       dob_check_died "$_name" dob_controller "$_ctl" "$_lg.controller.log"; then
+      _died=1; break
+    fi
+    sleep 0.2
   done
-  dob_stop "$_ctl"; dob_stop "$_emu"
-  if [ "$_rc" -ne 0 ] || [ ! -s "$_out/$_name.mcap" ]; then
-    dob_log "FAIL $_name (identification exit $_rc); logs: $_lg.*.log"
-    for _f in "$_lg".*.log; do printf '== %s\n' "$_f" >&2; tail -n 5 "$_f" >&2; done
+  if [ $_died -eq 0 ]; then
+    dob_check_died "$_name" robot_emulator "$_emu" "$_lg.emulator.log" && _died=1
+    dob_check_died "$_name" dob_controller "$_ctl" "$_lg.controller.log" && _died=1
+  fi
+  dob_stop_all
+  if [ $_died -eq 1 ] || [ "${_rc:-1}" -ne 0 ] || [ ! -s "$_out/$_name.mcap" ]; then
+    [ $_died -eq 1 ] || dob_log "FAIL $_name (identification exit ${_rc:-?}); logs: $_lg.*.log"
+    dob_tail_logs "$_lg"
     return 1
   fi
   dob_log "ok   $_name -> $_out/$_name.mcap"
