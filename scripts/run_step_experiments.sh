@@ -22,26 +22,44 @@
 # ROS graph, then starts identification in step mode, which reads the controller's parameters
 # into its metadata, publishes Vr (step along x at 2 s), records OUTDIR/<run>.mcap and exits at
 # the end; every process is stopped by its PID. No DOB does not depend on fQ: it runs once per
-# speed (recorded with the first fQ). Exit status: 0 all runs ok, 1 a run failed, 2 bad usage.
+# speed (recorded with the first fQ). Every value is checked before any process starts; a node
+# that dies ends its run at once, named with its log (OUTDIR/logs/<run>.<node>.log).
+# Environment: DOB_PRESET (emulator preset, default realistic), DOB_SEED, DOB_STEP_TIME_S
+# (default 2), DOB_EMULATOR_ARGS / DOB_CONTROLLER_ARGS (extra "-p name:=value" arguments),
+# DOB_DOMAIN_ID (default: one from the PID).
+# Exit status: 0 all runs ok, 1 a run failed, 2 bad usage, 130 / 143 SIGINT / SIGTERM (every
+# node it started is stopped first).
 # The closed-loop tests (test/test_step_experiments.py) run it short: -d 3 or 6 -s slow -f 7.5.
 set -u
 . "$(dirname "$0")/lib.sh"
 
 OUT=out/steps; DUR=6; DUR_FAST=3.6; SPEEDS=slow,fast; FQS=7.5,15; METHODS=none,reduced,proposed,proposed0265
 ANALYZE=0
-while getopts 'o:d:F:s:f:m:ah' opt; do
+dob_check_long_options "$@"
+while getopts ':o:d:F:s:f:m:ah' opt; do
   case $opt in
     o) OUT=$OPTARG ;; d) DUR=$OPTARG ;; F) DUR_FAST=$OPTARG ;; s) SPEEDS=$OPTARG ;; f) FQS=$OPTARG ;;
     m) METHODS=$OPTARG ;; a) ANALYZE=1 ;;
-    h) sed -n '2,29p' "$0"; exit 0 ;;
-    *) echo "usage: $0 [-o OUTDIR] [-d DURATION_S] [-F FAST_DURATION_S] [-s SPEEDS] [-f FQS] [-m METHODS] [-a]" >&2; exit 2 ;;
+    h) dob_usage; exit 0 ;;
+    :) dob_usage_error "option -$OPTARG needs a value" ;;
+    *) dob_usage_error "unknown option -$OPTARG" ;;
   esac
 done
+shift $((OPTIND - 1))
+[ $# -eq 0 ] || dob_usage_error "unexpected argument '$1'"
+STEP_T=${DOB_STEP_TIME_S:-2}
+dob_check_number DOB_STEP_TIME_S "$STEP_T" '>=' 0 '<' 3600 s
+dob_check_number -d "$DUR" '>' "$STEP_T" '<=' 3600 s
+dob_check_number -F "$DUR_FAST" '>' "$STEP_T" '<=' 3600 s
+dob_check_list -s "$SPEEDS" slow fast
+dob_check_list -m "$METHODS" none reduced proposed proposed0265 full
+dob_check_number_list -f "$FQS" '>' 0 '<' 250 Hz      # below the Nyquist rate of 500 Hz
+case ${DOB_PRESET:-realistic} in linear|realistic) ;;
+  *) dob_usage_error "DOB_PRESET '${DOB_PRESET:-}': unknown preset (linear, realistic)" ;; esac
 dob_experiment_begin
 for speed in $(echo "$SPEEDS" | tr ',' ' '); do
   case $speed in
     slow) vr=0.0393; dur=$DUR ;; fast) vr=0.1185; dur=$DUR_FAST ;;
-    *) echo "unknown speed '$speed' (slow, fast)" >&2; exit 2 ;;
   esac
   first_fq=1
   for fq in $(echo "$FQS" | tr ',' ' '); do
@@ -56,7 +74,6 @@ for speed in $(echo "$SPEEDS" | tr ',' ' '); do
         proposed0265) cfg=$CFG/dob_proposed_analysis.yaml; extra="q_cutoff_hz:=$fq tau_n:=0.0265"
                       name="step_${speed}_proposed_tau0.0265_fq$fq" ;;
         full) cfg=$CFG/dob_full.yaml; extra="q_cutoff_hz:=$fq"; name="step_${speed}_full_fq$fq" ;;
-        *) echo "unknown method '$m'" >&2; exit 2 ;;
       esac
       n=$((n + 1))
       # shellcheck disable=SC2086

@@ -4,22 +4,39 @@
 #
 # Usage: scripts/run_tau_sweep.sh [-o OUTDIR] [-d DURATION_S] [-t TAUS] [-f FQ] [-a]
 #   -o OUTDIR   (default: out/tau_sweep)      -d SECONDS  simulated duration (default: 6)
-#   -t TAUS     comma list of tau_n in s (default: 0.0163,0.01875,0.0225,0.0265,0.03,0.04,0.05)
-#   -f FQ       Q cut-off in Hz (default: 7.5)
+#   -t TAUS     comma list of tau_n in s, each > 0 and <= 1
+#               (default: 0.0163,0.01875,0.0225,0.0265,0.03,0.04,0.05)
+#   -f FQ       Q cut-off in Hz, below 250 (default: 7.5)
 #   -a          then run `dob-analyze steps` into OUTDIR/analysis
+# Every value is checked before any process starts; a node that dies ends its run at once,
+# named with its log (OUTDIR/logs/<run>.<node>.log). The environment of
+# run_step_experiments.sh applies (DOB_PRESET, DOB_SEED, DOB_STEP_TIME_S, DOB_EMULATOR_ARGS,
+# DOB_CONTROLLER_ARGS, DOB_DOMAIN_ID).
+# Exit status: 0 all runs ok, 1 a run failed, 2 bad usage, 130 / 143 SIGINT / SIGTERM.
 # Note: the paper's experimental tau_n values (2.25..3.18) are not on the same scale as its
 # analysis values (0.0163..0.0300 s); this sweep is in seconds, on SPEC's scale.
 set -u
 . "$(dirname "$0")/lib.sh"
 
 OUT=out/tau_sweep; DUR=6; TAUS=0.0163,0.01875,0.0225,0.0265,0.03,0.04,0.05; FQ=7.5; ANALYZE=0
-while getopts 'o:d:t:f:ah' opt; do
+dob_check_long_options "$@"
+while getopts ':o:d:t:f:ah' opt; do
   case $opt in
     o) OUT=$OPTARG ;; d) DUR=$OPTARG ;; t) TAUS=$OPTARG ;; f) FQ=$OPTARG ;; a) ANALYZE=1 ;;
-    h) sed -n '2,12p' "$0"; exit 0 ;;
-    *) echo "usage: $0 [-o OUTDIR] [-d DURATION_S] [-t TAUS] [-f FQ] [-a]" >&2; exit 2 ;;
+    h) dob_usage; exit 0 ;;
+    :) dob_usage_error "option -$OPTARG needs a value" ;;
+    *) dob_usage_error "unknown option -$OPTARG" ;;
   esac
 done
+shift $((OPTIND - 1))
+[ $# -eq 0 ] || dob_usage_error "unexpected argument '$1'"
+STEP_T=${DOB_STEP_TIME_S:-2}
+dob_check_number DOB_STEP_TIME_S "$STEP_T" '>=' 0 '<' 3600 s
+dob_check_number -d "$DUR" '>' "$STEP_T" '<=' 3600 s
+dob_check_number_list -t "$TAUS" '>' 0 '<=' 1 s
+dob_check_number -f "$FQ" '>' 0 '<' 250 Hz
+case ${DOB_PRESET:-realistic} in linear|realistic) ;;
+  *) dob_usage_error "DOB_PRESET '${DOB_PRESET:-}': unknown preset (linear, realistic)" ;; esac
 dob_experiment_begin
 dob_step_run "$OUT" step_slow_none 0.0393 "$DUR" "$CFG/dob_none.yaml" "q_cutoff_hz:=$FQ" || fail=$((fail + 1))
 dob_step_run "$OUT" "step_slow_reduced_fq$FQ" 0.0393 "$DUR" "$CFG/dob_reduced.yaml" "q_cutoff_hz:=$FQ" || fail=$((fail + 1))
