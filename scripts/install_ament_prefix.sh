@@ -4,9 +4,24 @@
 # to the tree, and the node executables in lib/dob_control/ (where `ros2 run` looks) as well
 # as in bin/ (on PATH once the venv is active). Also writes PREFIX/setup.sh, the one line a
 # user sources.
-# Usage: install_ament_prefix.sh PREFIX EXE...
+# Usage: install_ament_prefix.sh [-h] PREFIX EXE...
+#   PREFIX  an existing folder (the venv); nothing is written outside it
+#   EXE     node executables to link (robot_emulator dob_controller identification ...)
+# Exit status: 0 done, 1 an executable is missing, 2 bad usage.
 set -eu
+usage_error() { echo "install_ament_prefix.sh: $* (see $0 -h)" >&2; exit 2; }
+case ${1:-} in
+  -h|--help) sed -n '2,${/^#/!q;s/^# \{0,1\}//;p;}' "$0"; exit 0 ;;
+  --) shift ;;
+  -*) usage_error "unknown option $1" ;;
+esac
+[ $# -ge 2 ] || usage_error "PREFIX and at least one EXE needed"
+[ -d "$1" ] || usage_error "PREFIX $1: not an existing folder"
 prefix=$(cd "$1" && pwd); shift
+[ "$prefix" != / ] || usage_error "PREFIX /: refusing the filesystem root"
+for exe in "$@"; do
+  case $exe in ''|*/*|.|..|-*) usage_error "EXE '$exe': not an executable name" ;; esac
+done
 src=$(cd "$(dirname "$0")/.." && pwd)
 mkdir -p "$prefix/share/ament_index/resource_index/packages" "$prefix/share/dob_control" "$prefix/lib/dob_control"
 ln -sf "$src/resource/dob_control" "$prefix/share/ament_index/resource_index/packages/dob_control"
