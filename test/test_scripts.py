@@ -1,0 +1,274 @@
+"""The shell scripts in scripts/: usage, refusals, a node dying at start, and signals.
+
+Quick by design: no experiment runs to its end. `-h` and bad values run with shims first on
+PATH (python3, ros2 and the node executables record that they were called), so "no process
+started" is checked, not assumed; "nothing written" compares directory listings. The node and
+signal tests start the real nodes over DDS on this session's private domain and stop the
+script as soon as its nodes are up. Waits are bounded; no duration is asserted.
+"""
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPTS = ROOT / 'scripts'
+ALL_SCRIPTS = ['demo.sh', 'run_step_experiments.sh', 'run_tau_sweep.sh',
+               'record_identification.sh', 'install_ament_prefix.sh']
+NODES = ('robot_emulator', 'dob_controller', 'identification')
+SHIMMED = ('python3', 'python', 'ros2', 'dob-analyze') + NODES
+
+
+def header_usage(script: str) -> str:
+    """What -h must print: the header comment block (after #!), without '# '."""
+    out = []
+    for line in (SCRIPTS / script).read_text().splitlines()[1:]:
+        if not line.startswith('#'):
+            break
+        out.append(line[2:] if line.startswith('# ') else line[1:])
+    return '\n'.join(out) + '\n'
+
+
+@pytest.fixture
+def sandbox(tmp_path):
+    """An empty working directory (with one regular file), shims that log every call."""
+    shims = tmp_path / 'shims'
+    shims.mkdir()
+    marker = tmp_path / 'called'
+    for name in SHIMMED:
+        p = shims / name
+        p.write_text(f'#!/bin/sh\necho "{name} $*" >> "{marker}"\nexit 1\n')
+        p.chmod(0o755)
+    cwd = tmp_path / 'cwd'
+    cwd.mkdir()
+    (cwd / 'file').write_text('a regular file\n')
+    env = dict(os.environ, PATH=f'{shims}:{os.environ["PATH"]}', DOB_PY=str(shims / 'python3'))
+    return cwd, env, marker
+
+
+def listing(path: Path) -> set[str]:
+    return {str(p.relative_to(path)) for p in path.rglob('*')}
+
+
+def run_sandboxed(sandbox, script, args, extra_env=None):
+    cwd, env, marker = sandbox
+    before, root_before = listing(cwd), set(os.listdir('/'))
+    logs_existed = Path('/logs').exists()
+    proc = subprocess.run(['sh', str(SCRIPTS / script), *args], cwd=cwd,
+                          env=dict(env, **(extra_env or {})), capture_output=True, text=True,
+                          timeout=60, stdin=subprocess.DEVNULL)
+    assert not marker.exists(), f'a process was started: {marker.read_text()}'
+    assert listing(cwd) == before, 'something was written in the working directory'
+    assert set(os.listdir('/')) == root_before, 'something was written in /'
+    assert logs_existed or not Path('/logs').exists()
+    return proc
+
+
+@pytest.mark.parametrize('opt', ['-h', '--help'])
+@pytest.mark.parametrize('script', ALL_SCRIPTS)
+def test_help_prints_the_header_and_does_nothing_else(sandbox, script, opt):
+    proc = run_sandboxed(sandbox, script, [opt])
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ''
+    assert proc.stdout == header_usage(script)
+    assert 'Usage' in proc.stdout and 'set -' not in proc.stdout
+
+
+BAD = [
+    ('run_tau_sweep.sh', ['-t', 'abc'], {}, "-t 'abc': not a number"),
+    ('run_tau_sweep.sh', ['-t', '0'], {}, 'out of range'),
+    ('run_tau_sweep.sh', ['-t', '0.02,,0.03'], {}, 'empty item'),
+    ('run_tau_sweep.sh', ['-t', '-0.02'], {}, 'not a number'),
+    ('run_tau_sweep.sh', ['-f', '300'], {}, 'out of range'),
+    ('run_tau_sweep.sh', ['-d', '1'], {}, 'out of range'),
+    ('run_tau_sweep.sh', ['-x'], {}, 'unknown option -x'),
+    ('run_tau_sweep.sh', ['--bogus'], {}, 'unknown option --bogus'),
+    ('run_tau_sweep.sh', ['-o'], {}, 'option -o needs a value'),
+    ('run_tau_sweep.sh', ['extra'], {}, 'unexpected argument'),
+    ('run_tau_sweep.sh', ['-o', '/'], {}, 'filesystem root'),
+    ('run_tau_sweep.sh', ['-o', '/tmp/..'], {}, 'filesystem root'),
+    ('run_tau_sweep.sh', ['-o', ''], {}, 'empty'),
+    ('run_tau_sweep.sh', ['-o', 'file'], {}, 'not a folder'),
+    ('run_tau_sweep.sh', ['-o', 'file/sub'], {}, 'cannot be created'),
+    ('run_tau_sweep.sh', ['-o', '-h'], {}, "may not start with '-'"),
+    ('run_tau_sweep.sh', ['-o', '/proc/no/such'], {}, 'cannot be created'),
+    ('run_step_experiments.sh', ['-m', 'bogus'], {}, "unknown 'bogus'"),
+    ('run_step_experiments.sh', ['-s', 'medium'], {}, "unknown 'medium'"),
+    ('run_step_experiments.sh', ['-f', '7.5,abc'], {}, 'not a number'),
+    ('run_step_experiments.sh', ['-F', '0'], {}, 'out of range'),
+    ('run_step_experiments.sh', ['-d'], {}, 'needs a value'),
+    ('run_step_experiments.sh', ['-o', 'file/sub'], {}, 'cannot be created'),
+    ('run_step_experiments.sh', ['-o', '/'], {}, 'filesystem root'),
+    ('run_step_experiments.sh', ['-q'], {}, 'unknown option -q'),
+    ('run_step_experiments.sh', [], {'DOB_PRESET': 'foo'}, 'unknown preset'),
+    ('run_step_experiments.sh', ['-o', 'new'], {'DOB_DOMAIN_ID': '999'}, 'out of range'),
+    ('demo.sh', ['-x'], {}, 'unknown option -x'),
+    ('demo.sh', ['a', 'b'], {}, 'unexpected argument'),
+    ('demo.sh', [''], {}, 'empty'),
+    ('demo.sh', ['/'], {}, 'filesystem root'),
+    ('demo.sh', ['file'], {}, 'not a folder'),
+    ('demo.sh', ['file/sub'], {}, 'cannot be created'),
+    ('demo.sh', [], {'DOB_DEMO_DURATION_S': 'abc'}, 'not a number'),
+    ('demo.sh', [], {'DOB_PRESET': 'foo'}, 'unknown preset'),
+    ('record_identification.sh', ['-x'], {}, 'unknown option -x'),
+    ('record_identification.sh', ['new', 'w'], {}, "unknown axis 'w'"),
+    ('record_identification.sh', ['new', 'x', 'abc'], {}, 'not a whole number'),
+    ('record_identification.sh', ['new', 'x', '0'], {}, 'out of range'),
+    ('record_identification.sh', ['new'], {'POSES': '7'}, "unknown pose '7'"),
+    ('record_identification.sh', ['new'], {'PRESETS': 'foo'}, "unknown preset 'foo'"),
+    ('record_identification.sh', ['file/sub'], {}, 'cannot be created'),
+    ('record_identification.sh', ['/'], {}, 'filesystem root'),
+    ('install_ament_prefix.sh', ['-x'], {}, 'unknown option -x'),
+    ('install_ament_prefix.sh', [], {}, 'PREFIX and at least one EXE'),
+    ('install_ament_prefix.sh', ['file', 'robot_emulator'], {}, 'not an existing folder'),
+    ('install_ament_prefix.sh', ['/', 'robot_emulator'], {}, 'filesystem root'),
+]
+
+
+@pytest.mark.parametrize('script,args,env,expect', BAD,
+                         ids=[f'{b[0]} {" ".join(b[1]) or "-"} {b[2] or ""}' for b in BAD])
+def test_bad_value_is_one_line_exit_2_before_anything(sandbox, script, args, env, expect):
+    proc = run_sandboxed(sandbox, script, args, env)
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    assert proc.stdout == ''
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert expect in lines[0] and lines[0].startswith(script + ':'), lines[0]
+
+
+def test_rm_is_refused_outside_the_output_folder(tmp_path):
+    outside = tmp_path / 'keep.mcap'
+    outside.write_text('x')
+    (tmp_path / 'out').mkdir()
+    inside = tmp_path / 'out' / 'run.mcap'
+    inside.write_text('x')
+    lib = SCRIPTS / 'lib.sh'
+    for out, target in [(tmp_path / 'out', outside), ('', outside), ('/', outside),
+                        (tmp_path / 'out', tmp_path / 'out' / '..' / 'keep.mcap')]:
+        proc = subprocess.run(['sh', '-c', f'OUT="$1"; . "{lib}"; dob_rm_in_out "$2"', 'sh',
+                               str(out), str(target)], capture_output=True, text=True)
+        assert proc.returncode == 1 and outside.exists(), proc.stderr
+    proc = subprocess.run(['sh', '-c', f'OUT="$1"; . "{lib}"; dob_rm_in_out "$2"', 'sh',
+                           str(tmp_path / 'out'), str(inside)], capture_output=True, text=True)
+    assert proc.returncode == 0 and not inside.exists(), proc.stderr
+
+
+# ---- real nodes -----------------------------------------------------------------------------
+
+def _real_env(**extra):
+    return dict(os.environ, DOB_DOMAIN_ID=os.environ['ROS_DOMAIN_ID'], **extra)
+
+
+def _started_pids(stderr: str) -> list[int]:
+    return [int(m) for m in re.findall(r'\(pid (\d+)', stderr)]
+
+
+def _running(pid: int) -> bool:
+    try:
+        stat = Path(f'/proc/{pid}/stat').read_text()
+    except OSError:
+        return False
+    return stat.rsplit(')', 1)[1].split()[0] not in 'ZX'
+
+
+@pytest.mark.parametrize('node,env', [
+    ('dob_controller', {'DOB_CONTROLLER_ARGS': '-p nominal_model:=bogus'}),
+    ('robot_emulator', {'DOB_EMULATOR_ARGS': '-p rate_hz:=-1.0'}),
+])
+def test_a_node_dying_at_start_is_named_with_its_log(tmp_path, node, env):
+    out = tmp_path / 'out'
+    proc = subprocess.run(['sh', str(SCRIPTS / 'run_step_experiments.sh'), '-o', str(out),
+                           '-d', '3', '-s', 'slow', '-f', '7.5', '-m', 'proposed'],
+                          cwd=tmp_path, env=_real_env(**env), capture_output=True, text=True,
+                          timeout=120, stdin=subprocess.DEVNULL)
+    assert proc.returncode == 1, proc.stderr
+    fail = [ln for ln in proc.stderr.splitlines() if 'FAIL' in ln and node in ln]
+    assert fail and 'exited with status 2' in fail[0], proc.stderr
+    log = Path(fail[0].rsplit('log: ', 1)[1])
+    assert log.is_file() and log.is_relative_to(out)
+    assert not any(_running(p) for p in _started_pids(proc.stderr))
+    assert not (out / 'step_slow_proposed_tau0.05_fq7.5.mcap').exists()
+
+
+def _descendants(pid: int) -> dict[int, str]:
+    """PID -> command line of every process below pid."""
+    children: dict[int, list[int]] = {}
+    for d in Path('/proc').iterdir():
+        if d.name.isdigit():
+            try:
+                ppid = int((d / 'stat').read_text().rsplit(')', 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            children.setdefault(ppid, []).append(int(d.name))
+    found, todo = {}, [pid]
+    while todo:
+        for c in children.get(todo.pop(), []):
+            try:
+                found[c] = (Path(f'/proc/{c}/cmdline').read_bytes()
+                            .replace(b'\0', b' ').decode(errors='replace'))
+            except OSError:
+                continue
+            todo.append(c)
+    return found
+
+
+SIGNAL_RUNS = [
+    ('run_step_experiments.sh', ['-o', '{out}', '-d', '6', '-s', 'slow', '-f', '7.5', '-m', 'none'],
+     {}, signal.SIGTERM, 143),
+    ('demo.sh', ['{out}'], {}, signal.SIGTERM, 143),
+    ('run_tau_sweep.sh', ['-o', '{out}', '-d', '3', '-t', '0.05'], {}, signal.SIGTERM, 143),
+    ('record_identification.sh', ['{out}', 'x', '1'], {'POSES': '1', 'PRESETS': 'linear'},
+     signal.SIGTERM, 143),
+    ('run_tau_sweep.sh', ['-o', '{out}', '-d', '3', '-t', '0.05'], {}, signal.SIGINT, 130),
+]
+
+
+@pytest.mark.parametrize('script,args,env,sig,code', SIGNAL_RUNS,
+                         ids=[f'{r[0]}-{r[3].name}' for r in SIGNAL_RUNS])
+def test_a_signal_stops_every_node_the_script_started(tmp_path, script, args, env, sig, code):
+    out = tmp_path / 'out'
+    err = open(tmp_path / 'stderr', 'w+')
+    proc = subprocess.Popen(['sh', str(SCRIPTS / script),
+                             *[a.format(out=out) for a in args]], cwd=tmp_path,
+                            env=_real_env(**env), stdout=subprocess.DEVNULL, stderr=err,
+                            stdin=subprocess.DEVNULL, start_new_session=True)
+    nodes: dict[int, str] = {}
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            for pid, cmd in _descendants(proc.pid).items():
+                if any(f'/dob_control/{n} ' in cmd or f'/bin/{n} ' in cmd for n in NODES):
+                    nodes[pid] = cmd
+            names = {n for n in NODES for cmd in nodes.values()
+                     if f'/dob_control/{n} ' in cmd or f'/bin/{n} ' in cmd}
+            # up: the emulator and one more node have written their start-up line, and a
+            # step script has seen both in the graph (it starts identification only then)
+            up = [f for f in out.rglob('*.log') if f.stat().st_size > 0]
+            graph = script == 'record_identification.sh' or 'started identification' in \
+                (tmp_path / 'stderr').read_text()
+            if ('robot_emulator' in names and len(names) >= 2 and len(up) >= 2 and graph
+                    and any('emulator' in f.name for f in up)):
+                break
+            time.sleep(0.1)
+        so_far = (tmp_path / 'stderr').read_text()[-3000:]
+        assert proc.poll() is None, f'the script ended before its nodes were up:\n{so_far}'
+        assert len(nodes) >= 2, f'nodes not up: {nodes}\n{so_far}'
+        proc.send_signal(sig)
+        rc = proc.wait(timeout=120)
+    finally:
+        if proc.poll() is None:                    # the test failed: do not leave it behind
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(10)
+        err.seek(0)
+        stderr = err.read()
+        err.close()
+    assert rc == code, stderr[-2000:]
+    left = {p: c for p, c in nodes.items() if _running(p)}
+    assert not left, f'still running after the script ended: {left}\n{stderr[-2000:]}'
+    assert f'{sig.name}: stopping' in stderr, stderr[-2000:]
