@@ -49,10 +49,11 @@ Time is the emulator's stamps (simulated time in lockstep). Step times count fro
 first stamp seen is earlier than ``step_time_s`` (lockstep), else from the first stamp
 (real-time mode on the wall clock). Every recorded message's log time is its header stamp.
 
-Exit status: 0 done; 1 failure (no measurements within ``wait_timeout_s``, a recorded topic
-that does not reach the run's end, robot faults); 2 refused plan or bad parameters; 130
-interrupted by SIGINT (Ctrl-C), 143 by SIGTERM, at any moment (start-up, waiting for the
-robot, mid-run): the open recordings are finalised (see `dob_control.nodes.entry`).
+Exit status: 0 done; 1 failure (no measurements within ``wait_timeout_s``, or none for that
+long once the run started; a recorded topic that does not reach the run's end; robot
+faults); 2 refused plan or bad parameters; 130 interrupted by SIGINT (Ctrl-C), 143 by
+SIGTERM, at any moment (start-up, waiting for the robot, mid-run): the open recordings are
+finalised (see `dob_control.nodes.entry`).
 """
 from __future__ import annotations
 
@@ -175,6 +176,7 @@ def _make():
             self._latest_stamp = 0
             self._origin = None
             self._wall0 = time.monotonic()
+            self._last_pose_wall = None             # wall time of the newest /robot/pose
             self._steps = 0
             for name, default, unit, text in PARAMETERS:
                 desc = ParameterDescriptor(
@@ -421,6 +423,13 @@ def _make():
         def _check_alive(self):
             if self._finishing:
                 self._close_drained()
+            quiet = (time.monotonic() - self._last_pose_wall
+                     if self._last_pose_wall is not None else 0.0)
+            if quiet > self.p['wait_timeout_s'] and not self._all_done:
+                self._fail(1, f'the robot stopped publishing /robot/pose {quiet:.0f} s ago '
+                              f'(wait_timeout_s {self.p["wait_timeout_s"]:g} s), last stamp '
+                              f'{self._latest_stamp * 1e-9:.3f} s: the recording is finalised '
+                              'with what arrived')
             if self._last_stamp < 0 and time.monotonic() - self._wall0 > self.p['wait_timeout_s']:
                 self._fail(1, f"no measurement on /robot/pose within "
                               f"{self.p['wait_timeout_s']:g} s: is the robot (emulator) up?")
@@ -480,6 +489,7 @@ def _make():
                 f'robot time; files in {self.out_dir}/')
 
         def _on_pose_multisine(self, msg):
+            self._last_pose_wall = time.monotonic()
             stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             if self.recorder is not None:
                 self.recorder.write('/robot/pose', msg, stamp)
@@ -620,6 +630,7 @@ def _make():
                             self.p['step_velocity'])
 
         def _on_pose_step(self, msg):
+            self._last_pose_wall = time.monotonic()
             stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             if stamp <= self._last_stamp:
                 return
