@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import random
 import signal
+import subprocess
 import time
 from collections import Counter
 
@@ -49,7 +50,14 @@ def _stop_at_random(procs, lo: float, hi: float, sigs) -> list[tuple]:
         time.sleep(max(0.0, t0 + delay - time.monotonic()))
         procs[i].proc.send_signal(sigs[i])
     for i, p in enumerate(procs):
-        out[i] = (p, sigs[i], p.stop(60.0))
+        if sigs[i] == signal.SIGINT:
+            code = p.stop(60.0)        # a second SIGINT at once, as an impatient Ctrl-C
+        else:                          # (two different signals pending at once reach the
+            try:                       # process in signal-number order: not compared)
+                code = p.proc.wait(60.0)
+            except subprocess.TimeoutExpired:
+                code = p.stop(30.0)
+        out[i] = (p, sigs[i], code)
     return out
 
 
@@ -124,16 +132,24 @@ def test_closed_loop_mid_run(probe):
     emu = NodeProcess('robot_emulator', params=dict(lockstep=True, preset='linear'))
     probe.wait_for_node('/robot_emulator', 60)
     params = dict(require_reference=False, reference_timeout_s=0.0)
-    for i in range(8):
-        ctrl = NodeProcess('dob_controller', params=params)
+
+    def commanding(ctrl):
+        """Wait until this controller is up and commands (older commands still queued for
+        the probe do not count)."""
+        probe.spin_until(lambda: 'controller up' in ctrl.log() or not ctrl.alive(), 60,
+                         'the controller up')
+        for _ in range(10):
+            probe.spin_once(0.01)
         n0 = len(commands)
         probe.spin_until(lambda: len(commands) > n0 + 5 or not ctrl.alive(), 60,
                          'the controller commanding the robot')
+
+    for i in range(8):
+        ctrl = NodeProcess('dob_controller', params=params)
+        commanding(ctrl)
         _check(_stop_at_random([ctrl], 0.0, 1.0, [_signal_for(i)]), 'dob_controller')
     ctrl = NodeProcess('dob_controller', params=params)
-    n0 = len(commands)
-    probe.spin_until(lambda: len(commands) > n0 + 5 or not ctrl.alive(), 60,
-                     'the controller commanding the robot')
+    commanding(ctrl)
     _check(_stop_at_random([emu], 0.0, 1.0, [signal.SIGINT]), 'robot_emulator')
     _check(_stop_at_random([ctrl], 0.0, 0.5, [signal.SIGINT]), 'dob_controller')
 

@@ -111,8 +111,12 @@ def _request(signum: int) -> None:
 
 
 def _on_signal(signum, _frame) -> None:
-    """Python-level handler (main thread, between bytecodes): record, never raise."""
-    _request(signum)
+    """Python-level handler (main thread, between bytecodes): never raises. With the wake-up
+    pipe it leaves the recording to the pipe's reader, which sees the signals in the order
+    they arrived (Python runs pending handlers in signal-number order, so SIGTERM then SIGINT
+    would otherwise read as SIGINT)."""
+    if not _STATE.wakeup:
+        _request(signum)
 
 
 def _wakeup_reader(fd: int) -> None:
