@@ -14,17 +14,23 @@ Each sample it gives bounds on ``Vi`` (``DiscreteDob.update(..., vi_low, vi_high
 the observer is advanced with the command actually sent and cannot wind up. An axis whose
 command would cross the bound is *stalled*: the robot is not following. A stalled axis
 
-- re-anchors: its command moves back to the position measured when it stalled (the anchor)
-  at no more than ``max_command_speed`` (a re-anchor is never a jump) and then holds it
-  (``Vi = 0``). The anchor is fixed: chasing the live measurement would close a position
-  loop of gain ``1/T`` around the robot's lag, which is unstable, and would feed back the
-  motion of a robot that moves on its own (pushed, or drifting under a velocity
-  disturbance while the observer is off);
+- re-anchors: its command moves back to the anchor at no more than ``max_command_speed``
+  (a re-anchor is never a jump) and then holds it (``Vi = 0``). The anchor is the measured
+  position when the axis stalled, and follows the measured position while the robot is at
+  rest there (``|V| < REST_SPEED``): a robot held at a limit settles onto the last command
+  it accepted, which is where the next command must start (a robot checks each command's
+  jump against it). While the robot moves the anchor stays put: chasing the live
+  measurement would close a position loop of gain ``1/T`` around the robot's lag, which is
+  unstable, and would feed back the motion of a robot that moves on its own (pushed, or
+  drifting under a velocity disturbance while the observer is off);
 - has its observer restarted every sample (``d_hat = 0``: no integration while held);
-- resumes, with a fresh observer, as soon as the reference leads away from the limit (its
-  sign opposite to the lead that stalled the axis), or after ``retry_s`` of robot time
-  (a robot that was only held for a moment moves on; one still at its limit stalls again
-  within ``max_lead / |Vr|``).
+- resumes, with a fresh observer, once its command has reached the anchor with the robot at
+  rest there, as soon as the reference leads away from the limit (its sign opposite to the
+  lead that stalled the axis) or, with a reference that is not zero, after ``retry_s`` of
+  robot time (a robot that was only held for a moment moves on; one still at its limit
+  stalls again within ``max_lead / |Vr|``). With a zero reference a stalled axis stays
+  held: at a limit the observer's estimate alone would wander across it. Resuming anywhere
+  but at the anchor would start with a jump from the command the robot holds.
 
 `hold` (the node's ``enabled: false``) stops commanding motion at once: ``Vi = 0`` on every
 axis, so the robot comes to rest at the last command, within ``max_lead`` of where it was
@@ -37,6 +43,12 @@ reached it changes nothing at all.
 from __future__ import annotations
 
 import numpy as np
+
+REST_SPEED = 0.002
+"""Measured speed below which a stalled axis counts as at rest, m/s (4x the emulator's
+velocity noise peak at rest, 0.46 mm/s)."""
+AT_ANCHOR = 1e-4
+"""Distance from the anchor within which a stalled axis's command counts as arrived, m."""
 
 
 class LeadGuard:
@@ -63,7 +75,8 @@ class LeadGuard:
         self.direction[:] = 0.0
 
     def bounds(self, stamp_ns: int, command, measured, vr, *, period_s: float,
-               max_lead: float, max_speed: float, retry_s: float, hold: bool = False):
+               max_lead: float, max_speed: float, retry_s: float, hold: bool = False,
+               velocity=None):
         """Bounds ``(vi_low, vi_high)`` on this sample's ``Vi`` (m/s) and the axes resumed.
 
         Parameters
@@ -85,6 +98,9 @@ class LeadGuard:
             Robot time after which a stalled axis tries again, s.
         hold : bool
             ``Vi = 0`` on every axis (no resumption, no stall counted).
+        velocity : array (n_axes,), optional
+            Measured velocity, m/s: where it is below `REST_SPEED` a stalled axis's anchor
+            follows the measured position.
 
         Returns
         -------
@@ -97,9 +113,14 @@ class LeadGuard:
         measured = np.asarray(measured, float)
         vr = np.asarray(vr, float)
         resumed = np.zeros(self.n_axes, bool)
+        rest = (np.ones(self.n_axes, bool) if velocity is None else
+                np.abs(np.asarray(velocity, float)) < REST_SPEED)
         if not hold and self.stalled.any():
+            self.anchor[self.stalled & rest] = measured[self.stalled & rest]
             waited = (stamp_ns - self.since_ns) * 1e-9 >= retry_s
-            resumed = self.stalled & ((vr * self.direction < 0) | waited)
+            arrived = rest & (np.abs(command - self.anchor) <= AT_ANCHOR)
+            resumed = self.stalled & arrived & ((vr * self.direction < 0) |
+                                                (waited & (vr != 0)))
             self.stalled &= ~resumed
         if hold:
             zero = np.zeros(self.n_axes)

@@ -13,7 +13,7 @@ converts messages. Per measurement of the TCP velocity ``V`` with stamp ``t_k``:
    all axes gives ``Vi`` and ``d_hat`` (clamped: ``d_limit``, ``max_command_speed``, and the
    lead bound of `LeadGuard`: the command never leads the measured position by more than
    ``max_command_lead_m``; an axis that would is stalled, re-anchored and its observer
-   restarted until the reference leads away or ``stall_retry_s`` passes);
+   restarted until the reference leads away or, not zero, ``stall_retry_s`` passes);
 4. the position command for ``[t_k, t_{k+1})`` is ``p_cmd += Vi T`` (``T = 1/rate_hz``); the
    robot interface turns successive commands back into ``Vi`` by finite difference, so the
    command velocity it sees is exactly the ``Vi`` computed here. The orientation is held at
@@ -217,7 +217,7 @@ class CommandIntegrator:
             stamp_ns, self.position_cmd, self.measured_position, vr,
             period_s=self.period_s, max_lead=values['max_command_lead_m'],
             max_speed=values['max_command_speed'], retry_s=values['stall_retry_s'],
-            hold=hold)
+            hold=hold, velocity=v)
         restart = resumed | guard.stalled
         if hold or self._was_disabled:
             restart[:] = True
@@ -252,8 +252,8 @@ class CommandIntegrator:
             out.append((1, f'robot not following on {axes}: the command would lead the '
                         f"measured position by more than max_command_lead_m "
                         f"{v['max_command_lead_m']:g} m; re-anchored, observer restarted, "
-                        'holding until the reference leads away or stall_retry_s '
-                        f"{v['stall_retry_s']:g} s passes"))
+                        'holding until the reference leads away (or, not zero, for '
+                        f"stall_retry_s {v['stall_retry_s']:g} s)"))
         if self.references.timed_out:
             out.append((1, f"reference stream stopped (nothing for reference_timeout_s "
                         f"{v['reference_timeout_s']:g} s): Vr ramped to zero"))

@@ -92,6 +92,8 @@ rejection's code and reason.
 """
 from __future__ import annotations
 
+from dob_control.nodes import entry  # noqa: F401 - SIGINT/SIGTERM handled before the heavy imports
+
 import os
 import sys
 import threading

@@ -1,16 +1,16 @@
 #!/bin/sh
-# Closed-loop step experiments of SPEC 4 / issue 4, in lockstep on the realistic emulator,
+# Closed-loop step experiments (docs/reference.md §4), in lockstep on the realistic emulator,
 # recorded as MCAP (one file per run), without launch files.
 #
 # Usage: scripts/run_step_experiments.sh [-o OUTDIR] [-d DURATION_S] [-F FAST_DURATION_S] [-s SPEEDS]
 #                                        [-f FQS] [-m METHODS] [-a]
 #   -o OUTDIR    where the recordings (and logs/) go            (default: out/steps)
 #   -d SECONDS   simulated duration of the slow runs; the step is at 2 s  (default: 6)
-#   -F SECONDS   simulated duration of the fast runs (default: 3.6): from pose 1 (x 0.912 m)
-#                the arm nears its reach along x at about 1.116 m (the emulator refuses targets
-#                with a Jacobian singular value below min_sigma), 0.2 m or 1.7 s at 0.1185 m/s
-#                after the step; a longer run ends with commands the emulator rejects. The
-#                steady window of a fast run is therefore only 0.6 s.
+#   -F SECONDS   simulated duration of the fast runs (default: 4.4): from pose 1 the arm
+#                has 0.298 m along +x before its singularity stop (python -m
+#                robot_emulator.kinematic_limits), 2.5 s at 0.1185 m/s after the step; the
+#                first command the emulator refuses comes 2.49 s after it (realistic preset).
+#                The steady window (0.4 s after the step to the end) is then 2.0 s.
 #   -s SPEEDS    comma list of slow (0.0393 m/s), fast (0.1185 m/s)  (default: slow,fast)
 #   -f FQS       comma list of Q-filter cut-offs in Hz               (default: 7.5,15)
 #   -m METHODS   comma list of none, reduced, proposed (tau_n = Brn/kin = 0.05 s),
@@ -33,7 +33,7 @@
 set -u
 . "$(dirname "$0")/lib.sh"
 
-OUT=out/steps; DUR=6; DUR_FAST=3.6; SPEEDS=slow,fast; FQS=7.5,15; METHODS=none,reduced,proposed,proposed0265
+OUT=out/steps; DUR=6; DUR_FAST=4.4; SPEEDS=slow,fast; FQS=7.5,15; METHODS=none,reduced,proposed,proposed0265
 ANALYZE=0
 dob_check_long_options "$@"
 while getopts ':o:d:F:s:f:m:ah' opt; do

@@ -95,10 +95,11 @@ def test_each_stamp_answered_once_and_integration_from_measured_pose():
     assert ig.on_velocity(T_NS // 2, [0, 0, 0]) is None and ig.counts['older'] == 1
 
 
-def _run(ig, n, plant_state, dist=0.01, start=0, wall=np.inf):
+def _run(ig, n, plant_state, dist=0.01, start=0, wall=np.inf, max_jump=np.inf):
     """First-order robot v+ = a v + (1 - a)(vi - dist) in the loop, measured pose of each
     sample given with its stamp; a command beyond x = `wall` is rejected (the robot holds
-    its last accepted command). Returns the answers."""
+    its last accepted command), and so is one more than `max_jump` (m) from the last
+    accepted command (a robot's speed check). Returns the answers."""
     a_ = np.exp(-0.002 / 0.02)
     out = []
     if 'p' not in plant_state:
@@ -107,7 +108,10 @@ def _run(ig, n, plant_state, dist=0.01, start=0, wall=np.inf):
     for k in range(start, start + n):
         ig.on_pose(plant_state['p'], [0, 0, 0, 1], k * T_NS)
         ans = ig.on_velocity(k * T_NS, plant_state['v'].copy())
-        cmd = ans.position if ans.position[0] <= wall else plant_state['accepted']
+        ok = ans.position[0] <= wall and \
+            np.abs(ans.position - plant_state['accepted']).max() <= max_jump
+        cmd = ans.position if ok else plant_state['accepted']
+        plant_state['rejected'] = plant_state.get('rejected', 0) + (not ok)
         vi = (cmd - plant_state['accepted']) / 0.002
         plant_state['accepted'] = cmd.copy()
         plant_state['v'] = a_ * plant_state['v'] + (1 - a_) * (vi - dist)
@@ -376,4 +380,44 @@ def test_lead_guard_bounds_against_a_direct_computation():
     assert lo[0] == hi[0] == -0.25                 # back towards the anchor at 0.25 m/s
     _, _, resumed = g.bounds(2, cmd, meas, [-0.1, 0, 0], period_s=0.002, max_lead=0.02,
                              max_speed=0.25, retry_s=1.0)
+    assert not resumed.any()                       # the command is not back at the anchor
+    at_anchor = np.array([0.9802, 2.0, 3.0])
+    _, _, resumed = g.bounds(3, at_anchor, meas, [-0.1, 0, 0], period_s=0.002, max_lead=0.02,
+                             max_speed=0.25, retry_s=1.0)
     assert resumed.tolist() == [True, False, False]          # the reference leads away
+
+
+def test_at_the_emulator_s_reach_limit_the_robot_can_always_be_backed_out():
+    """The controller core against the emulator core (realistic preset, pose 1): a
+    reference held into the +x reach limit, then let go, then reversed. The emulator refuses
+    any jump of more than max_speed T from the last command it accepted, and a robot held at
+    a limit settles onto that command: the re-anchored command must come back to where the
+    robot rests (not where it was measured while still moving), or every later command is a
+    refused jump and the robot can never back out."""
+    from robot_emulator.emulator import Config, Emulator
+    from robot_emulator.safety import Command
+    ig = _integrator(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=7.5)
+    emu = Emulator(Config.from_preset('realistic', seed=1, lockstep=True))
+    out = emu.outputs()
+    x0 = out.position[0]
+    refused = []
+
+    def run(n, vr):
+        nonlocal out
+        ig.add_reference(0, [vr, 0.0, 0.0])
+        for _ in range(n):
+            ig.on_pose(out.position, out.orientation, out.stamp_ns)
+            a = ig.on_velocity(out.stamp_ns, out.velocity)
+            v = emu.submit(Command('base_link', out.stamp_ns, a.position, a.orientation))
+            refused.append(not v.ok)
+            out = emu.advance(a.position if v.ok else None)
+
+    run(4500, 0.1)                                 # 9 s: the limit is 0.298 m away
+    x_limit = out.position[0]
+    assert x_limit - x0 > 0.25 and ig.counts['stalls'] >= 1 and any(refused)
+    run(1000, 0.0)                                 # let go: the robot comes to rest
+    n = len(refused)
+    run(500, 0.0)
+    assert not any(refused[n:])                    # at rest, every command is accepted
+    run(1000, -0.1)                                # and it backs out along the reference
+    assert out.position[0] < x_limit - 0.08

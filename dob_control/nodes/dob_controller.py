@@ -34,6 +34,8 @@ publishes its first reference.
 """
 from __future__ import annotations
 
+from dob_control.nodes import entry  # noqa: F401 - SIGINT/SIGTERM handled before the heavy imports
+
 import time
 from collections import deque
 
