@@ -4,13 +4,13 @@
 # 2-5x faster than real time). On the emulator, whose pose is fixed at its start, run one
 # emulator per pose with poses:=[N] (scripts/record_identification.sh does this).
 # Usage: identification --ros-args --params-file config/identification.yaml
-identification:
+/**:                      # any node name and namespace (-r __ns:=/arm1)
   ros__parameters:
     experiment: multisine
     output_dir: recordings
     file_prefix: ident
     poses: ['1', '2', '3', '4', '5', '6']
-    axes: [x, y, z]
+    axes: [true, true, true]   # x, y, z
     repetitions: 5
     period_samples: 1000      # 2 s period at 500 Hz: 0.5 Hz resolution
     f_min_hz: 0.5

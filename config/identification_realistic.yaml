@@ -8,13 +8,13 @@
 # This is what bags/identification/realistic_* were recorded with
 # (scripts/record_identification.sh).
 # Usage: identification --ros-args --params-file config/identification_realistic.yaml
-identification:
+/**:                      # any node name and namespace (-r __ns:=/arm1)
   ros__parameters:
     experiment: multisine
     output_dir: recordings
     file_prefix: realistic
     poses: ['1']
-    axes: [x]
+    axes: [true, false, false]   # x, y, z: x only
     repetitions: 4
     period_samples: 500       # 1 s period at 500 Hz: 1 Hz resolution
     f_min_hz: 1.0

@@ -97,6 +97,35 @@ def check_axes(axes) -> tuple:
     return axes
 
 
+def axes_from_mask(mask) -> tuple:
+    """The axis names of a parameter ``axes`` given as three booleans for x, y, z;
+    ValueError naming the value otherwise.
+
+    Booleans, not names: rcl's YAML parser reads a bare ``y`` as a boolean and PyYAML (what
+    ``ros2 param dump`` writes with) writes the string ``y`` bare, so a list of names with
+    y does not survive a dump and reload.
+    """
+    values = list(mask) if isinstance(mask, (list, tuple)) else [mask]
+    if len(values) != 3 or not all(isinstance(v, bool) for v in values):
+        shown = '[' + ', '.join(str(v).lower() if isinstance(v, bool) else repr(v)
+                                for v in values) + ']'
+        raise ValueError(f'axes {shown}: must be three booleans for x, y, z, e.g. '
+                         '[true, false, false] for x only')
+    return check_axes([a for a, on in zip(AXIS_INDEX, values) if on])
+
+
+def axis_of_direction(direction) -> str:
+    """The axis name of a step direction given as a unit vector along +x, +y or +z;
+    ValueError naming the value otherwise."""
+    values = [float(v) for v in direction]
+    for name, i in AXIS_INDEX.items():
+        if values == [1.0 if j == i else 0.0 for j in range(3)]:
+            return name
+    raise ValueError(f'step_direction {values}: must be [1.0, 0.0, 0.0] (x), '
+                     '[0.0, 1.0, 0.0] (y) or [0.0, 0.0, 1.0] (z); a step the other way is a '
+                     'negative step_velocity')
+
+
 def reference_timeout_problem(reference_timeout_s, run_s: float,
                               controller_node: str = '/dob_controller') -> str | None:
     """Why a step run cannot go ahead with the controller's ``reference_timeout_s`` (s), or

@@ -398,7 +398,7 @@ dob_step_run() {
     return 1
   fi
   dob_start identification "$_lg.identification.log" identification --ros-args \
-    -p experiment:=step -p step_axis:=x -p "step_velocity:=$_vr" \
+    -p experiment:=step -p step_direction:=[1.0,0.0,0.0] -p "step_velocity:=$_vr" \
     -p "step_time_s:=$(dob_f "${DOB_STEP_TIME_S:-2.0}")" -p "duration_s:=$_dur" \
     -p "output_dir:=$_out" -p "file_prefix:=$_name" -p wait_timeout_s:=60.0
   _idn=$DOB_LAST_PID

@@ -63,8 +63,9 @@ dob_setup_env
 logs=$out/logs
 mkdir -p "$logs" || exit 1
 echo "logs in $logs"
-# quoted: YAML reads a bare y as a boolean
-axes_list=$(for a in $axes; do printf "'%s'," "$a"; done | sed 's/,$//')
+# three booleans for x, y, z (what survives a YAML dump and reload: rcl reads a bare y as a
+# boolean)
+axes_list=$(for a in x y z; do case " $axes " in *" $a "*) printf 'true,' ;; *) printf 'false,' ;; esac; done | sed 's/,$//')
 # Design of the linear runs: 1 Hz resolution, 1..50 Hz, 0.02 m/s peak, 1 transient + 3
 # measured + 1 fade-out periods (the realistic run takes its design from its config file).
 design="-p period_samples:=500 -p f_min_hz:=1.0 -p f_max_hz:=50.0 -p amplitude:=0.02 -p n_periods:=3 -p settle_s:=0.5"

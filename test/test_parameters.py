@@ -78,6 +78,10 @@ def _write_dump(tmp_path, node_name, values):
 NODES = {
     'dob_controller': dict(ros_args=['--params-file', str(CONFIG / 'dob_proposed.yaml')]),
     'robot_emulator': dict(params=dict(lockstep=True, preset='linear')),
+    # waits for a robot that never comes (its parameters are served meanwhile)
+    'identification': dict(ros_args=['--params-file', str(CONFIG / 'identification.yaml'),
+                                     '-p', "emulator_node:=''", '-p', 'wait_timeout_s:=600.0',
+                                     '-p', 'output_dir:=/tmp']),
 }
 
 
@@ -104,9 +108,12 @@ def test_dump_restart_and_load_round_trip(exe, probe, node_log_dir, tmp_path):
     assert second.alive()
 
 
-def test_use_sim_time_on_the_controller_is_accepted(probe, node_log_dir):
-    NodeProcess('dob_controller', log_dir=node_log_dir)
-    p = Params(probe, '/dob_controller')
+@pytest.mark.parametrize('exe', ['dob_controller', 'identification'])
+def test_use_sim_time_on_the_controller_and_experiment_is_accepted(exe, probe, node_log_dir):
+    """Both go by message stamps, not by their clock: sim time changes only the stamps of
+    their own /diagnostics and logs."""
+    NodeProcess(exe, log_dir=node_log_dir, **NODES[exe])
+    p = Params(probe, f'/{exe}')
     for value in (True, False):
         (r,) = p.load({'use_sim_time': value})
         assert r.successful, r.reason

@@ -28,7 +28,7 @@ RNG = random.Random(SEED)
 EXPECTED = {signal.SIGINT: 130, signal.SIGTERM: 143}
 TALLY: Counter = Counter()          # (exe, exit code) over the whole module
 
-SMALL = dict(poses=['1'], axes=['x'], repetitions=1, period_samples=500, f_min_hz=1.0,
+SMALL = dict(poses=['1'], axes=[True, False, False], repetitions=1, period_samples=500, f_min_hz=1.0,
              f_max_hz=50.0, settle_s=0.2)
 LONG = dict(SMALL, n_periods=40)     # far longer than any stop below waits
 

@@ -24,7 +24,7 @@ A thin rclpy shell: the protocol is `dob_control.experiment_plan`, the excitatio
 ``experiment:=step``
     Does not command the robot. Publishes the reference velocity on
     ``/dob_controller/reference_velocity``: zero stamped 0 ("now") once, and a step of
-    ``step_velocity`` m/s along ``step_axis`` stamped ``step_time_s`` (simulated time), sent in
+    ``step_velocity`` m/s along ``step_direction`` stamped ``step_time_s`` (simulated time), sent in
     advance and repeated until it is due, since the controller applies the newest reference
     whose stamp is not after the measurement's. Records the robot's and the controller's
     topics and ``/diagnostics``, with the controller's and emulator's parameters in the
@@ -77,6 +77,7 @@ stamps): a recording does not wait for them at its end."""
 COMMAND_TOPIC = '/robot/pose_command'
 REFERENCE_TOPIC = '/dob_controller/reference_velocity'
 EVENTS_TOPIC = '/identification/events'
+GLOBAL_TOPICS = ('/diagnostics',)
 
 # name, default, unit, description  (also the --help table and the README's)
 PARAMETERS = [
@@ -85,13 +86,14 @@ PARAMETERS = [
     ('output_dir', 'recordings', '', 'directory of the MCAP files (created)'),
     ('file_prefix', '', '', "file name prefix; '' means 'ident' (multisine) or "
      "'step_<axis>' (step)"),
-    ('emulator_node', '/robot_emulator', '', "node whose parameters (limits, rate, figures) "
-     "are read and recorded; '' for a real robot"),
+    ('emulator_node', 'robot_emulator', '', "node whose parameters (limits, rate, figures) "
+     "are read and recorded, in this node's namespace unless absolute; '' for a real robot"),
     ('wait_timeout_s', 30.0, 's', 'wall time to wait for measurements / the controller / '
      'the recorded topics to reach the end of a run'),
     ('poses', ['1', '2', '3', '4', '5', '6'], '', 'poses (numbers or names of '
      'config/poses.yaml) visited in order'),
-    ('axes', ['x', 'y', 'z'], '', 'axes excited at each pose'),
+    ('axes', [True, True, True], '', 'axes excited at each pose, one boolean each for x, y, '
+     'z (e.g. [true, false, false]: x only)'),
     ('repetitions', 5, '', 'experiments per pose and axis'),
     ('rate_hz', 500.0, 'Hz', "interface rate (taken from the emulator when it answers)"),
     ('period_samples', 1000, 'samples', 'multisine period; resolution rate_hz/period_samples'),
@@ -114,11 +116,14 @@ PARAMETERS = [
     ('workspace_min', [0.3, -0.7, 0.3], 'm', 'workspace box, low corner (no emulator)'),
     ('workspace_max', [1.35, 0.7, 1.4], 'm', 'workspace box, high corner (no emulator)'),
     ('frame_id', 'base_link', '', 'frame of the pose commands'),
-    ('step_axis', 'x', '', 'step: axis of the reference step'),
+    ('step_direction', [1.0, 0.0, 0.0], '', 'step: axis of the reference step as a unit '
+     'vector: [1.0, 0.0, 0.0] x, [0.0, 1.0, 0.0] y, [0.0, 0.0, 1.0] z (the other way: a '
+     'negative step_velocity)'),
     ('step_velocity', 0.0393, 'm/s', 'step: reference velocity after the step'),
     ('step_time_s', 2.0, 's', 'step: time of the step'),
     ('duration_s', 6.0, 's', 'step: the run ends after this time'),
-    ('controller_node', '/dob_controller', '', "step: node whose parameters are recorded"),
+    ('controller_node', 'dob_controller', '', "step: node whose parameters are recorded, in "
+     "this node's namespace unless absolute"),
 ]
 RANGES = {'wait_timeout_s': (0.1, 3600.0), 'repetitions': (1, 1000), 'rate_hz': (1.0, 10000.0),
           'period_samples': (4, 1000000), 'f_min_hz': (0.0, 5000.0),
@@ -182,7 +187,7 @@ def _make():
                 desc = ParameterDescriptor(
                     description=f'{text}' + (f' [{unit}]' if unit else '') +
                     ' (read-only: set at start)', read_only=True,
-                    dynamic_typing=name in ('poses', 'axes'))
+                    dynamic_typing=name == 'poses')
                 lo_hi = RANGES.get(name)
                 if lo_hi and isinstance(default, int):
                     desc.integer_range = [IntegerRange(from_value=lo_hi[0], to_value=lo_hi[1],
@@ -203,9 +208,15 @@ def _make():
                             list: 'a list'}.get(type(default), type(default).__name__)
                     self._fail(2, f'parameter {name}: {given!r} is not {kind}')
             self.p = {name: self.get_parameter(name).value for name, *_ in PARAMETERS}
-            for name in ('poses', 'axes'):          # poses:=[1,4] and poses:="['1','4']"
-                v = self.p[name]
-                self.p[name] = [str(x) for x in (v if isinstance(v, (list, tuple)) else [v])]
+            v = self.p['poses']                     # poses:=[1,4] and poses:="['1','4']"
+            self.p['poses'] = [str(x) for x in (v if isinstance(v, (list, tuple)) else [v])]
+            # axes as booleans and the step as a direction: what survives a YAML dump and
+            # reload (rcl reads a bare y as a boolean, PyYAML writes the string y bare)
+            try:
+                self.p['axes'] = ep.axes_from_mask(self.p['axes'])
+                self.p['step_axis'] = ep.axis_of_direction(self.p['step_direction'])
+            except ValueError as err:
+                self._fail(2, str(err))
             self._recent = deque(maxlen=256)        # (topic, stamp, data) of the last steps
             self._seen: dict = {}                   # topic -> newest stamp delivered
             self._finishing = []                    # (Recorder, StampDrain, wall deadline)
@@ -219,7 +230,7 @@ def _make():
                                          history=HistoryPolicy.KEEP_ALL)
             self.out_dir = Path(self.p['output_dir'])
             self._raw_subs = []
-            self.events = self.create_publisher(String, EVENTS_TOPIC, self.qos)
+            self.events = self.create_publisher(String, self._ros(EVENTS_TOPIC), self.qos)
             self.emulator_params = self._read_parameters(self.p['emulator_node'],
                                                          float(self.p['wait_timeout_s']))
             if self.p['experiment'] == 'multisine':
@@ -242,8 +253,6 @@ def _make():
                 self._fail(2, f"file_prefix {p['file_prefix']!r}: a file name prefix, without "
                               "'/' (the directory is output_dir)")
             if p['experiment'] == 'step':
-                if p['step_axis'] not in ('x', 'y', 'z'):
-                    self._fail(2, f"step_axis must be x, y or z, got {p['step_axis']!r}")
                 if not (p['duration_s'] > p['step_time_s'] >= 0):
                     self._fail(2, f"need duration_s > step_time_s >= 0, got "
                                   f"{p['duration_s']} and {p['step_time_s']}")
@@ -283,6 +292,7 @@ def _make():
             """
             if not node_name:
                 return {}
+            node_name = self._node_name(node_name)
             # wait until the node is in the graph; give up early when the robot's topics are
             # up without it for a while (a real robot: nothing to read)
             deadline = time.monotonic() + timeout
@@ -293,7 +303,7 @@ def _make():
                          self.get_node_names_and_namespaces()}
                 if node_name in names:
                     return True
-                if early and self.count_publishers('/robot/pose') > 0:
+                if early and self.count_publishers(self._ros('/robot/pose')) > 0:
                     seen_robot_at[0] = seen_robot_at[0] or time.monotonic()
                     return time.monotonic() - seen_robot_at[0] > 3.0
                 return False
@@ -377,7 +387,7 @@ def _make():
             if rec is None:
                 return
             expected = [t for t in topics if t not in UNSTEPPED and
-                        (t in self._seen or self.count_publishers(t) > 0)]
+                        (t in self._seen or self.count_publishers(self._ros(t)) > 0)]
             drain = StampDrain(end_ns, expected, self._seen)
             deadline = time.monotonic() + float(self.p['wait_timeout_s'])
             self._finishing.append((rec, drain, deadline))
@@ -406,11 +416,28 @@ def _make():
             self.get_logger().info(f'recorded {rec.path} ({rec.message_count} messages, '
                                    f'{rec.bytes_written / 1e6:.2f} MB)')
 
+        def _ros(self, topic: str) -> str:
+            """The ROS name of a recorded topic: relative to this node's namespace (so that
+            ``-r __ns:=/arm1`` moves the experiment with its cell), ``/diagnostics`` global,
+            the events private. Recordings keep the root-namespace names of the interface
+            (``/robot/pose``): a cell records the same file whatever its namespace."""
+            if topic in GLOBAL_TOPICS:
+                return topic
+            if topic == EVENTS_TOPIC:
+                return '~/events'
+            return topic.lstrip('/')
+
+        def _node_name(self, name: str) -> str:
+            """A node name as given (absolute) or resolved in this node's namespace."""
+            if name.startswith('/'):
+                return name
+            return f"{self.get_namespace().rstrip('/')}/{name}"
+
         def _subscribe_raw(self, topics):
             for topic in topics:
                 cls = message_class(TYPES[topic])
                 self._raw_subs.append(self.create_subscription(
-                    cls, topic, lambda data, t=topic: self._record_raw(t, data),
+                    cls, self._ros(topic), lambda data, t=topic: self._record_raw(t, data),
                     self.record_qos, raw=True))
 
         def _event(self, payload: dict):
@@ -475,8 +502,8 @@ def _make():
                     f'{poses[0].label} ({poses[0].name}): the files are named after the plan')
             self.sequencer = ep.Sequencer(self.plan, rate)
             self.n_exp = len(self.sequencer.experiments)
-            self.cmd_pub = self.create_publisher(PoseStamped, COMMAND_TOPIC, self.qos)
-            self.create_subscription(PoseStamped, '/robot/pose', self._on_pose_multisine,
+            self.cmd_pub = self.create_publisher(PoseStamped, self._ros(COMMAND_TOPIC), self.qos)
+            self.create_subscription(PoseStamped, self._ros('/robot/pose'), self._on_pose_multisine,
                                      self.qos)
             self._subscribe_raw(TOPICS_ROBOT[1:])   # /robot/pose is recorded from its callback
             self._pose_cls = PoseStamped
@@ -501,7 +528,7 @@ def _make():
             quat = np.array([msg.pose.orientation.x, msg.pose.orientation.y,
                              msg.pose.orientation.z, msg.pose.orientation.w])
             if first:
-                n_pub = self.count_publishers('/robot/pose')
+                n_pub = self.count_publishers(self._ros('/robot/pose'))
                 if n_pub > 1:
                     self._fail(1, f'{n_pub} publishers on /robot/pose: more than one robot '
                                   'on this ROS domain; refusing to command')
@@ -597,9 +624,10 @@ def _make():
                 **{f'controller_{k}': v for k, v in self.controller_params.items()
                    if k in ('nominal_model', 'tau_n', 'q_cutoff_hz', 'kpn', 'kin', 'mrn',
                             'brn', 'enabled', 'axes', 'reference_timeout_s')}))
-            self.ref_pub = self.create_publisher(TwistStamped, REFERENCE_TOPIC, self.qos)
+            self.ref_pub = self.create_publisher(TwistStamped, self._ros(REFERENCE_TOPIC), self.qos)
             self._subscribe_raw(TOPICS_STEP)
-            self.create_subscription(PoseStamped, '/robot/pose', self._on_pose_step, self.qos)
+            self.create_subscription(PoseStamped, self._ros('/robot/pose'), self._on_pose_step,
+                                     self.qos)
             self._zero_sent = False
             self._step_due = False
             self.create_timer(0.2, self._send_reference)
