@@ -1,7 +1,7 @@
 """Cost of one 3-axis DOB update (`DiscreteDob.update`) against the obvious scipy way.
 
 Reference: per axis and per sample, two `scipy.signal.lfilter` calls with carried `zi`
-state on the ZOH-discretised transfer functions of SPEC 2 -- ``Q Pn^-1`` on the measured V
+state on the ZOH-discretised transfer functions of docs/reference.md §2 -- ``Q Pn^-1`` on the measured V
 and ``Q`` on the command Vi (``d_hat = Q Pn^-1 V - Q Vi``, ``Vi = Vr - d_hat``; the
 discretised Q has no feedthrough, so ``Q Vi`` at sample k is read from its state before Vi is
 known). Both are run on the same input in the same process; the outputs are compared to show

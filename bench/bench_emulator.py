@@ -16,7 +16,7 @@ Each figure is printed beside a baseline measured in the same run:
    rate in this process (the OS + Python floor).
 
 Usage: python bench/bench_emulator.py [--duration 10] [--steps 5000] [--rt-priority 50]
-       (--duration 60 for the 60 s real-time runs of the issue; --rt-priority runs the
+       (--duration 60 for minute-long real-time runs; --rt-priority runs the
        emulator's periodic thread under SCHED_FIFO, as a real-time deployment would).
 Runs on a private ROS domain limited to localhost.
 """
@@ -304,7 +304,7 @@ def bench_realtime(duration: float, priority: int) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--duration', type=float, default=10.0,
-                    help='seconds of each real-time run (60 for the issue target)')
+                    help='seconds of each real-time run (60 for a minute-long run)')
     ap.add_argument('--steps', type=int, default=5000, help='lockstep steps per run')
     ap.add_argument('--only', choices=('compute', 'lockstep', 'realtime'))
     ap.add_argument('--rt-priority', type=int, default=0,

@@ -1,4 +1,5 @@
-# dob_controller with the full-order nominal model R = Rc Rd/(1 + Rc Rd) (SPEC 1 figures).
+# dob_controller with the full-order nominal model R = Rc Rd/(1 + Rc Rd) (the figures of
+# docs/reference.md §1).
 /**:                      # any node name and namespace (-r __ns:=/arm1)
   ros__parameters:
     nominal_model: full

@@ -1,4 +1,4 @@
-# dob_controller without observer: Vi = Vr (the "No DOB" baseline of SPEC 4).
+# dob_controller without observer: Vi = Vr (the "No DOB" baseline of docs/reference.md §4).
 /**:                      # any node name and namespace (-r __ns:=/arm1)
   ros__parameters:
     nominal_model: none

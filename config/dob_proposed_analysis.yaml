@@ -1,5 +1,5 @@
-# dob_controller, proposed model with the analysis value tau_n = 0.0265 s (SPEC 2.1 table,
-# inside the usable range 0.0163..0.0300 s), fQ 7.5 Hz.
+# dob_controller, proposed model with the analysis value tau_n = 0.0265 s (table of
+# docs/reference.md §2.1, inside the usable range 0.0163..0.0300 s), fQ 7.5 Hz.
 /**:                      # any node name and namespace (-r __ns:=/arm1)
   ros__parameters:
     nominal_model: proposed

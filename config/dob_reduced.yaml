@@ -1,5 +1,6 @@
 # dob_controller with the reduced nominal model (kpn s + kin)/(Mrn s^2 + (kpn + Brn) s + kin)
-# and the paper's experimental figures kpn 100, kin 400, Mrn 2.5, Brn 20 (SPEC 4), fQ 7.5 Hz.
+# and the paper's experimental figures kpn 100, kin 400, Mrn 2.5, Brn 20 (docs/reference.md
+# §4), fQ 7.5 Hz.
 /**:                      # any node name and namespace (-r __ns:=/arm1)
   ros__parameters:
     nominal_model: reduced

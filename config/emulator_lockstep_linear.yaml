@@ -1,5 +1,5 @@
-# robot_emulator in lockstep with the linear preset at pose 1: exactly SPEC 1 on every axis,
-# for identification checks and tests.
+# robot_emulator in lockstep with the linear preset at pose 1: exactly docs/reference.md §1
+# on every axis, for identification checks and tests.
 #   ros2 run dob_control robot_emulator --ros-args --params-file config/emulator_lockstep_linear.yaml
 /**:                      # any node name and namespace (-r __ns:=/arm1)
   ros__parameters:

@@ -1,4 +1,4 @@
-# Identification node: the full multisine protocol of SPEC 3 (six poses, x/y/z, five
+# Identification node: the full multisine protocol of docs/reference.md §3 (six poses, x/y/z, five
 # experiments each) with a 0.5 Hz resolution, 0.5..50 Hz, 0.02 m/s peak multisine.
 # 90 experiments of ~10.5 s of robot time each (~16 min; in lockstep on the emulator roughly
 # 2-5x faster than real time). On the emulator, whose pose is fixed at its start, run one

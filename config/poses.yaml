@@ -1,16 +1,17 @@
 # Six named poses of the emulated arm (config/poses.yaml), selected by the `pose` parameter
 # (its name or its number 1..6). Pose 1 is the nominal pose where the emulator reproduces
-# SPEC 1 exactly; the dynamics of poses 2..6 are relative to it (robot_emulator/emulator.py).
+# docs/reference.md §1 exactly; the dynamics of poses 2..6 are relative to it
+# (robot_emulator/emulator.py).
 # Joint angles in rad (joint_1..joint_6 of robot_emulator/urdf/racer7_like.urdf), TCP (tool0)
 # position in m and orientation quaternion (x, y, z, w) in base_link, from the URDF forward
 # kinematics; the tool points down (joint_5 = pi/2 - joint_2 - joint_3).
 # All are inside the joint limits by > 0.2 rad and away from singularities (smallest singular
 # value of the 6x6 Jacobian given as sigma_min).
-# Pose 1 sits where the arm has room along x: the fast step of SPEC 4 (0.1185 m/s along +x)
+# Pose 1 sits where the arm has room along x: the fast step of reference §4 (0.1185 m/s along +x)
 # needs about 0.3 m. Reach per pose along +-x, +-y, +-z (to the first of min_sigma, the joint
 # limits minus their margin and the workspace box, defaults): `python -m robot_emulator.reach`
 # prints it; the table is in robot_emulator/reach.py.
-# Poses 2..6 agree with pose 1 within 1 dB below 5 Hz and spread above 13 Hz (SPEC 1.2):
+# Poses 2..6 agree with pose 1 within 1 dB below 5 Hz and spread above 13 Hz (reference §1.2):
 # that bounds how far their link inertia may move from pose 1's (test_emulator_core.py).
 poses:
   - name: nominal

@@ -1,4 +1,4 @@
-"""The closed loop from reference ``Vr`` to output ``V`` with a DOB (SPEC 2.1).
+"""The closed loop from reference ``Vr`` to output ``V`` with a DOB (docs/reference.md §2.1).
 
 ::
 

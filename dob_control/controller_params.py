@@ -74,7 +74,7 @@ PARAMS: tuple[ParamSpec, ...] = (
               '(PI + single mass), proposed (1/(tau_n s + 1))', choices=MODEL_NAMES),
     ParamSpec('tau_n', 'double', 0.01875,
               'Time constant of the proposed model 1/(tau_n s + 1); tau_n = Brn/kin matches the '
-              'reduced model at low frequency; SPEC usable range 0.0163..0.0300 s',
+              'reduced model at low frequency; usable range 0.0163..0.0300 s (docs/reference.md §2)',
               's', 0.0, 1.0, constraints='> 0'),
     ParamSpec('q_cutoff_hz', 'double', 15.0,
               'Cut-off fQ of the Q-filter wQ/(s + wQ), wQ = 2 pi fQ; below the Nyquist rate '

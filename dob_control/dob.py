@@ -1,6 +1,6 @@
 """The disturbance observer around the position/velocity interface, continuous and discrete.
 
-SPEC 2::
+As in docs/reference.md §2::
 
     d_hat = Q(s) [Pn^-1(s) V - Vi],    Vi = Vr - d_hat,    Q(s) = wQ / (s + wQ)
 

@@ -1,4 +1,4 @@
-"""Sequencing of the multisine identification protocol (SPEC 3, issue 5 item 2), ROS-free.
+"""Sequencing of the multisine identification protocol (docs/reference.md §3), ROS-free.
 
 The identification node is a thin shell around `Sequencer`: for every measurement step of the
 robot (a distinct stamp) it calls `Sequencer.step` with the measured pose and publishes the

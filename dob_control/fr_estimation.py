@@ -1,4 +1,4 @@
-"""Frequency responses from periodic (multisine) experiments, with a noise estimate (SPEC 3).
+"""Frequency responses from periodic (multisine) experiments, with a noise estimate (docs/reference.md §3).
 
 With a periodic input and whole periods in the steady state, the DFT of each period gives the
 response at the excited lines without leakage and without windowing. For experiment ``e``
@@ -15,7 +15,7 @@ mean when there is no noise, e.g. the linear emulator).
 
 `extract_experiments` turns a recording of the identification node into the input and output
 sequences of each excitation: the input is the *command velocity* (finite difference of the
-position commands, SPEC 1.1) and the output the measured velocity, either the robot's
+position commands, reference §1.1) and the output the measured velocity, either the robot's
 velocity topic or the finite difference of the measured position (default; the same
 differentiation on both sides, see `model_fit` for the matching discrete model).
 """

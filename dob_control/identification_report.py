@@ -1,4 +1,4 @@
-"""Offline identification (issue 5 item 4): recordings -> responses -> fits -> robust
+"""Offline identification (docs/reference.md §3): recordings -> responses -> fits -> robust
 stability -> plots and a Markdown summary. ROS-free (reads MCAP through
 `dob_control.recording`). The CLI verb `dob-analyze identify` is a thin wrapper.
 
@@ -10,14 +10,14 @@ Steps
 2. `model_fit.fit_two_mass` per (pose, axis) with ``kp``, ``ki`` given: ``delay_s, M1, B1,
    M2, B2, k``; `model_fit.fit_reduced`: ``Mrn, Brn`` below ``reduced_band_hz``;
    ``tau_n = Brn / ki``.
-3. Robust stability (SPEC 2.2) against the pose-1 fit of the same axis as the nominal ``R``:
+3. Robust stability (§2.2) against the pose-1 fit of the same axis as the nominal ``R``:
    ``Delta^-1 = R1 / (P - R1)`` per pose, computed between the *sampled* responses (the
    measured one and the pose-1 fit sampled the same way), which removes the hold and the
    delay from the comparison; the check itself is `robust_stability.small_gain` for each
    nominal model (none, full = the pose-1 fit, reduced = the fitted Mrn/Brn, proposed =
    ``tau_n``) with ``Q`` at ``fq_hz``, over the measured lines. Both readings are reported:
-   SPEC's ``|G| < |Delta^-1|`` and the loop the uncertainty sees, ``|G Q/Pn| < |Delta^-1|``.
-4. The usable ``tau_n`` range: SPEC's rule (the cut-off ``1/(2 pi tau_n)`` between 5.3 and
+   the reference's (§2.2) ``|G| < |Delta^-1|`` and the loop the uncertainty sees, ``|G Q/Pn| < |Delta^-1|``.
+4. The usable ``tau_n`` range: the reference's rule (§2) (the cut-off ``1/(2 pi tau_n)`` between 5.3 and
    9.8 Hz, i.e. 0.0163..0.0300 s) and, from the data, the ``tau_n`` for which the proposed
    model passes the small-gain check at every measured pose and axis.
 """
@@ -391,7 +391,7 @@ def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None
         m = js['fit']
         se = js['fit_std'] or {}
         lines += ['', f"## {js['fit_of']} fit against the figures the robot really had", '',
-                  'True: the emulator rebuilt from the recorded parameters, SPEC 1 figures on '
+                  'True: the emulator rebuilt from the recorded parameters, reference §1 figures on '
                   'this axis at the pose (B1 with the joint viscous friction). Standard error: '
                   'from the fit\'s Jacobian and residual; a figure with a large one is poorly '
                   'determined by these data.', '',
@@ -405,7 +405,7 @@ def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None
     feas = t['small_gain_feasible_s']
     lines += ['', '## tau_n', '',
               f"tau_n = Brn/kin = {t['value']:.4f} s from the {js['fit_of']} reduced fit "
-              f'(band up to {o.reduced_band_hz:g} Hz). SPEC usable range '
+              f'(band up to {o.reduced_band_hz:g} Hz). Usable range of docs/reference.md §2: '
               f"{t['spec_usable_range_s'][0]}..{t['spec_usable_range_s'][1]} s (cut-off "
               f"{t['spec_usable_cutoff_hz'][0]:.1f}..{t['spec_usable_cutoff_hz'][1]:.1f} Hz)."]
     if feas:
@@ -419,7 +419,7 @@ def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None
     else:
         lines.append('No tau_n on the grid 0.004..0.08 s passes the small-gain check at every '
                      'measured pose.')
-    lines += ['', f'## Small gain (SPEC 2.2), fQ = {o.fq_hz:g} Hz, tau_n = {o.tau_n:g} s', '',
+    lines += ['', f'## Small gain (reference §2.2), fQ = {o.fq_hz:g} Hz, tau_n = {o.tau_n:g} s', '',
               f'Delta^-1 of each pose against the {o.reference_pose} fit of the same axis, on '
               f"the measured lines {js['small_gain']['f_range_hz'][0]:g}.."
               f"{js['small_gain']['f_range_hz'][1]:g} Hz. Margin = min |Delta^-1| / |G| "
@@ -448,9 +448,9 @@ def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None
             lines.append(f'| {pose} | {axis} | ' + ' | '.join(cells) + ' |')
     lines += ['']
     if fails:
-        lines += ['Where the SPEC 2.2 check fails:', ''] + [f'- {f}' for f in fails]
+        lines += ['Where the reference §2.2 check fails:', ''] + [f'- {f}' for f in fails]
     else:
-        lines += ['Every model passes the SPEC 2.2 check (|G| < |Delta^-1|) at every measured '
+        lines += ['Every model passes the reference §2.2 check (|G| < |Delta^-1|) at every measured '
                   'pose.']
     if loop_fails:
         lines += ['', 'With the loop the uncertainty actually sees (|G Q/Pn| < |Delta^-1|), '

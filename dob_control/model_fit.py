@@ -1,8 +1,8 @@
-"""Fit of ``Td R(s)`` (delay, PI, two-mass; SPEC 1) and of the reduced model to measured
-frequency responses (SPEC 3, issue 5 item 4).
+"""Fit of ``Td R(s)`` (delay, PI, two-mass; docs/reference.md §1) and of the reduced model to measured
+frequency responses (docs/reference.md §3).
 
 What is measured is a *sampled-data* response: the command velocity is held constant over
-each period (zero-order hold, SPEC 1.1), goes through the delay and the continuous inner loop
+each period (zero-order hold, reference §1.1), goes through the delay and the continuous inner loop
 ``R``, and the output is sampled. Comparing that with the continuous ``Td(jw) R(jw)`` would
 mistake the hold's half-sample lag for delay and bias the resonance. So the fit compares
 like with like: `discrete_response` is the *exact* response of the sampled system, with the

@@ -1,7 +1,7 @@
-"""Schroeder multisine excitation for frequency-response identification (SPEC 3).
+"""Schroeder multisine excitation for frequency-response identification (docs/reference.md §3).
 
 The identification measures the response from the *command velocity* (the finite difference of
-the position commands, SPEC 1.1) to the measured velocity. So the multisine is designed in
+the position commands, reference §1.1) to the measured velocity. So the multisine is designed in
 velocity: a sum of cosines on the harmonics ``f_k = k * fs / N`` of one period of ``N``
 samples, all with the same amplitude (flat spectrum) and Schroeder's phases
 

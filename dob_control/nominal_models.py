@@ -1,4 +1,4 @@
-"""The DOB's nominal models ``Pn(s)`` and the Q-filter (SPEC section 2).
+"""The DOB's nominal models ``Pn(s)`` and the Q-filter (docs/reference.md §2).
 
 | name       | Pn(s)                                                    | parameters          |
 |------------|----------------------------------------------------------|---------------------|

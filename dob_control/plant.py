@@ -1,4 +1,4 @@
-"""The robot's closed inner velocity loop as seen from its Cartesian interface (SPEC section 1).
+"""The robot's closed inner velocity loop as seen from its Cartesian interface (docs/reference.md §1).
 
 One linear axis::
 
@@ -144,7 +144,7 @@ def freqresp(tf, f_hz, delay_s: float = 0.0) -> np.ndarray:
 
 @dataclass(frozen=True)
 class RobotPlant:
-    """The whole axis ``P(s) = exp(-delay_s s) R(s)`` (SPEC 1): PI, dynamics and delay."""
+    """The whole axis ``P(s) = exp(-delay_s s) R(s)`` (reference §1): PI, dynamics and delay."""
 
     pi: PIController = PIController()
     dynamics: TwoMass | SingleMass = TwoMass()

@@ -1,4 +1,4 @@
-"""MCAP recordings that standard ROS 2 tools read (SPEC 6), written and read without a graph.
+"""MCAP recordings that standard ROS 2 tools read (docs/reference.md §6), written and read without a graph.
 
 Writing (`Recorder`):
 

@@ -1,12 +1,12 @@
-"""Robust stability of the DOB loop by the small-gain theorem (SPEC 2.2).
+"""Robust stability of the DOB loop by the small-gain theorem (docs/reference.md §2.2).
 
 The real plant is written ``P = (1 + Delta) R`` around the nominal inner loop ``R``; from a
 measured (or modelled) response ``P(jw)`` the inverse multiplicative uncertainty is::
 
     Delta^-1(jw) = R(jw) / (P(jw) - R(jw))
 
-SPEC 2.2 requires ``|G(jw)| < |Delta^-1(jw)|`` at all frequencies, with ``G`` the closed loop
-of SPEC 2.1. Cutting the loop at the uncertainty instead gives the transfer the uncertainty
+Reference §2.2 requires ``|G(jw)| < |Delta^-1(jw)|`` at all frequencies, with ``G`` the closed loop
+of reference §2.1. Cutting the loop at the uncertainty instead gives the transfer the uncertainty
 actually sees, ``T_Delta = G Q Pn^-1`` (from ``Delta``'s output, added to ``V``, back to its
 input); `small_gain` reports the margin for both so that the two readings can be compared.
 They agree where ``Q Pn^-1 ~ 1``, i.e. below the Q cut-off.
@@ -62,7 +62,7 @@ def small_gain_margin(T, delta_inv, f_hz) -> SmallGainResult:
 
 
 def uncertainty_loop_gains(plant: RobotPlant, model, q: QFilter, f_hz):
-    """``(G, T_Delta)`` at `f_hz`: the SPEC 2.2 closed loop and the loop seen by Delta."""
+    """``(G, T_Delta)`` at `f_hz`: the reference §2.2 closed loop and the loop seen by Delta."""
     G = closed_loop_freqresp(plant, model, q, f_hz)
     if model.name == 'none':
         return G, np.zeros_like(G)      # no feedback around the robot: nothing to destabilise
@@ -76,7 +76,7 @@ def small_gain(plant: RobotPlant, model, q: QFilter, P_measured, f_hz) -> dict:
 
     `P_measured` is the response of ``R`` of the real plant (delay removed, as in
     ``P = (1 + Delta) R``). Returns ``{'spec': SmallGainResult, 'loop': SmallGainResult}``:
-    the SPEC 2.2 criterion ``|G| < |Delta^-1|`` and the criterion with ``T_Delta``.
+    the reference §2.2 criterion ``|G| < |Delta^-1|`` and the criterion with ``T_Delta``.
     """
     R = freqresp(plant.inner_loop(), f_hz)
     delta_inv = inverse_multiplicative_uncertainty(P_measured, R)

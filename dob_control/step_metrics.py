@@ -1,4 +1,4 @@
-"""Step-response characteristics (SPEC 2.1): rise, settling, overshoot, peak.
+"""Step-response characteristics (docs/reference.md §2.1): rise, settling, overshoot, peak.
 
 Crossing times are interpolated linearly between samples. Definitions (final value ``yf``,
 initial value 0):

@@ -138,7 +138,7 @@ def plot_tau_sweep(rows, path: Path, speed: str, fq: float):
         ax.axhline(none[0] * 1e3, color=COLOURS['none'], ls=':', label='No DOB')
     if red:
         ax.axhline(red[0] * 1e3, color=COLOURS['reduced'], ls='--', label='reduced')
-    ax.axvspan(16.3, 30.0, color='0.9', zorder=0, label='usable tau_n (SPEC)')
+    ax.axvspan(16.3, 30.0, color='0.9', zorder=0, label='usable tau_n (reference §2)')
     ax.set_xlabel('tau_n (ms)')
     ax.set_ylabel('steady RMS error (mm/s)')
     a2 = ax.twinx()

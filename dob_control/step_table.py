@@ -1,4 +1,4 @@
-"""Step-characteristics table of SPEC 2.1 for the four nominal models, and its input checks.
+"""Step-characteristics table of docs/reference.md §2.1 for the four nominal models, and its input checks.
 
 Library side of ``dob-analyze step`` (and of the report): the CLI only parses and prints.
 
@@ -26,7 +26,7 @@ from dob_control.plant import NOMINAL_DELAY_S, PIController, RobotPlant, TwoMass
 from dob_control.step_metrics import METRIC_KEYS, step_metrics
 
 PAPER_FQ_HZ = (1.0, 5.0, 15.0, 30.0)
-"""Q cut-offs of SPEC 2.1's step analysis, Hz."""
+"""Q cut-offs of reference §2.1's step analysis, Hz."""
 PAPER_TAU_N_S = 0.0265
 """tau_n of the paper's tabulated step analysis, s."""
 DEFAULT_RATE_HZ = 500.0
@@ -41,7 +41,7 @@ _T_MAX_S = 32.0
 
 @dataclass(frozen=True)
 class AnalysisSetup:
-    """The plant and the model parameters of an analysis (defaults: SPEC 1 and 2).
+    """The plant and the model parameters of an analysis (defaults: reference §1 and §2).
 
     ``tau_n`` in s for `proposed`; ``kpn`` (N s/m), ``kin`` (N/m), ``mrn`` (kg), ``brn``
     (N s/m) for `reduced`; ``delay_s`` the plant's delay Td; ``rate_hz`` the interface rate.
@@ -178,7 +178,7 @@ def settled_step_response(plant: RobotPlant, model, q: QFilter, band: float = 0.
 
 
 def step_characteristics(plant: RobotPlant, model, q: QFilter) -> dict:
-    """The five SPEC 2.1 figures of one model's loop (s, s, %, unitless, s).
+    """The five reference §2.1 figures of one model's loop (s, s, %, unitless, s).
 
     A response that never exceeds its final value has no peak in the record's sense: its
     supremum, the final value, is only reached as t -> infinity, so ``peak`` is the final

@@ -27,7 +27,7 @@ The rotor inertias, gear ratios and joint stiffnesses below are documented estim
 7 kg-payload arm of this size (servo motors of 0.5..2.5 kg cm^2, reducers 50..120:1, torsional
 stiffness of RV/harmonic reducers 2e4..4e5 N m/rad). Only their ratios between joints and
 the way ``J(q)`` mixes them matter: the emulator normalises every figure to pose 1 (see
-``emulator.py``), so pose 1 reproduces SPEC 1 exactly whatever the absolute values.
+``emulator.py``), so pose 1 reproduces docs/reference.md §1 exactly whatever the absolute values.
 """
 from __future__ import annotations
 

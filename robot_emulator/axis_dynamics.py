@@ -1,6 +1,6 @@
-"""Exact discretisation of the closed inner loop of SPEC 1, three axes, non-integer delay.
+"""Exact discretisation of the closed inner loop of docs/reference.md §1, three axes, non-integer delay.
 
-ROS-free. The continuous loop per axis (SPEC 1), written for x, y, z together so that the
+ROS-free. The continuous loop per axis (reference §1), written for x, y, z together so that the
 link-side mass and the spring may couple the axes (3x3 matrices)::
 
     xi' = vc - v1                                    (PI integrator, m)
@@ -10,7 +10,7 @@ link-side mass and the spring may couple the axes (3x3 matrices)::
     M2 v2' = K d - B2 v2 + F2                        (link-side mass)
 
 ``vc`` is the command velocity after the delay, ``F1``/``F2`` are the nonlinear forces
-(friction, cogging; N) on each mass. With 1x1 blocks ``V1/F = Rd`` of SPEC 1 and ``V1/vc``
+(friction, cogging; N) on each mass. With 1x1 blocks ``V1/F = Rd`` of reference §1 and ``V1/vc``
 is ``R``. State order: ``[xi(3), x1(3), d(3), v1(3), v2(3)]``; inputs ``[vc(3), F1(3), F2(3)]``.
 
 Time. The command velocity ``Vi_k`` of period ``k`` is held over ``[t_k, t_{k+1})`` (ZOH)

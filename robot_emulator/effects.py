@@ -1,4 +1,4 @@
-"""What a real robot adds to the linear loop (SPEC 1.2). ROS-free.
+"""What a real robot adds to the linear loop (docs/reference.md §1.2). ROS-free.
 
 Every effect is a small object with documented figures; ``emulator.py`` switches them on or
 off (``preset``) and applies them:
@@ -17,7 +17,7 @@ off (``preset``) and applies them:
   0.0393 m/s along x at pose 1 the joints turn at 0.02..0.1 rad/s, so the motor cogging is
   at ~6 Hz and the gear ripple at ~1.4 Hz: periodic forces inside the inner loop's band that
   its PI cannot remove.
-- ``VelocityDisturbance``: the external velocity disturbance ``dV`` of SPEC 1.2, added to the
+- ``VelocityDisturbance``: the external velocity disturbance ``dV`` of reference §1.2, added to the
   TCP velocity at the output (it moves the TCP: the reported pose integrates it): a slow sway
   ``a sin(2 pi f t + phase_axis)`` per axis.
 - ``Measurement``: position noise (Gaussian, seeded generator) and encoder quantisation of the
@@ -41,7 +41,7 @@ FRICTION_STATIC_NM = (15.0, 15.0, 7.5, 1.9, 1.9, 1.0)
 FRICTION_STRIBECK_RAD_S = 0.02
 """Stribeck velocity, rad/s at the joint."""
 FRICTION_VISCOUS_NMS = (20.0, 20.0, 10.0, 1.0, 1.0, 0.5)
-"""Extra joint viscous friction, N m s/rad (on top of the linear B1 of SPEC 1)."""
+"""Extra joint viscous friction, N m s/rad (on top of the linear B1 of reference §1)."""
 FRICTION_EPS_RAD_S = 1e-2
 """Regularisation speed of the Coulomb sign, rad/s. Below it friction acts as a steep viscous
 term; the force is held over a sub-step h, which is stable while h * lambda_max(D) / M1 is

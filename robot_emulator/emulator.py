@@ -5,10 +5,10 @@
 applies the command for ``[t_k, t_{k+1})`` (None: hold the previous command) and moves to
 step ``k + 1``. The node (``node.py``) only moves messages in and out.
 
-Calibration (SPEC 1.2). With ``q`` the pose's joint configuration and ``q1`` pose 1's:
+Calibration (docs/reference.md §1.2). With ``q`` the pose's joint configuration and ``q1`` pose 1's:
 
 - motor side ``M1 = m1``, ``B1 = b1`` on every axis (pose independent: the rotor inertia
-  reflected to the TCP is folded into the identified M1 of SPEC 1);
+  reflected to the TCP is folded into the identified M1 of reference §1);
 - link side ``M2 = m2 Lambda_1^-1/2 Lambda(q) Lambda_1^-1/2`` with ``Lambda`` the
   translational operational-space inertia of the links (``arm_model``) and ``Lambda_1`` its
   value at pose 1 (symmetric square roots);
@@ -16,12 +16,12 @@ Calibration (SPEC 1.2). With ``q`` the pose's joint configuration and ``q1`` pos
   through the Jacobian, ``Kt_1`` at pose 1;
 - ``B2 = b2`` on every axis.
 So the arm model gives how the link side changes *relative to pose 1*, and pose 1 itself is
-exactly SPEC 1 on each axis, uncoupled, whatever the arm estimates are: SPEC 1.2 asks that
-pose 1 reproduce SPEC 1 "with all nonlinear effects off", and the coupling is linear. (Taking
+exactly reference §1 on each axis, uncoupled, whatever the arm estimates are: reference §1.2 asks that
+pose 1 reproduce reference §1 "with all nonlinear effects off", and the coupling is linear. (Taking
 the absolute correlations of ``Lambda`` and ``Kt`` at pose 1 instead would make them rest on
 the rough rotor-inertia and joint-stiffness estimates: with ours, a normalised xz stiffness
 coupling of 0.81 at pose 1 splits the x axis into two modes a factor ~3 apart in frequency,
-unlike the single two-mass system SPEC 1 identifies on each axis of the real robot.) Away from pose 1 the
+unlike the single two-mass system reference §1 identifies on each axis of the real robot.) Away from pose 1 the
 matrices are full: ``coupling`` on keeps their off-diagonal terms (the largest normalised
 coupling is 0.31..0.60 at poses 2..6), off keeps the diagonal only.
 
@@ -223,7 +223,7 @@ class Emulator:
         return LoopFigures(float(c.kp), float(c.ki), c.m1 * I3, c.b1 * I3, M2, c.b2 * I3, K)
 
     def linear_axis_figures(self) -> dict:
-        """Per axis, the figures of SPEC 1's model that this emulator really has now:
+        """Per axis, the figures of reference §1's model that this emulator really has now:
         what an identification should recover (``{'x': {delay_s, M1, B1, M2, B2, k}, ...}``,
         s, kg, N s/m, N/m).
 

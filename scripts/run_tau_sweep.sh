@@ -1,6 +1,7 @@
 #!/bin/sh
-# tau_n sweep of the proposed model at fQ 7.5 Hz, slow motion (SPEC 4), in lockstep on the
-# realistic emulator; one MCAP per tau_n, plus the No DOB and reduced references.
+# tau_n sweep of the proposed model at fQ 7.5 Hz, slow motion (docs/reference.md §4), in
+# lockstep on the realistic emulator; one MCAP per tau_n, plus the No DOB and reduced
+# references.
 #
 # Usage: scripts/run_tau_sweep.sh [-o OUTDIR] [-d DURATION_S] [-t TAUS] [-f FQ] [-a]
 #   -o OUTDIR   (default: out/tau_sweep)      -d SECONDS  simulated duration (default: 6)
@@ -14,7 +15,8 @@
 # DOB_CONTROLLER_ARGS, DOB_DOMAIN_ID).
 # Exit status: 0 all runs ok, 1 a run failed, 2 bad usage, 130 / 143 SIGINT / SIGTERM.
 # Note: the paper's experimental tau_n values (2.25..3.18) are not on the same scale as its
-# analysis values (0.0163..0.0300 s); this sweep is in seconds, on SPEC's scale.
+# analysis values (0.0163..0.0300 s); this sweep is in seconds, on the reference's (analysis)
+# scale: docs/reference.md §4.
 set -u
 . "$(dirname "$0")/lib.sh"
 

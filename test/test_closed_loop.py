@@ -1,4 +1,4 @@
-"""The closed loop of SPEC 2.1 against separately derived computations.
+"""The closed loop of docs/reference.md §2.1 against separately derived computations.
 
 - frequency response: G = Td R / (1 - Q + Td R Q Pn^-1) evaluated block by block;
 - time domain: an independent state-space loop (R, a Pade approximant of the delay, Q Pn^-1

@@ -32,7 +32,7 @@ def test_pose1_linear_is_exactly_spec1():
     np.testing.assert_allclose(fig.M2, NOM.M2 * I3, rtol=1e-14, atol=0)
     np.testing.assert_allclose(fig.K, NOM.k * I3, rtol=1e-14, atol=0)
     assert e.loop.delay_s == 0.003 and e.T == 0.002
-    # and these are the SPEC 1 polynomial (up to the printed digits)
+    # and these are the docs/reference.md §1 polynomial (up to the printed digits)
     num, den = NOM.tf()
     np.testing.assert_allclose(num, [0.01125, 0.3656, 112.5], rtol=3e-3)
     np.testing.assert_allclose(den, [1, 35, 1.258e4, 1.063e5], rtol=3e-3)
@@ -85,7 +85,7 @@ def test_six_poses_agree_below_5hz_and_spread_above_13hz():
 
 
 def test_pose1_is_spec1_on_each_axis_even_with_coupling_on():
-    """SPEC 1.2: pose 1 reproduces SPEC 1 with the nonlinear effects off; the coupling is
+    """Reference §1.2: pose 1 reproduces §1 with the nonlinear effects off; the coupling is
     linear, so it is on here and must still leave three identical uncoupled axes."""
     e = Emulator(Config.from_preset('linear', coupling=True))
     fig = e.loop.fig

@@ -9,7 +9,7 @@ from robot_emulator import kinematic_limits as kl
 from robot_emulator.emulator import Config, Emulator, load_poses
 from robot_emulator.safety import Command, box_excess
 
-VR_FAST = 0.1185           # m/s, SPEC 4's fast step
+VR_FAST = 0.1185           # m/s, docs/reference.md §4's fast step
 STRETCH_Q3 = -np.pi / 2 + np.arctan2(0.08925, 0.593)  # joint 3 with the elbow straight, rad
 
 
@@ -46,7 +46,7 @@ def test_reach_table_in_the_docstring_is_the_model_s(table):
 
 
 def test_fast_step_from_pose1_has_2_s_of_steady_state(table):
-    """SPEC 4's fast step along +x from pose 1, from rest: every command is accepted until the
+    """Reference §4's fast step along +x from pose 1, from rest: every command is accepted until the
     velocity has settled (2 % band) and 2 s more (plus 0.1 s margin) have passed."""
     assert table[0]['+x'].stop == 'sigma'
     e = Emulator(Config.from_preset('linear', lockstep=True))

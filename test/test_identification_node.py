@@ -34,7 +34,7 @@ def _fit_errors(paths, truth):
 
 
 @pytest.mark.parametrize('figures', [
-    {},                                                     # the SPEC 1 figures
+    {},                                                     # the docs/reference.md §1 figures
     dict(m1=120.0, b1=300.0, m2=15.0, b2=500.0, k_spring=3.0e5, delay_s=0.0045),
 ], ids=['spec-figures', 'other-figures'])
 def test_linear_fit_recovers_the_emulator_figures_within_2_percent(tmp_path, figures):

@@ -1,4 +1,4 @@
-"""The nominal models and the Q-filter of SPEC 2, against direct evaluations."""
+"""The nominal models and the Q-filter of docs/reference.md §2, against direct evaluations."""
 import numpy as np
 import pytest
 

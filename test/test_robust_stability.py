@@ -1,4 +1,4 @@
-"""Small-gain analysis of SPEC 2.2 on constructed and modelled uncertainties."""
+"""Small-gain analysis of docs/reference.md §2.2 on constructed and modelled uncertainties."""
 from dataclasses import replace
 
 import numpy as np

@@ -28,7 +28,7 @@ def _run_script(out, *args, **env):
 
 def test_linear_emulator_and_controller_reproduce_the_exact_delay_theory(tmp_path):
     """Controller check independent of the realistic effects: on the linear preset the
-    recorded step response is the SPEC 2.1 loop G with the exact 3 ms delay."""
+    recorded step response is the docs/reference.md §2.1 loop G with the exact 3 ms delay."""
     from dob_control.closed_loop import step_response
     from dob_control.nominal_models import Proposed, QFilter
     from dob_control.plant import RobotPlant

@@ -1,10 +1,10 @@
-"""`dob-analyze identify`: models from multisine recordings (issue 5 item 4).
+"""`dob-analyze identify`: models from multisine recordings (docs/reference.md §3).
 
 Reads MCAP recordings of the identification node (no ROS graph needed): frequency responses
 from command velocity to measured velocity over whole periods with their noise, averaged per
 pose and axis; fit of Td R (delay, M1, B1, M2, B2, k with kp, ki given) and of the reduced
 model (Mrn, Brn); tau_n = Brn/kin and its usable range; Delta^-1 per pose against the pose-1
-fit and the small-gain check of SPEC 2.2 for each nominal model. Writes PNG plots and
+fit and the small-gain check of §2.2 for each nominal model. Writes PNG plots and
 identify_summary.md (and identify.json) to --out; --json prints one JSON object whose `fit`
 member is the pose-1 x-axis fit.
 """
@@ -125,7 +125,8 @@ class IdentifyVerb:
         progress('plots')
         plots = write_plots(res, out)
         truth = _truth(res) if args.truth else None
-        (out / 'identify_summary.md').write_text(summary_markdown(res, plots, truth))
+        (out / 'identify_summary.md').write_text(summary_markdown(res, plots, truth),
+                                                 encoding='utf-8')
         js = to_json(res, plots)
         if truth:
             js['truth'] = truth
@@ -145,7 +146,7 @@ class IdentifyVerb:
 def _truth(res) -> dict | None:
     """What the emulator behind the main experiment really had on that axis (None if the
     recording is not from the emulator): its parameters, recorded with the experiment,
-    rebuild it offline, and `Emulator.linear_axis_figures` gives SPEC 1's figures there
+    rebuild it offline, and `Emulator.linear_axis_figures` gives reference §1's figures there
     (B1 with the joint viscous friction of the realistic preset)."""
     pose, axis = res.main_key
     for e in res.experiments:

@@ -34,7 +34,7 @@ def build_parser(verbs) -> argparse.ArgumentParser:
         prog='dob-analyze',
         description='Analysis of task-space DOB control around a position-controlled '
                     'robot: step characteristics, robust stability, identification and '
-                    'closed-loop experiment results (SPEC sections 2-4).')
+                    'closed-loop experiment results (reference §2-4).')
     sub = parser.add_subparsers(dest='verb', metavar='VERB', required=True)
     for verb in verbs:
         p = sub.add_parser(verb.name, help=verb.help, description=verb.__doc__,

@@ -14,7 +14,7 @@ from dob_control.step_table import PAPER_FQ_HZ, check_setup
 
 
 class ReportVerb:
-    """Write the analysis of SPEC 2 into a directory: a Bode plot of the nominal models
+    """Write the analysis of docs/reference.md §2 into a directory: a Bode plot of the nominal models
     against R with the usable tau_n range shaded (bode_nominal_models.png), step responses
     for each Q cut-off (step_responses.png), the small-gain picture |G| and |T_Delta| against
     |Delta^-1| for modelled pose variants of the two-mass plant (small_gain.png), and
@@ -38,11 +38,11 @@ class ReportVerb:
                             '(default 1 5 15 30)')
         add_setup_arguments(parser)
         parser.add_argument('--sg-fq', type=float, default=15.0, metavar='HZ',
-                            help='Q cut-off of the small-gain picture, Hz (default 15, SPEC '
-                                 '2.2)')
+                            help='Q cut-off of the small-gain picture, Hz (default 15, '
+                                 'docs/reference.md §2.2)')
         parser.add_argument('--sg-tau-n', type=float, default=None, metavar='S',
                             help='tau_n of the small-gain picture, s (default Brn/kin = '
-                                 '0.01875, SPEC 2.2)')
+                                 '0.01875, docs/reference.md §2.2)')
 
     def main(self, args) -> int:
         setup = setup_from_args(args)

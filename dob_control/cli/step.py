@@ -58,7 +58,7 @@ def parse_models(text: str) -> list[str]:
 
 class StepVerb:
     """Unit step of the reference velocity Vr through the DOB loop
-    G = Td R / (1 - Q + Td R Q Pn^-1) (SPEC 2.1), simulated with the exact 3 ms delay, for
+    G = Td R / (1 - Q + Td R Q Pn^-1) (docs/reference.md §2.1), simulated with the exact 3 ms delay, for
     each nominal model: 10-90 % rise time, 2 % settling time, % overshoot, peak and peak time.
 
     A response that never exceeds its final value shows peak = final value and no peak time
