@@ -122,8 +122,14 @@ from .emulator import EFFECTS, PRESETS, Config, Emulator, load_poses
 from .kinematic_limits import __doc__ as _LIMITS_DOC
 from .safety import Command, RateLimiter
 
+PUBLISHER_DEPTH = 500
 QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                  depth=10, durability=DurabilityPolicy.VOLATILE)
+PUB_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                     depth=PUBLISHER_DEPTH, durability=DurabilityPolicy.VOLATILE)
+"""The outputs' writer keeps the last second of samples (at 500 Hz): a reliable reader that is
+starved of CPU for a moment (a recorder beside the loop on a busy machine) still receives
+every sample; with a depth of 10 it lost tens of them. Readers keep their own depth."""
 RESTING_REPUBLISH_S = 0.05
 LATENESS_BIN_US = 10.0
 LATENESS_BINS = 5001  # 0 .. 50 ms, the last bin collects everything later
@@ -252,7 +258,7 @@ class RobotEmulatorNode(Node):
         # No default QoS-event handlers: each would add a waitable to every executor wait,
         # which costs more than the whole emulator step.
         pub = lambda t, n: self.create_publisher(  # noqa: E731
-            t, n, QOS, event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+            t, n, PUB_QOS, event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
         # relative to the namespace (-r __ns:=/arm1 moves the cell); /diagnostics, /clock global
         self.pub_pose = pub(PoseStamped, 'robot/pose')
         self.pub_vel = pub(TwistStamped, 'robot/velocity')

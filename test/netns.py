@@ -244,7 +244,8 @@ def step_experiment(pair: HostPair, placement: dict, out_dir: Path, *, env: dict
             reference_timeout_s=0.0, measurement_timeout_s=5.0),
             params_file=config / 'dob_proposed.yaml'),
         'identification': node_cmd('identification', dict(
-            experiment='step', step_direction=[1.0, 0.0, 0.0], step_velocity=0.0393, step_time_s=step_time_s,
+            experiment='step', step_direction=[1.0, 0.0, 0.0], step_velocity=0.0393,
+            step_time_s=step_time_s,
             duration_s=duration_s, output_dir=str(out_dir), file_prefix='run',
             wait_timeout_s=60.0)),
     }

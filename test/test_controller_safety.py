@@ -79,7 +79,8 @@ def test_driven_into_the_reach_limit_and_reversed_the_robot_comes_back(probe, no
     NodeProcess('robot_emulator', params=dict(lockstep=True, preset='linear'),
                 log_dir=node_log_dir)
     NodeProcess('dob_controller', params=dict(nominal_model='proposed', tau_n=0.05,
-                                              q_cutoff_hz=7.5, reference_timeout_s=0.0),
+                                              q_cutoff_hz=7.5, reference_timeout_s=0.0,
+                                              measurement_timeout_s=5.0),
                 log_dir=node_log_dir)
     cell = Cell(probe)
     cell.wait_connected()

@@ -88,9 +88,13 @@ def _make_node():
             # node's own signals private; /diagnostics global as in the ROS ecosystem
             self.diag_name = status_prefix(self.get_namespace(), self.get_name()) + ': loop'
             self.robot_status = status_prefix(self.get_namespace(), ROBOT_STATUS)
-            self.pub_cmd = self.create_publisher(PoseStamped, 'robot/pose_command', qos)
-            self.pub_vi = self.create_publisher(TwistStamped, '~/command_velocity', qos)
-            self.pub_d = self.create_publisher(Vector3Stamped, '~/disturbance', qos)
+            # writers keep the last second (500 samples): a reader starved of CPU for a moment
+            # (a recorder on a busy machine) still gets every sample; readers keep 10
+            pub_qos = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE,
+                                 history=HistoryPolicy.KEEP_LAST)
+            self.pub_cmd = self.create_publisher(PoseStamped, 'robot/pose_command', pub_qos)
+            self.pub_vi = self.create_publisher(TwistStamped, '~/command_velocity', pub_qos)
+            self.pub_d = self.create_publisher(Vector3Stamped, '~/disturbance', pub_qos)
             self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
             # the measured pose of every sample: the command is bounded against it
             self.create_subscription(PoseStamped, 'robot/pose', self._on_pose, qos)

@@ -219,6 +219,8 @@ def _make():
                 self._fail(2, str(err))
             self._recent = deque(maxlen=256)        # (topic, stamp, data) of the last steps
             self._seen: dict = {}                   # topic -> newest stamp delivered
+            self._written: dict = {}                # topic -> newest stamp recorded
+            self._gaps: dict = {}                   # topic -> samples missing in between
             self._finishing = []                    # (Recorder, StampDrain, wall deadline)
             self._all_done = False
             self._window_start = None               # first stamp the open recorder takes
@@ -356,6 +358,7 @@ def _make():
                 return
             if st > self._seen.get(topic, -1):
                 self._seen[topic] = st
+            self._count_gap(topic, st)
             for rec, drain, _ in self._finishing:
                 if st <= drain.end_ns:
                     rec.write_serialized(topic, TYPES[topic], data, st)
@@ -412,9 +415,30 @@ def _make():
                 self.exit_code = 0
                 raise SystemExit(0)
 
+        def _count_gap(self, topic, st):
+            """Count samples of a per-step topic that never arrived (stamps one period apart;
+            a repeat or an older stamp is no gap)."""
+            last = self._written.get(topic)
+            if last is not None and st > last:
+                period = 1e9 / float(self.emulator_params.get('rate_hz', self.p['rate_hz']))
+                skipped = int(round((st - last) / period)) - 1
+                if skipped > 0:
+                    self._gaps[topic] = self._gaps.get(topic, 0) + skipped
+            if last is None or st > last:
+                self._written[topic] = st
+
         def _closed_recording(self, rec):
             self.get_logger().info(f'recorded {rec.path} ({rec.message_count} messages, '
                                    f'{rec.bytes_written / 1e6:.2f} MB)')
+            gaps, self._gaps, self._written = self._gaps, {}, {}
+            if gaps:
+                text = ', '.join(f'{t} {n}' for t, n in sorted(gaps.items()))
+                if self.emulator_params.get('lockstep'):
+                    # lockstep publishes every step: a gap is a sample the recorder lost
+                    self._fail(1, f'{rec.path}: samples missing inside the run ({text}): '
+                                  'the recorder did not receive them')
+                self.get_logger().warning(f'{rec.path}: stamps skipped inside the run ({text})'
+                                          ': missed periods of a real-time robot, or lost')
 
         def _ros(self, topic: str) -> str:
             """The ROS name of a recorded topic: relative to this node's namespace (so that
