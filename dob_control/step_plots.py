@@ -2,7 +2,7 @@
 
 - ``velocity_<speed>_fq<fQ>.png``: measured velocity vs time for each method (No DOB,
   reduced, proposed) at one speed and Q cut-off, the reference dashed; the right panel zooms on
-  the steady state (from 1 s after the step) where friction and cogging show;
+  the steady state (from `STEADY_START_S` after the step) where friction and cogging show;
 - ``rms_<speed>.png``: steady-state RMS velocity error per method and fQ (bar chart);
 - ``tau_sweep_<speed>_fq<fQ>.png``: RMS error and overshoot against tau_n when a run set holds
   several tau_n of the proposed model at one speed and fQ.
@@ -78,7 +78,7 @@ def plot_velocity(runs, path: Path, title: str):
     ax.set_xlim(-0.1, min(1.0, max(r.t[-1] for r in runs) - ts))
     ax.set_ylabel('velocity (mm/s)')
     ax.set_title('transient')
-    az.set_title('steady state (from 1 s after the step)')
+    az.set_title(f'steady state (from {STEADY_START_S:g} s after the step)')
     handles, labels = az.get_legend_handles_labels()
     fig.legend(handles, labels, loc='lower center', ncol=len(labels), bbox_to_anchor=(0.5, 0.0))
     fig.suptitle(title, fontsize=9)
@@ -116,7 +116,8 @@ def plot_rms(rows, path: Path, speed: str):
                             ha='center', va='bottom')
     ax.set_xticks(x, labels, rotation=20, ha='right')
     ax.set_ylabel('steady RMS velocity error (mm/s)')
-    ax.set_title(f'{speed}: RMS error from 1 s after the step to the end', fontsize=9)
+    ax.set_title(f'{speed}: RMS error from {STEADY_START_S:g} s after the step to the end',
+                 fontsize=9)
     if fqs:
         ax.legend()
     fig.tight_layout()

@@ -6,13 +6,13 @@ A recording of `identification` in step mode (see `scripts/run_step_experiments.
 and the ``experiment`` metadata with the controller's parameters. `load_run` reads one file
 through `dob_control.recording` (no ROS graph); `run_metrics` computes, along the step axis:
 
-- ``overshoot_pct``: ``100 (max V - Vr)/Vr`` over the transient window ``[t_s, t_s + 1 s)``
+- ``overshoot_pct``: ``100 (max V - Vr)/Vr`` over the transient window ``[t_s, t_s + TRANSIENT_S)`` (0.4 s)
   (0 if V stays below Vr); the peak of the raw measured velocity, noise and ripple included;
 - ``rise_time``: 10 % to 90 % of Vr, first crossings after the step, s (`step_metrics`);
 - ``settling_time``: last time outside Vr +- 2 % (NaN when it never settles: with cogging
   and friction ripple a run may not stay inside 2 %), counted from the step, s;
-- ``rms_error``: steady-state RMS velocity error ``sqrt(mean((V - Vr)^2))`` from 1 s after
-  the step to the end of the recording, m/s; ``mean_error``: its mean, m/s;
+- ``rms_error``: steady-state RMS velocity error ``sqrt(mean((V - Vr)^2))`` from
+  `STEADY_START_S` (0.4 s) after the step to the end of the recording, m/s; ``mean_error``: its mean, m/s;
 - ``peak``, ``peak_time`` (from the step);
 - ``error_bands``: the steady error's RMS split into frequency bands (`ERROR_BANDS_HZ`, DC in
   the first; the squares add up to ``rms_error**2``, Parseval over the steady window), which
@@ -35,10 +35,14 @@ import numpy as np
 from dob_control.recording import _ReadState, read_experiment, read_stamped_vectors
 from dob_control.step_metrics import step_metrics
 
-STEADY_START_S = 1.0
-"""The steady-state window starts this long after the step, s."""
-TRANSIENT_S = 1.0
-"""Overshoot is looked for in this window after the step, s."""
+STEADY_START_S = 0.4
+"""The steady-state window starts this long after the step, s: past the transient (rise
+about 0.1 s, the linear loops settle within 0.3 s), so that the fast step (0.1185 m/s), which
+reaches the arm's +x limit 2.5 s after the step from pose 1, keeps 2.0 s of steady state in
+a 4.4 s run."""
+TRANSIENT_S = STEADY_START_S
+"""Overshoot is looked for in this window after the step, s (the transient; later peaks
+are steady-state ripple and count in ``rms_error``)."""
 
 ERROR_BANDS_HZ = ((0.0, 2.0), (2.0, 5.0), (5.0, 10.0), (10.0, 20.0), (20.0, math.inf))
 """Bands of the steady-error decomposition, Hz (lower edge included)."""

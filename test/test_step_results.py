@@ -95,7 +95,7 @@ def test_bad_inputs_are_one_line_errors(tmp_path):
     p = _record(tmp_path / 'ms.mcap', 'none', _first_order(0.02), experiment='multisine')
     with pytest.raises(RunError, match='not a step experiment'):
         load_run(p)
-    short = load_run(_record(tmp_path / 's.mcap', 'none', _first_order(0.02), duration=2.5))
+    short = load_run(_record(tmp_path / 's.mcap', 'none', _first_order(0.02), duration=2.45))
     with pytest.raises(RunError, match='steady-state window'):
         run_metrics(short)
 

@@ -57,7 +57,7 @@ class StepsVerb:
 
     def main(self, args) -> int:
         from dob_control.step_results import (RunError, bands_table, load_run, markdown_table,
-                                              summarise)
+                                              summarise, STEADY_START_S, TRANSIENT_S)
         from dob_control.recording import mcap_problem, output_dir_problem
         why = output_dir_problem(args.out)
         if why:
@@ -99,9 +99,10 @@ class StepsVerb:
             plots = [str(p) for p in write_plots(runs, rows, out)]
         doc = {'runs': _clean(rows), 'plots': plots, 'table_markdown': table,
                'bands_markdown': bands,
-               'definitions': {'overshoot_pct': 'max over [t_step, t_step+1 s)',
+               'definitions': {'overshoot_pct': f'max over [t_step, t_step + {TRANSIENT_S:g} s)',
                                'rise_time': '10-90 % of Vr, s',
-                               'rms_error': 'RMS of V - Vr from t_step + 1 s to the end, m/s'}}
+                               'rms_error': f'RMS of V - Vr from t_step + {STEADY_START_S:g} s '
+                                            'to the end, m/s'}}
         (out / 'steps.md').write_text(
             '# Closed-loop step experiments\n\n' + table + '\n\n## Steady RMS error by '
             'frequency band (mm/s)\n\n' + bands + '\n')
