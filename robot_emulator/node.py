@@ -365,11 +365,14 @@ class RobotEmulatorNode(Node):
             return None
         vals = [value] if isinstance(value, (str, bytes)) or not hasattr(value, '__len__') \
             else list(value)
+        shown = '[' + ', '.join(map(_plain, vals)) + ']' if name in ARRAY_LEN else _plain(value)
         if name in ARRAY_LEN and len(vals) != ARRAY_LEN[name]:
-            return f'{name} needs {ARRAY_LEN[name]} values, got {len(vals)}'
-        for v in vals:
+            return f'{name} = {shown}: needs {ARRAY_LEN[name]} values, got {len(vals)}'
+        for i, v in enumerate(vals):
             if isinstance(v, bool) or not np.isfinite(float(v)) or not rng[0] <= v <= rng[1]:
-                return f'{name} = {value} is outside the allowed range [{rng[0]:g}, {rng[1]:g}]'
+                which = f' (element {i}: {_plain(v)})' if name in ARRAY_LEN else ''
+                return (f'{name} = {shown}{which} is outside the allowed range '
+                        f'[{rng[0]:g}, {rng[1]:g}]')
         return None
 
     def _config_from_params(self) -> Config:
@@ -680,6 +683,15 @@ class RobotEmulatorNode(Node):
         self._thread.join(timeout=1.0)
 
     close = shutdown     # what entry.run_node calls on the way out
+
+
+def _plain(value) -> str:
+    """A parameter value as a user writes it (no Python reprs such as array('d', ...))."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        return f'{value:g}'
+    return str(value)
 
 
 def parameter_rows():

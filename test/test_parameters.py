@@ -1,4 +1,5 @@
-"""Parameters as ROS users keep them: files through rcl's own parser, dump and reload, load.
+"""
+Parameters as ROS users keep them: files through rcl's own parser, dump and reload, load.
 
 `ros2 param dump` lists a node's parameters and writes them with PyYAML
 (``yaml.dump({node: {'ros__parameters': values}}, default_flow_style=False)``); a restart
@@ -110,8 +111,11 @@ def test_dump_restart_and_load_round_trip(exe, probe, node_log_dir, tmp_path):
 
 @pytest.mark.parametrize('exe', ['dob_controller', 'identification'])
 def test_use_sim_time_on_the_controller_and_experiment_is_accepted(exe, probe, node_log_dir):
-    """Both go by message stamps, not by their clock: sim time changes only the stamps of
-    their own /diagnostics and logs."""
+    """
+    Both go by message stamps, not by their clock.
+
+    Sim time changes only the stamps of their own /diagnostics and logs.
+    """
     NodeProcess(exe, log_dir=node_log_dir, **NODES[exe])
     p = Params(probe, f'/{exe}')
     for value in (True, False):
@@ -127,3 +131,6 @@ def test_use_sim_time_on_the_emulator_is_refused_with_a_reason(probe, node_log_d
     assert not r.successful and 'clock' in r.reason
     (r,) = p.load({'use_sim_time': False})
     assert r.successful, r.reason
+    # a refusal names the offending element and prints values as a user writes them
+    (r,) = p.load({'friction_coulomb_nm': [1.0, 2.0, 3.0, -4.0, 5.0, 6.0]})
+    assert not r.successful and 'element 3: -4' in r.reason and 'array(' not in r.reason
