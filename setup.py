@@ -1,4 +1,5 @@
-"""ament_python package `dob_control`.
+"""
+Ament_python package `dob_control`.
 
 Built by `colcon build` on a ROS 2 Jazzy install, or `pip install`-ed into the project's
 own venv by `make setup` (see README). Either way the ament index marker, package.xml,

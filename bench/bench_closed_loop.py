@@ -1,4 +1,5 @@
-"""Benchmark of the closed loop: robot_emulator + dob_controller as separate processes.
+"""
+Benchmark of the closed loop: robot_emulator + dob_controller as separate processes.
 
 Real time (500 Hz and 1 kHz, realistic preset, proposed model): the emulator publishes each
 period on the wall clock, the controller answers. The controller measures, per answer, the
@@ -29,7 +30,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
@@ -90,8 +90,12 @@ def _start(rate_hz, lockstep, log_dir):
 
 
 def bench_realtime(rate_hz, seconds, log_dir):
-    """`seconds` of measured window; the controller's latency window holds the last 5000 answers,
-    so the figures cover the last min(seconds, 5000 / rate_hz) s (10 s at 500 Hz, 5 s at 1 kHz)."""
+    """
+    `seconds` of measured window.
+
+    The controller's latency window holds the last 5000 answers, so the figures cover the last
+    min(seconds, 5000 / rate_hz) s (10 s at 500 Hz, 5 s at 1 kHz).
+    """
     probe = Probe()
     emu, ctl = _start(rate_hz, False, log_dir)
     try:
@@ -123,7 +127,8 @@ def bench_realtime(rate_hz, seconds, log_dir):
     return {
         'rate_hz': rate_hz, 'seconds': round(wall, 2),
         'answered_per_s': round(answered / wall, 1),
-        'latency_us': {k: float(d[f'measurement_to_command_{k}_us']) for k in ('p50', 'p99', 'max')},
+        'latency_us': {k: float(d[f'measurement_to_command_{k}_us'])
+                       for k in ('p50', 'p99', 'max')},
         'latency_window_answers': int(d['latency_window_samples']),
         'late_commands': int(d['late_commands']) - int(d0.get('late_commands', 0)),
         'controller_callback_us': {k: float(d[f'callback_latency_{k}_us'])

@@ -1,11 +1,12 @@
-"""Cost of one 3-axis DOB update (`DiscreteDob.update`) against the obvious scipy way.
+"""
+Cost of one 3-axis DOB update (`DiscreteDob.update`) against the obvious scipy way.
 
-Reference: per axis and per sample, two `scipy.signal.lfilter` calls with carried `zi`
-state on the ZOH-discretised transfer functions of docs/reference.md §2 -- ``Q Pn^-1`` on the measured V
-and ``Q`` on the command Vi (``d_hat = Q Pn^-1 V - Q Vi``, ``Vi = Vr - d_hat``; the
-discretised Q has no feedthrough, so ``Q Vi`` at sample k is read from its state before Vi is
-known). Both are run on the same input in the same process; the outputs are compared to show
-that the two compute the same thing. Prints microseconds per 3-axis update and the ratio.
+Reference: per axis and per sample, two `scipy.signal.lfilter` calls with carried `zi` state on the
+ZOH-discretised transfer functions of docs/reference.md §2 -- ``Q Pn^-1`` on the measured V and
+``Q`` on the command Vi (``d_hat = Q Pn^-1 V - Q Vi``, ``Vi = Vr - d_hat``; the discretised Q has
+no feedthrough, so ``Q Vi`` at sample k is read from its state before Vi is known). Both are run on
+the same input in the same process; the outputs are compared to show that the two compute the same
+thing. Prints microseconds per 3-axis update and the ratio.
 
 Run: ``python bench/bench_dob.py`` (or ``make bench``). Figures depend on the machine and its
 load; only the ratio measured in one run is meaningful.
@@ -36,7 +37,8 @@ def inputs(n):
 
 
 def timed_updates(obj, v, vr):
-    """Run `obj.update` over the samples in batches; returns (best us per update, outputs).
+    """
+    Run `obj.update` over the samples in batches; returns (best us per update, outputs).
 
     The best batch, not the mean: the machine is shared, and a preempted batch says nothing
     about the code.
@@ -52,6 +54,7 @@ def timed_updates(obj, v, vr):
 
 
 class _DobVi:
+
     def __init__(self, model):
         self.dob = DiscreteDob(model, FQ, PERIOD, n_axes=3)
 

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Benchmark of the robot_emulator: compute per step, lockstep speed, real-time jitter.
+"""
+Benchmark of the robot_emulator: compute per step, lockstep speed, real-time jitter.
 
 Each figure is printed beside a baseline measured in the same run:
 
@@ -39,7 +40,7 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 import numpy as np  # noqa: E402
 from scipy import signal  # noqa: E402
 
-ECHO = r'''
+ECHO = r"""
 import sys, time, rclpy
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
@@ -62,7 +63,7 @@ while rclpy.ok():
         k += 1
     m.header.stamp.sec, m.header.stamp.nanosec = divmod(k * 2000000, 1000000000)
     pub.publish(m)
-'''
+"""
 
 
 # ---- 1. compute per step ---------------------------------------------------------------
@@ -136,6 +137,7 @@ def bench_compute(steps: int) -> None:
 
 # ---- 2. lockstep speed -------------------------------------------------------------------
 class LeanClient:
+
     def __init__(self, node_name='bench_client'):
         import rclpy
         from geometry_msgs.msg import PoseStamped
@@ -289,7 +291,8 @@ def bench_realtime(duration: float, priority: int) -> None:
         gaps = np.diff(arrivals) * 1e3 if len(arrivals) > 2 else np.array([0.0])
         missed = int(diag.get('missed_periods', 0))
         total = int(diag.get('periods', 0)) + missed  # woken periods + caught-up periods
-        print(f'   robot_emulator {rate:6.0f} Hz: lateness p50 {diag.get("period_lateness_us_p50")}'
+        print(f'   robot_emulator {rate:6.0f} Hz: lateness p50 '
+              f'{diag.get("period_lateness_us_p50")}'
               f' us, p99 {diag.get("period_lateness_us_p99")} us, max '
               f'{diag.get("period_lateness_us_max_all")} us; missed periods '
               f'{missed} of {total}; client-side gap between '

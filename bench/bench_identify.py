@@ -1,6 +1,8 @@
-"""Benchmark: `dob-analyze identify` on the default data set (bags/identification/linear_*:
-the six poses, x axis, linear emulator) against
-the obvious baseline, a per-message loop with mcap-ros2-support's decoder.
+"""
+Benchmark of `dob-analyze identify` on the default data set against a per-message loop.
+
+The data set is bags/identification/linear_* (the six poses, x axis, linear emulator); the baseline
+is the obvious one, a per-message loop with mcap-ros2-support's decoder.
 
 Both sides produce the same experiments (command and measured position per step, events);
 the baseline decodes every message of the wanted topics with ``mcap_ros2.decoder`` and

@@ -1,13 +1,14 @@
-"""Benchmark: recording throughput.
+"""
+Benchmark: recording throughput.
 
 1. Library: `dob_control.recording.Recorder.write` (rclpy CDR serialisation, zstd chunks,
    unbuffered crash-safe stream) against the obvious baseline, mcap-ros2-support's
    ``Writer.write_message`` (pure-Python CDR encoder, same chunking and compression), on the
    robot's message mix (PoseStamped, TwistStamped, JointState per step). Messages/s, best of
    5, ratio.
-2. Over DDS: the `identification` node (step mode, the recorder of the closed-loop runs) as
-   its own process, fed `/robot/velocity` at increasing rates by this process (reliable,
-   keep-last 1000 on the publisher, 5000 on the recorder); after each run the file is read back and counted. Reports
+2. Over DDS: the `identification` node (step mode, the recorder of the closed-loop runs) as its own
+   process, fed `/robot/velocity` at increasing rates by this process (reliable, keep-last 1000 on
+   the publisher, 5000 on the recorder); after each run the file is read back and counted. Reports
    the highest rate sustained with no loss. The 2 cores are shared with the publisher (and
    whatever else runs), so the figure is a lower bound for a dedicated recorder.
 

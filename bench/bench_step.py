@@ -1,4 +1,5 @@
-"""Cost of one full `dob-analyze step` computation (four models) against a plain simulation.
+"""
+Cost of one full `dob-analyze step` computation (four models) against a plain simulation.
 
 `step_table(15 Hz, tau_n 0.0265)` -- the stability check, the exact-delay simulation
 (block "method of steps", `closed_loop.step_response`) with horizon control, and the
@@ -70,7 +71,7 @@ def main() -> int:
     print(f'  per-sample scipy/numpy loop, {DT * 1e6:g} us grid, {T_END:g} s: '
           f'{t_plain * 1e3:8.1f} ms')
     print(f'  ratio: {t_plain / t_fast:.1f}x')
-    worst = {k: 0.0 for k in METRIC_KEYS}
+    worst = dict.fromkeys(METRIC_KEYS, 0.0)
     for name in MODEL_NAMES:
         for k in METRIC_KEYS:
             a, b = table[name][k], plain[name][k]

@@ -1,16 +1,17 @@
-"""Plots and Markdown summary of the offline analysis (``dob-analyze report``).
+"""
+Plots and Markdown summary of the offline analysis (``dob-analyze report``).
 
 Figures are drawn on `matplotlib.figure.Figure` objects with the Agg canvas (no pyplot, no
 display, no global backend state) and saved as PNG:
 
-- ``bode_nominal_models.png``: magnitude and phase of the nominal models against the inner
-  loop R, with the band the proposed model sweeps over the usable ``tau_n`` range (docs/reference.md §2) and
-  the corresponding cut-off frequencies shaded; the modelled pose variants (below) in grey
-  show where the real responses spread.
+- ``bode_nominal_models.png``: magnitude and phase of the nominal models against the inner loop R,
+  with the band the proposed model sweeps over the usable ``tau_n`` range (docs/reference.md §2)
+  and the corresponding cut-off frequencies shaded; the modelled pose variants (below) in grey show
+  where the real responses spread.
 - ``step_responses.png``: unit-step responses of the loop, one panel per Q cut-off, four
   models each, with the 2 % band.
-- ``small_gain.png``: ``|Delta^-1|`` of each modelled pose variant against ``|G|`` (the reference §2.2
-  criterion) and ``|T_Delta| = |G Q Pn^-1|`` (the loop the uncertainty actually sees), one
+- ``small_gain.png``: ``|Delta^-1|`` of each modelled pose variant against ``|G|`` (the reference
+  §2.2 criterion) and ``|T_Delta| = |G Q Pn^-1|`` (the loop the uncertainty actually sees), one
   panel per DOB model.
 - ``summary.md``: settings, the step tables per cut-off, the small-gain margins, links.
 
@@ -152,7 +153,8 @@ def step_figure(responses: dict, setup: AnalysisSetup, path: Path, t_show: float
 
 
 def small_gain_data(setup: AnalysisSetup, fq: float, models=DOB_MODELS, f_hz=SG_FREQ_HZ):
-    """``(delta_inv {variant: array}, gains {model: (G, T_Delta)}, margins)`` on `f_hz`.
+    """
+    ``(delta_inv {variant: array}, gains {model: (G, T_Delta)}, margins)`` on `f_hz`.
 
     ``margins[model][variant] = (reference §2.2 criterion |Delta^-1|/|G|, loop criterion
     |Delta^-1|/|T_Delta|)`` as `SmallGainResult` pairs.
@@ -212,7 +214,8 @@ def _cell(v, digits):
 
 def write_report(out_dir, fq_list, setup: AnalysisSetup, sg_fq: float, sg_tau_n: float,
                  progress=lambda msg: None) -> list[Path]:
-    """Write the PNGs and ``summary.md`` into `out_dir` (created); returns the paths.
+    """
+    Write the PNGs and ``summary.md`` into `out_dir` (created); returns the paths.
 
     The inputs must have been checked (`step_table.check_setup`) by the caller.
     """
@@ -274,7 +277,7 @@ def _summary(setup, fq_list, tables, sg_fq, sg_tau_n, sg_margins, per_fq, pngs) 
     for fq in fq_list:
         L += [f'### fQ = {fq:g} Hz', ''] + _md_table(tables[fq]) + ['']
     L += ['## Robust stability (small gain)', '',
-          'Modelled plant: the emulator\'s measured poses are not used here. Each pose variant '
+          "Modelled plant: the emulator's measured poses are not used here. Each pose variant "
           'scales the link-side mass M2 and the stiffness k of the two-mass model (total mass '
           'M1 + M2 and the damping kept, so low frequencies agree and the anti-resonance and '
           'resonance move, as reference §1.2 describes): '

@@ -1,4 +1,5 @@
-"""The closed loop from reference ``Vr`` to output ``V`` with a DOB (docs/reference.md §2.1).
+"""
+The closed loop from reference ``Vr`` to output ``V`` with a DOB (docs/reference.md §2.1).
 
 ::
 
@@ -34,7 +35,8 @@ def closed_loop_freqresp(plant: RobotPlant, model, q: QFilter, f_hz) -> np.ndarr
 
 
 def _loop_system(plant: RobotPlant, model, q: QFilter):
-    """Delay-free loop: inputs ``[w, r]`` (delayed command, reference), outputs ``[V, Vi]``.
+    """
+    Delay-free loop: inputs ``[w, r]`` (delayed command, reference), outputs ``[V, Vi]``.
 
     ``V = R w``; the observer sees ``[V, Vi]`` and ``Vi = r - d_hat``.
     """
@@ -70,7 +72,8 @@ class StepResponse:
 
 def step_response(plant: RobotPlant, model, q: QFilter, t_end: float = 1.5,
                   dt: float = 2e-5, amplitude: float = 1.0) -> StepResponse:
-    """Response of ``V`` to a step of ``Vr`` at t = 0, with the exact delay.
+    """
+    Response of ``V`` to a step of ``Vr`` at t = 0, with the exact delay.
 
     `dt` must divide the delay into a whole number of steps.
     """
@@ -103,7 +106,7 @@ def step_response(plant: RobotPlant, model, q: QFilter, t_end: float = 1.5,
 
 
 def _foh_g2(A, B, dt):
-    """The ``G2`` of scipy's FOH discretisation (state ``x - G2 u``), as scipy computes it."""
+    """Compute the ``G2`` of scipy's FOH discretisation (state ``x - G2 u``) as scipy does."""
     n, m = B.shape
     em = np.zeros((n + 2 * m, n + 2 * m))
     em[:n, :n] = A * dt
@@ -113,7 +116,8 @@ def _foh_g2(A, B, dt):
 
 
 class _BlockPropagator:
-    """Runs N steps of ``x+ = Ad x + Bd u``, ``y = Cd x + Dd u`` with the N inputs known.
+    """
+    Runs N steps of ``x+ = Ad x + Bd u``, ``y = Cd x + Dd u`` with the N inputs known.
 
     Precomputes the block maps so that one block is two matrix products instead of N
     Python-level steps.

@@ -1,4 +1,5 @@
-"""Keeping the controller's position command with the robot (ROS-free).
+"""
+Keeping the controller's position command with the robot (ROS-free).
 
 The DOB integrates its command, ``p_k = p_{k-1} + Vi_k T``. When the robot does not follow,
 because it rejects commands at a limit, holds after a watchdog, or is blocked, that integral
@@ -52,12 +53,14 @@ AT_ANCHOR = 1e-4
 
 
 class LeadGuard:
-    """Per-axis lead bound, stall detection and re-anchoring (see the module docstring).
+    """
+    Per-axis lead bound, stall detection and re-anchoring (see the module docstring).
 
     Parameters
     ----------
     n_axes : int
         Number of axes (3).
+
     """
 
     def __init__(self, n_axes: int = 3):
@@ -77,7 +80,8 @@ class LeadGuard:
     def bounds(self, stamp_ns: int, command, measured, vr, *, period_s: float,
                max_lead: float, max_speed: float, retry_s: float, hold: bool = False,
                velocity=None):
-        """Bounds ``(vi_low, vi_high)`` on this sample's ``Vi`` (m/s) and the axes resumed.
+        """
+        Bounds ``(vi_low, vi_high)`` on this sample's ``Vi`` (m/s) and the axes resumed.
 
         Parameters
         ----------
@@ -108,6 +112,7 @@ class LeadGuard:
             Bounds on ``Vi``, m/s.
         resumed : array (n_axes,) of bool
             Axes that left the stall at this sample (their observer starts afresh).
+
         """
         command = np.asarray(command, float)
         measured = np.asarray(measured, float)
@@ -135,8 +140,11 @@ class LeadGuard:
 
     def after(self, stamp_ns: int, requested_vi, vi_low, vi_high, command, measured,
               hold: bool = False) -> np.ndarray:
-        """Record the sample: axes whose requested ``Vi`` (after ``max_command_speed``, before
-        these bounds) crossed the lead bound stall. Returns the axes that stalled now.
+        """
+        Record the sample.
+
+        Axes whose requested ``Vi`` (after ``max_command_speed``, before these bounds) crossed the
+        lead bound stall. Returns the axes that stalled now.
         """
         requested_vi = np.asarray(requested_vi, float)
         over = requested_vi > vi_high

@@ -1,4 +1,5 @@
-"""The controller's sample loop without ROS: one answer per new measurement stamp.
+"""
+The controller's sample loop without ROS: one answer per new measurement stamp.
 
 `CommandIntegrator` is everything the `dob_controller` node does per sample; the node only
 converts messages. Per measurement of the TCP velocity ``V`` with stamp ``t_k``:
@@ -106,8 +107,12 @@ class CommandIntegrator:
 
     # -- inputs --------------------------------------------------------------------------
     def on_pose(self, position, orientation, stamp_ns: int | None = None) -> bool:
-        """Latest measured TCP pose (m; quaternion x, y, z, w) and its stamp (ns; None: valid
-        for every sample). False if unusable."""
+        """
+        Latest measured TCP pose and its stamp; False if unusable.
+
+        Position in m, orientation a quaternion (x, y, z, w); the stamp in ns (None: valid for
+        every sample).
+        """
         p = np.asarray(position, float)
         q = np.asarray(orientation, float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
@@ -157,7 +162,7 @@ class CommandIntegrator:
             self._restart_from_measured = True
             self.measured_position = None           # wait for a pose of the new session
         if self.measured_position is None or (self.pose_stamp_ns is not None
-                                               and self.pose_stamp_ns < stamp_ns):
+                                              and self.pose_stamp_ns < stamp_ns):
             self.counts['waiting_pose'] += 1
             return None
         if self.require_reference and not self.references.any_received:
@@ -209,7 +214,7 @@ class CommandIntegrator:
         return answer
 
     def _guarded_update(self, stamp_ns: int, v, vr):
-        """The DOB update with the lead bound and the hold of ``enabled: false``."""
+        """Run the DOB update with the lead bound and the hold of ``enabled: false``."""
         values = self.config.values
         hold = not values['enabled']
         guard = self.guard
@@ -232,7 +237,8 @@ class CommandIntegrator:
         return vi, d
 
     def conditions(self) -> list[tuple[int, str]]:
-        """What is wrong now, worst first: ``(level, text)`` with level 1 WARN, 2 ERROR.
+        """
+        Return what is wrong now, worst first: ``(level, text)`` with level 1 WARN, 2 ERROR.
 
         The node reports the first on /diagnostics (level and message) and all of them in its
         values; an empty list is OK.
@@ -250,11 +256,11 @@ class CommandIntegrator:
             axes = ', '.join(f"{a} ({'+' if g.direction[i] > 0 else '-'})"
                              for i, a in enumerate('xyz') if g.stalled[i])
             out.append((1, f'robot not following on {axes}: the command would lead the '
-                        f"measured position by more than max_command_lead_m "
+                        'measured position by more than max_command_lead_m '
                         f"{v['max_command_lead_m']:g} m; re-anchored, observer restarted, "
                         'holding until the reference leads away (or, not zero, for '
                         f"stall_retry_s {v['stall_retry_s']:g} s)"))
         if self.references.timed_out:
-            out.append((1, f"reference stream stopped (nothing for reference_timeout_s "
+            out.append((1, 'reference stream stopped (nothing for reference_timeout_s '
                         f"{v['reference_timeout_s']:g} s): Vr ramped to zero"))
         return out

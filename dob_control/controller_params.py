@@ -1,4 +1,5 @@
-"""The `dob_controller` node's parameters, without ROS: table, defaults and validation.
+"""
+The `dob_controller` node's parameters, without ROS: table, defaults and validation.
 
 The node turns `PARAMS` into ``ParameterDescriptor``s (description with the unit, range,
 read-only flag) and calls `validate` on every candidate parameter set in its
@@ -74,7 +75,8 @@ PARAMS: tuple[ParamSpec, ...] = (
               '(PI + single mass), proposed (1/(tau_n s + 1))', choices=MODEL_NAMES),
     ParamSpec('tau_n', 'double', 0.01875,
               'Time constant of the proposed model 1/(tau_n s + 1); tau_n = Brn/kin matches the '
-              'reduced model at low frequency; usable range 0.0163..0.0300 s (docs/reference.md §2)',
+              'reduced model at low frequency; usable range 0.0163..0.0300 s '
+              '(docs/reference.md §2)',
               's', 0.0, 1.0, constraints='> 0'),
     ParamSpec('q_cutoff_hz', 'double', 15.0,
               'Cut-off fQ of the Q-filter wQ/(s + wQ), wQ = 2 pi fQ; below the Nyquist rate '
@@ -91,13 +93,16 @@ PARAMS: tuple[ParamSpec, ...] = (
               'N s/m', 0.0, 1e7, constraints='> 0'),
     ParamSpec('full_ki', 'double', _PI.ki, 'Full model: integral gain of the PI', 'N/m',
               0.0, 1e9),
-    ParamSpec('full_m1', 'double', _TD.M1, 'Full model: motor-side mass M1', 'kg', 0.0, 1e6, constraints='> 0'),
+    ParamSpec('full_m1', 'double', _TD.M1, 'Full model: motor-side mass M1', 'kg', 0.0, 1e6,
+              constraints='> 0'),
     ParamSpec('full_b1', 'double', _TD.B1, 'Full model: motor-side damping B1', 'N s/m',
               0.0, 1e7),
-    ParamSpec('full_m2', 'double', _TD.M2, 'Full model: link-side mass M2', 'kg', 0.0, 1e6, constraints='> 0'),
+    ParamSpec('full_m2', 'double', _TD.M2, 'Full model: link-side mass M2', 'kg', 0.0, 1e6,
+              constraints='> 0'),
     ParamSpec('full_b2', 'double', _TD.B2, 'Full model: link-side damping B2', 'N s/m',
               0.0, 1e7),
-    ParamSpec('full_k', 'double', _TD.k, 'Full model: joint stiffness k', 'N/m', 0.0, 1e10, constraints='> 0'),
+    ParamSpec('full_k', 'double', _TD.k, 'Full model: joint stiffness k', 'N/m', 0.0, 1e10,
+              constraints='> 0'),
     ParamSpec('axes', 'bool_array', [True, True, True],
               'Axes the DOB acts on, one boolean each for x, y, z (e.g. [true, false, false]: '
               'x only); the others pass Vr through (a removed axis fades its estimate out '
@@ -169,7 +174,7 @@ class ControllerConfig:
 
 
 def build_model(name: str, values: dict):
-    """The nominal model `name` from the flat parameter values."""
+    """Build the nominal model `name` from the flat parameter values."""
     pi = PIController(values['full_kp'], values['full_ki'])
     dyn = TwoMass(values['full_m1'], values['full_b1'], values['full_m2'], values['full_b2'],
                   values['full_k'])
@@ -229,7 +234,7 @@ def _check_single(spec: ParamSpec, value) -> Any:
             raise ParamError(f'{spec.name} = {value!r}: must be a string')
         if spec.choices and value not in spec.choices:
             raise ParamError(f"{spec.name} = '{value}': unknown; allowed "
-                             f"{spec.range_text()}")
+                             f'{spec.range_text()}')
         return value
     if spec.kind == 'bool_array':
         try:
@@ -247,7 +252,7 @@ def _check_single(spec: ParamSpec, value) -> Any:
 
 
 def plain(value) -> str:
-    """A value as a user typed it: lists as [a, b], booleans lower case, no Python reprs."""
+    """Format a value as a user typed it: lists as [a, b], booleans lower case, no Python reprs."""
     if isinstance(value, bool):
         return 'true' if value else 'false'
     if isinstance(value, str):
@@ -277,7 +282,7 @@ def validate(values: dict) -> ControllerConfig:
     if not v['q_cutoff_hz'] < nyquist:
         raise ParamError(f"q_cutoff_hz = {v['q_cutoff_hz']:g} Hz: must be below the Nyquist "
                          f"rate {nyquist:g} Hz of the {v['rate_hz']:g} Hz interface "
-                         f"(allowed 0 < fQ < {nyquist:g} Hz)")
+                         f'(allowed 0 < fQ < {nyquist:g} Hz)')
     q = QFilter(v['q_cutoff_hz'])
     models = {}
     for name in ('proposed', 'reduced', 'full'):
@@ -296,7 +301,7 @@ def validate(values: dict) -> ControllerConfig:
 
 
 def describe_markdown() -> str:
-    """The parameter table in Markdown (for the README)."""
+    """Return the parameter table in Markdown (for the README)."""
     rows = ['| parameter | type | default | unit | range | description |',
             '|---|---|---|---|---|---|']
     for p in PARAMS:

@@ -1,4 +1,5 @@
-"""The disturbance observer around the position/velocity interface, continuous and discrete.
+"""
+The disturbance observer around the position/velocity interface, continuous and discrete.
 
 As in docs/reference.md §2::
 
@@ -47,7 +48,8 @@ from dob_control.nominal_models import NoDob, QFilter, inverse_split
 
 
 def continuous_observer(model, q: QFilter):
-    """State-space ``(A, B, C, D)`` of the observer, inputs ``[V, Vi]``, output ``d_hat``.
+    """
+    State-space ``(A, B, C, D)`` of the observer, inputs ``[V, Vi]``, output ``d_hat``.
 
     For ``model.name == 'none'`` the observer is the pure decay ``e' = -wQ e``, ``d = e``
     (inputs ignored), used to fade a previous estimate out.
@@ -97,7 +99,8 @@ class _Discrete:
 
 
 class DiscreteDob:
-    """Multi-axis discrete-time DOB at the interface rate (all axes share one model).
+    """
+    Multi-axis discrete-time DOB at the interface rate (all axes share one model).
 
     Parameters
     ----------
@@ -113,6 +116,7 @@ class DiscreteDob:
         Clamp on ``|d_hat|`` per axis, m/s (anti-windup on the Q state).
     vi_limit : float
         Clamp on ``|Vi|`` per axis, m/s. The observer uses the clamped command.
+
     """
 
     def __init__(self, model, q_cutoff_hz: float, period_s: float, n_axes: int = 3,
@@ -155,7 +159,8 @@ class DiscreteDob:
         return q
 
     def configure(self, model=None, q_cutoff_hz: float | None = None) -> None:
-        """Change the model and/or the cut-off; applied bumplessly at the next update.
+        """
+        Change the model and/or the cut-off; applied bumplessly at the next update.
 
         Raises ValueError (and changes nothing) for an invalid combination.
         """
@@ -180,14 +185,21 @@ class DiscreteDob:
         self._all_enabled = bool(self.enabled.all())
 
     def reset_axes(self, mask) -> None:
-        """Forget the state of the axes in `mask` only: at the next update they start from
-        ``d_hat = 0`` with the H states settled for the measured velocity."""
+        """
+        Forget the state of the axes in `mask` only.
+
+        At the next update they start from ``d_hat = 0`` with the H states settled for the measured
+        velocity.
+        """
         self._reset_mask |= np.broadcast_to(np.asarray(mask, bool), (self.n_axes,))
 
     # -- the update ----------------------------------------------------------------------
     def update(self, v, vr, vi_low=None, vi_high=None) -> tuple[np.ndarray, np.ndarray]:
-        """One sample: measured velocity `v` and reference `vr` (m/s, per axis) in,
-        ``(vi, d_hat)`` out. `vi` is the command velocity to send for the next period.
+        """
+        One sample: measured velocity and reference in, ``(vi, d_hat)`` out.
+
+        `v` and `vr` are in m/s, per axis. `vi` is the command velocity to send for the next
+        period.
 
         `vi_low`, `vi_high` (m/s per axis, optional) bound this sample's ``Vi`` after the
         ``vi_limit`` clamp (the controller keeps its command near the measured position with
@@ -266,8 +278,8 @@ class DiscreteDob:
 
 
 def check_observer_stable(model, q: QFilter) -> None:
-    """Refuse a model whose ``Q Pn^-1`` is unstable or not minimum phase (e.g. a negative
-    ``tau_n``).
+    """
+    Refuse a model whose ``Q Pn^-1`` is unstable or not minimum phase (e.g. a negative ``tau_n``).
 
     The observer's poles are those of ``Q`` and of ``H`` (the zeros of ``Pn``). The poles of
     ``Pn`` are the zeros of ``Q Pn^-1``: one in the right half-plane (``tau_n < 0``) keeps the

@@ -1,4 +1,5 @@
-"""Sequencing of the multisine identification protocol (docs/reference.md §3), ROS-free.
+"""
+Sequencing of the multisine identification protocol (docs/reference.md §3), ROS-free.
 
 The identification node is a thin shell around `Sequencer`: for every measurement step of the
 robot (a distinct stamp) it calls `Sequencer.step` with the measured pose and publishes the
@@ -85,8 +86,11 @@ def select_poses(all_poses: list[PoseTarget], wanted) -> list[PoseTarget]:
 
 
 def check_axes(axes) -> tuple:
-    """``axes`` as a tuple of distinct names among x, y, z; ValueError naming the value
-    otherwise (checked before the node waits for any robot)."""
+    """
+    ``axes`` as a tuple of distinct names among x, y, z.
+
+    ValueError naming the value otherwise (checked before the node waits for any robot).
+    """
     axes = tuple(str(a) for a in axes)
     bad = [a for a in axes if a not in AXIS_INDEX]
     if not axes or bad:
@@ -98,7 +102,9 @@ def check_axes(axes) -> tuple:
 
 
 def axes_from_mask(mask) -> tuple:
-    """The axis names of a parameter ``axes`` given as three booleans for x, y, z;
+    """
+    Return the axis names of a parameter ``axes`` given as three booleans for x, y, z.
+
     ValueError naming the value otherwise.
 
     Booleans, not names: rcl's YAML parser reads a bare ``y`` as a boolean and PyYAML (what
@@ -115,8 +121,11 @@ def axes_from_mask(mask) -> tuple:
 
 
 def axis_of_direction(direction) -> str:
-    """The axis name of a step direction given as a unit vector along +x, +y or +z;
-    ValueError naming the value otherwise."""
+    """
+    Return the axis name of a step direction given as a unit vector along +x, +y or +z.
+
+    ValueError naming the value otherwise.
+    """
     values = [float(v) for v in direction]
     for name, i in AXIS_INDEX.items():
         if values == [1.0 if j == i else 0.0 for j in range(3)]:
@@ -128,8 +137,8 @@ def axis_of_direction(direction) -> str:
 
 def reference_timeout_problem(reference_timeout_s, run_s: float,
                               controller_node: str = '/dob_controller') -> str | None:
-    """Why a step run cannot go ahead with the controller's ``reference_timeout_s`` (s), or
-    None.
+    """
+    Why a step run cannot go ahead with the controller's ``reference_timeout_s`` (s), or None.
 
     A step experiment publishes its references ahead of their stamps and then stops sending
     (lockstep time does not follow the wall clock), so a controller that ramps ``Vr`` to
@@ -188,7 +197,7 @@ class PlanSettings:
     the dynamics changing along the stretch) average out instead of biasing the fit."""
 
     def design_for(self, exp: 'Experiment') -> MultisineDesign:
-        """The multisine design of one experiment (its drift sign, see ``alternate_drift``)."""
+        """Return one experiment's multisine design (its drift sign, see ``alternate_drift``)."""
         if self.alternate_drift and exp.repetition % 2 == 0 and self.design.drift_velocity:
             return replace(self.design, drift_velocity=-self.design.drift_velocity)
         return self.design
@@ -204,8 +213,12 @@ def experiments(settings: PlanSettings) -> list[Experiment]:
 
 
 def check_plan(settings: PlanSettings, limits: Limits, start_position=None) -> list[str]:
-    """Reasons the plan cannot run within ``limits`` (empty list: it can). Every multisine
-    the plan plays is checked: with ``alternate_drift`` that is both drift directions."""
+    """
+    Reasons the plan cannot run within ``limits`` (empty list: it can).
+
+    Every multisine the plan plays is checked: with ``alternate_drift`` that is both drift
+    directions.
+    """
     problems = []
     v_allowed = limits.margin * limits.max_speed
     if settings.move_speed > v_allowed:
@@ -240,7 +253,7 @@ def _check_multisine(ms: Multisine, settings: PlanSettings, limits: Limits,
     if d:
         slowest = float(np.min(np.sign(d) * ms.velocity[ms.measure_slice]))
         if slowest <= 0:
-            problems.append(f'drift_velocity {abs(d):g} m/s does not exceed the multisine\'s '
+            problems.append(f"drift_velocity {abs(d):g} m/s does not exceed the multisine's "
                             f'excursion against it: the motion would still reverse (down to '
                             f'{slowest:+.4g} m/s along the drift)')
     lo, hi = ms.position_range()
@@ -332,7 +345,8 @@ class Command:
 
 
 class Sequencer:
-    """Turns measurement steps into pose commands for the whole protocol (module docstring).
+    """
+    Turns measurement steps into pose commands for the whole protocol (module docstring).
 
     Call `step` once per distinct measurement stamp; ``None`` after the protocol is done.
     """
@@ -353,14 +367,14 @@ class Sequencer:
         self.done = False
 
     def multisine_for(self, exp: Experiment) -> Multisine:
-        """The generated multisine of one experiment (cached per design)."""
+        """Return the generated multisine of one experiment (cached per design)."""
         d = self.settings.design_for(exp)
         if d not in self._multisines:
             self._multisines[d] = generate(d)
         return self._multisines[d]
 
     def total_steps(self, first_move_steps: int = 0) -> int:
-        """Steps of the protocol from now (moves estimated from the pose distances)."""
+        """Count the steps of the protocol from now (moves estimated from the pose distances)."""
         per = self._settle_steps + len(self.multisine.velocity) + 2 * int(
             1.875 * abs(self.multisine.centre_offset()) / self.settings.move_speed
             * self.rate_hz)
@@ -385,7 +399,7 @@ class Sequencer:
             return None
 
     def _run(self, position, orientation):
-        """Generator: receives each step's stamp, yields that step's `Command`."""
+        """Generate the commands: receive each step's stamp, yield that step's `Command`."""
         stamp = yield
         pos, quat = position, orientation
         s = self.settings

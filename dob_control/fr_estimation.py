@@ -1,4 +1,7 @@
-"""Frequency responses from periodic (multisine) experiments, with a noise estimate (docs/reference.md §3).
+"""
+Frequency responses from periodic (multisine) experiments, with a noise estimate.
+
+The identification of docs/reference.md §3.
 
 With a periodic input and whole periods in the steady state, the DFT of each period gives the
 response at the excited lines without leakage and without windowing. For experiment ``e``
@@ -32,7 +35,8 @@ AXES = ('x', 'y', 'z')
 
 @dataclass
 class FrequencyResponse:
-    """A measured response on the excited lines.
+    """
+    A measured response on the excited lines.
 
     ``H`` is complex (output/input), ``std`` the standard deviation of ``H`` (same units),
     ``n_periods`` the number of periods behind each line.
@@ -66,8 +70,11 @@ def period_spectra(signal, period_samples: int, lines) -> np.ndarray:
 
 def estimate_frf(u, y, period_samples: int, lines, rate_hz: float, **labels
                  ) -> FrequencyResponse:
-    """Response ``y/u`` on bins ``lines`` from whole periods of ``u`` and ``y`` (same length,
-    sample-aligned, transient already removed)."""
+    """
+    Response ``y/u`` on bins ``lines`` from whole periods of ``u`` and ``y``.
+
+    ``u`` and ``y``: same length, sample-aligned, transient already removed.
+    """
     if len(u) != len(y):
         raise ValueError(f'input and output lengths differ: {len(u)} != {len(y)}')
     U = period_spectra(u, period_samples, lines)
@@ -86,8 +93,11 @@ def estimate_frf(u, y, period_samples: int, lines, rate_hz: float, **labels
 
 
 def average(responses: list[FrequencyResponse], **labels) -> FrequencyResponse:
-    """Inverse-variance weighted mean of responses on the same lines (plain mean if any
-    variance is zero or unknown)."""
+    """
+    Inverse-variance weighted mean of responses on the same lines.
+
+    Plain mean if any variance is zero or unknown.
+    """
     if not responses:
         raise ValueError('nothing to average')
     f = responses[0].f_hz
@@ -116,7 +126,8 @@ def average(responses: list[FrequencyResponse], **labels) -> FrequencyResponse:
 
 @dataclass
 class Experiment:
-    """One multisine excitation of one axis, extracted from a recording.
+    """
+    One multisine excitation of one axis, extracted from a recording.
 
     ``u`` (command velocity over ``[t_k, t_k+1)``) and ``y`` (measured velocity at ``t_k``)
     cover the whole measured periods only; ``k0`` is the index of the first measured sample
@@ -141,8 +152,11 @@ class Experiment:
 
 
 def _by_stamp(stamps, xyz):
-    """Sort by stamp and keep one sample per stamp (the resting state before the first
-    command is republished with the same stamp)."""
+    """
+    Sort by stamp and keep one sample per stamp.
+
+    The resting state before the first command is republished with the same stamp.
+    """
     order = np.argsort(stamps, kind='stable')
     st, v = stamps[order], xyz[order]
     keep = np.ones(len(st), bool)
@@ -153,7 +167,8 @@ def _by_stamp(stamps, xyz):
 def extract_experiments(path, output: str = 'pose', events_topic='/identification/events',
                         command_topic='/robot/pose_command', pose_topic='/robot/pose',
                         velocity_topic='/robot/velocity') -> list[Experiment]:
-    """The multisine excitations recorded in ``path`` by the identification node.
+    """
+    Return the multisine excitations recorded in ``path`` by the identification node.
 
     ``output``: ``'pose'`` (measured velocity = finite difference of the measured position)
     or ``'velocity'`` (the robot's velocity topic).

@@ -1,6 +1,9 @@
-"""Offline identification (docs/reference.md §3): recordings -> responses -> fits -> robust
-stability -> plots and a Markdown summary. ROS-free (reads MCAP through
-`dob_control.recording`). The CLI verb `dob-analyze identify` is a thin wrapper.
+"""
+Offline identification (docs/reference.md §3).
+
+Recordings -> responses -> fits -> robust stability -> plots and a Markdown summary. ROS-free
+(reads MCAP through `dob_control.recording`). The CLI verb `dob-analyze identify` is a thin
+wrapper.
 
 Steps
 -----
@@ -12,13 +15,13 @@ Steps
    ``tau_n = Brn / ki``.
 3. Robust stability (§2.2) against the pose-1 fit of the same axis as the nominal ``R``:
    ``Delta^-1 = R1 / (P - R1)`` per pose, computed between the *sampled* responses (the
-   measured one and the pose-1 fit sampled the same way), which removes the hold and the
-   delay from the comparison; the check itself is `robust_stability.small_gain` for each
-   nominal model (none, full = the pose-1 fit, reduced = the fitted Mrn/Brn, proposed =
-   ``tau_n``) with ``Q`` at ``fq_hz``, over the measured lines. Both readings are reported:
-   the reference's (§2.2) ``|G| < |Delta^-1|`` and the loop the uncertainty sees, ``|G Q/Pn| < |Delta^-1|``.
-4. The usable ``tau_n`` range: the reference's rule (§2) (the cut-off ``1/(2 pi tau_n)`` between 5.3 and
-   9.8 Hz, i.e. 0.0163..0.0300 s) and, from the data, the ``tau_n`` for which the proposed
+   measured one and the pose-1 fit sampled the same way), which removes the hold and the delay
+   from the comparison; the check itself is `robust_stability.small_gain` for each nominal
+   model (none, full = the pose-1 fit, reduced = the fitted Mrn/Brn, proposed = ``tau_n``) with
+   ``Q`` at ``fq_hz``, over the measured lines. Both readings are reported: the reference's
+   (§2.2) ``|G| < |Delta^-1|`` and the loop the uncertainty sees, ``|G Q/Pn| < |Delta^-1|``.
+4. The usable ``tau_n`` range: the reference's rule (§2) (the cut-off ``1/(2 pi tau_n)`` between
+   5.3 and 9.8 Hz, i.e. 0.0163..0.0300 s) and, from the data, the ``tau_n`` for which the proposed
    model passes the small-gain check at every measured pose and axis.
 """
 from __future__ import annotations
@@ -88,7 +91,8 @@ def identify(paths, opts: IdentifyOptions = IdentifyOptions(), progress=None) ->
     presets = {str(e.settings.get('emulator_preset')) for e in exps
                if e.settings.get('emulator_preset') is not None}
     if len(presets) > 1:
-        raise ValueError(f"recordings from different emulator presets ({', '.join(sorted(presets))})"
+        raise ValueError('recordings from different emulator presets '
+                         f"({', '.join(sorted(presets))})"
                          ' would be averaged together: analyse them separately')
     rates = {e.rate_hz for e in exps}
     if len(rates) != 1:
@@ -135,8 +139,11 @@ def nominal_models(res: IdentifyResult, axis: str, tau_n: float | None = None) -
 
 
 def _continuous_equivalent(res, key, ref):
-    """Measured response mapped to the continuous, delay-free ``R`` domain through the
-    reference fit: ``H_meas * R_ref / H_ref,sampled`` (so Delta^-1 compares like with like)."""
+    """
+    Measured response mapped to the continuous, delay-free ``R`` domain through the reference fit.
+
+    ``H_meas * R_ref / H_ref,sampled`` (so Delta^-1 compares like with like).
+    """
     r = res.responses[key]
     fit = res.fits[ref]
     sampled = mf.model_response(fit, r.f_hz, res.sampling)
@@ -372,7 +379,8 @@ def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None
     lines = ['# Identification summary', '',
              f'{len(res.experiments)} multisine experiments from {len(res.files)} recording(s); '
              f'response from command velocity to measured velocity '
-             f"({'finite difference of the measured pose' if o.output == 'pose' else 'the velocity topic'}), "
+             '(' + ('finite difference of the measured pose' if o.output == 'pose'
+                    else 'the velocity topic') + '), '
              f'{res.sampling.rate_hz:g} Hz, fitted as the exact sampled-data response of '
              f'Td R (hold, delay, sampler) with kp = {o.kp:g}, ki = {o.ki:g} given.', '',
              '## Fitted Td R (two-mass) and reduced model per pose and axis', '',
@@ -391,9 +399,9 @@ def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None
         m = js['fit']
         se = js['fit_std'] or {}
         lines += ['', f"## {js['fit_of']} fit against the figures the robot really had", '',
-                  'True: the emulator rebuilt from the recorded parameters, reference §1 figures on '
-                  'this axis at the pose (B1 with the joint viscous friction). Standard error: '
-                  'from the fit\'s Jacobian and residual; a figure with a large one is poorly '
+                  'True: the emulator rebuilt from the recorded parameters, reference §1 figures '
+                  'on this axis at the pose (B1 with the joint viscous friction). Standard error: '
+                  "from the fit's Jacobian and residual; a figure with a large one is poorly "
                   'determined by these data.', '',
                   '| figure | fitted | standard error | true | error |', '|---|---|---|---|---|']
         for k, v in truth.items():
@@ -419,7 +427,8 @@ def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None
     else:
         lines.append('No tau_n on the grid 0.004..0.08 s passes the small-gain check at every '
                      'measured pose.')
-    lines += ['', f'## Small gain (reference §2.2), fQ = {o.fq_hz:g} Hz, tau_n = {o.tau_n:g} s', '',
+    lines += ['',
+              f'## Small gain (reference §2.2), fQ = {o.fq_hz:g} Hz, tau_n = {o.tau_n:g} s', '',
               f'Delta^-1 of each pose against the {o.reference_pose} fit of the same axis, on '
               f"the measured lines {js['small_gain']['f_range_hz'][0]:g}.."
               f"{js['small_gain']['f_range_hz'][1]:g} Hz. Margin = min |Delta^-1| / |G| "
@@ -439,10 +448,10 @@ def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None
                 cells.append(f"{mark} {s['margin']:.2f} ({s['worst_hz']:.1f} Hz) / "
                              f"{lp['margin']:.2f}")
                 if not s['holds']:
-                    fails.append(f"{name} at {pose} {axis}: |G| exceeds |Delta^-1| around "
+                    fails.append(f'{name} at {pose} {axis}: |G| exceeds |Delta^-1| around '
                                  f"{s['worst_hz']:.1f} Hz (margin {s['margin']:.2f})")
                 if not lp['holds']:
-                    loop_fails.append(f"{name} at {pose} {axis}: |G Q/Pn| exceeds "
+                    loop_fails.append(f'{name} at {pose} {axis}: |G Q/Pn| exceeds '
                                       f"|Delta^-1| around {lp['worst_hz']:.1f} Hz (margin "
                                       f"{lp['margin']:.2f})")
             lines.append(f'| {pose} | {axis} | ' + ' | '.join(cells) + ' |')
@@ -450,8 +459,8 @@ def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None
     if fails:
         lines += ['Where the reference §2.2 check fails:', ''] + [f'- {f}' for f in fails]
     else:
-        lines += ['Every model passes the reference §2.2 check (|G| < |Delta^-1|) at every measured '
-                  'pose.']
+        lines += ['Every model passes the reference §2.2 check (|G| < |Delta^-1|) at every '
+                  'measured pose.']
     if loop_fails:
         lines += ['', 'With the loop the uncertainty actually sees (|G Q/Pn| < |Delta^-1|), '
                   'it fails for:', ''] + [f'- {f}' for f in loop_fails]

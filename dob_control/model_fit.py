@@ -1,5 +1,8 @@
-"""Fit of ``Td R(s)`` (delay, PI, two-mass; docs/reference.md §1) and of the reduced model to measured
-frequency responses (docs/reference.md §3).
+"""
+Fit of ``Td R(s)`` and of the reduced model to measured frequency responses.
+
+``Td R(s)`` is the delay, PI and two-mass model of docs/reference.md §1; the responses are those of
+the identification, docs/reference.md §3.
 
 What is measured is a *sampled-data* response: the command velocity is held constant over
 each period (zero-order hold, reference §1.1), goes through the delay and the continuous inner loop
@@ -36,8 +39,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy import linalg, optimize, signal
 
-from dob_control.plant import (NOMINAL_DELAY_S, PIController, SingleMass, TwoMass,
-                               inner_loop_tf)
+from dob_control.plant import NOMINAL_DELAY_S, PIController, TwoMass, inner_loop_tf
 
 
 # ---------------------------------------------------------------------------------------------
@@ -55,7 +57,8 @@ def _hold_integrals(A, B, h):
 
 def discrete_response(tf, f_hz, rate_hz: float, delay_s: float = NOMINAL_DELAY_S,
                       latency_samples: int = 0, output: str = 'velocity') -> np.ndarray:
-    """Exact response at ``f_hz`` of: hold at ``rate_hz`` -> delay -> ``tf`` -> sampler.
+    """
+    Exact response at ``f_hz`` of: hold at ``rate_hz`` -> delay -> ``tf`` -> sampler.
 
     ``tf`` is a strictly proper ``(num, den)`` (e.g. ``R(s)``); ``output`` is ``'velocity'``
     (sample the output) or ``'pose'`` (finite difference of the sampled integral of the
@@ -180,8 +183,12 @@ class ReducedFit:
 
 @dataclass(frozen=True)
 class SamplingModel:
-    """How the measured response was sampled: rate, whole samples of latency on top of the
-    plant's delay, and which output (see `discrete_response`)."""
+    """
+    How the measured response was sampled.
+
+    Rate, whole samples of latency on top of the plant's delay, and which output (see
+    `discrete_response`).
+    """
 
     rate_hz: float = 500.0
     latency_samples: int = 0
@@ -203,8 +210,11 @@ def _residual(model, H, w):
 
 
 def _two_mass_tf(pi, M1, B1, M2, B2, k):
-    """``R = Rc Rd / (1 + Rc Rd)`` multiplied out directly (the fit's inner loop; equal to
-    ``plant.inner_loop_tf`` up to the scaling of numerator and denominator)."""
+    """
+    ``R = Rc Rd / (1 + Rc Rd)`` multiplied out directly (the fit's inner loop).
+
+    Equal to ``plant.inner_loop_tf`` up to the scaling of numerator and denominator.
+    """
     num = np.convolve([pi.kp, pi.ki], [M2, B2, k])
     den = np.array([M1 * M2, M1 * B2 + M2 * B1, B1 * B2 + k * (M1 + M2), k * (B1 + B2), 0.0])
     den[1:] += num
@@ -300,7 +310,8 @@ def fit_two_mass(f_hz, H, std=None, kp=2000.0, ki=40000.0, sampling=SamplingMode
 
 
 def standard_errors(jac, residual, rtol: float = 1e-10) -> np.ndarray:
-    """Standard errors of least-squares parameters from the Jacobian at the solution.
+    """
+    Compute the standard errors of least-squares parameters from the Jacobian at the solution.
 
     ``cov = s^2 (J^T J)^-1`` with ``s^2 = |r|^2 / (m - n)`` the residual variance: the
     weights already divide by the measured noise, so ``s^2`` near 1 means the noise explains
@@ -324,8 +335,11 @@ def standard_errors(jac, residual, rtol: float = 1e-10) -> np.ndarray:
 
 
 def model_response(fit: TwoMassFit, f_hz, sampling: SamplingModel | None = None):
-    """The fitted ``Td R`` at ``f_hz``: sampled like the measurement if ``sampling`` is
-    given, else the continuous response."""
+    """
+    Return the fitted ``Td R`` at ``f_hz``.
+
+    Sampled like the measurement if ``sampling`` is given, else the continuous response.
+    """
     tf = inner_loop_tf(fit.pi, fit.dynamics)
     if sampling is None:
         from dob_control.plant import freqresp

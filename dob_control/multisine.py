@@ -1,4 +1,5 @@
-"""Schroeder multisine excitation for frequency-response identification (docs/reference.md §3).
+"""
+Schroeder multisine excitation for frequency-response identification (docs/reference.md §3).
 
 The identification measures the response from the *command velocity* (the finite difference of
 the position commands, reference §1.1) to the measured velocity. So the multisine is designed in
@@ -27,7 +28,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class MultisineDesign:
-    """What a multisine is asked to be.
+    """
+    What a multisine is asked to be.
 
     Parameters
     ----------
@@ -53,6 +55,7 @@ class MultisineDesign:
         Larger than the multisine's peak, it keeps the motion in one direction, so Coulomb
         and static friction act as a constant force (rejected by the robot's PI loop) instead
         of a relay that the linear fit would read as extra damping. 0: none (default).
+
     """
 
     rate_hz: float = 500.0
@@ -114,7 +117,8 @@ class MultisineDesign:
 
 @dataclass
 class Multisine:
-    """A generated multisine: one period, and the whole run as command velocity and position.
+    """
+    A generated multisine: one period, and the whole run as command velocity and position.
 
     ``velocity[n]`` is the command velocity over ``[t_n, t_n+1)``; ``position[n]`` is the
     position command *reached* at the end of that interval relative to the start point, i.e.
@@ -130,7 +134,7 @@ class Multisine:
 
     @property
     def measure_slice(self) -> slice:
-        """Samples of the whole measured periods within the run."""
+        """Return the samples of the whole measured periods within the run."""
         n = self.design.period_samples
         start = self.design.transient_periods * n
         return slice(start, start + self.design.n_periods * n)
@@ -200,8 +204,11 @@ def generate(design: MultisineDesign) -> Multisine:
 
 
 def line_spectrum(signal: np.ndarray, period_samples: int) -> np.ndarray:
-    """DFT of each whole period of ``signal`` (rows: periods; columns: bins 0..N/2), scaled so
-    that a cosine of amplitude A on bin k gives magnitude A."""
+    """
+    DFT of each whole period of ``signal`` (rows: periods; columns: bins 0..N/2).
+
+    Scaled so that a cosine of amplitude A on bin k gives magnitude A.
+    """
     n = period_samples
     m = len(signal) // n
     x = np.asarray(signal[:m * n], float).reshape(m, n)

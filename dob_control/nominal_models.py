@@ -1,4 +1,5 @@
-"""The DOB's nominal models ``Pn(s)`` and the Q-filter (docs/reference.md §2).
+"""
+The DOB's nominal models ``Pn(s)`` and the Q-filter (docs/reference.md §2).
 
 | name       | Pn(s)                                                    | parameters          |
 |------------|----------------------------------------------------------|---------------------|
@@ -51,8 +52,11 @@ class FullOrder:
 
 @dataclass(frozen=True)
 class Reduced:
-    """``Pn = Rcn Rdn / (1 + Rcn Rdn)`` with ``Rcn = kpn + kin/s`` and one mass
-    ``Rdn = 1/(Mrn s + Brn)``: ``(kpn s + kin) / (Mrn s^2 + (kpn + Brn) s + kin)``.
+    """
+    Reduced model: the nominal PI around one mass, ``Pn = Rcn Rdn / (1 + Rcn Rdn)``.
+
+    ``Rcn = kpn + kin/s`` and ``Rdn = 1/(Mrn s + Brn)``: ``Pn = (kpn s + kin) / (Mrn s^2 + (kpn +
+    Brn) s + kin)``.
 
     Parameters
     ----------
@@ -64,6 +68,7 @@ class Reduced:
         Single nominal mass, kg (``M1 + M2`` in the stiff-spring limit).
     Brn : float
         Nominal damping, N s/m (``B1 + B2`` in the stiff-spring limit).
+
     """
 
     kpn: float = 2000.0
@@ -77,7 +82,7 @@ class Reduced:
                 np.array([self.Mrn, self.kpn + self.Brn, self.kin], float))
 
     def tau_n(self) -> float:
-        """The first-order time constant that matches this model at low frequency, s."""
+        """Return the first-order time constant that matches this model at low frequency, s."""
         return tau_n_from_reduced(self.Brn, self.kin)
 
 
@@ -93,7 +98,8 @@ class Proposed:
 
 
 def tau_n_from_reduced(Brn: float, kin: float) -> float:
-    """``tau_n = Brn / kin``, s.
+    """
+    ``tau_n = Brn / kin``, s.
 
     The reduced model is ``1 / (1 + s (kpn + Brn)/kin + s^2 Mrn/kin)`` over a PI zero
     ``(1 + s kpn/kin)``; to first order in ``s`` it is ``1 - s Brn/kin``, the expansion of
@@ -144,7 +150,8 @@ def make_model(name: str, *, tau_n=0.01875, kpn=2000.0, kin=40000.0, mrn=50.0, b
 
 
 def inverse_split(model):
-    """Split ``Pn^-1 = c1 s + c0 + H(s)`` with ``H`` strictly proper.
+    """
+    Split ``Pn^-1 = c1 s + c0 + H(s)`` with ``H`` strictly proper.
 
     Returns ``(c1, c0, (h_num, h_den))``; ``h_num`` is all zeros when ``H = 0``. This is what
     makes ``Q Pn^-1`` realisable: the improper part ``c1 s`` is absorbed by ``Q``.

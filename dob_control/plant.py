@@ -1,4 +1,5 @@
-"""The robot's closed inner velocity loop as seen from its Cartesian interface (docs/reference.md §1).
+"""
+The robot's closed inner velocity loop as seen from its Cartesian interface (docs/reference.md §1).
 
 One linear axis::
 
@@ -32,7 +33,8 @@ class PIController:
 
 @dataclass(frozen=True)
 class TwoMass:
-    """Flexible joint: motor-side mass 1, link-side mass 2, spring ``k`` between them.
+    """
+    Flexible joint: motor-side mass 1, link-side mass 2, spring ``k`` between them.
 
     ``Rd`` is the transfer from the drive force on mass 1 to the velocity of mass 1 (the
     collocated, motor-side velocity the robot measures)::
@@ -48,6 +50,7 @@ class TwoMass:
         Viscous damping of each mass, N s/m.
     k : float
         Spring stiffness, N/m.
+
     """
 
     M1: float = 88.889
@@ -57,7 +60,8 @@ class TwoMass:
     k: float = 2.2231e5
 
     def tf(self) -> tuple[np.ndarray, np.ndarray]:
-        """``Rd(s)`` normalised to a monic denominator, as ``(num, den)``.
+        """
+        ``Rd(s)`` normalised to a monic denominator, as ``(num, den)``.
 
         Multiplying out ``Rd`` gives ``(M2 s^2 + B2 s + k) / (M1 M2 s^3 + (M1 B2 + M2 B1) s^2
         + (B1 B2 + k (M1 + M2)) s + k (B1 + B2))``.
@@ -69,8 +73,11 @@ class TwoMass:
 
     @classmethod
     def from_tf(cls, num, den, rtol: float = 1e-3) -> 'TwoMass':
-        """Recover the physical figures from ``Rd(s) = (n2 s^2 + n1 s + n0)/(s^3 + d2 s^2 +
-        d1 s + d0)`` (any scaling of num and den together).
+        """
+        Recover the physical figures from the polynomials of ``Rd(s)``.
+
+        ``Rd(s) = (n2 s^2 + n1 s + n0)/(s^3 + d2 s^2 + d1 s + d0)``, with any scaling of num and
+        den together.
 
         Six coefficients fix five figures; the ``s^1`` denominator coefficient is the
         consistency check. Raises ValueError when the polynomial is not a two-mass system
@@ -107,7 +114,7 @@ class TwoMass:
         return float(np.sqrt(self.k * (self.M1 + self.M2) / (self.M1 * self.M2)) / (2 * np.pi))
 
     def reduced(self) -> 'SingleMass':
-        """The stiff-spring limit: one mass ``M1 + M2`` with damping ``B1 + B2``."""
+        """Return the stiff-spring limit: one mass ``M1 + M2`` with damping ``B1 + B2``."""
         return SingleMass(self.M1 + self.M2, self.B1 + self.B2)
 
 
@@ -131,7 +138,7 @@ def feedback_loop(controller_tf, plant_tf) -> tuple[np.ndarray, np.ndarray]:
 
 
 def inner_loop_tf(pi: PIController = PIController(), dynamics=TwoMass()):
-    """The closed velocity loop ``R = Rc Rd / (1 + Rc Rd)`` as ``(num, den)``, no delay."""
+    """Return the closed velocity loop ``R = Rc Rd / (1 + Rc Rd)`` as ``(num, den)``, no delay."""
     return feedback_loop(pi.tf(), dynamics.tf())
 
 

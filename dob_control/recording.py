@@ -1,4 +1,7 @@
-"""MCAP recordings that standard ROS 2 tools read (docs/reference.md §6), written and read without a graph.
+"""
+MCAP recordings that standard ROS 2 tools read, written and read without a graph.
+
+The recordings of docs/reference.md §6.
 
 Writing (`Recorder`):
 
@@ -62,7 +65,7 @@ _IDL_TO_MSG = {'boolean': 'bool', 'octet': 'byte', 'float': 'float32', 'double':
 
 
 def best_compression() -> CompressionType:
-    """zstd when ``zstandard`` is installed, else lz4 when ``lz4`` is, else none."""
+    """Pick zstd when ``zstandard`` is installed, else lz4 when ``lz4`` is, else none."""
     try:
         import zstandard  # noqa: F401
         return CompressionType.ZSTD
@@ -87,7 +90,7 @@ def type_name(msg_or_class) -> str:
 
 
 def message_class(name: str):
-    """The Python class of ``'pkg/msg/Type'`` (``'pkg/Type'`` accepted)."""
+    """Return the Python class of ``'pkg/msg/Type'`` (``'pkg/Type'`` accepted)."""
     parts = name.split('/')
     if len(parts) == 2:
         parts = [parts[0], 'msg', parts[1]]
@@ -112,7 +115,7 @@ def _msg_file_text(pkg: str, name: str) -> str | None:
 
 
 def _text_from_class(cls) -> str:
-    """A ``.msg`` text regenerated from the class's field types (fallback, no comments)."""
+    """Regenerate a ``.msg`` text from the class's field types (fallback, no comments)."""
     lines = []
     for field, idl in cls.get_fields_and_field_types().items():
         suffix = ''
@@ -167,7 +170,7 @@ def _definition_text(name: str) -> str:
 
 
 def message_definition(msg_or_class_or_name) -> str:
-    """The full ``ros2msg`` definition: the type's text, then every nested type once."""
+    """Return the full ``ros2msg`` definition: the type's text, then every nested type once."""
     name = (msg_or_class_or_name if isinstance(msg_or_class_or_name, str)
             else type_name(msg_or_class_or_name))
     main = _definition_text(name)
@@ -193,8 +196,11 @@ def message_definition(msg_or_class_or_name) -> str:
 # ---------------------------------------------------------------------------------------------
 
 class _UnbufferedFile:
-    """What the mcap writer needs of a stream (write/tell/flush/close), with every write going
-    straight to the kernel, so a killed process loses nothing it has written."""
+    """
+    What the mcap writer needs of a stream (write/tell/flush/close), unbuffered.
+
+    Every write goes straight to the kernel, so a killed process loses nothing it has written.
+    """
 
     def __init__(self, path: Path):
         self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
@@ -230,7 +236,8 @@ def _metadata_values(values: dict) -> dict[str, str]:
 
 
 class Recorder:
-    """Write ROS messages to an MCAP file (see the module docstring).
+    """
+    Write ROS messages to an MCAP file (see the module docstring).
 
     Parameters
     ----------
@@ -245,6 +252,7 @@ class Recorder:
         ``'zstd'``, ``'lz4'``, ``'none'``; default: the best installed.
     metadata : dict, optional
         Written at once as the ``experiment`` metadata record.
+
     """
 
     def __init__(self, path, *, chunk_size: int = 256 * 1024, flush_interval_s: float = 1.0,
@@ -395,9 +403,11 @@ def _read_inner(cls, data: bytes, start: int, end: int):
 
 def iter_raw(path, topics: Iterable[str] | None = None,
              state: _ReadState | None = None) -> Iterator[tuple[Channel, Schema, Message]]:
-    """Every message record of ``path`` in file order as ``(channel, schema, message)``,
-    undecoded. A truncated file (no footer, e.g. a killed recorder) yields what its complete
-    chunks hold and sets ``state.truncated``.
+    """
+    Every message record of ``path`` in file order as ``(channel, schema, message)``, undecoded.
+
+    A truncated file (no footer, e.g. a killed recorder) yields what its complete chunks hold and
+    sets ``state.truncated``.
 
     Chunks are decompressed whole and walked with ``struct`` (records of unwanted topics are
     skipped without building objects), several times faster than the generic record parser.
@@ -457,8 +467,11 @@ def iter_raw(path, topics: Iterable[str] | None = None,
 
 def read_messages(path, topics: Iterable[str] | None = None,
                   state: _ReadState | None = None) -> Iterator[RecordedMessage]:
-    """Typed messages of ``path`` (optionally only ``topics``), in file order (which is log
-    time order for files this module writes)."""
+    """
+    Typed messages of ``path`` (optionally only ``topics``), in file order.
+
+    For files this module writes, file order is log time order.
+    """
     from rclpy.serialization import deserialize_message
     classes: dict[int, Any] = {}
     for ch, schema, rec in iter_raw(path, topics, state):
@@ -496,7 +509,7 @@ def decode_metadata_values(values: dict[str, str]) -> dict[str, Any]:
 
 
 def read_experiment(path) -> dict[str, Any]:
-    """The ``experiment`` metadata of ``path``, values JSON-decoded ({} if absent)."""
+    """Return the ``experiment`` metadata of ``path``, values JSON-decoded ({} if absent)."""
     return decode_metadata_values(read_metadata(path).get(EXPERIMENT_METADATA, {}))
 
 
@@ -527,9 +540,12 @@ VECTOR_TYPES = {'geometry_msgs/msg/PoseStamped': 'pose.position',
 
 
 def _columns_from_cdr(datas: list[bytes]):
-    """``(stamps_ns, xyz)`` of same-length little-endian CDR messages laid out as
-    ``Header`` then three float64, without building message objects; None if the layout
-    does not hold (then the caller decodes message by message)."""
+    """
+    ``(stamps_ns, xyz)`` of same-length little-endian CDR messages, or None.
+
+    The messages are laid out as ``Header`` then three float64, read without building message
+    objects; None if the layout does not hold (then the caller decodes message by message).
+    """
     import numpy as np
     n_bytes = len(datas[0])
     if any(len(d) != n_bytes for d in datas) or datas[0][1] != 1:  # 1: CDR little endian
@@ -549,8 +565,10 @@ def _columns_from_cdr(datas: list[bytes]):
 
 
 def read_stamped_vectors(path, topics: Iterable[str], state: _ReadState | None = None):
-    """``{topic: (stamps_ns int64 array, xyz float64 (n, 3) array)}`` for PoseStamped
-    (position), TwistStamped (linear) and Vector3Stamped topics of ``path``, in file order.
+    """
+    ``{topic: (stamps_ns int64 array, xyz float64 (n, 3) array)}`` for the topics of ``path``.
+
+    For PoseStamped (position), TwistStamped (linear) and Vector3Stamped topics, in file order.
 
     Reads the CDR bytes directly into numpy columns (the layout is checked; anything
     unexpected falls back to decoding each message with rclpy), which is what makes offline
@@ -594,7 +612,8 @@ def read_stamped_vectors(path, topics: Iterable[str], state: _ReadState | None =
 # ---------------------------------------------------------------------------------------------
 
 class StampDrain:
-    """When has every recorded stream delivered its messages up to a run's last stamp?
+    """
+    When every recorded stream has delivered its messages up to a run's last stamp.
 
     A recorder that subscribes to several topics sees each of them in order (one publisher
     per topic, reliable) but not in step with the others: on a busy machine one subscription
@@ -610,6 +629,7 @@ class StampDrain:
         Topics expected to reach ``end_ns`` (each published once per measurement step).
     last_seen : dict, optional
         ``{topic: stamp_ns}`` already delivered.
+
     """
 
     def __init__(self, end_ns: int, topics, last_seen: dict | None = None):
@@ -618,12 +638,12 @@ class StampDrain:
         self.last: dict[str, int] = {t: (last_seen or {}).get(t, -1) for t in self.topics}
 
     def note(self, topic: str, stamp_ns: int) -> None:
-        """A message on ``topic`` stamped ``stamp_ns`` was delivered."""
+        """Note that a message on ``topic`` stamped ``stamp_ns`` was delivered."""
         if topic in self.last and stamp_ns > self.last[topic]:
             self.last[topic] = int(stamp_ns)
 
     def missing(self) -> list[str]:
-        """Expected topics that have not reached ``end_ns`` yet (empty: complete)."""
+        """Return the expected topics that have not reached ``end_ns`` yet (empty: complete)."""
         return [t for t in self.topics if self.last[t] < self.end_ns]
 
     @property
@@ -640,7 +660,8 @@ class StampDrain:
 
 
 def output_dir_problem(path) -> str | None:
-    """Why ``path`` cannot be (made) a writable directory, or None if it can.
+    """
+    Why ``path`` cannot be (made) a writable directory, or None if it can.
 
     Checked before any work starts, so that a long computation or an experiment does not end
     on an unwritable output. Creates nothing.

@@ -1,4 +1,5 @@
-"""Reference velocities that take effect at their header stamp (ROS-free).
+"""
+Reference velocities that take effect at their header stamp (ROS-free).
 
 The timing contract of `/dob_controller/reference_velocity` (TwistStamped ``Vr``):
 
@@ -53,8 +54,12 @@ class ReferenceSchedule:
         return len(self._pending)
 
     def add(self, stamp_ns: int, value, now_ns: int) -> bool:
-        """Queue `value` (m/s per axis) for `stamp_ns` (0 = now; `now_ns` is the newest
-        measurement stamp seen). False, with `last_rejection` set, for a bad message."""
+        """
+        Queue `value` (m/s per axis) for `stamp_ns`; False for a bad message.
+
+        `stamp_ns` 0 means now; `now_ns` is the newest measurement stamp seen. A bad message sets
+        `last_rejection`.
+        """
         value = np.asarray(value, float)
         if value.shape != (self.n_axes,) or not np.all(np.isfinite(value)):
             self.rejected += 1
@@ -82,7 +87,8 @@ class ReferenceSchedule:
         return True
 
     def at(self, stamp_ns: int, timeout_ns: int = 0, ramp_ns: int = 0) -> np.ndarray:
-        """The reference in effect at measurement stamp `stamp_ns` (applies what is due).
+        """
+        Return the reference in effect at measurement stamp `stamp_ns` (applies what is due).
 
         With ``timeout_ns > 0`` a stopped stream ramps to zero (see the module docstring).
         """

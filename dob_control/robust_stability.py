@@ -1,4 +1,5 @@
-"""Robust stability of the DOB loop by the small-gain theorem (docs/reference.md §2.2).
+"""
+Robust stability of the DOB loop by the small-gain theorem (docs/reference.md §2.2).
 
 The real plant is written ``P = (1 + Delta) R`` around the nominal inner loop ``R``; from a
 measured (or modelled) response ``P(jw)`` the inverse multiplicative uncertainty is::
@@ -23,7 +24,8 @@ from dob_control.plant import RobotPlant, freqresp
 
 
 def inverse_multiplicative_uncertainty(P, R) -> np.ndarray:
-    """``Delta^-1 = R / (P - R)`` of complex responses `P` (measured) and `R` (nominal).
+    """
+    ``Delta^-1 = R / (P - R)`` of complex responses `P` (measured) and `R` (nominal).
 
     Where ``P == R`` exactly the uncertainty is zero and ``|Delta^-1|`` is infinite.
     """
@@ -36,7 +38,8 @@ def inverse_multiplicative_uncertainty(P, R) -> np.ndarray:
 
 @dataclass(frozen=True)
 class SmallGainResult:
-    """Outcome of a small-gain check over a frequency grid.
+    """
+    Outcome of a small-gain check over a frequency grid.
 
     ``margin`` is ``min |Delta^-1| / |T|`` (> 1 means robustly stable on the grid), at
     ``worst_hz``; ``margin_db`` is the same in dB.
@@ -72,7 +75,8 @@ def uncertainty_loop_gains(plant: RobotPlant, model, q: QFilter, f_hz):
 
 
 def small_gain(plant: RobotPlant, model, q: QFilter, P_measured, f_hz) -> dict:
-    """Small-gain check of `model` against a measured (or modelled) response `P_measured`.
+    """
+    Small-gain check of `model` against a measured (or modelled) response `P_measured`.
 
     `P_measured` is the response of ``R`` of the real plant (delay removed, as in
     ``P = (1 + Delta) R``). Returns ``{'spec': SmallGainResult, 'loop': SmallGainResult}``:

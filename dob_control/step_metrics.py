@@ -1,4 +1,5 @@
-"""Step-response characteristics (docs/reference.md §2.1): rise, settling, overshoot, peak.
+"""
+Step-response characteristics (docs/reference.md §2.1): rise, settling, overshoot, peak.
 
 Crossing times are interpolated linearly between samples. Definitions (final value ``yf``,
 initial value 0):
@@ -17,7 +18,8 @@ METRIC_KEYS = ('rise_time', 'settling_time', 'overshoot_pct', 'peak', 'peak_time
 
 
 def step_metrics(t, y, final_value: float | None = None, settle_band: float = 0.02) -> dict:
-    """Characteristics of the sampled step response ``y(t)``.
+    """
+    Characteristics of the sampled step response ``y(t)``.
 
     Parameters
     ----------
@@ -27,6 +29,7 @@ def step_metrics(t, y, final_value: float | None = None, settle_band: float = 0.
         Steady-state value; the last sample when not given.
     settle_band : float
         Relative half-width of the settling band (0.02 for 2 %).
+
     """
     t = np.asarray(t, float)
     y = np.asarray(y, float)

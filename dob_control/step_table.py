@@ -1,4 +1,7 @@
-"""Step-characteristics table of docs/reference.md §2.1 for the four nominal models, and its input checks.
+"""
+Step-characteristics table of docs/reference.md §2.1 for the four nominal models.
+
+And its input checks.
 
 Library side of ``dob-analyze step`` (and of the report): the CLI only parses and prints.
 
@@ -41,7 +44,8 @@ _T_MAX_S = 32.0
 
 @dataclass(frozen=True)
 class AnalysisSetup:
-    """The plant and the model parameters of an analysis (defaults: reference §1 and §2).
+    """
+    The plant and the model parameters of an analysis (defaults: reference §1 and §2).
 
     ``tau_n`` in s for `proposed`; ``kpn`` (N s/m), ``kin`` (N/m), ``mrn`` (kg), ``brn``
     (N s/m) for `reduced`; ``delay_s`` the plant's delay Td; ``rate_hz`` the interface rate.
@@ -67,7 +71,8 @@ class AnalysisSetup:
 
 def check_setup(setup: AnalysisSetup, fq_hz=(), models=MODEL_NAMES,
                 fq_option: str = '--fq') -> None:
-    """Raise ValueError, with one line saying what to change, for an unusable analysis.
+    """
+    Raise ValueError, with one line saying what to change, for an unusable analysis.
 
     Checks the parameters (positive, finite), the Q cut-offs (positive, below the interface's
     Nyquist frequency) and that every requested model's loop is stable at every cut-off.
@@ -118,7 +123,8 @@ def stability_limit_hz(plant: RobotPlant, model, unstable_hz: float) -> float:
 
 
 def loop_is_stable(plant: RobotPlant, model, q: QFilter) -> bool:
-    """Nyquist test of the DOB loop with the exact delay.
+    """
+    Nyquist test of the DOB loop with the exact delay.
 
     Closed-loop poles are the zeros of ``1 + L``, ``L = wQ Td R Pn^-1 / s`` (from
     ``1 - Q + Td R Q Pn^-1 = 0`` times ``(s + wQ)/s``). ``L`` has no right-half-plane poles
@@ -159,7 +165,8 @@ def _grid_step(delay_s: float) -> float:
 
 
 def settled_step_response(plant: RobotPlant, model, q: QFilter, band: float = 0.02):
-    """Unit-step response long enough to have settled; returns ``(StepResponse, G(0))``.
+    """
+    Unit-step response long enough to have settled; returns ``(StepResponse, G(0))``.
 
     Raises RuntimeError if it has not settled within 32 s (which a stable loop of this
     plant does long before).
@@ -178,7 +185,8 @@ def settled_step_response(plant: RobotPlant, model, q: QFilter, band: float = 0.
 
 
 def step_characteristics(plant: RobotPlant, model, q: QFilter) -> dict:
-    """The five reference §2.1 figures of one model's loop (s, s, %, unitless, s).
+    """
+    Return the five reference §2.1 figures of one model's loop (s, s, %, unitless, s).
 
     A response that never exceeds its final value has no peak in the record's sense: its
     supremum, the final value, is only reached as t -> infinity, so ``peak`` is the final
@@ -229,4 +237,3 @@ def format_table(table: dict, title: str = '') -> str:
 
 def _fmt(value, digits: int) -> str:
     return '-' if value is None else f'{value:.{digits}f}'
-

@@ -1,4 +1,5 @@
-"""The arm behind the emulator: URDF, Pinocchio kinematics, IK and task-space figures.
+"""
+The arm behind the emulator: URDF, Pinocchio kinematics, IK and task-space figures.
 
 ROS-free. Loads ``urdf/racer7_like.urdf`` (a RACER-7-1.4-like 6R arm, see the comments in the
 URDF for the kinematic figures and the mass/inertia estimates) with
@@ -60,9 +61,12 @@ IK_MAX_STEP_RAD = 0.2
 
 
 def damped_inverse(J: np.ndarray, sigma: np.ndarray | None = None) -> np.ndarray:
-    """``J^-1``, or near a singularity the damped inverse ``V diag(s/(s^2+lambda^2)) U^T``
-    with the adaptive ``lambda`` of the module docstring (continuous across the threshold:
-    ``lambda`` is 0 at ``sigma = IK_DAMPING_SIGMA``)."""
+    """
+    ``J^-1``, or near a singularity the damped inverse with the adaptive ``lambda``.
+
+    The damped inverse is ``V diag(s/(s^2+lambda^2)) U^T`` with the ``lambda`` of the module
+    docstring (continuous across the threshold: ``lambda`` is 0 at ``sigma = IK_DAMPING_SIGMA``).
+    """
     if sigma is None:
         sigma = np.linalg.svd(J, compute_uv=False)
     s_min = float(sigma[-1])
@@ -126,11 +130,14 @@ class ArmModel:
     # ---- inverse kinematics -----------------------------------------------------------
     def ik(self, p_target, R_target, q0, tol: float = 1e-10, max_iter: int = 100,
            damping: float = 1e-6) -> tuple[np.ndarray, bool, float]:
-        """Damped least squares from ``q0`` to TCP position ``p_target`` (m) with rotation
-        ``R_target``; ``damping`` (m^2) is the floor of ``lambda^2``, the adaptive damping of
-        the module docstring comes on top near a singularity. Returns ``(q, converged,
-        error_norm)``, q in rad clipped to the joint limits; a target beyond reach gives the
-        closest configuration on the starting branch and ``converged`` False."""
+        """
+        Damped least squares from ``q0`` to TCP position ``p_target`` (m), rotation ``R_target``.
+
+        ``damping`` (m^2) is the floor of ``lambda^2``, the adaptive damping of the module
+        docstring comes on top near a singularity. Returns ``(q, converged, error_norm)``, q in rad
+        clipped to the joint limits; a target beyond reach gives the closest configuration on the
+        starting branch and ``converged`` False.
+        """
         q = np.array(q0, float)
         target = pin.SE3(np.asarray(R_target, float), np.asarray(p_target, float))
         err = np.inf

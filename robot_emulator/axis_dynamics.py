@@ -1,4 +1,7 @@
-"""Exact discretisation of the closed inner loop of docs/reference.md §1, three axes, non-integer delay.
+"""
+Exact discretisation of the closed inner loop of docs/reference.md §1.
+
+Three axes, non-integer delay.
 
 ROS-free. The continuous loop per axis (reference §1), written for x, y, z together so that the
 link-side mass and the spring may couple the axes (3x3 matrices)::
@@ -36,8 +39,12 @@ NW = 9
 
 @dataclass
 class LoopFigures:
-    """Figures of the loop. ``kp``, ``ki`` scalars (same PI on every axis); the masses,
-    damping and stiffness are 3x3 matrices (diagonal when axes are uncoupled)."""
+    """
+    Figures of the loop.
+
+    ``kp``, ``ki`` scalars (same PI on every axis); the masses, damping and stiffness are 3x3
+    matrices (diagonal when axes are uncoupled).
+    """
 
     kp: float
     ki: float
@@ -49,13 +56,13 @@ class LoopFigures:
 
     @classmethod
     def uncoupled(cls, kp, ki, M1, B1, M2, B2, K) -> 'LoopFigures':
-        """Same scalar figures, or per-axis 3-vectors, on a diagonal."""
+        """Build from the same scalar figures, or per-axis 3-vectors, on a diagonal."""
         d = lambda v: np.diag(np.broadcast_to(np.asarray(v, float), (3,)).copy())  # noqa: E731
         return cls(float(kp), float(ki), d(M1), d(B1), d(M2), d(B2), d(K))
 
 
 def continuous_matrices(fig: LoopFigures) -> tuple[np.ndarray, np.ndarray]:
-    """``A`` (15x15) and ``B`` (15x9) of the loop above."""
+    """Return ``A`` (15x15) and ``B`` (15x9) of the loop above."""
     I3, Z = np.eye(3), np.zeros((3, 3))
     M1i, M2i = np.linalg.inv(fig.M1), np.linalg.inv(fig.M2)
     A = np.block([
@@ -163,7 +170,8 @@ class LoopDynamics:
 
     # ---- stepping ---------------------------------------------------------------------
     def step(self, vi: np.ndarray, forces=None) -> None:
-        """Advance one period with ``Vi_k = vi`` (3,) held over it before the delay.
+        """
+        Advance one period with ``Vi_k = vi`` (3,) held over it before the delay.
 
         ``forces(x, t_in_period) -> (F1, F2)`` gives the nonlinear forces at the start of
         each piece (or None: linear, one exact matrix map per period).

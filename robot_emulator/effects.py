@@ -1,4 +1,5 @@
-"""What a real robot adds to the linear loop (docs/reference.md §1.2). ROS-free.
+"""
+What a real robot adds to the linear loop (docs/reference.md §1.2). ROS-free.
 
 Every effect is a small object with documented figures; ``emulator.py`` switches them on or
 off (``preset``) and applies them:
@@ -157,7 +158,7 @@ class Measurement:
         return p
 
     def velocity(self, p_meas: np.ndarray, v_true: np.ndarray) -> np.ndarray:
-        """Filtered finite difference of reported positions (or ``v_true`` if off)."""
+        """Return the filtered finite difference of reported positions (or ``v_true`` if off)."""
         if not self.filter_on:
             self.prev = p_meas
             return v_true

@@ -1,11 +1,13 @@
-"""The emulator's step core: arm + loop + effects + safety, without ROS.
+"""
+The emulator's step core: arm + loop + effects + safety, without ROS.
 
 ``Emulator.outputs()`` gives the reported state of step ``k`` (stamp ``t_k``);
 ``Emulator.submit(cmd)`` validates a pose command; ``Emulator.advance(position_or_None)``
 applies the command for ``[t_k, t_{k+1})`` (None: hold the previous command) and moves to
 step ``k + 1``. The node (``node.py``) only moves messages in and out.
 
-Calibration (docs/reference.md §1.2). With ``q`` the pose's joint configuration and ``q1`` pose 1's:
+Calibration (docs/reference.md §1.2). With ``q`` the pose's joint configuration and ``q1`` pose
+1's:
 
 - motor side ``M1 = m1``, ``B1 = b1`` on every axis (pose independent: the rotor inertia
   reflected to the TCP is folded into the identified M1 of reference §1);
@@ -15,15 +17,15 @@ Calibration (docs/reference.md §1.2). With ``q`` the pose's joint configuration
 - spring ``K = k_spring Kt_1^-1/2 Kt(q) Kt_1^-1/2`` with ``Kt`` the joint stiffness seen
   through the Jacobian, ``Kt_1`` at pose 1;
 - ``B2 = b2`` on every axis.
-So the arm model gives how the link side changes *relative to pose 1*, and pose 1 itself is
-exactly reference §1 on each axis, uncoupled, whatever the arm estimates are: reference §1.2 asks that
-pose 1 reproduce reference §1 "with all nonlinear effects off", and the coupling is linear. (Taking
-the absolute correlations of ``Lambda`` and ``Kt`` at pose 1 instead would make them rest on
-the rough rotor-inertia and joint-stiffness estimates: with ours, a normalised xz stiffness
-coupling of 0.81 at pose 1 splits the x axis into two modes a factor ~3 apart in frequency,
-unlike the single two-mass system reference §1 identifies on each axis of the real robot.) Away from pose 1 the
-matrices are full: ``coupling`` on keeps their off-diagonal terms (the largest normalised
-coupling is 0.31..0.60 at poses 2..6), off keeps the diagonal only.
+So the arm model gives how the link side changes *relative to pose 1*, and pose 1 itself is exactly
+reference §1 on each axis, uncoupled, whatever the arm estimates are: reference §1.2 asks that pose
+1 reproduce reference §1 "with all nonlinear effects off", and the coupling is linear. (Taking the
+absolute correlations of ``Lambda`` and ``Kt`` at pose 1 instead would make them rest on the rough
+rotor-inertia and joint-stiffness estimates: with ours, a normalised xz stiffness coupling of 0.81
+at pose 1 splits the x axis into two modes a factor ~3 apart in frequency, unlike the single
+two-mass system reference §1 identifies on each axis of the real robot.) Away from pose 1 the
+matrices are full: ``coupling`` on keeps their off-diagonal terms (the largest normalised coupling
+is 0.31..0.60 at poses 2..6), off keeps the diagonal only.
 
 Pose tracking (``pose_tracking``, realistic preset): the joint configuration follows the TCP
 by one damped-least-squares IK iteration every ``kinematics_update_steps`` steps (in between,
@@ -52,7 +54,7 @@ _PI = PIController()
 
 EFFECTS = ('friction', 'cogging', 'coupling', 'disturbance', 'noise', 'quantisation',
            'velocity_filter', 'pose_tracking')
-PRESETS = {'linear': {e: False for e in EFFECTS}, 'realistic': {e: True for e in EFFECTS}}
+PRESETS = {'linear': dict.fromkeys(EFFECTS, False), 'realistic': dict.fromkeys(EFFECTS, True)}
 
 
 def poses_path() -> Path:
@@ -145,10 +147,13 @@ class Config:
 
     @classmethod
     def from_parameters(cls, params: dict) -> 'Config':
-        """From the node's parameter values (``name: value``; lists for the per-joint and
-        per-axis figures, as ROS stores them), ignoring names that are not figures here
-        (e.g. ``use_sim_time``, ``rt_priority``). This is how a recording's
-        ``emulator_parameters`` rebuild the emulator offline."""
+        """
+        From the node's parameter values, ignoring names that are not figures here.
+
+        Values are ``name: value``, lists for the per-joint and per-axis figures, as ROS stores
+        them; names such as ``use_sim_time`` or ``rt_priority`` are ignored. This is how a
+        recording's ``emulator_parameters`` rebuild the emulator offline.
+        """
         names = {f.name for f in fields(cls)}
         kw = {k: tuple(v) if isinstance(v, (list, tuple)) else v
               for k, v in params.items() if k in names}
@@ -223,9 +228,11 @@ class Emulator:
         return LoopFigures(float(c.kp), float(c.ki), c.m1 * I3, c.b1 * I3, M2, c.b2 * I3, K)
 
     def linear_axis_figures(self) -> dict:
-        """Per axis, the figures of reference §1's model that this emulator really has now:
-        what an identification should recover (``{'x': {delay_s, M1, B1, M2, B2, k}, ...}``,
-        s, kg, N s/m, N/m).
+        """
+        Per axis, the figures of reference §1's model that this emulator really has now.
+
+        What an identification should recover (``{'x': {delay_s, M1, B1, M2, B2, k}, ...}``, s, kg,
+        N s/m, N/m).
 
         The diagonal of the loop matrices at the current configuration, with the joint
         viscous friction (``friction`` on) added to ``B1``: it is linear, acts on the
@@ -264,8 +271,11 @@ class Emulator:
         self._build_force_map()
 
     def reconfigure(self, **changes) -> None:
-        """Apply new figures at run time: rebuild the discretisation, keep the state.
-        (rate_hz, delay_s, substeps, pose, preset, lockstep, seed need a new Emulator.)"""
+        """
+        Apply new figures at run time: rebuild the discretisation, keep the state.
+
+        (rate_hz, delay_s, substeps, pose, preset, lockstep, seed need a new Emulator.)
+        """
         fixed = {'rate_hz', 'delay_s', 'substeps', 'pose', 'preset', 'lockstep', 'seed'}
         bad = fixed & set(changes)
         if bad:
@@ -334,8 +344,12 @@ class Emulator:
                        self.joints_for(p_true), self.Jinv3 @ v_true)
 
     def _build_force_map(self) -> None:
-        """Fold the joint mappings into one matrix: ``z = S x + c`` gives the joint rates
-        (rows 0..5) and the cogging/ripple phases (rows 6..17) from the loop state."""
+        """
+        Fold the joint mappings into one matrix.
+
+        ``z = S x + c`` gives the joint rates (rows 0..5) and the cogging/ripple phases (rows
+        6..17) from the loop state.
+        """
         if not hasattr(self, 'cog') or not hasattr(self, 'Jinv3'):
             return
         J, cog = self.Jinv3, self.cog
@@ -361,13 +375,15 @@ class Emulator:
         return tau @ self.Jinv3, _ZERO3
 
     def submit(self, cmd: Command) -> Verdict:
-        """Validate ``cmd`` as the answer to the current step (does not advance).
+        """
+        Validate ``cmd`` as the answer to the current step (does not advance).
 
         Limits (workspace box, joint limits, ``min_sigma``) are checked on the TARGET's
         configuration, with the back-out rule of ``kinematic_limits``: a target beyond a
         limit is accepted when it is no worse than both the robot's reported position and
         the previous accepted command, so a robot at a limit can always be backed out (and
-        a command equal to the reported position is always accepted)."""
+        a command equal to the reported position is always accepted).
+        """
         if self.status.fault is not None:  # latched: ignore everything until reset
             v = Verdict(False, 'fault', f'in fault state ({self.status.fault}); call ~/reset')
             self.note(v.code, v.message)
@@ -398,9 +414,12 @@ class Emulator:
         return v
 
     def _excess(self, p):
-        """Joint-limit and singularity excess of TCP position ``p`` (m): its configuration
-        by the linearised IK about the last kinematics refresh (``joints_for``); the
-        Jacobian's singular values only when the target may be near ``min_sigma``."""
+        """
+        Joint-limit and singularity excess of TCP position ``p`` (m).
+
+        Its configuration by the linearised IK about the last kinematics refresh (``joints_for``);
+        the Jacobian's singular values only when the target may be near ``min_sigma``.
+        """
         q = self.joints_for(p)
         d = q - self.q_ref
         bound = self.sigma_min - JACOBIAN_LIPSCHITZ * float(np.sqrt(d @ d))
@@ -408,8 +427,11 @@ class Emulator:
                             bound)
 
     def _previous_excess(self):
-        """Excess of the previous accepted command (cached; recomputed if the command was
-        applied without ``submit`` or the limits changed)."""
+        """
+        Excess of the previous accepted command (cached).
+
+        Recomputed if the command was applied without ``submit`` or the limits changed.
+        """
         prev = self._prev_excess
         if prev is None or not np.array_equal(prev[0], self.p_cmd_prev) or prev[1] is None:
             return self._excess(self.p_cmd_prev)
@@ -426,11 +448,12 @@ class Emulator:
             return self._limits
         self._limits_cfg = c
         self._limits = Limits(c.frame_id, c.quaternion_tolerance, c.max_command_age_s,
-                      tuple(c.workspace_min), tuple(c.workspace_max), c.max_speed)
+                              tuple(c.workspace_min), tuple(c.workspace_max), c.max_speed)
         return self._limits
 
     def advance(self, position=None, defer_housekeeping: bool = False) -> Outputs:
-        """Apply ``position`` (accepted command; None: hold) over ``[t_k, t_{k+1})``.
+        """
+        Apply ``position`` (accepted command; None: hold) over ``[t_k, t_{k+1})``.
 
         The outputs of the new step use the kinematics of the last refresh; the refresh
         itself (IK, Jacobian, pose-tracking rebuild) follows, or is left to the caller's

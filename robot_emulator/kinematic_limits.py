@@ -1,5 +1,7 @@
-"""Kinematic limits of the emulated arm: which TCP targets are allowed, why not, and how far
-each pose can move. ROS-free.
+"""
+Kinematic limits of the emulated arm.
+
+Which TCP targets are allowed, why not, and how far each pose can move. ROS-free.
 
 A target position ``p`` (m, orientation held) with joint configuration ``q(p)`` (IK continued
 from the current configuration) is *inside the limits* when
@@ -87,9 +89,12 @@ class JointExcess:
 
 def joint_excess(arm: ArmModel, q, margin_rad: float, min_sigma: float,
                  sigma_lower_bound: float | None = None) -> JointExcess:
-    """Excess of configuration ``q`` (rad) over the joint limits minus ``margin_rad`` and
-    below ``min_sigma``. With a ``sigma_lower_bound`` of at least ``min_sigma`` (see
-    ``JACOBIAN_LIPSCHITZ``) the Jacobian is not evaluated and ``sigma_min`` is that bound."""
+    """
+    Excess of ``q`` (rad) over the joint limits minus ``margin_rad`` and below ``min_sigma``.
+
+    ``q`` is a configuration. With a ``sigma_lower_bound`` of at least ``min_sigma`` (see
+    ``JACOBIAN_LIPSCHITZ``) the Jacobian is not evaluated and ``sigma_min`` is that bound.
+    """
     q = np.asarray(q, float)
     over = np.maximum(np.maximum(arm.lower + margin_rad - q, q - (arm.upper - margin_rad)), 0.0)
     worst = int(np.argmax(over))
@@ -105,10 +110,12 @@ def joint_excess(arm: ArmModel, q, margin_rad: float, min_sigma: float,
 def back_out_verdict(arm: ArmModel, target: JointExcess, references: list[JointExcess],
                      position, margin_rad: float,
                      min_sigma: float) -> tuple[str, str] | None:
-    """``(code, message)`` why ``target`` (configuration of TCP ``position``, m) is refused, or
-    None when it is
-    inside the limits or no worse than the worst of ``references`` (the robot's configuration
-    first) on both limits."""
+    """
+    ``(code, message)`` why ``target`` (configuration of TCP ``position``, m) is refused, or None.
+
+    None when it is inside the limits or no worse than the worst of ``references`` (the robot's
+    configuration first) on both limits.
+    """
     if target.inside:
         return None
     ref_j = np.max([r.over for r in references], axis=0)
@@ -144,9 +151,13 @@ def reach(arm: ArmModel, q0, direction, *, min_sigma: float = 0.08,
           margin_rad: float = 0.02, workspace_min=(0.45, -0.7, 0.4),
           workspace_max=(1.25, 0.7, 1.45), step: float = 2e-3, max_distance: float = 1.0,
           resolution: float = 1e-4) -> Reach:
-    """How far the TCP can move from configuration ``q0`` (rad) along ``direction`` (unit
-    vector in base_link) with its orientation held before the first limit, m (to within
-    ``resolution``). The IK is continued along the way (no branch change)."""
+    """
+    How far the TCP can move from ``q0`` along ``direction`` before the first limit, m.
+
+    ``q0`` is a configuration (rad), ``direction`` a unit vector in base_link; the orientation is
+    held, and the distance is to within ``resolution``. The IK is continued along the way (no
+    branch change).
+    """
     d = np.asarray(direction, float)
     d = d / np.linalg.norm(d)
     lo, hi = np.asarray(workspace_min, float), np.asarray(workspace_max, float)
@@ -201,7 +212,7 @@ def reach_table(poses: list[dict], arm: ArmModel | None = None, **limits) -> lis
 
 
 def format_table(rows: list[dict]) -> str:
-    """The reach table as fixed-width text: m to the first limit, and which limit."""
+    """Return the reach table as fixed-width text: m to the first limit, and which limit."""
     dirs = ('+x', '-x', '+y', '-y', '+z', '-z')
     lines = ['pose                sigma  ' + ''.join(f'{d:<12}' for d in dirs).rstrip()]
     for r in rows:

@@ -1,4 +1,5 @@
-"""Validation of pose commands and the bookkeeping of faults. ROS-free.
+"""
+Validation of pose commands and the bookkeeping of faults. ROS-free.
 
 Every command is checked in this order; the first failing check names the sample's fault:
 
@@ -85,11 +86,13 @@ def box_excess(p, lo, hi) -> float:
 def check_command(cmd: Command, lim: Limits, *, period_s: float, lockstep: bool,
                   step_stamp_ns: int, last_stamp_ns: int | None,
                   previous_position: np.ndarray, reference_positions=()) -> Verdict:
-    """All checks but the joint limits and the singularity (see module docstring).
+    """
+    All checks but the joint limits and the singularity (see module docstring).
 
     ``reference_positions`` (m): where the robot is and was last told to go; a target
     outside the workspace box is accepted when it is no farther outside than the farthest
-    of them (back-out)."""
+    of them (back-out).
+    """
     if cmd.frame_id != lim.frame_id:
         return Verdict(False, 'frame', f"frame_id '{cmd.frame_id}' is not '{lim.frame_id}'")
     p, qt = cmd.position, cmd.quaternion

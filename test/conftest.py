@@ -1,4 +1,5 @@
-"""Session set-up shared by all tests.
+"""
+Session set-up shared by all tests.
 
 ROS traffic of a test session stays private: its own ROS_DOMAIN_ID and discovery limited to
 localhost, set before any rclpy context is created here or in a started node. The domain is
@@ -18,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 
 def _private_domain() -> int:
-    """The first free domain id in a random order of 1..200, locked for this process."""
+    """Lock the first free domain id in a random order of 1..200 for this process; return it."""
     ids = list(range(1, 201))
     random.SystemRandom().shuffle(ids)
     for n in ids:

@@ -1,4 +1,5 @@
-"""Starting the installed node executables as real processes, and a test node to talk to them.
+"""
+Starting the installed node executables as real processes, and a test node to talk to them.
 
 Every test that starts nodes goes through `NodeProcess` (resolved through the ament index, the
 same lookup `ros2 run dob_control <exe>` does) and `GraphProbe` (a real rclpy node on the
@@ -58,8 +59,11 @@ class NodeProcess:
         return self.log_path.read_text(errors='replace')
 
     def caught_signals(self) -> set[int]:
-        """Signals the process has a handler for now (Linux /proc SigCgt; empty once it
-        has exited or where /proc is missing)."""
+        """
+        Return the signals the process has a handler for now (Linux /proc SigCgt).
+
+        Empty once it has exited or where /proc is missing.
+        """
         try:
             text = Path(f'/proc/{self.pid}/status').read_text()
         except OSError:
@@ -71,8 +75,12 @@ class NodeProcess:
         return set()
 
     def wait_until_catching(self, sig: int = signal.SIGTERM, timeout: float = 60.0) -> bool:
-        """Poll until the process handles `sig` (the nodes' own SIGINT/SIGTERM handling of
-        dob_control.nodes.entry is installed); False if it exited or `timeout` s passed."""
+        """
+        Poll until the process handles `sig`; False if it exited or `timeout` s passed.
+
+        Handling `sig` means the nodes' own SIGINT/SIGTERM handling of dob_control.nodes.entry is
+        installed.
+        """
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline and self.alive():
             if sig in self.caught_signals():
@@ -81,9 +89,12 @@ class NodeProcess:
         return False
 
     def stop(self, timeout: float = 30.0, sig: int = signal.SIGINT) -> int | None:
-        """SIGINT (a clean shutdown, as Ctrl-C; or `sig`), then SIGKILL if it does not end
-        within `timeout` s (generous: a loaded machine can take a while to finalise a
-        recording). Returns the exit status (negative: killed by that signal)."""
+        """
+        SIGINT (a clean shutdown, as Ctrl-C; or `sig`), then SIGKILL if not ended in `timeout` s.
+
+        The timeout is generous: a loaded machine can take a while to finalise a recording. Returns
+        the exit status (negative: killed by that signal).
+        """
         if self.proc.poll() is None:
             self.proc.send_signal(sig)
             try:

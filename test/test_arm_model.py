@@ -63,9 +63,12 @@ def test_task_figures_symmetric_positive_definite(arm):
 
 
 def test_ik_keeps_its_branch_through_the_elbow_singularity(arm):
-    """Walk the target along +x from pose 1 past full stretch (beyond reach) and back, 1 mm
-    at a time, each IK from the previous solution: the joints move continuously, the elbow
-    never folds the other way, and the walk back ends where it started."""
+    """
+    Walk the target along +x from pose 1 past full stretch and back, 1 mm at a time.
+
+    The walk goes beyond reach; each IK starts from the previous solution: the joints move
+    continuously, the elbow never folds the other way, and the walk back ends where it started.
+    """
     q0 = load_poses()[0]['joints']
     p0, R = arm.fk(q0)
     stretch_q3 = -np.pi / 2 + np.arctan2(0.08925, 0.593)

@@ -16,9 +16,13 @@ def nominal_figures():
 
 
 def sampled_tdr(f_hz, T=T, delay_s=NOMINAL_DELAY_S, terms=5000):
-    """Independent reference: the continuous Td R driven by a ZOH input held over each
-    period and sampled at the period starts, ``sum_m TdR(j w_m) (1 - exp(-j w_m T))/(j w_m
-    T)`` with ``w_m = w + 2 pi m / T`` (the sampling of ``TdR * H0``)."""
+    """
+    Independent reference.
+
+    The continuous Td R driven by a ZOH input held over each period and sampled at the period
+    starts, ``sum_m TdR(j w_m) (1 - exp(-j w_m T))/(j w_m T)`` with ``w_m = w + 2 pi m / T`` (the
+    sampling of ``TdR * H0``).
+    """
     num, den = inner_loop_tf()
     f = np.asarray(f_hz, float)[:, None]
     m = np.arange(-terms, terms + 1)[None, :]
@@ -38,8 +42,11 @@ def test_split_delay():
 
 @pytest.mark.parametrize('delay_s, substeps', [(0.003, 1), (0.003, 4), (0.0031, 2), (0.0, 2)])
 def test_matches_fine_lsim_of_delayed_zoh(delay_s, substeps):
-    """Random piecewise-constant command velocity on 3 axes vs scipy.signal.lsim of R on a
-    grid 100x finer, the input shifted by the delay: agreement to rounding."""
+    """
+    Random piecewise-constant command velocity on 3 axes vs scipy.signal.lsim of R.
+
+    lsim on a grid 100x finer, the input shifted by the delay: agreement to rounding.
+    """
     rng = np.random.default_rng(1)
     N, M = 300, 100
     vi = rng.normal(0, 0.01, (N, 3))
@@ -81,11 +88,14 @@ def test_frequency_response_is_exact_sampled_tdr():
 
 
 def test_substep_error_of_held_nonlinear_forces_is_small():
-    """Friction + cogging held over sub-steps (evaluated at each piece's start), realistic
-    figures at pose 1, x moving at 0.0393 m/s for 2 s: default 2 sub-steps (= the two pieces
-    the 1.5-period delay makes anyway) and 4 against 32. Measured: 2 sub-steps 1.1e-4 m/s at
-    the breakaway (0.3 % of the speed), 3.5e-5 m/s in steady motion (~3 % of the cogging
-    ripple); the error is first order in the sub-step (4 sub-steps halve it)."""
+    """
+    Friction + cogging held over sub-steps (evaluated at each piece's start).
+
+    Realistic figures at pose 1, x moving at 0.0393 m/s for 2 s: default 2 sub-steps (= the two
+    pieces the 1.5-period delay makes anyway) and 4 against 32. Measured: 2 sub-steps 1.1e-4 m/s at
+    the breakaway (0.3 % of the speed), 3.5e-5 m/s in steady motion (~3 % of the cogging ripple);
+    the error is first order in the sub-step (4 sub-steps halve it).
+    """
     runs = {}
     for ns in (2, 4, 32):
         cfg = Config.from_preset('linear', friction=True, cogging=True, substeps=ns)
@@ -98,9 +108,9 @@ def test_substep_error_of_held_nonlinear_forces_is_small():
         runs[ns] = np.array(vs)
     err = {ns: np.abs(runs[ns] - runs[32]) for ns in (2, 4)}
     ripple = np.std(runs[32][500:, 0])
-    print(f"sub-step error: 2 sub-steps max {err[2].max():.3g} m/s, steady "
-          f"{err[2][250:].max():.3g} m/s; 4 sub-steps max {err[4].max():.3g}; cogging ripple "
-          f"std {ripple:.3g} m/s")
+    print(f'sub-step error: 2 sub-steps max {err[2].max():.3g} m/s, steady '
+          f'{err[2][250:].max():.3g} m/s; 4 sub-steps max {err[4].max():.3g}; cogging ripple '
+          f'std {ripple:.3g} m/s')
     assert err[2].max() < 2e-4
     assert err[2][250:].max() < 5e-5
     assert err[4].max() < 0.6 * err[2].max()

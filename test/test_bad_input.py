@@ -1,7 +1,10 @@
-"""Bad input to the executables: exit status 2, exactly one line on stderr, nothing written,
-and for the nodes before any waiting (no robot runs on the domain here, so a node that
-waited for one would sit out its 30 s wait_timeout_s; the subprocess time-out is far longer
-than a refusal takes even on a busy machine, and shorter than that wait would be).
+"""
+Bad input to the executables.
+
+Exit status 2, exactly one line on stderr, nothing written, and for the nodes before any waiting
+(no robot runs on the domain here, so a node that waited for one would sit out its 30 s
+wait_timeout_s; the subprocess time-out is far longer than a refusal takes even on a busy machine,
+and shorter than that wait would be).
 """
 from __future__ import annotations
 
@@ -10,6 +13,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+
 from ros_harness import executable_path
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -157,8 +157,11 @@ def test_paper_cutoffs():
 
 
 def _synthetic_step_recording(path, duration_s=4.0, step_time_s=1.0, vr=0.0393, rate=500.0):
-    """A step-mode recording as the identification node writes it (first-order response),
-    in many small chunks."""
+    """
+    Write a step-mode recording as the identification node writes it, in many small chunks.
+
+    The response is first order.
+    """
     from geometry_msgs.msg import TwistStamped
 
     from dob_control.recording import Recorder

@@ -1,4 +1,5 @@
-"""The closed loop of docs/reference.md §2.1 against separately derived computations.
+"""
+The closed loop of docs/reference.md §2.1 against separately derived computations.
 
 - frequency response: G = Td R / (1 - Q + Td R Q Pn^-1) evaluated block by block;
 - time domain: an independent state-space loop (R, a Pade approximant of the delay, Q Pn^-1
@@ -56,7 +57,8 @@ def test_none_is_the_inner_loop_step_delayed_by_3_ms():
 
 
 def pade_ss(delay, order):
-    """State-space of the [order-1/order] Pade approximant of exp(-delay s).
+    """
+    State-space of the [order-1/order] Pade approximant of exp(-delay s).
 
     Strictly proper, so a step in does not come straight out as the [n/n] approximant's
     (-1)^n jump would. Coefficients of [m/n] in p = delay s: num_k = (m+n-k)! m! / ((m+n)!
@@ -74,7 +76,7 @@ def pade_ss(delay, order):
 
 
 def independent_loop(model, fq, pade_order, delay=0.003):
-    """Closed loop Vr -> V from separately realised blocks (no dob_control realisation)."""
+    """Close the loop Vr -> V from separately realised blocks (no dob_control realisation)."""
     ar, br, cr, _ = signal.tf2ss(*PLANT.inner_loop())           # V = R w
     ap, bp, cp, dp = pade_ss(delay, pade_order)                 # w = Td Vi
     wq = 2 * np.pi * fq
@@ -113,8 +115,11 @@ def independent_loop(model, fq, pade_order, delay=0.003):
 @pytest.mark.parametrize('model', MODELS, ids=lambda m: m.name)
 @pytest.mark.parametrize('fq', [5.0, 15.0, 30.0])
 def test_step_matches_pade_simulation(model, fq):
-    """Away from the delayed edge (a Pade approximant only smooths a jump, error ~1/order
-    there) the two agree to the simulation grid's own accuracy, and so do the metrics."""
+    """
+    Away from the delayed edge the two agree to the simulation grid's own accuracy.
+
+    A Pade approximant only smooths a jump (error ~1/order there). The metrics agree too.
+    """
     resp = step_response(PLANT, model, QFilter(fq), t_end=0.6)
     t, exact = resp.t[::10], resp.v[::10]
     late = t >= 0.02
@@ -147,7 +152,8 @@ def test_first_order_plant_without_dob_is_a_delayed_exponential():
 @pytest.mark.parametrize('model', [Proposed(0.025), Proposed(0.04), Reduced()],
                          ids=['proposed-exact', 'proposed-mismatched', 'reduced'])
 def test_first_two_delay_intervals_are_analytic(model):
-    """Before V comes back (t < Td), d_hat = Q/(1 - Q) (0 - Vr) = -wQ t, so Vi = 1 + wQ t.
+    """
+    Before V comes back (t < Td), d_hat = Q/(1 - Q) (0 - Vr) = -wQ t, so Vi = 1 + wQ t.
 
     V on [Td, 2 Td) is R driven by that ramp: with R = 1/(tau s + 1) and t' = t - Td,
     V = (1 - e^(-t'/tau)) + wQ (t' - tau (1 - e^(-t'/tau))), whatever the model.

@@ -32,7 +32,7 @@ def test_defaults_validate_and_every_parameter_is_documented():
     ({'kpn': 0.0}, ['kpn = 0', '> 0']),
     ({'mrn': 0.0}, ['reduced model', 'mrn=0', 'relative degree one']),
     ({'axes': [True, 'y', True]}, ['axes', "element 1 (y) = 'y' is not true or false",
-                                    '3 booleans for x, y, z']),
+                                   '3 booleans for x, y, z']),
     ({'axes': [True, True]}, ['axes = [true, true]', '2 values given']),
     ({'enabled': 1}, ['enabled', 'true or false']),
     ({'rate_hz': 0.5}, ['rate_hz', 'out of range']),
@@ -96,10 +96,13 @@ def test_each_stamp_answered_once_and_integration_from_measured_pose():
 
 
 def _run(ig, n, plant_state, dist=0.01, start=0, wall=np.inf, max_jump=np.inf):
-    """First-order robot v+ = a v + (1 - a)(vi - dist) in the loop, measured pose of each
-    sample given with its stamp; a command beyond x = `wall` is rejected (the robot holds
-    its last accepted command), and so is one more than `max_jump` (m) from the last
-    accepted command (a robot's speed check). Returns the answers."""
+    """
+    First-order robot v+ = a v + (1 - a)(vi - dist) in the loop; returns the answers.
+
+    The measured pose of each sample is given with its stamp; a command beyond x = `wall` is
+    rejected (the robot holds its last accepted command), and so is one more than `max_jump` (m)
+    from the last accepted command (a robot's speed check).
+    """
     a_ = np.exp(-0.002 / 0.02)
     out = []
     if 'p' not in plant_state:
@@ -388,12 +391,15 @@ def test_lead_guard_bounds_against_a_direct_computation():
 
 
 def test_at_the_emulator_s_reach_limit_the_robot_can_always_be_backed_out():
-    """The controller core against the emulator core (realistic preset, pose 1): a
-    reference held into the +x reach limit, then let go, then reversed. The emulator refuses
-    any jump of more than max_speed T from the last command it accepted, and a robot held at
-    a limit settles onto that command: the re-anchored command must come back to where the
-    robot rests (not where it was measured while still moving), or every later command is a
-    refused jump and the robot can never back out."""
+    """
+    The controller core against the emulator core (realistic preset, pose 1).
+
+    A reference held into the +x reach limit, then let go, then reversed. The emulator refuses any
+    jump of more than max_speed T from the last command it accepted, and a robot held at a limit
+    settles onto that command: the re-anchored command must come back to where the robot rests (not
+    where it was measured while still moving), or every later command is a refused jump and the
+    robot can never back out.
+    """
     from robot_emulator.emulator import Config, Emulator
     from robot_emulator.safety import Command
     ig = _integrator(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=7.5)

@@ -1,4 +1,5 @@
-"""The real `dob_controller` process over DDS, with a test node playing the robot.
+"""
+The real `dob_controller` process over DDS, with a test node playing the robot.
 
 The probe publishes `/robot/pose` and `/robot/velocity` step by step in lockstep fashion (one
 measurement, wait for its command, simulate a simple first-order robot, next measurement)
@@ -95,7 +96,7 @@ class Robot:
         self.k += 1
         return self.cmds[-1]
 
-    def set(self, **values):
+    def set(self, **values):  # noqa: A003
         from rclpy.parameter import Parameter
         fut = self.params.set_parameters([Parameter(k, value=v) for k, v in values.items()])
         self.probe.spin_until(fut.done, 10, 'set_parameters')
@@ -220,6 +221,7 @@ def test_bad_measurements_hold_fault_and_diagnostics(probe, node_log_dir):
     for _ in range(20):
         robot.step()
     # stop measuring: HOLD reported on /diagnostics
+
     def status(level):
         return any(s.name == 'dob_controller: loop' and s.level == level
                    for d in robot.diags for s in d.status)

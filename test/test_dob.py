@@ -1,4 +1,5 @@
-"""The disturbance observer: continuous realisation, discretisation, run-time changes, limits.
+"""
+The disturbance observer: continuous realisation, discretisation, run-time changes, limits.
 
 Independent references: Q Pn^-1 and -Q evaluated from their transfer functions; the plant R
 discretised exactly for the interface's zero-order hold with the (fractional) delay, closed
@@ -25,7 +26,8 @@ def evaluate(tf, s):
 
 
 class SampledPlant:
-    """Inner loop R driven by a zero-order-held command delayed by Td, discretised exactly.
+    """
+    Inner loop R driven by a zero-order-held command delayed by Td, discretised exactly.
 
     Over [kT, (k+1)T) the robot sees u_{k-N-1} for the first ``a`` seconds and u_{k-N} after
     (Td = N T + a), plus an input disturbance held over the sample. ``output()`` is V(kT).
@@ -123,7 +125,7 @@ def test_discrete_observer_converges_to_continuous_at_first_order(model):
 
 @pytest.mark.parametrize('model', MODELS[:3], ids=IDS[:3])
 def test_sampled_loop_converges_to_the_continuous_step(model):
-    """DiscreteDob in the loop with the exactly sampled plant -> closed_loop.step_response."""
+    """The DiscreteDob in the loop with the exactly sampled plant -> closed_loop.step_response."""
     plant = RobotPlant()
     cont = step_response(plant, model, QFilter(15.0), t_end=0.4)
     errors = []
@@ -266,9 +268,12 @@ def test_unstable_q_pn_inverse_is_refused():
 # -- limits and reset ----------------------------------------------------------------------
 
 def test_d_hat_clamp_has_no_windup():
-    """Open loop, constant V: d_hat' = wQ (V - Vr). 1 s pushing it up against the limit, then
-    Vr above V: it must come off the limit at once (a wound-up state would hold it there
-    for about five times as long as it was pushed)."""
+    """
+    Open loop, constant V: d_hat' = wQ (V - Vr).
+
+    1 s pushing it up against the limit, then Vr above V: it must come off the limit at once (a
+    wound-up state would hold it there for about five times as long as it was pushed).
+    """
     dob = DiscreteDob(Proposed(0.0265), 15.0, T, n_axes=1, d_limit=0.05)
     ds = [dob.update([0.5], [0.0])[1][0] for _ in range(500)]
     assert max(np.abs(ds)) <= 0.05 + 1e-15

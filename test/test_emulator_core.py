@@ -39,8 +39,8 @@ def test_pose1_linear_is_exactly_spec1():
 
 
 def test_realistic_pose1_with_effects_off_is_linear():
-    off = {k: False for k in ('friction', 'cogging', 'coupling', 'disturbance', 'noise',
-                              'quantisation', 'velocity_filter', 'pose_tracking')}
+    off = dict.fromkeys(('friction', 'cogging', 'coupling', 'disturbance', 'noise',
+                         'quantisation', 'velocity_filter', 'pose_tracking'), False)
     a = Emulator(Config.from_preset('realistic', **off))
     b = Emulator(Config.from_preset('linear'))
     pa, pb = a.outputs().position.copy(), b.outputs().position.copy()
@@ -85,8 +85,11 @@ def test_six_poses_agree_below_5hz_and_spread_above_13hz():
 
 
 def test_pose1_is_spec1_on_each_axis_even_with_coupling_on():
-    """Reference §1.2: pose 1 reproduces §1 with the nonlinear effects off; the coupling is
-    linear, so it is on here and must still leave three identical uncoupled axes."""
+    """
+    Reference §1.2: pose 1 reproduces §1 with the nonlinear effects off.
+
+    The coupling is linear, so it is on here and must still leave three identical uncoupled axes.
+    """
     e = Emulator(Config.from_preset('linear', coupling=True))
     fig = e.loop.fig
     np.testing.assert_allclose(fig.M2, NOM.M2 * np.eye(3), rtol=0, atol=1e-12 * NOM.M2)
@@ -251,9 +254,12 @@ def test_reconfigure_keeps_state_and_refuses_restart_params():
 
 
 def test_joint_states_follow_the_tcp_by_ik():
-    """Joint positions (IK every kinematics_update_steps, linearised in between) put the
-    TCP where the reported pose is during a 0.1 m move at 0.06 m/s: measured 3.6 um at
-    worst (linearisation between refreshes, second order in the 1.2 mm per refresh)."""
+    """
+    Joint positions put the TCP where the reported pose is during a 0.1 m move at 0.06 m/s.
+
+    IK every kinematics_update_steps, linearised in between; measured 3.6 um at worst
+    (linearisation between refreshes, second order in the 1.2 mm per refresh).
+    """
     e = Emulator(Config.from_preset('linear'))
     p = e.outputs().position.copy()
     worst = 0.0
@@ -269,8 +275,12 @@ def test_joint_states_follow_the_tcp_by_ik():
 
 
 def test_linear_axis_figures_add_the_joint_viscous_friction_to_b1():
-    """B1 of linear_axis_figures against the force the emulator's own friction model puts
-    on the motor side (viscous only: Coulomb, static and cogging zeroed), per unit speed."""
+    """
+    B1 of linear_axis_figures against the force of the emulator's own friction model.
+
+    The force it puts on the motor side per unit speed (viscous only: Coulomb, static and cogging
+    zeroed).
+    """
     zero6 = (0.0,) * 6
     e = Emulator(Config.from_preset('realistic', friction_coulomb_nm=zero6,
                                     friction_static_nm=zero6, cogging=False))

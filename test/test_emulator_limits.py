@@ -1,5 +1,9 @@
-"""Kinematic limits of the emulator core (ROS-free): the reach from pose 1, a smooth stop at
-the singularity, and backing out of a limit with fault_reaction reject and fault + reset."""
+"""
+Kinematic limits of the emulator core (ROS-free).
+
+The reach from pose 1, a smooth stop at the singularity, and backing out of a limit with
+fault_reaction reject and fault + reset.
+"""
 import numpy as np
 import pytest
 from scipy import signal
@@ -22,8 +26,11 @@ def _sigma(arm, q):
 
 
 def loop_undershoot_per_speed():
-    """Reverse travel (m per m/s) of the linear loop after its command velocity drops from v
-    to 0 in one step: v * max_t [max_{s<=t} X(s) - X(t)], X the integral of 1 - step(R)."""
+    """
+    Reverse travel (m per m/s) of the linear loop after its command velocity drops to 0.
+
+    From v to 0 in one step: v * max_t [max_{s<=t} X(s) - X(t)], X the integral of 1 - step(R).
+    """
     num, den = inner_loop_tf(PIController(), TwoMass())
     t = np.linspace(0, 2.0, 20001)
     _, y = signal.step((num, den), T=t)
@@ -37,8 +44,11 @@ def table():
 
 
 def test_reach_table_in_the_docstring_is_the_model_s(table):
-    """The table in kinematic_limits' docstring (and --help, and the README) is what the
-    model computes with the current poses and default limits."""
+    """
+    The table in kinematic_limits' docstring (and --help, and the README) is up to date.
+
+    It is what the model computes with the current poses and default limits.
+    """
     text = kl.format_table(table)
     assert '\n'.join('    ' + line for line in text.split('\n')) in kl.__doc__
     c = Config()
@@ -46,8 +56,12 @@ def test_reach_table_in_the_docstring_is_the_model_s(table):
 
 
 def test_fast_step_from_pose1_has_2_s_of_steady_state(table):
-    """Reference §4's fast step along +x from pose 1, from rest: every command is accepted until the
-    velocity has settled (2 % band) and 2 s more (plus 0.1 s margin) have passed."""
+    """
+    Reference §4's fast step along +x from pose 1, from rest.
+
+    Every command is accepted until the velocity has settled (2 % band) and 2 s more (plus 0.1 s
+    margin) have passed.
+    """
     assert table[0]['+x'].stop == 'sigma'
     e = Emulator(Config.from_preset('linear', lockstep=True))
     p = e.outputs().position.copy()
@@ -72,9 +86,12 @@ def test_fast_step_from_pose1_has_2_s_of_steady_state(table):
 
 
 def _ramp_into_the_limit(e, speed):
-    """+x ramp from the reported pose; return the per-step record up to 200 steps after the
-    first refusal (the client keeps ramping: those are refused too)."""
-    arm = e.arm
+    """
+    +x ramp from the reported pose.
+
+    Return the per-step record up to 200 steps after the first refusal (the client keeps ramping:
+    those are refused too).
+    """
     p = e.outputs().position.copy()
     xs, qs, first = [], [], None
     for k in range(int(0.4 / (speed * e.T))):
@@ -151,9 +168,12 @@ def _drive_to(e, target, speed=0.05):
 
 @pytest.mark.parametrize('limit', ['singularity', 'joint_limits', 'workspace'])
 def test_beyond_a_limit_only_commands_that_back_out_are_accepted(limit):
-    """The limit is tightened at run time with the robot still: it is now beyond it. A command
-    equal to the reported position and one that leads away are accepted, one that leads
-    further in is refused (naming the limit); with fault_reaction fault after ~/reset too."""
+    """
+    The limit is tightened at run time with the robot still: it is now beyond it.
+
+    A command equal to the reported position and one that leads away are accepted, one that leads
+    further in is refused (naming the limit); with fault_reaction fault after ~/reset too.
+    """
     for reaction in ('reject', 'fault'):
         e = Emulator(Config.from_preset('linear', lockstep=True, fault_reaction=reaction))
         # +x stretches the elbow (singularity); -z folds it (joint 3 toward its 0 rad end)

@@ -1,4 +1,5 @@
-"""robot_emulator over real DDS: the installed executable, a test node in lockstep with it.
+"""
+Robot_emulator over real DDS: the installed executable, a test node in lockstep with it.
 
 Every run starts the executable through the ament index (ros_harness.NodeProcess) and talks
 to it over the session's private domain. No assertion on wall-clock time: time-outs only
@@ -37,8 +38,11 @@ def ns(stamp):
 
 
 class LockstepClient:
-    """Answers each new step of the emulator with one pose command (waits on a wait set of
-    its own, so the probe's executor never steals the outputs)."""
+    """
+    Answers each new step of the emulator with one pose command.
+
+    It waits on a wait set of its own, so the probe's executor never steals the outputs.
+    """
 
     def __init__(self, probe):
         self.probe = probe
@@ -64,7 +68,7 @@ class LockstepClient:
         self.probe.wait_for_publisher('/robot/pose', timeout)
 
     def next_step(self, timeout=10.0):
-        """Outputs (stamp_ns, pose, vel, js) of the next stamp after the last one returned."""
+        """Return (stamp_ns, pose, vel, js) of the next stamp after the last one returned."""
         deadline = time.monotonic() + timeout
         while True:
             done = sorted(s for s, d in self.pending.items() if len(d) == 3 and s > self.last)
@@ -126,8 +130,12 @@ def multisine(N, lines, rms):
 
 
 def run_lockstep(client, vi, timeout=10.0):
-    """Drive the emulator with command velocities vi (n, 3): p_k = p_{k-1} + vi_k T, p_{-1}
-    the resting reported pose; returns per-step stamps, velocities, positions, joints."""
+    """
+    Drive the emulator with command velocities vi (n, 3).
+
+    P_k = p_{k-1} + vi_k T, p_{-1} the resting reported pose; returns per-step stamps, velocities,
+    positions, joints.
+    """
     s, pose, v, js = client.next_step(30.0)
     p = pos(pose)
     q = quat(pose)
@@ -160,10 +168,14 @@ def test_ament_index_resolves_the_executable():
 
 
 def test_frequency_response_linear_pose1_matches_exact_tdr(probe, node_log_dir):
-    """Multisine on x, linear preset, pose 1: measured (finite-difference command velocity ->
-    reported velocity) equals the sampled continuous Td R for the same ZOH input, within 1 %
-    and 1 degree up to 40 Hz, with Vi_k indexed by the stamp t_k it answers (the documented
-    convention). Indexed as 'p_k reached at t_k' it is one whole sample later (z^-1)."""
+    """
+    Multisine on x, linear preset, pose 1.
+
+    Measured (finite-difference command velocity -> reported velocity) equals the sampled
+    continuous Td R for the same ZOH input, within 1 % and 1 degree up to 40 Hz, with Vi_k indexed
+    by the stamp t_k it answers (the documented convention). Indexed as 'p_k reached at t_k' it is
+    one whole sample later (z^-1).
+    """
     proc = start({'lockstep': True, 'preset': 'linear'}, probe)
     client = LockstepClient(probe)
     client.connect()
@@ -195,8 +207,11 @@ def test_frequency_response_linear_pose1_matches_exact_tdr(probe, node_log_dir):
 
 
 def test_six_poses_agree_below_5hz_and_spread_above_13hz_over_dds(probe, node_log_dir):
-    """Interleaved multisines on x, y, z (lines 3m+1, 3m+2, 3m+3 of a 1 s period), linear
-    preset, each of the six poses."""
+    """
+    Interleaved multisines on x, y, z, linear preset, each of the six poses.
+
+    Lines 3m+1, 3m+2, 3m+3 of a 1 s period.
+    """
     N = 500
     lines = {ax: np.arange(1 + ax, 41, 3) for ax in range(3)}
     vi = np.zeros((2 * N, 3))
@@ -246,6 +261,7 @@ def test_two_lockstep_runs_are_identical(probe, node_log_dir):
 
 
 class Diagnostics:
+
     def __init__(self, probe):
         self.probe = probe
         self.msgs = []
@@ -430,7 +446,7 @@ def test_real_time_mode_publishes_and_the_watchdog_holds(probe, node_log_dir):
 
 
 def _ramp(client, s, p, q, step, n):
-    """n commands p + step, p + 2 step, ...; returns the last stamp, command and pose."""
+    """Send n commands p + step, p + 2 step, ...; return the last stamp, command and pose."""
     for _ in range(n):
         p = p + step
         client.send(s, p, q)
@@ -447,10 +463,13 @@ def _reset(probe):
 
 
 def test_stop_at_the_singularity_and_back_out_over_dds(probe, node_log_dir):
-    """min_sigma 0.25 (pose 1 has 0.263) puts the limit 4 cm along +x. A ramp into it is
-    stopped with a 'singularity' line on /diagnostics and in the log; a reversed ramp from the
-    reported pose is accepted at once and the robot comes back: with fault_reaction reject,
-    and with fault after ~/reset."""
+    """
+    min_sigma 0.25 (pose 1 has 0.263) puts the limit 4 cm along +x.
+
+    A ramp into it is stopped with a 'singularity' line on /diagnostics and in the log; a reversed
+    ramp from the reported pose is accepted at once and the robot comes back: with fault_reaction
+    reject, and with fault after ~/reset.
+    """
     for reaction in ('reject', 'fault'):
         proc = start({'lockstep': True, 'preset': 'linear', 'min_sigma': 0.25,
                       'fault_reaction': reaction}, probe)
@@ -491,8 +510,12 @@ def test_stop_at_the_singularity_and_back_out_over_dds(probe, node_log_dir):
 
 
 def test_use_sim_time_is_refused(probe, node_log_dir):
-    """The emulator owns the clock: use_sim_time true ends the start with one line (exit 2)
-    and is refused at run time with a reason."""
+    """
+    The emulator owns the clock.
+
+    Use_sim_time true ends the start with one line (exit 2) and is refused at run time with a
+    reason.
+    """
     proc = NodeProcess('robot_emulator', params={'use_sim_time': True, 'lockstep': True})
     assert proc.proc.wait(60) == 2
     lines = [ln for ln in proc.log().strip().splitlines() if ln.strip()]

@@ -1,10 +1,14 @@
-"""FRF estimation from periodic data: exact on a noise-free sampled system, noise estimate
-consistent with the scatter, averaging with inverse-variance weights.
+"""
+FRF estimation from periodic data.
+
+Exact on a noise-free sampled system, noise estimate consistent with the scatter, averaging with
+inverse-variance weights.
 
 `simulate_sampled` is an independent reference: the continuous loop on a grid 12x finer than
 the interface period (scipy's zero-order-hold discretisation, delay a whole number of fine
 steps), so it shares nothing with `model_fit.discrete_response` but the plant's transfer
-function."""
+function.
+"""
 import numpy as np
 import pytest
 from scipy import signal
@@ -17,8 +21,11 @@ from dob_control.plant import PIController, TwoMass, freqresp, inner_loop_tf
 
 def simulate_sampled(u, rate_hz, dyn=TwoMass(), pi=PIController(), delay_s=0.003, sub=12,
                      noise=0.0, seed=0):
-    """u[k] held over [kT, (k+1)T) -> delay -> R -> (v(t_k), x(t_k)), plus white noise of
-    ``noise`` m/s on v and ``noise * T`` m on x."""
+    """
+    u[k] held over [kT, (k+1)T) -> delay -> R -> (v(t_k), x(t_k)), plus white noise.
+
+    The noise is ``noise`` m/s on v and ``noise * T`` m on x.
+    """
     T = 1.0 / rate_hz
     A, B, C, _ = signal.tf2ss(*inner_loop_tf(pi, dyn))
     n = A.shape[0]

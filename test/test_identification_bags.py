@@ -1,6 +1,10 @@
-"""`dob-analyze identify` on the example recordings in bags/identification (made by
-scripts/record_identification.sh from the emulator): the fit, the small-gain claims, the CLI
-contract, and that an independent reader decodes every message of every bag."""
+"""
+`dob-analyze identify` on the example recordings in bags/identification.
+
+The recordings are made by scripts/record_identification.sh from the emulator. Checked: the fit,
+the small-gain claims, the CLI contract, and that an independent reader decodes every message of
+every bag.
+"""
 import json
 import subprocess
 import sys
@@ -20,7 +24,7 @@ CLI = [sys.executable, '-c', 'import sys; from dob_control.cli.main import main;
 def linear_result(tmp_path_factory):
     out = tmp_path_factory.mktemp('identify')
     proc = subprocess.run(CLI + [str(p) for p in LINEAR] + ['--out', str(out), '--json',
-                                                           '--truth'],
+                                                            '--truth'],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return json.loads(proc.stdout), out, proc.stderr
@@ -97,16 +101,19 @@ REALISTIC = sorted(BAGS.glob('realistic_pose1_x_rep*.mcap'))
 
 
 def test_realistic_pose1_fit_within_10_percent_of_the_emulator_figures(tmp_path):
-    """config/identification_realistic.yaml (a multisine on a drift that keeps the joints
-    sliding, alternating direction) against the realistic emulator at pose 1: every figure
-    the data determine (standard error <= 10 %) within 10 % of what the emulator really has
-    there (B1 with its joint viscous friction); a figure they do not determine (standard
-    error > 10 %: B1, the least determined by far) within two of its standard errors, and
-    named as poorly determined in the summary.
+    """
+    config/identification_realistic.yaml against the realistic emulator at pose 1.
+
+    The experiment is a multisine on a drift that keeps the joints sliding, alternating direction.
+    Every figure the data determine (standard error <= 10 %) is within 10 % of what the emulator
+    really has there (B1 with its joint viscous friction); a figure they do not determine (standard
+    error > 10 %: B1, the least determined by far) within two of its standard errors, and named as
+    poorly determined in the summary.
 
     At the pose 1 chosen for room to move (near and high) the x motion turns joint 3 at
     0.062 rad/s instead of 0.098, so friction is less linear at the multisine troughs and B1
-    reads about -20 % with a 30 % standard error; the other figures stay within 2.3 %."""
+    reads about -20 % with a 30 % standard error; the other figures stay within 2.3 %.
+    """
     assert len(REALISTIC) >= 2
     proc = subprocess.run(CLI + [str(p) for p in REALISTIC] + [
         '--out', str(tmp_path), '--json', '--truth', '--quiet'],

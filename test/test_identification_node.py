@@ -1,20 +1,24 @@
-"""The identification node over real DDS against the real emulator process (lockstep):
-the fit follows the figures the emulator runs with, limits are enforced before anything
-moves, Ctrl-C finalises and SIGKILL keeps every completed chunk, step mode publishes the
-reference ahead of its stamp and records the closed-loop topics."""
+"""
+The identification node over real DDS against the real emulator process (lockstep).
+
+The fit follows the figures the emulator runs with, limits are enforced before anything moves,
+Ctrl-C finalises and SIGKILL keeps every completed chunk, step mode publishes the reference ahead
+of its stamp and records the closed-loop topics.
+"""
 import time
 
 import pytest
 from mcap.exceptions import EndOfFile
 from mcap.reader import NonSeekingReader, make_reader
 from mcap_ros2.decoder import DecoderFactory
+
 from ros_harness import NodeProcess
 
 from dob_control.identification_report import IdentifyOptions, identify
 from dob_control.recording import read_experiment, read_messages
 
-SMALL = dict(poses=['1'], axes=[True, False, False], repetitions=1, period_samples=500, f_min_hz=1.0,
-             f_max_hz=50.0, n_periods=2, settle_s=0.2)
+SMALL = dict(poses=['1'], axes=[True, False, False], repetitions=1, period_samples=500,
+             f_min_hz=1.0, f_max_hz=50.0, n_periods=2, settle_s=0.2)
 
 
 def _run_identification(tmp_path, emulator_params, ident_params, timeout=120.0):
@@ -156,10 +160,14 @@ def test_step_mode_refuses_a_controller_reference_timeout_shorter_than_the_run(t
 
 
 def test_step_mode_publishes_the_reference_ahead_and_records(tmp_path, probe):
-    """The probe plays the controller: it is /dob_controller (with parameters to record;
-    reference_timeout_s off, as a lockstep step run needs), answers every emulator step with
-    a hold command, and collects the references. The recording ends on the run's last stamp
-    on every per-step topic, however late the recorder's subscriptions deliver."""
+    """
+    The probe plays the controller.
+
+    It is /dob_controller (with parameters to record; reference_timeout_s off, as a lockstep step
+    run needs), answers every emulator step with a hold command, and collects the references. The
+    recording ends on the run's last stamp on every per-step topic, however late the recorder's
+    subscriptions deliver.
+    """
     from geometry_msgs.msg import PoseStamped, TwistStamped
     node = _fake_controller(probe, nominal_model='proposed', tau_n=0.0265,
                             reference_timeout_s=0.0)

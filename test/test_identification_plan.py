@@ -1,6 +1,9 @@
-"""The ROS-free sequencing of the identification protocol: limits refused up front, commands
-within the speed limit and continuous, the excitation exactly the multisine, files named
-after pose/axis/repetition."""
+"""
+The ROS-free sequencing of the identification protocol.
+
+Limits refused up front, commands within the speed limit and continuous, the excitation exactly the
+multisine, files named after pose/axis/repetition.
+"""
 import numpy as np
 import pytest
 
@@ -120,8 +123,11 @@ def test_even_repetitions_drift_the_other_way_when_alternating(alternate):
 
 
 def test_a_drift_that_the_multisine_still_reverses_is_refused():
-    """The Schroeder signal is lopsided (peak +0.0184, trough -0.0200 m/s at 0.02 m/s peak):
-    a drift between the two passes a peak-only check but reverses the motion."""
+    """
+    The Schroeder signal is lopsided (peak +0.0184, trough -0.0200 m/s at 0.02 m/s peak).
+
+    A drift between the two passes a peak-only check but reverses the motion.
+    """
     base = dict(period_samples=500, f_min_hz=1.0, f_max_hz=50.0, amplitude=0.02, n_periods=3)
     ms = generate(MultisineDesign(**base))
     per = ms.period_velocity

@@ -1,5 +1,8 @@
-"""Fit of Td R and of the reduced model on responses of an independent sampled-data
-simulation (the emulator-based acceptance is in test_identification_*.py)."""
+"""
+Fit of Td R and of the reduced model on responses of an independent simulation.
+
+The simulation is sampled-data; the emulator-based acceptance is in test_identification_*.py.
+"""
 import numpy as np
 import pytest
 
@@ -50,10 +53,13 @@ def test_reduced_fit_tends_to_the_stiff_spring_limit_at_low_frequency():
 
 
 def test_standard_errors_match_the_scatter_of_independent_fits():
-    """The reported standard error of each figure against the spread of the fits of 12
-    noisy runs (10 periods each) that differ only in their noise. Linearised, with the
-    measured noise taken as exact weights, it reads low (0.6-0.7 of the scatter here:
-    weights estimated from few periods over-trust some lines); B1 is the worst figure."""
+    """
+    The reported standard error of each figure against the spread of 12 noisy fits.
+
+    The 12 runs (10 periods each) differ only in their noise. Linearised, with the measured noise
+    taken as exact weights, it reads low (0.6-0.7 of the scatter here: weights estimated from few
+    periods over-trust some lines); B1 is the worst figure.
+    """
     truth = dict(delay_s=0.003, **TwoMass().__dict__)
     design = MultisineDesign(n_periods=10)
     fits = []

@@ -15,7 +15,8 @@ def test_flat_spectrum_on_the_band_and_nothing_elsewhere():
     for row in spec:                       # every measured period is the same, flat on the band
         np.testing.assert_allclose(np.abs(row[lines]), m.line_amplitude, rtol=1e-9)
         assert np.abs(np.delete(row, lines)).max() < 1e-12 * m.line_amplitude
-    np.testing.assert_allclose(spec, np.broadcast_to(spec[0], spec.shape), atol=1e-12 * m.line_amplitude)
+    np.testing.assert_allclose(spec, np.broadcast_to(spec[0], spec.shape),
+                               atol=1e-12 * m.line_amplitude)
 
 
 def test_crest_factor_is_low_compared_with_zero_phases():
@@ -26,7 +27,8 @@ def test_crest_factor_is_low_compared_with_zero_phases():
     n = np.arange(d.period_samples)
     zero_phase = np.cos(2 * np.pi * np.outer(n, k) / d.period_samples).sum(axis=1)
     assert zero_phase.max() / np.sqrt(np.mean(zero_phase ** 2)) > 5 * m.crest_factor() / 2
-    assert schroeder_phases(4).tolist() == pytest.approx([0, -np.pi / 2, -3 * np.pi / 2, -3 * np.pi])
+    assert schroeder_phases(4).tolist() == pytest.approx(
+        [0, -np.pi / 2, -3 * np.pi / 2, -3 * np.pi])
 
 
 def test_position_difference_is_the_velocity_and_run_ends_at_rest():

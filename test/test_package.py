@@ -1,4 +1,5 @@
-"""The package is a proper ament_python package: colcon builds it, the ament index finds it.
+"""
+The package is a proper ament_python package: colcon builds it, the ament index finds it.
 
 These are the lookups `ros2 run dob_control <exe>` and `--params-file $(ros2 pkg prefix ...)`
 do on a ROS install; the ros2 CLI itself is not installable here.

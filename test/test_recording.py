@@ -1,5 +1,9 @@
-"""MCAP recording library: independent readers decode everything; a killed recorder keeps
-every completed chunk; Ctrl-C-style close finalises; metadata round-trips."""
+"""
+MCAP recording library.
+
+Independent readers decode everything; a killed recorder keeps every completed chunk; Ctrl-C-style
+close finalises; metadata round-trips.
+"""
 import os
 import signal
 import subprocess
@@ -52,7 +56,7 @@ def _sample_messages():
 
 
 def _fields(msg):
-    """A comparable nested view of a rclpy or mcap_ros2 dynamic message."""
+    """Return a comparable nested view of a rclpy or mcap_ros2 dynamic message."""
     if isinstance(msg, (int, float, str, bytes)):
         return msg
     if isinstance(msg, (list, tuple)) or type(msg).__name__ == 'array':
@@ -60,7 +64,7 @@ def _fields(msg):
     if hasattr(msg, 'get_fields_and_field_types'):
         names = list(msg.get_fields_and_field_types())
     else:
-        names = [n for n in msg.__slots__]
+        names = list(msg.__slots__)
     return {n: _fields(getattr(msg, n)) for n in names}
 
 
@@ -78,7 +82,7 @@ def test_every_message_decodes_with_mcap_ros2_support(tmp_path):
     path = tmp_path / 'all_types.mcap'
     msgs = _sample_messages()
     with Recorder(path, chunk_size=8 * 1024, metadata={'experiment': 'test', 'kp': 2000.0,
-                                                        'poses': ['pose1', 'pose2']}) as rec:
+                                                       'poses': ['pose1', 'pose2']}) as rec:
         for topic, t, m in msgs:
             rec.write(topic, m, t)
     with open(path, 'rb') as f:
@@ -114,7 +118,7 @@ def test_schema_is_the_full_concatenated_definition():
     assert text.count('=' * 80) == 5
 
 
-RECORDER_SCRIPT = textwrap.dedent('''
+RECORDER_SCRIPT = textwrap.dedent("""
     import sys, time
     from geometry_msgs.msg import TwistStamped
     from dob_control.recording import Recorder
@@ -133,7 +137,7 @@ RECORDER_SCRIPT = textwrap.dedent('''
             print('on_disk', on_disk, flush=True)
         if k % 200 == 0:
             time.sleep(0.01)
-''')
+""")
 
 
 def _start_recorder(path):

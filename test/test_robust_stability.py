@@ -43,8 +43,11 @@ def test_margin_on_known_curves():
 @pytest.mark.parametrize('model', [FullOrder(), Reduced(), Proposed(0.01875)],
                          ids=['full', 'reduced', 'proposed'])
 def test_t_delta_is_the_return_difference_of_the_perturbed_loop(model):
-    """With P = (1 + Delta) R the loop's denominator is the nominal one times
-    (1 + Delta T_Delta): evaluated from the two closed loops, independently of T_Delta."""
+    """
+    With P = (1 + Delta) R the loop's denominator is the nominal one times (1 + Delta T_Delta).
+
+    Evaluated from the two closed loops, independently of T_Delta.
+    """
     q = QFilter(15.0)
     variant = replace(TwoMass(), M1=TwoMass().M1 - 6.0, M2=TwoMass().M2 + 6.0, k=1.8e5)
     r = freqresp(PLANT.inner_loop(), F)

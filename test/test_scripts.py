@@ -1,4 +1,5 @@
-"""The shell scripts in scripts/: usage, refusals, a node dying at start, and signals.
+"""
+The shell scripts in scripts/: usage, refusals, a node dying at start, and signals.
 
 Quick by design: no experiment runs to its end. `-h` and bad values run with shims first on
 PATH (python3, ros2 and the node executables record that they were called), so "no process
@@ -26,7 +27,7 @@ SHIMMED = ('python3', 'python', 'ros2', 'dob-analyze') + NODES
 
 
 def header_usage(script: str) -> str:
-    """What -h must print: the header comment block (after #!), without '# '."""
+    """Return what -h must print: the header comment block (after #!), without '# '."""
     out = []
     for line in (SCRIPTS / script).read_text().splitlines()[1:]:
         if not line.startswith('#'):
@@ -37,7 +38,7 @@ def header_usage(script: str) -> str:
 
 @pytest.fixture
 def sandbox(tmp_path):
-    """An empty working directory (with one regular file), shims that log every call."""
+    """Make an empty working directory (with one regular file), shims that log every call."""
     shims = tmp_path / 'shims'
     shims.mkdir()
     marker = tmp_path / 'called'
@@ -219,7 +220,8 @@ def _descendants(pid: int) -> dict[int, str]:
 
 
 SIGNAL_RUNS = [
-    ('run_step_experiments.sh', ['-o', '{out}', '-d', '6', '-s', 'slow', '-f', '7.5', '-m', 'none'],
+    ('run_step_experiments.sh',
+     ['-o', '{out}', '-d', '6', '-s', 'slow', '-f', '7.5', '-m', 'none'],
      {}, signal.SIGTERM, 143),
     ('demo.sh', ['{out}'], {}, signal.SIGTERM, 143),
     ('run_tau_sweep.sh', ['-o', '{out}', '-d', '3', '-t', '0.05'], {}, signal.SIGTERM, 143),

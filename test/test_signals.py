@@ -1,5 +1,8 @@
-"""Ctrl-C (SIGINT) and SIGTERM at random moments: every node exits with its documented code
-and every recording it had open is finalised (dob_control.nodes.entry).
+"""
+Ctrl-C (SIGINT) and SIGTERM at random moments.
+
+Every node exits with its documented code and every recording it had open is finalised
+(dob_control.nodes.entry).
 
 Each executable is stopped many times (over 50 stops in all): at start-up, while it waits for
 the graph (no robot, no controller), mid-run in a closed lockstep loop, and while the
@@ -21,6 +24,7 @@ from collections import Counter
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+
 from ros_harness import NodeProcess
 
 SEED = random.SystemRandom().randrange(1 << 30)
@@ -28,8 +32,8 @@ RNG = random.Random(SEED)
 EXPECTED = {signal.SIGINT: 130, signal.SIGTERM: 143}
 TALLY: Counter = Counter()          # (exe, exit code) over the whole module
 
-SMALL = dict(poses=['1'], axes=[True, False, False], repetitions=1, period_samples=500, f_min_hz=1.0,
-             f_max_hz=50.0, settle_s=0.2)
+SMALL = dict(poses=['1'], axes=[True, False, False], repetitions=1, period_samples=500,
+             f_min_hz=1.0, f_max_hz=50.0, settle_s=0.2)
 LONG = dict(SMALL, n_periods=40)     # far longer than any stop below waits
 
 
@@ -38,8 +42,11 @@ def _signal_for(i: int) -> int:
 
 
 def _stop_at_random(procs, lo: float, hi: float, sigs) -> list[tuple]:
-    """Wait until each process handles signals, then a random delay, then its signal; return
-    (process, signal, exit status) per process."""
+    """
+    Wait until each process handles signals, then a random delay, then its signal.
+
+    Return (process, signal, exit status) per process.
+    """
     for p in procs:
         assert p.wait_until_catching(), f'{p.cmd[0]} never installed its handlers:\n' + \
             p.log()[-2000:]
@@ -71,8 +78,12 @@ def _check(results, exe: str) -> None:
 
 
 def _check_recordings(directory) -> int:
-    """Every MCAP file in `directory` has its summary (finalised) and every message decodes
-    with mcap-ros2-support's decoder (not ours). Returns the number of files."""
+    """
+    Every MCAP file in `directory` is finalised and decodes; returns the number of files.
+
+    Finalised: it has its summary; decodes: every message, with mcap-ros2-support's decoder (not
+    ours).
+    """
     n = 0
     for path in sorted(directory.glob('*.mcap')):
         n += 1
@@ -86,8 +97,12 @@ def _check_recordings(directory) -> int:
 
 
 def test_startup_and_waiting_for_the_graph(tmp_path):
-    """No robot on the domain: the controller waits for measurements, the identification
-    node for the emulator (multisine) or the controller (step) to appear."""
+    """
+    No robot on the domain.
+
+    The controller waits for measurements, the identification node for the emulator (multisine) or
+    the controller (step) to appear.
+    """
     kinds = ['dob_controller', 'ident_multisine', 'ident_step'] * 8
     for batch in range(0, len(kinds), 6):
         procs, exes, sigs = [], [], []
@@ -114,8 +129,11 @@ def test_startup_and_waiting_for_the_graph(tmp_path):
 
 
 def test_emulator_idle_lockstep_and_real_time():
-    """The emulator's own thread (lockstep: waiting on its command subscription; real time:
-    taking commands every period) stops cleanly with the node."""
+    """
+    The emulator's own thread stops cleanly with the node.
+
+    Lockstep: waiting on its command subscription; real time: taking commands every period.
+    """
     for batch in range(2):
         procs = [NodeProcess('robot_emulator', params=dict(lockstep=lock, preset='linear'))
                  for lock in (True, False, True, False, True)]
@@ -124,8 +142,12 @@ def test_emulator_idle_lockstep_and_real_time():
 
 
 def test_closed_loop_mid_run(probe):
-    """The controller drives the lockstep emulator (no reference needed); it is stopped mid-
-    run and restarted; at the end the emulator is stopped while the controller drives it."""
+    """
+    The controller drives the lockstep emulator (no reference needed).
+
+    It is stopped mid- run and restarted; at the end the emulator is stopped while the controller
+    drives it.
+    """
     from geometry_msgs.msg import PoseStamped
     commands = []
     probe.node.create_subscription(PoseStamped, '/robot/pose_command', commands.append, 10)
@@ -134,8 +156,11 @@ def test_closed_loop_mid_run(probe):
     params = dict(require_reference=False, reference_timeout_s=0.0)
 
     def commanding(ctrl):
-        """Wait until this controller is up and commands (older commands still queued for
-        the probe do not count)."""
+        """
+        Wait until this controller is up and commands.
+
+        Older commands still queued for the probe do not count.
+        """
         probe.spin_until(lambda: 'controller up' in ctrl.log() or not ctrl.alive(), 60,
                          'the controller up')
         for _ in range(10):
@@ -155,9 +180,13 @@ def test_closed_loop_mid_run(probe):
 
 
 def test_identification_while_recording(tmp_path):
-    """A multisine run against the lockstep emulator, and beside it a step-mode recorder
-    (no controller to wait for: it records the same topics), both stopped at random moments
-    after their recordings exist; every file is finalised and decodes."""
+    """
+    A multisine run and a step-mode recorder, stopped at random moments, finalise their files.
+
+    The multisine run is against the lockstep emulator; beside it the step-mode recorder (no
+    controller to wait for: it records the same topics). Both are stopped at random moments after
+    their recordings exist; every file is finalised and decodes.
+    """
     emu = NodeProcess('robot_emulator', params=dict(lockstep=True, preset='linear'))
     files = 0
     for i in range(10):

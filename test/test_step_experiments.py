@@ -1,4 +1,5 @@
-"""Closed-loop step experiments over real DDS, run by the same script CI and users run.
+"""
+Closed-loop step experiments over real DDS, run by the same script CI and users run.
 
 `scripts/run_step_experiments.sh` starts robot_emulator (lockstep), dob_controller and
 identification (step mode) as separate processes and records MCAP; these tests read the
@@ -11,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dob_control.step_results import load_run, run_metrics, summarise
+from dob_control.step_results import load_run, summarise
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / 'scripts' / 'run_step_experiments.sh'
@@ -27,8 +28,12 @@ def _run_script(out, *args, **env):
 
 
 def test_linear_emulator_and_controller_reproduce_the_exact_delay_theory(tmp_path):
-    """Controller check independent of the realistic effects: on the linear preset the
-    recorded step response is the docs/reference.md §2.1 loop G with the exact 3 ms delay."""
+    """
+    Controller check independent of the realistic effects.
+
+    On the linear preset the recorded step response is the docs/reference.md §2.1 loop G with the
+    exact 3 ms delay.
+    """
     from dob_control.closed_loop import step_response
     from dob_control.nominal_models import Proposed, QFilter
     from dob_control.plant import RobotPlant

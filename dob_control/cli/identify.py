@@ -1,4 +1,5 @@
-"""`dob-analyze identify`: models from multisine recordings (docs/reference.md §3).
+"""
+`dob-analyze identify`: models from multisine recordings (docs/reference.md §3).
 
 Reads MCAP recordings of the identification node (no ROS graph needed): frequency responses
 from command velocity to measured velocity over whole periods with their noise, averaged per
@@ -27,7 +28,7 @@ class IdentifyVerb:
     """Identify Td R and the reduced model from multisine recordings (see module doc)."""
 
     name = 'identify'
-    help = 'fit Td R and the reduced model to multisine recordings; small-gain check'
+    help = 'fit Td R and the reduced model to multisine recordings; small-gain check'  # noqa: A003
     __doc__ = __doc__
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
@@ -59,7 +60,7 @@ class IdentifyVerb:
                             help='pose whose fit is the nominal R (default pose1)')
         parser.add_argument('--truth', action='store_true',
                             help='compare the main fit with the figures the emulator really '
-                                 'had (rebuilt from the recordings\' metadata; B1 includes '
+                                 "had (rebuilt from the recordings' metadata; B1 includes "
                                  'its joint viscous friction)')
         parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
 
@@ -144,10 +145,13 @@ class IdentifyVerb:
 
 
 def _truth(res) -> dict | None:
-    """What the emulator behind the main experiment really had on that axis (None if the
-    recording is not from the emulator): its parameters, recorded with the experiment,
-    rebuild it offline, and `Emulator.linear_axis_figures` gives reference §1's figures there
-    (B1 with the joint viscous friction of the realistic preset)."""
+    """
+    Return what the emulator behind the main experiment really had on that axis.
+
+    None if the recording is not from the emulator. Its parameters, recorded with the experiment,
+    rebuild it offline, and `Emulator.linear_axis_figures` gives reference §1's figures there (B1
+    with the joint viscous friction of the realistic preset).
+    """
     pose, axis = res.main_key
     for e in res.experiments:
         if (e.pose, e.axis) == (pose, axis):

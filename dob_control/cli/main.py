@@ -1,4 +1,5 @@
-"""`dob-analyze`: offline analysis of the DOB method and of recorded experiments.
+"""
+`dob-analyze`: offline analysis of the DOB method and of recorded experiments.
 
 Each verb is a small class in its own module (the ros2cli pattern): ``name``, ``help``,
 ``add_arguments(parser)`` and ``main(args) -> int``. Shared logic lives in the library

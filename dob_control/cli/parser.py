@@ -6,7 +6,8 @@ import sys
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """Reports a bad command line as ``PROG: error: WHAT (see PROG --help)``, exit status 2.
+    """
+    Reports a bad command line as ``PROG: error: WHAT (see PROG --help)``, exit status 2.
 
     Sub-parsers made by `add_subparsers` are of the same class, so every verb behaves alike.
     """

@@ -14,19 +14,22 @@ from dob_control.step_table import PAPER_FQ_HZ, check_setup
 
 
 class ReportVerb:
-    """Write the analysis of docs/reference.md §2 into a directory: a Bode plot of the nominal models
-    against R with the usable tau_n range shaded (bode_nominal_models.png), step responses
-    for each Q cut-off (step_responses.png), the small-gain picture |G| and |T_Delta| against
-    |Delta^-1| for modelled pose variants of the two-mass plant (small_gain.png), and
-    summary.md with the step tables and the small-gain margins. Progress goes to stderr.
+    """
+    Write the analysis of docs/reference.md §2 into a directory.
 
-    example:
+    A Bode plot of the nominal models against R with the usable tau_n range shaded
+    (bode_nominal_models.png), step responses for each Q cut-off (step_responses.png), the
+    small-gain picture |G| and |T_Delta| against |Delta^-1| for modelled pose variants of the
+    two-mass plant (small_gain.png), and summary.md with the step tables and the small-gain
+    margins. Progress goes to stderr.
+
+    For example:
       dob-analyze report --out out/report
       dob-analyze report --out out/report --fq 1 5 15 30 --tau-n 0.0265
     """
 
     name = 'report'
-    help = 'write Bode, step-response and small-gain plots plus summary.md into a directory'
+    help = 'write Bode, step-response and small-gain plots plus summary.md into a directory'  # noqa: A003, E501
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         one_line_errors(parser)

@@ -57,20 +57,23 @@ def parse_models(text: str) -> list[str]:
 
 
 class StepVerb:
-    """Unit step of the reference velocity Vr through the DOB loop
-    G = Td R / (1 - Q + Td R Q Pn^-1) (docs/reference.md §2.1), simulated with the exact 3 ms delay, for
-    each nominal model: 10-90 % rise time, 2 % settling time, % overshoot, peak and peak time.
+    """
+    Unit step of the reference velocity Vr through the DOB loop, for each nominal model.
+
+    The loop is G = Td R / (1 - Q + Td R Q Pn^-1) (docs/reference.md §2.1), simulated with the
+    exact 3 ms delay; the figures are the 10-90 % rise time, 2 % settling time, % overshoot, peak
+    and peak time.
 
     A response that never exceeds its final value shows peak = final value and no peak time
     (- in the table, null in JSON).
 
-    example:
+    For example:
       dob-analyze step --fq 15 --tau-n 0.0265
       dob-analyze step --fq 15 --tau-n 0.0265 --json
     """
 
     name = 'step'
-    help = 'step-response characteristics (rise, settling, overshoot, peak) per nominal model'
+    help = 'step-response characteristics (rise, settling, overshoot, peak) per nominal model'  # noqa: A003, E501
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         one_line_errors(parser)

@@ -1,4 +1,5 @@
-"""The shared `main()` of every node executable: --help, rclpy start-up and clean shutdown.
+"""
+The shared `main()` of every node executable: --help, rclpy start-up and clean shutdown.
 
 `ros2 run dob_control <exe> --help` prints what the node does, its parameters and its exit
 codes without starting ROS; everything after ``--ros-args`` goes to rclpy as usual. A bad
@@ -58,7 +59,8 @@ POLL_S = 0.1
 
 
 class Interrupted(BaseException):
-    """Raised by `check_stop` (never by a signal handler) when SIGINT/SIGTERM was received.
+    """
+    Raised by `check_stop` (never by a signal handler) when SIGINT/SIGTERM was received.
 
     A `BaseException`, like `KeyboardInterrupt`, so that ``except Exception`` in a node does
     not swallow it; `run_node` turns it into exit status 128 + signal number.
@@ -74,6 +76,7 @@ class Interrupted(BaseException):
 # ---------------------------------------------------------------------------------------------
 
 class _StopState:
+
     def __init__(self):
         self.signum: int | None = None
         self.executors: list = []        # woken when a signal arrives
@@ -85,7 +88,7 @@ _STATE = _StopState()
 
 
 def stop_requested() -> int | None:
-    """The number of the first SIGINT/SIGTERM received, or None."""
+    """Return the number of the first SIGINT/SIGTERM received, or None."""
     return _STATE.signum
 
 
@@ -111,17 +114,24 @@ def _request(signum: int) -> None:
 
 
 def _on_signal(signum, _frame) -> None:
-    """Python-level handler (main thread, between bytecodes): never raises. With the wake-up
-    pipe it leaves the recording to the pipe's reader, which sees the signals in the order
-    they arrived (Python runs pending handlers in signal-number order, so SIGTERM then SIGINT
-    would otherwise read as SIGINT)."""
+    """
+    Python-level handler (main thread, between bytecodes): never raises.
+
+    With the wake-up pipe it leaves the recording to the pipe's reader, which sees the signals in
+    the order they arrived (Python runs pending handlers in signal-number order, so SIGTERM then
+    SIGINT would otherwise read as SIGINT).
+    """
     if not _STATE.wakeup:
         _request(signum)
 
 
 def _wakeup_reader(fd: int) -> None:
-    """Thread: the C-level handler writes each signal's number into the pipe even while the
-    main thread waits inside rcl; wake the executors so the spin loop sees the request."""
+    """
+    Thread: wake the executors when a signal arrives, so the spin loop sees the request.
+
+    The C-level handler writes each signal's number into the pipe even while the main thread waits
+    inside rcl.
+    """
     while True:
         try:
             data = os.read(fd, 64)
@@ -137,8 +147,11 @@ def _wakeup_reader(fd: int) -> None:
 
 
 def install_signal_handlers() -> None:
-    """Install the recording SIGINT/SIGTERM handlers and the wake-up pipe (idempotent; only
-    from the main thread, elsewhere it does nothing)."""
+    """
+    Install the recording SIGINT/SIGTERM handlers and the wake-up pipe (idempotent).
+
+    Only from the main thread; elsewhere it does nothing.
+    """
     if _STATE.installed or threading.current_thread() is not threading.main_thread():
         return
     for sig in HANDLED_SIGNALS:
@@ -156,9 +169,12 @@ def install_signal_handlers() -> None:
 
 
 def _ignore_signals_while_exiting() -> None:
-    """The node is closed: further SIGINT/SIGTERM are ignored until the process has exited.
-    (Python's finalisation would put SIG_DFL back under a Python handler, and a second Ctrl-C
-    then would end the process by the signal instead of its exit status.)"""
+    """
+    Ignore further SIGINT/SIGTERM until the process has exited: the node is closed.
+
+    (Python's finalisation would put SIG_DFL back under a Python handler, and a second Ctrl-C then
+    would end the process by the signal instead of its exit status.)
+    """
     if threading.current_thread() is not threading.main_thread():
         return
     for sig in HANDLED_SIGNALS:
@@ -178,8 +194,11 @@ def sleep(seconds: float) -> None:
 
 
 def wait_until(predicate, timeout: float, poll: float = 0.05) -> bool:
-    """Poll ``predicate()`` until true (True) or ``timeout`` s pass (False); `Interrupted`
-    on a stop request."""
+    """
+    Poll ``predicate()`` until true (True) or ``timeout`` s pass (False).
+
+    `Interrupted` on a stop request.
+    """
     deadline = time.monotonic() + timeout
     while True:
         check_stop()
@@ -191,8 +210,11 @@ def wait_until(predicate, timeout: float, poll: float = 0.05) -> bool:
 
 
 def spin_until_done(node, future, timeout: float) -> bool:
-    """Spin ``node`` on rclpy's global executor until ``future`` is done (True) or
-    ``timeout`` s pass (False); `Interrupted` on a stop request."""
+    """
+    Spin ``node`` on rclpy's global executor until ``future`` is done or ``timeout`` s pass.
+
+    True when done, False on the timeout; `Interrupted` on a stop request.
+    """
     import rclpy
     executor = rclpy.get_global_executor()
     executor.add_node(node)
@@ -230,7 +252,7 @@ def parameter_epilog(parameters) -> str:
 
 
 def ros_section(argv) -> list[str]:
-    """The arguments rcl reads: after each ``--ros-args`` up to ``--`` or the next one."""
+    """Return the arguments rcl reads: after each ``--ros-args`` up to ``--`` or the next one."""
     out, inside = [], False
     for a in argv:
         if a == '--ros-args':
@@ -243,8 +265,11 @@ def ros_section(argv) -> list[str]:
 
 
 def params_file_problem(argv) -> str | None:
-    """One line about the first ``--params-file`` of ``argv`` that cannot be read, else None
-    (whether the file's content is a parameter file is for rcl to say)."""
+    """
+    One line about the first unreadable ``--params-file`` of ``argv``, else None.
+
+    Whether the file's content is a parameter file is for rcl to say.
+    """
     ros = ros_section(argv)
     for i, a in enumerate(ros):
         if a != '--params-file':
@@ -312,7 +337,8 @@ def ros_args_message(err) -> str:
 # ---------------------------------------------------------------------------------------------
 
 def run_node(node_factory, prog: str, description: str, parameters=(), argv=None) -> int:
-    """Parse --help, start rclpy, spin the node made by ``node_factory()``, shut down cleanly.
+    """
+    Parse --help, start rclpy, spin the node made by ``node_factory()``, shut down cleanly.
 
     Returns the exit status of the module docstring. ``node_factory`` may raise
     ``SystemExit(code)`` (a string code: printed, status 2), `ParameterException` (2) or
