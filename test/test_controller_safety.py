@@ -75,15 +75,20 @@ class Cell:
         return np.array(out)
 
 
-def test_driven_into_the_reach_limit_and_reversed_the_robot_comes_back(probe, node_log_dir):
-    NodeProcess('robot_emulator', params=dict(lockstep=True, preset='linear'),
-                log_dir=node_log_dir)
+def _lockstep_cell(probe, log_dir):
+    """Emulator (lockstep, linear preset) and controller (proposed, tau_n 0.05 s, fQ 7.5 Hz;
+    references kept, a long wall-clock watchdog), connected to the probe."""
+    NodeProcess('robot_emulator', params=dict(lockstep=True, preset='linear'), log_dir=log_dir)
     NodeProcess('dob_controller', params=dict(nominal_model='proposed', tau_n=0.05,
                                               q_cutoff_hz=7.5, reference_timeout_s=0.0,
-                                              measurement_timeout_s=5.0),
-                log_dir=node_log_dir)
+                                              measurement_timeout_s=5.0), log_dir=log_dir)
     cell = Cell(probe)
     cell.wait_connected()
+    return cell
+
+
+def test_driven_into_the_reach_limit_and_reversed_the_robot_comes_back(probe, node_log_dir):
+    cell = _lockstep_cell(probe, node_log_dir)
     cell.reference(0.1)
     probe.spin_until(lambda: len(cell.cmds) > 10, 60, 'commands')
     x0 = cell.x()
@@ -145,14 +150,7 @@ def test_a_stopped_reference_stream_stops_the_robot(probe, node_log_dir):
 
 
 def test_enabled_false_stops_motion_at_once(probe, node_log_dir):
-    NodeProcess('robot_emulator', params=dict(lockstep=True, preset='linear'),
-                log_dir=node_log_dir)
-    NodeProcess('dob_controller', params=dict(nominal_model='proposed', tau_n=0.05,
-                                              q_cutoff_hz=7.5, reference_timeout_s=0.0,
-                                              measurement_timeout_s=5.0),
-                log_dir=node_log_dir)
-    cell = Cell(probe)
-    cell.wait_connected()
+    cell = _lockstep_cell(probe, node_log_dir)
     cell.reference(0.05)
     probe.spin_until(lambda: len(cell.vis) > 500, 120, '1 s of commands')
     n_request = len(cell.vis)
