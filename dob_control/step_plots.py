@@ -1,4 +1,5 @@
-"""Paper-style figures of the closed-loop step experiments (matplotlib, no display needed).
+"""
+Paper-style figures of the closed-loop step experiments (matplotlib, no display needed).
 
 - ``velocity_<speed>_fq<fQ>.png``: measured velocity vs time for each method (No DOB,
   reduced, proposed) at one speed and Q cut-off, the reference dashed; the right panel zooms on
@@ -50,7 +51,7 @@ def _groups(runs):
         fqs = sorted({r.q_cutoff_hz for r in rs if r.model != 'none'})
         for fq in fqs or [None]:
             groups[(speed, fq)] = nones + [r for r in rs if r.model != 'none'
-                                            and r.q_cutoff_hz == fq]
+                                           and r.q_cutoff_hz == fq]
     return groups
 
 

@@ -29,7 +29,8 @@ class ReportVerb:
     """
 
     name = 'report'
-    help = 'write Bode, step-response and small-gain plots plus summary.md into a directory'  # noqa: A003, E501
+    help = ('write Bode, step-response and small-gain plots plus summary.md into a '  # noqa: A003
+            'directory')
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         one_line_errors(parser)

@@ -73,7 +73,8 @@ class StepVerb:
     """
 
     name = 'step'
-    help = 'step-response characteristics (rise, settling, overshoot, peak) per nominal model'  # noqa: A003, E501
+    help = ('step-response characteristics (rise, settling, overshoot, peak) '  # noqa: A003
+            'per nominal model')
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         one_line_errors(parser)

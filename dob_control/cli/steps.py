@@ -28,23 +28,26 @@ def _clean(x):
 
 
 class StepsVerb:
-    """Per-run overshoot, rise time and steady-state RMS velocity error of closed-loop step
-    recordings (MCAP files of `identification` in step mode, e.g. from
-    scripts/run_step_experiments.sh), read without a ROS graph; a comparison table (stdout and
-    OUT/steps.md), OUT/steps.json, and paper-style plots in OUT (velocity vs time per method,
+    """
+    Per-run overshoot, rise time and steady RMS velocity error of closed-loop step recordings.
+
+    The recordings are MCAP files of `identification` in step mode (e.g. from
+    scripts/run_step_experiments.sh), read without a ROS graph. Writes a comparison table (stdout
+    and OUT/steps.md), OUT/steps.json, and paper-style plots in OUT (velocity vs time per method,
     RMS bar chart, tau_n sweep when present).
 
     Definitions (along the step axis, times from the step): overshoot over the first second
     after the step, rise time 10-90 % of Vr, steady RMS error sqrt(mean((V - Vr)^2)) from 1 s
     after the step to the end; 'RMS / No DOB' is relative to the No-DOB run at the same speed.
 
-    example:
+    For example:
       dob-analyze steps out/steps/step_*.mcap --out out/steps/analysis
       dob-analyze steps out/steps/*.mcap --out /tmp/a --json
     """
 
     name = 'steps'
-    help = 'overshoot, rise time, steady RMS error and plots of closed-loop step recordings'
+    help = ('overshoot, rise time, steady RMS error and plots of closed-loop step '  # noqa: A003
+            'recordings')
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         _one_line_errors(parser)
@@ -85,7 +88,7 @@ class StepsVerb:
         for r in rows:               # one line per run that is not whole
             why = []
             if r['truncated']:
-                why.append(f"truncated file (not finalised: its completed chunks are read, up "
+                why.append('truncated file (not finalised: its completed chunks are read, up '
                            f"to {ends.get(r['file'], float('nan')):.3f} s)")
             if r['gaps']:
                 why.append(f"{r['gaps']} gap(s) in the measurements")
