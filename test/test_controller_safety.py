@@ -1,4 +1,5 @@
-"""The controller stays with the robot, over real DDS with the real emulator.
+"""
+The controller stays with the robot, over real DDS with the real emulator.
 
 A reference held into the arm's reach limit, then reversed (lockstep); a reference stream
 that stops (real time, as `ros2 topic pub` stopped with Ctrl-C); ``enabled:=false`` while the
@@ -59,7 +60,7 @@ class Cell:
                     return st
         return None
 
-    def set(self, **values):
+    def set(self, **values):  # noqa: A003
         from rclpy.parameter import Parameter
         fut = self.params.set_parameters([Parameter(k, value=v) for k, v in values.items()])
         self.probe.spin_until(fut.done, 30, 'set_parameters')
@@ -76,8 +77,12 @@ class Cell:
 
 
 def _lockstep_cell(probe, log_dir):
-    """Emulator (lockstep, linear preset) and controller (proposed, tau_n 0.05 s, fQ 7.5 Hz;
-    references kept, a long wall-clock watchdog), connected to the probe."""
+    """
+    Start the emulator and the controller, connected to the probe.
+
+    Emulator: lockstep, linear preset; controller: proposed, tau_n 0.05 s, fQ 7.5 Hz, references
+    kept, a long wall-clock watchdog.
+    """
     NodeProcess('robot_emulator', params=dict(lockstep=True, preset='linear'), log_dir=log_dir)
     NodeProcess('dob_controller', params=dict(nominal_model='proposed', tau_n=0.05,
                                               q_cutoff_hz=7.5, reference_timeout_s=0.0,
