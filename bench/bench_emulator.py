@@ -305,7 +305,7 @@ def bench_realtime(duration: float, priority: int) -> None:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     ap.add_argument('--duration', type=float, default=10.0,
                     help='seconds of each real-time run (60 for a minute-long run)')
     ap.add_argument('--steps', type=int, default=5000, help='lockstep steps per run')
