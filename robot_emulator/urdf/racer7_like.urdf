@@ -2,9 +2,9 @@
 <!--
   A RACER-7-1.4-like 6R arm for the dob_control robot emulator. NOT the maker's model.
 
-  Kinematics (SPEC 1.2, from the maker's public description), written here with every frame
-  parallel to base_link (z up, x forward) at q = 0, where the upper arm is vertical and the
-  forearm horizontal along +x:
+  Kinematics (docs/reference.md section 1.2, from the maker's public description), written
+  here with every frame parallel to base_link (z up, x forward) at q = 0, where the upper arm
+  is vertical and the forearm horizontal along +x:
     J1 (axis z)  at z 0.1766 above the base.
     J2 (axis y)  offset (0.15, 0.09, 0.25344) from J1. The maker's description writes
                  -0.25344 because its J1 frame has z pointing down; with z up it is +0.25344.
@@ -16,8 +16,9 @@
     tool0        = flange (no tool), x axis = tool axis.
   Lateral offsets along y lie along the J2/J3 axes at q = 0 and only shift the TCP sideways.
   Reach from the J2 axis: 0.15 + 0.58996 + hypot(0.593, 0.08925) + 0.086 = 1.43 m.
-  Joint limits (rad) as in SPEC 1.2. J3 in -2.93..0: with this sign convention positive J2
-  tilts the upper arm forward and the forearm points down when q2 + q3 > 0.
+  Joint limits (rad) as in docs/reference.md section 1.2. J3 in -2.93..0: with this sign
+  convention positive J2 tilts the upper arm forward and the forearm points down when
+  q2 + q3 > 0.
 
   Masses and inertias are ESTIMATES (the maker publishes ~178 kg total, 7 kg payload), from
   simple solids about each link's centre of mass:
