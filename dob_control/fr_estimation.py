@@ -1,7 +1,7 @@
 """
 Frequency responses from periodic (multisine) experiments, with a noise estimate.
 
-The identification of docs/reference.md §3.
+Part of the identification of docs/reference.md §3.
 
 With a periodic input and whole periods in the steady state, the DFT of each period gives the
 response at the excited lines without leakage and without windowing. For experiment ``e``

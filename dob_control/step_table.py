@@ -1,7 +1,7 @@
 """
 Step-characteristics table of docs/reference.md §2.1 for the four nominal models.
 
-And its input checks.
+The table's input checks are here too.
 
 Library side of ``dob-analyze step`` (and of the report): the CLI only parses and prints.
 

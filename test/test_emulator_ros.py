@@ -513,8 +513,8 @@ def test_use_sim_time_is_refused(probe, node_log_dir):
     """
     The emulator owns the clock.
 
-    Use_sim_time true ends the start with one line (exit 2) and is refused at run time with a
-    reason.
+    With use_sim_time true the start ends with one line (exit 2), and it is refused at run time
+    with a reason.
     """
     proc = NodeProcess('robot_emulator', params={'use_sim_time': True, 'lockstep': True})
     assert proc.proc.wait(60) == 2

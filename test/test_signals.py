@@ -145,7 +145,7 @@ def test_closed_loop_mid_run(probe):
     """
     The controller drives the lockstep emulator (no reference needed).
 
-    It is stopped mid- run and restarted; at the end the emulator is stopped while the controller
+    It is stopped mid-run and restarted; at the end the emulator is stopped while the controller
     drives it.
     """
     from geometry_msgs.msg import PoseStamped
