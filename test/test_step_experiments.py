@@ -63,8 +63,10 @@ def test_realistic_step_comparison(tmp_path):
     assert prop['rms_error'] <= red['rms_error']
     assert prop['overshoot_pct'] < red['overshoot_pct']
     # the DOB removes the slow part of the error (what the inner PI leaves of the friction
-    # change at the step, slow sway): the mean steady error drops >= 5x
-    assert abs(prop['mean_error']) < 0.2 * abs(none['mean_error']), (prop, none)
+    # change at the step, slow sway): the steady error below 2 Hz (DC included) drops >= 5x
+    # (the mean alone is a few um/s for both at this pose: a ratio of two near-zeros)
+    slow_none, slow_prop = (next(iter(r['error_bands'].values())) for r in (none, prop))
+    assert slow_prop < 0.2 * slow_none, (none['error_bands'], prop['error_bands'])
     by_model = {r.model: r for r in runs}
     # the same run in-process (emulator core + controller core) gives the same samples:
     # the lockstep DDS run is deterministic and adds nothing
@@ -73,11 +75,11 @@ def test_realistic_step_comparison(tmp_path):
     if ratio > 0.2:
         bands = ', '.join(f'{k}: {v * 1e3:.2f}' for k, v in none['error_bands'].items())
         pytest.xfail(f'proposed/No-DOB steady RMS ratio {ratio:.2f} > 1/5. No DOB steady error '
-                     f'by band (mm/s) {bands}: the realistic emulator puts most of it in '
-                     'position-periodic cogging lines (about 1.7, 2.3-3 and 6.7-7.3 Hz at '
-                     '0.0393 m/s), which a DOB with fQ 7.5 Hz attenuates by |S| = 0.18, '
-                     '0.23-0.29 and 0.77-0.83 (theory; measured line by line the same); '
-                     'reported to the lead, the emulator is not tuned here')
+                     f'by band (mm/s) {bands}: what the DOB leaves is in the position-periodic '
+                     'gear and cogging lines (about 1.0-1.2 and 3.9-5.0 Hz at 0.0393 m/s from '
+                     'pose 1), which a first-order Q at fQ 7.5 Hz attenuates only by '
+                     '|1 - Q| = f/sqrt(f^2 + fQ^2) = 0.13-0.16 and 0.46-0.55; the emulator '
+                     'is not tuned toward the paper\'s figure')
 
 
 def _compare_in_process(run):

@@ -345,6 +345,13 @@ def run_node(node_factory, prog: str, description: str, parameters=(), argv=None
     `Interrupted` (from `check_stop`); the node's own callbacks may raise ``SystemExit`` to
     end the run with that status.
     """
+    try:
+        return _run_node(node_factory, prog, description, parameters, argv)
+    finally:
+        _ignore_signals_while_exiting()     # on every way out, also the early returns
+
+
+def _run_node(node_factory, prog, description, parameters, argv) -> int:
     install_signal_handlers()
     argv = list(sys.argv if argv is None else argv)
     from rclpy.utilities import remove_ros_args
