@@ -153,7 +153,7 @@ PARAMS: tuple[ParamSpec, ...] = (
 POSITIVE = ('tau_n', 'q_cutoff_hz', 'kpn', 'kin', 'full_kp', 'full_m1', 'full_m2', 'full_k')
 """Parameters whose range includes 0 for the descriptor but that must be > 0."""
 
-SPECS = {p.name: p for p in PARAMS}
+PARAMS_BY_NAME = {p.name: p for p in PARAMS}
 DEFAULTS = {p.name: p.default for p in PARAMS}
 
 
@@ -266,16 +266,16 @@ def plain(value) -> str:
 
 def validate(values: dict) -> ControllerConfig:
     """Check a complete candidate parameter set; the validated config or ParamError."""
-    unknown = set(values) - set(SPECS)
+    unknown = set(values) - set(PARAMS_BY_NAME)
     if unknown:
         raise ParamError(f'unknown parameter(s): {", ".join(sorted(unknown))}')
     v = dict(DEFAULTS)
     v.update(values)
-    for name, spec in SPECS.items():
+    for name, spec in PARAMS_BY_NAME.items():
         v[name] = _check_single(spec, v[name])
     for name in POSITIVE:
         if not v[name] > 0:
-            spec = SPECS[name]
+            spec = PARAMS_BY_NAME[name]
             raise ParamError(f'{name} = {v[name]:g} {spec.unit}: must be > 0 '
                              f'(allowed {spec.range_text()}, 0 excluded)')
     nyquist = 0.5 * v['rate_hz']
@@ -312,6 +312,6 @@ def describe_markdown() -> str:
     return '\n'.join(rows)
 
 
-__all__ = ['PARAMS', 'SPECS', 'DEFAULTS', 'ParamSpec', 'ParamError', 'ControllerConfig',
+__all__ = ['PARAMS', 'PARAMS_BY_NAME', 'DEFAULTS', 'ParamSpec', 'ParamError', 'ControllerConfig',
            'plain', 'validate', 'build_model', 'check_model', 'describe_markdown', 'AXES',
            'FullOrder', 'Reduced', 'Proposed']

@@ -1,4 +1,5 @@
-"""Closed-loop step experiments read back from their MCAP recordings (ROS-free).
+"""
+Closed-loop step experiments read back from their MCAP recordings (ROS-free).
 
 A recording of `identification` in step mode (see `scripts/run_step_experiments.sh`) holds
 ``/robot/velocity`` (measured TCP velocity), ``/dob_controller/reference_velocity``,
@@ -6,13 +7,15 @@ A recording of `identification` in step mode (see `scripts/run_step_experiments.
 and the ``experiment`` metadata with the controller's parameters. `load_run` reads one file
 through `dob_control.recording` (no ROS graph); `run_metrics` computes, along the step axis:
 
-- ``overshoot_pct``: ``100 (max V - Vr)/Vr`` over the transient window ``[t_s, t_s + TRANSIENT_S)`` (0.4 s)
-  (0 if V stays below Vr); the peak of the raw measured velocity, noise and ripple included;
+- ``overshoot_pct``: ``100 (max V - Vr)/Vr`` over the transient window
+  ``[t_s, t_s + TRANSIENT_S)`` (0.4 s) (0 if V stays below Vr); the peak of the raw measured
+  velocity, noise and ripple included;
 - ``rise_time``: 10 % to 90 % of Vr, first crossings after the step, s (`step_metrics`);
 - ``settling_time``: last time outside Vr +- 2 % (NaN when it never settles: with cogging
   and friction ripple a run may not stay inside 2 %), counted from the step, s;
 - ``rms_error``: steady-state RMS velocity error ``sqrt(mean((V - Vr)^2))`` from
-  `STEADY_START_S` (0.4 s) after the step to the end of the recording, m/s; ``mean_error``: its mean, m/s;
+  `STEADY_START_S` (0.4 s) after the step to the end of the recording, m/s; ``mean_error``: its
+  mean, m/s;
 - ``peak``, ``peak_time`` (from the step);
 - ``error_bands``: the steady error's RMS split into frequency bands (`ERROR_BANDS_HZ`, DC in
   the first; the squares add up to ``rms_error**2``, Parseval over the steady window), which
@@ -95,7 +98,8 @@ class StepRun:
             return f'Proposed (tau_n={self.tau_n:g} s)'
         if self.model == 'reduced':
             p = self.params
-            return (f"Reduced (kpn={p.get('kpn', float('nan')):g}, kin={p.get('kin', float('nan')):g}, "
+            return (f"Reduced (kpn={p.get('kpn', float('nan')):g}, "
+                    f"kin={p.get('kin', float('nan')):g}, "
                     f"Mrn={p.get('mrn', float('nan')):g}, Brn={p.get('brn', float('nan')):g})")
         return self.model.capitalize()
 
@@ -118,7 +122,7 @@ def load_run(path) -> StepRun:
     except Exception as err:       # noqa: BLE001 - any unreadable file is a user error
         raise RunError(f'{path}: not a readable MCAP recording ({err})') from None
     if meta.get('experiment') != 'step':
-        raise RunError(f"{path}: not a step experiment (metadata experiment="
+        raise RunError(f'{path}: not a step experiment (metadata experiment='
                        f"{meta.get('experiment')!r})")
     axis = meta.get('step_axis', 'x')
     i = AXIS_INDEX.get(axis)
@@ -151,7 +155,8 @@ def load_run(path) -> StepRun:
     gaps = int(np.sum(np.diff(t) > 1.5 * period)) if period > 0 else 0
     n = min(len(tc), len(vi))
     return StepRun(path=path, model=str(params.get('nominal_model', 'unknown')),
-                   tau_n=_float(params.get('tau_n')), q_cutoff_hz=_float(params.get('q_cutoff_hz')),
+                   tau_n=_float(params.get('tau_n')),
+                   q_cutoff_hz=_float(params.get('q_cutoff_hz')),
                    step_velocity=float(meta.get('step_velocity', float('nan'))),
                    step_time_s=float(meta.get('step_time_s', 2.0)), axis=axis, t=t, v=v,
                    t_cmd=tc[:n], vi=vi[:n], d_hat=d[:min(len(d), n)], params=params,
@@ -171,7 +176,7 @@ def _float(x):
 
 
 def run_metrics(run: StepRun) -> dict:
-    """The per-run figures of the module docstring."""
+    """Compute the per-run figures of the module docstring."""
     vr = run.step_velocity
     if not (math.isfinite(vr) and vr != 0):
         raise RunError(f'{run.path}: step velocity {vr} is not a step')
@@ -208,8 +213,12 @@ def run_metrics(run: StepRun) -> dict:
 
 
 def summarise(runs: list[StepRun]) -> list[dict]:
-    """One row per run (metrics + setting), with the RMS error relative to No DOB at the
-    same speed (``rms_ratio_to_none``, None without a No-DOB run)."""
+    """
+    One row per run (metrics + setting), with the RMS error relative to No DOB.
+
+    Relative to the No-DOB run at the same speed (``rms_ratio_to_none``, None without a No-DOB
+    run).
+    """
     rows = []
     for r in runs:
         row = dict(file=str(r.path), speed=r.speed, step_velocity=r.step_velocity,
@@ -242,7 +251,7 @@ def _fmt(x, scale=1.0, digits=2):
 
 
 def markdown_table(rows: list[dict]) -> str:
-    """The comparison table (Markdown; also what `steps` prints)."""
+    """Return the comparison table (Markdown; also what `steps` prints)."""
     out = ['| speed | Vr (m/s) | method | fQ (Hz) | overshoot (%) | rise time (ms) | '
            'settling 2 % (ms) | steady RMS error (mm/s) | RMS / No DOB |',
            '|---|---|---|---|---|---|---|---|---|']

@@ -1,4 +1,5 @@
-"""``robot_emulator`` node: the robot behind its Cartesian position interface (SPEC 1, 5).
+"""
+``robot_emulator``: the robot behind its Cartesian position interface (docs/reference.md §1, §5).
 
 A thin rclpy shell around ``robot_emulator.emulator.Emulator`` (ROS-free core).
 
@@ -94,7 +95,7 @@ from __future__ import annotations
 
 from dob_control.nodes import entry  # noqa: F401 - SIGINT/SIGTERM handled before the heavy imports
 
-import os
+import os  # noqa: I100 - entry comes first on purpose (above)
 import sys
 import threading
 import time
@@ -153,7 +154,7 @@ PARAMS = {
     'pose': ('starting pose: name or number 1..6 from config/poses.yaml (1 = nominal)', None,
              True),
     'preset': ("'linear' (every effect off) or 'realistic' (all on); sets the defaults of "
-               "the effect switches", tuple(PRESETS), True),
+               'the effect switches', tuple(PRESETS), True),
     'friction': ('joint Coulomb+Stribeck+viscous friction on/off', None, False),
     'cogging': ('motor cogging and reducer torque ripple on/off', None, False),
     'coupling': ('axis coupling (off-diagonal task inertia/stiffness) on/off', None, False),
@@ -193,7 +194,7 @@ PARAMS = {
     'max_command_age_s': ('real time: oldest accepted command stamp, s', (1e-3, 100.0), False),
     'frame_id': ('required frame of commands and frame of outputs', None, True),
     'fault_reaction': ("'reject': drop a bad sample and hold; 'fault': also latch a fault "
-                       "(hold position until ~/reset)", ('reject', 'fault'), False),
+                       '(hold position until ~/reset)', ('reject', 'fault'), False),
     'lockstep': ('lockstep with the clients (publishes /clock) instead of real time', None,
                  True),
     'seed': ('seed of the random generator (noise)', (0, 2 ** 31 - 1), True),
@@ -231,6 +232,7 @@ def _stamp(ns: int) -> TimeMsg:
 
 
 class RobotEmulatorNode(Node):
+
     def __init__(self):
         super().__init__('robot_emulator')
         self._declare_parameters()
@@ -279,9 +281,9 @@ class RobotEmulatorNode(Node):
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
             f"robot_emulator: pose '{self.emu.pose['name']}', preset '{self.cfg.preset}', "
-            f"{self.cfg.rate_hz:g} Hz, delay {self.cfg.delay_s * 1e3:g} ms, "
+            f'{self.cfg.rate_hz:g} Hz, delay {self.cfg.delay_s * 1e3:g} ms, '
             f"{'lockstep' if self.lockstep else 'real time'}, effects "
-            f"{[e for e in EFFECTS if getattr(self.cfg, e)]}")
+            f'{[e for e in EFFECTS if getattr(self.cfg, e)]}')
         self._stop = threading.Event()
         if self.lockstep:
             self.last_publish_wall = time.monotonic()
@@ -329,7 +331,7 @@ class RobotEmulatorNode(Node):
             d.dynamic_typing = True
         text = desc
         if isinstance(rng, tuple) and rng and isinstance(rng[0], str):
-            text += f"; one of {list(rng)}"
+            text += f'; one of {list(rng)}'
         elif rng is not None and ptype == PT.PARAMETER_INTEGER:
             d.integer_range = [IntegerRange(from_value=int(rng[0]), to_value=int(rng[1]),
                                             step=0)]
@@ -686,7 +688,7 @@ class RobotEmulatorNode(Node):
 
 
 def _plain(value) -> str:
-    """A parameter value as a user writes it (no Python reprs such as array('d', ...))."""
+    """Format a parameter value as a user writes it (no Python reprs such as array('d', ...))."""
     if isinstance(value, bool):
         return 'true' if value else 'false'
     if isinstance(value, float):
@@ -706,7 +708,8 @@ def parameter_rows():
 def help_description() -> str:
     """--help text: what the node is, then its limits and the reach of each pose."""
     reach = _LIMITS_DOC[_LIMITS_DOC.index('Reach ('):].strip().replace('\n::\n', '')
-    return (__doc__.split('\n\n')[0] + '\n\nLimits: a command beyond the workspace box, the '
+    return (__doc__.strip().split('\n\n')[0]
+            + '\n\nLimits: a command beyond the workspace box, the '
             'joint limits (minus joint_limit_margin_rad) or min_sigma is refused, except one '
             'that backs out (no worse than where the robot is); see '
             'robot_emulator/kinematic_limits.py.\n\n' + reach)

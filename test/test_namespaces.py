@@ -1,4 +1,5 @@
-"""Several robots on one domain: each cell in its own namespace, nothing crossing between them.
+"""
+Several robots on one domain: each cell in its own namespace, nothing crossing between them.
 
 Two cells (``/arm1``: the proposed model, ``/arm2``: the reduced model), each an emulator, a
 controller and a step experiment, run side by side in lockstep on the test's domain with
@@ -47,9 +48,12 @@ def _wait(procs, timeout=300):
 
 
 def _messages(path):
-    """(topic, log time, decoded message as text) of every per-step message, topic by topic
-    in the order recorded (the interleaving of topics is arrival order), an exact repeat of
-    one already seen on its topic counted once."""
+    """
+    (topic, log time, decoded message as text) of every per-step message, topic by topic.
+
+    In the order recorded (the interleaving of topics is arrival order), an exact repeat of one
+    already seen on its topic counted once.
+    """
     from dob_control.recording import read_messages
     seen, out = set(), []
     for m in read_messages(path, PER_STEP):

@@ -1,4 +1,5 @@
-"""`dob_controller`: the DOB of SPEC 2 around the robot's Cartesian position interface.
+"""
+`dob_controller`: the DOB of docs/reference.md §2 around the robot's Cartesian position interface.
 
 A thin rclpy shell: parameters and their validation live in `dob_control.controller_params`,
 the per-sample logic (stamps, references, DOB, pose-command integration, hold, fault) in
@@ -19,11 +20,11 @@ Publishes ``/robot/pose_command`` (PoseStamped in ``frame_id``, stamp = the meas
 answers), ``/dob_controller/command_velocity`` (``Vi``), ``/dob_controller/disturbance``
 (Vector3Stamped ``d_hat``) and ``/diagnostics`` (status ``dob_controller: loop``, in a
 namespace ``arm1/dob_controller: loop``; it reads the robot's status ``robot_emulator`` of
-its own namespace; 1 Hz and
-within 0.2 s of a change of condition: OK ``running``; WARN naming the first of a HOLD,
-``enabled: false``, a stalled axis (the robot not following: its command would lead the
-measured position by more than ``max_command_lead_m``), a reference timeout; ERROR for a
-robot fault; values: every condition, the robot's own status, state, model, counters of `CommandIntegrator.counts`, the measurement-to-command latency
+its own namespace; 1 Hz and within 0.2 s of a change of condition: OK ``running``; WARN
+naming the first of a HOLD, ``enabled: false``, a stalled axis (the robot not following: its
+command would lead the measured position by more than ``max_command_lead_m``), a reference
+timeout; ERROR for a robot fault; values: every condition, the robot's own status, state,
+model, counters of `CommandIntegrator.counts`, the measurement-to-command latency
 p50/p99/max over the last 5000 answers, from the measurement's DDS source timestamp to the
 command's publish on the same host clock, ``late_commands`` answered more than one period
 after the measurement was sent, and the callback time).
@@ -36,12 +37,12 @@ from __future__ import annotations
 
 from dob_control.nodes import entry  # noqa: F401 - SIGINT/SIGTERM handled before the heavy imports
 
-import time
+import time  # noqa: I100 - entry comes first on purpose (above)
 from collections import deque
 
 import numpy as np
 
-from dob_control.controller_params import PARAMS, SPECS, ParamError, plain, validate
+from dob_control.controller_params import PARAMS, PARAMS_BY_NAME, ParamError, plain, validate
 from dob_control.command_integrator import CommandIntegrator
 
 NODE_NAME = 'dob_controller'
@@ -51,8 +52,11 @@ namespace; ``robot_emulator...`` in the root namespace) are the robot's: ERROR i
 
 
 def status_prefix(namespace: str, name: str) -> str:
-    """The diagnostic status name of node `name` in `namespace`: ``'arm1/robot_emulator'``
-    for ``/arm1``, plain ``'robot_emulator'`` in the root namespace."""
+    """
+    Return the diagnostic status name of node `name` in `namespace`.
+
+    ``'arm1/robot_emulator'`` for ``/arm1``, plain ``'robot_emulator'`` in the root namespace.
+    """
     return f"{namespace.strip('/')}/{name}".lstrip('/')
 
 
@@ -70,6 +74,7 @@ def _make_node():
     from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
 
     class DobController(Node):
+
         def __init__(self):
             super().__init__(NODE_NAME)
             self._declare()
@@ -157,9 +162,9 @@ def _make_node():
                     rate = float(p.value)
 
         def _values(self, changes=()) -> dict:
-            values = {name: self.get_parameter(name).value for name in SPECS}
+            values = {name: self.get_parameter(name).value for name in PARAMS_BY_NAME}
             for p in changes:
-                if p.name in SPECS:         # use_sim_time and rclpy's own are not ours
+                if p.name in PARAMS_BY_NAME:         # use_sim_time and rclpy's own are not ours
                     values[p.name] = p.value
             if values['axes'] is not None:
                 values['axes'] = list(values['axes'])
@@ -174,7 +179,7 @@ def _make_node():
                 return SetParametersResult(successful=False, reason=reason)
             old = self.integrator.config.values
             changed = {p.name: p.value for p in params
-                       if p.name in SPECS and old.get(p.name) != p.value}
+                       if p.name in PARAMS_BY_NAME and old.get(p.name) != p.value}
             self.integrator.apply_config(config)
             if changed:
                 text = ', '.join(f'{k}: {plain(old.get(k))} -> {plain(v)}'
@@ -409,7 +414,7 @@ def _make_node():
 def main(argv=None) -> int:
     from dob_control.nodes.entry import run_node
     rows = [(p.name, p.default, p.unit, p.description) for p in PARAMS]
-    return run_node(_make_node, NODE_NAME, __doc__.split('\n\n')[0], rows, argv)
+    return run_node(_make_node, NODE_NAME, __doc__.strip().split('\n\n')[0], rows, argv)
 
 
 if __name__ == '__main__':

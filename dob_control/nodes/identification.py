@@ -1,4 +1,5 @@
-"""`/identification`: multisine identification and step experiments, recorded to MCAP.
+"""
+`/identification`: multisine identification and step experiments, recorded to MCAP.
 
 A thin rclpy shell: the protocol is `dob_control.experiment_plan`, the excitation
 `dob_control.multisine`, the files `dob_control.recording`.
@@ -24,9 +25,9 @@ A thin rclpy shell: the protocol is `dob_control.experiment_plan`, the excitatio
 ``experiment:=step``
     Does not command the robot. Publishes the reference velocity on
     ``/dob_controller/reference_velocity``: zero stamped 0 ("now") once, and a step of
-    ``step_velocity`` m/s along ``step_direction`` stamped ``step_time_s`` (simulated time), sent in
-    advance and repeated until it is due, since the controller applies the newest reference
-    whose stamp is not after the measurement's. Records the robot's and the controller's
+    ``step_velocity`` m/s along ``step_direction`` stamped ``step_time_s`` (simulated time),
+    sent in advance and repeated until it is due, since the controller applies the newest
+    reference whose stamp is not after the measurement's. Records the robot's and the controller's
     topics and ``/diagnostics``, with the controller's and emulator's parameters in the
     ``experiment`` metadata, into ``<output_dir>/<file_prefix>.mcap``, and exits 0 once a
     measurement stamped after ``duration_s`` arrives and every recorded topic has caught up
@@ -86,7 +87,7 @@ PARAMETERS = [
     ('output_dir', 'recordings', '', 'directory of the MCAP files (created)'),
     ('file_prefix', '', '', "file name prefix; '' means 'ident' (multisine) or "
      "'step_<axis>' (step)"),
-    ('emulator_node', 'robot_emulator', '', "node whose parameters (limits, rate, figures) "
+    ('emulator_node', 'robot_emulator', '', 'node whose parameters (limits, rate, figures) '
      "are read and recorded, in this node's namespace unless absolute; '' for a real robot"),
     ('wait_timeout_s', 30.0, 's', 'wall time to wait for measurements / the controller / '
      'the recorded topics to reach the end of a run'),
@@ -95,7 +96,7 @@ PARAMETERS = [
     ('axes', [True, True, True], '', 'axes excited at each pose, one boolean each for x, y, '
      'z (e.g. [true, false, false]: x only)'),
     ('repetitions', 5, '', 'experiments per pose and axis'),
-    ('rate_hz', 500.0, 'Hz', "interface rate (taken from the emulator when it answers)"),
+    ('rate_hz', 500.0, 'Hz', 'interface rate (taken from the emulator when it answers)'),
     ('period_samples', 1000, 'samples', 'multisine period; resolution rate_hz/period_samples'),
     ('f_min_hz', 0.5, 'Hz', 'lowest excited line'),
     ('f_max_hz', 50.0, 'Hz', 'highest excited line'),
@@ -122,7 +123,7 @@ PARAMETERS = [
     ('step_velocity', 0.0393, 'm/s', 'step: reference velocity after the step'),
     ('step_time_s', 2.0, 's', 'step: time of the step'),
     ('duration_s', 6.0, 's', 'step: the run ends after this time'),
-    ('controller_node', 'dob_controller', '', "step: node whose parameters are recorded, in "
+    ('controller_node', 'dob_controller', '', 'step: node whose parameters are recorded, in '
      "this node's namespace unless absolute"),
 ]
 RANGES = {'wait_timeout_s': (0.1, 3600.0), 'repetitions': (1, 1000), 'rate_hz': (1.0, 10000.0),
@@ -136,8 +137,12 @@ RANGES = {'wait_timeout_s': (0.1, 3600.0), 'repetitions': (1, 1000), 'rate_hz': 
 
 
 def _stamp_from_cdr(data: bytes) -> int:
-    """Header (or Clock) stamp of a serialised message: the first field after the 4-byte CDR
-    encapsulation is a builtin_interfaces/Time for every recorded type."""
+    """
+    Header (or Clock) stamp of a serialised message.
+
+    The first field after the 4-byte CDR encapsulation is a builtin_interfaces/Time for every
+    recorded type.
+    """
     if len(data) < 12:
         return 0
     little = data[1] == 1
@@ -155,7 +160,7 @@ def _make():
     from rclpy.parameter import parameter_value_to_python
     from rclpy.parameter_client import AsyncParameterClient
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-    from rclpy.serialization import deserialize_message, serialize_message
+    from rclpy.serialization import serialize_message
     from std_msgs.msg import String
 
     from dob_control import experiment_plan as ep
@@ -173,6 +178,7 @@ def _make():
              '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
 
     class Identification(Node):
+
         def __init__(self):
             super().__init__('identification')
             self.exit_code = None      # set when the run ends (0) or fails
@@ -242,8 +248,11 @@ def _make():
             self._watchdog = self.create_timer(1.0, self._check_alive)
 
         def _validate(self):
-            """Refuse (exit 2, one line) every parameter value that is wrong whatever the
-            robot: checked before the node waits for the emulator or the controller."""
+            """
+            Refuse (exit 2, one line) every parameter value that is wrong whatever the robot.
+
+            Checked before the node waits for the emulator or the controller.
+            """
             p = self.p
             if p['experiment'] not in ('multisine', 'step'):
                 self._fail(2, f"experiment must be 'multisine' or 'step', got "
@@ -256,7 +265,7 @@ def _make():
                               "'/' (the directory is output_dir)")
             if p['experiment'] == 'step':
                 if not (p['duration_s'] > p['step_time_s'] >= 0):
-                    self._fail(2, f"need duration_s > step_time_s >= 0, got "
+                    self._fail(2, 'need duration_s > step_time_s >= 0, got '
                                   f"{p['duration_s']} and {p['step_time_s']}")
                 return
             try:
@@ -278,8 +287,12 @@ def _make():
 
         # ---- helpers ------------------------------------------------------------------
         def _fail(self, code: int, message: str):
-            """End the run with ``code``: 2 (a refusal) is one line ``identification: error:
-            MESSAGE`` on stderr (printed by `entry.run_node`), 1 an error in the log."""
+            """
+            End the run with ``code``.
+
+            2 (a refusal) is one line ``identification: error: MESSAGE`` on stderr (printed by
+            `entry.run_node`), 1 an error in the log.
+            """
             self.exit_code = code
             if code == 2:
                 raise SystemExit(f'error: {message}')
@@ -287,7 +300,8 @@ def _make():
             raise SystemExit(code)
 
         def _read_parameters(self, node_name: str, timeout: float, early: bool = True) -> dict:
-            """All parameters of ``node_name`` through its parameter services ({} if absent).
+            """
+            All parameters of ``node_name`` through its parameter services ({} if absent).
 
             Every wait here looks at Ctrl-C (`entry.Interrupted`), so the node stops at once
             also while it waits for the graph.
@@ -347,9 +361,13 @@ def _make():
             return s
 
         def _record_raw(self, topic, data):
-            """A message of a recorded topic: into the recording whose window holds its stamp
-            (a finishing one up to its end stamp, else the open one from its first stamp), and
-            counted towards the end of the finishing ones."""
+            """
+            Write a message of a recorded topic.
+
+            Into the recording whose window holds its stamp (a finishing one up to its end stamp,
+            else the open one from its first stamp), and counted towards the end of the finishing
+            ones.
+            """
             st = _stamp_from_cdr(data) or self._latest_stamp
             if topic in UNSTEPPED:
                 rec = self.recorder or (self._finishing[-1][0] if self._finishing else None)
@@ -374,8 +392,11 @@ def _make():
                 self._close_drained()
 
         def _open(self, path, metadata, start_ns):
-            """Open the recording of a run whose first stamp is ``start_ns`` (what already
-            arrived of it is written first)."""
+            """
+            Open the recording of a run whose first stamp is ``start_ns``.
+
+            What already arrived of it is written first.
+            """
             self.recorder = Recorder(path, metadata=metadata)
             self._window_start = start_ns
             for topic, st, data in self._recent:
@@ -384,8 +405,11 @@ def _make():
             self._recent.clear()
 
         def _finish(self, end_ns, topics):
-            """The run of the open recording ended at ``end_ns``: keep it open until every one
-            of ``topics`` that is published has delivered that stamp."""
+            """
+            End the run of the open recording at ``end_ns``.
+
+            Keep it open until every one of ``topics`` that is published has delivered that stamp.
+            """
             rec, self.recorder = self.recorder, None
             if rec is None:
                 return
@@ -416,8 +440,11 @@ def _make():
                 raise SystemExit(0)
 
         def _count_gap(self, topic, st):
-            """Count samples of a per-step topic that never arrived (stamps one period apart;
-            a repeat or an older stamp is no gap)."""
+            """
+            Count samples of a per-step topic that never arrived.
+
+            Stamps are one period apart; a repeat or an older stamp is no gap.
+            """
             last = self._written.get(topic)
             if last is not None and st > last:
                 period = 1e9 / float(self.emulator_params.get('rate_hz', self.p['rate_hz']))
@@ -441,10 +468,14 @@ def _make():
                                           ': missed periods of a real-time robot, or lost')
 
         def _ros(self, topic: str) -> str:
-            """The ROS name of a recorded topic: relative to this node's namespace (so that
-            ``-r __ns:=/arm1`` moves the experiment with its cell), ``/diagnostics`` global,
-            the events private. Recordings keep the root-namespace names of the interface
-            (``/robot/pose``): a cell records the same file whatever its namespace."""
+            """
+            Return the ROS name of a recorded topic.
+
+            Relative to this node's namespace (so that ``-r __ns:=/arm1`` moves the experiment with
+            its cell), ``/diagnostics`` global, the events private. Recordings keep the
+            root-namespace names of the interface (``/robot/pose``): a cell records the same file
+            whatever its namespace.
+            """
             if topic in GLOBAL_TOPICS:
                 return topic
             if topic == EVENTS_TOPIC:
@@ -452,7 +483,7 @@ def _make():
             return topic.lstrip('/')
 
         def _node_name(self, name: str) -> str:
-            """A node name as given (absolute) or resolved in this node's namespace."""
+            """Return a node name as given (absolute) or resolved in this node's namespace."""
             if name.startswith('/'):
                 return name
             return f"{self.get_namespace().rstrip('/')}/{name}"
@@ -482,7 +513,7 @@ def _make():
                               f'{self._latest_stamp * 1e-9:.3f} s: the recording is finalised '
                               'with what arrived')
             if self._last_stamp < 0 and time.monotonic() - self._wall0 > self.p['wait_timeout_s']:
-                self._fail(1, f"no measurement on /robot/pose within "
+                self._fail(1, 'no measurement on /robot/pose within '
                               f"{self.p['wait_timeout_s']:g} s: is the robot (emulator) up?")
 
         # ---- multisine ----------------------------------------------------------------
@@ -514,7 +545,7 @@ def _make():
             if problems:
                 for why in problems:
                     self.get_logger().error(f'refused: {why}')
-                self._fail(2, f'the excitation does not fit the robot\'s limits '
+                self._fail(2, "the excitation does not fit the robot's limits "
                               f'(max_speed {self.limits.max_speed:g} m/s, workspace '
                               f'{list(self.limits.workspace_min)}..'
                               f'{list(self.limits.workspace_max)}); nothing was moved')
@@ -527,8 +558,8 @@ def _make():
             self.sequencer = ep.Sequencer(self.plan, rate)
             self.n_exp = len(self.sequencer.experiments)
             self.cmd_pub = self.create_publisher(PoseStamped, self._ros(COMMAND_TOPIC), self.qos)
-            self.create_subscription(PoseStamped, self._ros('/robot/pose'), self._on_pose_multisine,
-                                     self.qos)
+            self.create_subscription(PoseStamped, self._ros('/robot/pose'),
+                                     self._on_pose_multisine, self.qos)
             self._subscribe_raw(TOPICS_ROBOT[1:])   # /robot/pose is recorded from its callback
             self._pose_cls = PoseStamped
             est = self.sequencer.total_steps() / rate
@@ -648,7 +679,8 @@ def _make():
                 **{f'controller_{k}': v for k, v in self.controller_params.items()
                    if k in ('nominal_model', 'tau_n', 'q_cutoff_hz', 'kpn', 'kin', 'mrn',
                             'brn', 'enabled', 'axes', 'reference_timeout_s')}))
-            self.ref_pub = self.create_publisher(TwistStamped, self._ros(REFERENCE_TOPIC), self.qos)
+            self.ref_pub = self.create_publisher(TwistStamped, self._ros(REFERENCE_TOPIC),
+                                                 self.qos)
             self._subscribe_raw(TOPICS_STEP)
             self.create_subscription(PoseStamped, self._ros('/robot/pose'), self._on_pose_step,
                                      self.qos)
@@ -708,8 +740,11 @@ def _make():
 
         # ---- shutdown -------------------------------------------------------------------
         def close(self):
-            """Finalise every open recording at once (Ctrl-C, failure, or the end of the run):
-            no waiting here, whatever has arrived is kept."""
+            """
+            Finalise every open recording at once (Ctrl-C, failure, or the end of the run).
+
+            No waiting here, whatever has arrived is kept.
+            """
             recs = [r for r, _, _ in getattr(self, '_finishing', [])]
             self._finishing = []
             if getattr(self, 'recorder', None) is not None:
@@ -740,7 +775,7 @@ def main(argv=None) -> int:
             raise
         return node
 
-    code = run_node(factory, 'identification', __doc__.split('\n\n')[0], PARAMETERS, argv)
+    code = run_node(factory, 'identification', __doc__.strip().split('\n\n')[0], PARAMETERS, argv)
     node = holder.get('node')
     if node is not None and node.exit_code is not None:
         return node.exit_code
