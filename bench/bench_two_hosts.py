@@ -1,5 +1,7 @@
-"""Two hosts (two network namespaces joined by a veth pair) against one host: DDS discovery
-time and lockstep speed, measured in the same run.
+"""
+Two hosts (two network namespaces joined by a veth pair) against one host.
+
+DDS discovery time and lockstep speed, measured in the same run.
 
 1. Discovery: robot_emulator (lockstep) and a small lockstep client ("probe", this file
    with --probe) started at the same moment, the probe on the other host or on the same one.

@@ -1,4 +1,5 @@
-"""Two "hosts" on one machine: two Linux network namespaces joined by a veth pair.
+"""
+Two "hosts" on one machine: two Linux network namespaces joined by a veth pair.
 
 `HostPair` (a context manager) makes namespaces ``dob<pid><tag><n>a`` / ``...b``, each with
 ``lo`` up and one end of a veth pair (created inside the namespaces, so no interface ever
@@ -110,8 +111,11 @@ class HostPair:
 
     # ---- processes ----------------------------------------------------------------------
     def popen(self, side: str, cmd: list[str], env: dict, log: Path) -> subprocess.Popen:
-        """Start `cmd` in namespace `side` ('a' or 'b') in a session of its own, output to
-        `log`; it is stopped by `close()` if still running."""
+        """
+        Start `cmd` in namespace `side` ('a' or 'b') in a session of its own, output to `log`.
+
+        It is stopped by `close()` if still running.
+        """
         with open(log, 'wb') as out:
             proc = subprocess.Popen(['ip', 'netns', 'exec', self.ns[side], *cmd], env=env,
                                     stdout=out, stderr=subprocess.STDOUT,
@@ -126,8 +130,11 @@ class HostPair:
 
 
 def stop(proc: subprocess.Popen, timeout: float = 20.0) -> int | None:
-    """SIGINT by PID (a clean shutdown, as Ctrl-C), SIGKILL if it has not ended in
-    `timeout` s. `ip netns exec` execs the command, so the PID is the node's own."""
+    """
+    SIGINT by PID (a clean shutdown, as Ctrl-C), SIGKILL if it has not ended in `timeout` s.
+
+    `ip netns exec` execs the command, so the PID is the node's own.
+    """
     if proc.poll() is None:
         try:
             proc.send_signal(signal.SIGINT)
@@ -155,9 +162,12 @@ def _dotted(n: int) -> str:
 # ---- ROS processes on the two hosts ---------------------------------------------------------
 def ros_env(discovery_range: str = 'SUBNET', static_peers: str | None = None,
             base: dict | None = None) -> dict:
-    """The environment of a node on one of the hosts: the caller's ROS_DOMAIN_ID (a test
-    session's private one), discovery over the subnet (multicast across the veth), and
-    ROS_STATIC_PEERS only when given."""
+    """
+    Return the environment of a node on one of the hosts.
+
+    The caller's ROS_DOMAIN_ID (a test session's private one), discovery over the subnet (multicast
+    across the veth), and ROS_STATIC_PEERS only when given.
+    """
     env = dict(os.environ if base is None else base)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = discovery_range
     env.pop('ROS_STATIC_PEERS', None)
@@ -168,8 +178,11 @@ def ros_env(discovery_range: str = 'SUBNET', static_peers: str | None = None,
 
 
 def udp_stats(pair: HostPair, side: str) -> dict[str, int]:
-    """The UDP counters of namespace `side` (/proc/net/snmp is per network namespace):
-    RcvbufErrors counts datagrams dropped because a socket's receive buffer was full."""
+    """
+    Return the UDP counters of namespace `side` (/proc/net/snmp is per network namespace).
+
+    RcvbufErrors counts datagrams dropped because a socket's receive buffer was full.
+    """
     text = subprocess.run(['ip', 'netns', 'exec', pair.ns[side], 'cat', '/proc/net/snmp'],
                           capture_output=True, text=True, timeout=30, check=True).stdout
     rows = [line.split()[1:] for line in text.splitlines() if line.startswith('Udp:')]
@@ -186,7 +199,7 @@ recording with holes and exit status 0. Fast DDS's defaults overflow first: the 
 208 kB UDP buffer (across the veth: RcvbufErrors, 26-38-step holes in /robot/*) and the
 shared-memory port of 512 messages (same host: an 84-step hole in the controller's topics).
 4 MB (the kernel doubles it; capped at net.core.rmem_max) holds seconds of traffic. Honoured
-with SUBNET discovery; ignored with LOCALHOST (SPEC 7)."""
+with SUBNET discovery; ignored with LOCALHOST (docs/reference.md §7)."""
 
 LOG_FORMAT = '[{severity}] [{time}] [{name}]: {message}'   # rcutils' default, made explicit
 
@@ -203,15 +216,21 @@ class StepRun:
     udp: dict = field(default_factory=dict)     # per namespace: UDP counters at the end
 
     def steps_per_s(self, rate_hz: float = 500.0) -> float:
-        """Lockstep speed: simulated steps over wall time, from identification's "step
-        experiment: ..." line (both nodes found, reference about to go out) to its "run ends
-        at" line."""
+        """
+        Lockstep speed: simulated steps over wall time.
+
+        From identification's "step experiment: ..." line (both nodes found, reference about to go
+        out) to its "run ends at" line.
+        """
         steps = self.wall['end_sim_s'] * rate_hz
         return steps / (self.wall['end'] - self.wall['start'])
 
     def ready_s(self) -> float:
-        """From starting the three processes to identification having found both nodes
-        (graph discovery seen from B plus their parameter services) [s]."""
+        """
+        From starting the three processes to identification having found both nodes [s].
+
+        Found: graph discovery seen from B plus their parameter services.
+        """
         return self.wall['start'] - self.t_start_wall
 
 
@@ -228,11 +247,15 @@ def node_cmd(exe: str, params: dict, params_file: Path | None = None) -> list[st
 def step_experiment(pair: HostPair, placement: dict, out_dir: Path, *, env: dict,
                     preset: str = 'realistic', seed: int = 7, step_time_s: float = 1.0,
                     duration_s: float = 3.0, timeout: float = 120.0) -> StepRun:
-    """robot_emulator (lockstep), dob_controller (config/dob_proposed.yaml, reference timeout
-    off) and identification (step mode, recording `out_dir`/run.mcap), each started in the
-    namespace `placement[exe]` names ('a' or 'b'), all at once: identification waits for both
-    nodes' parameters, the controller commands nothing before the first reference. Waits at
-    most `timeout` s for identification to exit; stops all three by PID."""
+    """
+    Run robot_emulator, dob_controller and identification, each on its host, all at once.
+
+    robot_emulator (lockstep), dob_controller (config/dob_proposed.yaml, reference timeout off) and
+    identification (step mode, recording `out_dir`/run.mcap), each started in the namespace
+    `placement[exe]` names ('a' or 'b'): identification waits for both nodes' parameters, the
+    controller commands nothing before the first reference. Waits at most `timeout` s for
+    identification to exit; stops all three by PID.
+    """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     env = dict(env, RCUTILS_CONSOLE_OUTPUT_FORMAT=LOG_FORMAT)

@@ -1,5 +1,7 @@
-"""Two hosts: the emulator on one, the controller and the experiment on the other, DDS
-discovering across a real network link (two network namespaces joined by a veth pair,
+"""
+Two hosts: the emulator on one, the controller and the experiment on the other.
+
+DDS discovers across a real network link (two network namespaces joined by a veth pair,
 test/netns.py), and the lockstep step experiment records what it records on one host.
 
 Each run starts robot_emulator (lockstep, realistic preset, seed 7), dob_controller
@@ -54,14 +56,17 @@ def _run(pair, placement, out, env):
 
 @pytest.fixture(scope='module')
 def one_host(netns_ok, tmp_path_factory):
-    """The reference: all three nodes on one host (namespace A)."""
+    """Run the reference: all three nodes on one host (namespace A)."""
     with netns.HostPair('one') as pair:
         return _run(pair, PLACE_ONE, tmp_path_factory.mktemp('one_host'), _env())
 
 
 def _load(path):
-    """{topic: [(stamp_ns, decoded, cdr_bytes), ...]} in the order each topic was recorded
-    (topics interleave by arrival, which is not deterministic; each topic is in order)."""
+    """
+    {topic: [(stamp_ns, decoded, cdr_bytes), ...]} in the order each topic was recorded.
+
+    Topics interleave by arrival, which is not deterministic; each topic is in order.
+    """
     out = {}
     with open(path, 'rb') as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
@@ -74,8 +79,12 @@ def _load(path):
 
 
 def _plain(value):
-    """A decoded message as nested tuples (mcap_ros2's message classes are per reader, so
-    messages of two files never compare equal as they are)."""
+    """
+    Convert a decoded message to nested tuples, comparable across files.
+
+    mcap_ros2's message classes are per reader, so messages of two files never compare equal as
+    they are.
+    """
     if hasattr(value, '__slots__') and hasattr(value, '_type'):
         return (value._type, *((n, _plain(getattr(value, n))) for n in value.__slots__))
     if isinstance(value, (list, tuple)):
@@ -84,9 +93,12 @@ def _plain(value):
 
 
 def _collapse(msgs):
-    """Drop each message equal (stamp and decoded payload) to the one before it: before the
-    first command the lockstep emulator republishes its resting state with stamp 0 as often
-    as the wall clock lets it, the reference is re-sent until due."""
+    """
+    Drop each message equal (stamp and decoded payload) to the one before it.
+
+    Before the first command the lockstep emulator republishes its resting state with stamp 0 as
+    often as the wall clock lets it, the reference is re-sent until due.
+    """
     kept = []
     for m in msgs:
         if not kept or (kept[-1][0], kept[-1][1]) != (m[0], m[1]):
@@ -123,8 +135,11 @@ def _context(run):
 
 
 def test_two_hosts_record_what_one_host_records(one_host, tmp_path):
-    """Emulator on host A, controller + identification on host B, multicast discovery
-    across the veth: the same recording as on one host."""
+    """
+    Emulator on host A, controller + identification on host B, multicast discovery across the veth.
+
+    The same recording as on one host.
+    """
     with netns.HostPair('two') as pair:
         run = _run(pair, PLACE_TWO, tmp_path / 'two_hosts', _env())
     steps = assert_same_recording(one_host.path, run.path, _context(run))
@@ -137,8 +152,11 @@ def test_two_hosts_record_what_one_host_records(one_host, tmp_path):
 
 
 def test_static_peers_without_multicast(one_host, tmp_path):
-    """The same with multicast blackholed on both hosts: ROS_STATIC_PEERS (the same list of
-    both addresses on every host) is all discovery has."""
+    """
+    The same with multicast blackholed on both hosts.
+
+    ROS_STATIC_PEERS (the same list of both addresses on every host) is all discovery has.
+    """
     with netns.HostPair('peers', route='no-multicast') as pair:
         peers = f"{pair.addr['a']};{pair.addr['b']}"
         run = _run(pair, PLACE_TWO, tmp_path / 'static_peers', _env(static_peers=peers))
