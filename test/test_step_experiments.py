@@ -79,7 +79,7 @@ def test_realistic_step_comparison(tmp_path):
                      'gear and cogging lines (about 1.0-1.2 and 3.9-5.0 Hz at 0.0393 m/s from '
                      'pose 1), which a first-order Q at fQ 7.5 Hz attenuates only by '
                      '|1 - Q| = f/sqrt(f^2 + fQ^2) = 0.13-0.16 and 0.46-0.55; the emulator '
-                     'is not tuned toward the paper\'s figure')
+                     "is not tuned toward the paper's figure")
 
 
 def _compare_in_process(run):
