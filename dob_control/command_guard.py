@@ -17,13 +17,15 @@ command would cross the bound is *stalled*: the robot is not following. A stalle
 
 - re-anchors: its command moves back to the anchor at no more than ``max_command_speed``
   (a re-anchor is never a jump) and then holds it (``Vi = 0``). The anchor is the measured
-  position when the axis stalled, and follows the measured position while the robot is at
-  rest there (``|V| < REST_SPEED``): a robot held at a limit settles onto the last command
-  it accepted, which is where the next command must start (a robot checks each command's
-  jump against it). While the robot moves the anchor stays put: chasing the live
-  measurement would close a position loop of gain ``1/T`` around the robot's lag, which is
-  unstable, and would feed back the motion of a robot that moves on its own (pushed, or
-  drifting under a velocity disturbance while the observer is off);
+  position when the axis stalled; once, when the robot has come to rest after the stall
+  (``|V| < REST_SPEED`` for `SETTLE_SAMPLES` samples in a row), it moves to where the robot
+  rests, and stays there: a robot held at a limit settles onto the last command it
+  accepted, which is where the next command must start (a robot checks each command's jump
+  against it). Otherwise the anchor stays put. Chasing the live measurement would close a
+  position loop of gain ``1/T`` around the robot's lag (unstable while it moves) and, with
+  the robot at rest, a loop of no stiffness at all: the command following a robot that
+  creeps under friction, cogging or a disturbance lets it creep on (seen: 90 mm along the
+  +x stop in 80 s, until this rule);
 - has its observer restarted every sample (``d_hat = 0``: no integration while held);
 - resumes, with a fresh observer, once its command has reached the anchor with the robot at
   rest there, as soon as the reference leads away from the limit (its sign opposite to the
@@ -48,6 +50,9 @@ import numpy as np
 REST_SPEED = 0.002
 """Measured speed below which a stalled axis counts as at rest, m/s (4x the emulator's
 velocity noise peak at rest, 0.46 mm/s)."""
+SETTLE_SAMPLES = 50
+"""Samples at rest in a row after which a stalled axis's anchor moves to where the robot
+rests (0.1 s at 500 Hz: past the inner loop's settling onto its held command)."""
 AT_ANCHOR = 1e-4
 """Distance from the anchor within which a stalled axis's command counts as arrived, m."""
 
@@ -69,6 +74,8 @@ class LeadGuard:
         self.direction = np.zeros(n_axes)           # sign of the lead that stalled the axis
         self.since_ns = np.zeros(n_axes, np.int64)  # stamp at which the axis stalled
         self.anchor = np.zeros(n_axes)              # measured position when it stalled, m
+        self.settled = np.zeros(n_axes, bool)       # the anchor moved to the rest position
+        self.rest_count = np.zeros(n_axes, int)     # samples at rest in a row since then
         self.stalls = 0                             # stall entries, all axes
         self.last_lead = np.zeros(n_axes)           # command - measured of the last sample, m
 
@@ -103,8 +110,8 @@ class LeadGuard:
         hold : bool
             ``Vi = 0`` on every axis (no resumption, no stall counted).
         velocity : array (n_axes,), optional
-            Measured velocity, m/s: where it is below `REST_SPEED` a stalled axis's anchor
-            follows the measured position.
+            Measured velocity, m/s: a stalled axis at rest (below `REST_SPEED`) for
+            `SETTLE_SAMPLES` samples moves its anchor once to where the robot rests.
 
         Returns
         -------
@@ -121,9 +128,13 @@ class LeadGuard:
         rest = (np.ones(self.n_axes, bool) if velocity is None else
                 np.abs(np.asarray(velocity, float)) < REST_SPEED)
         if not hold and self.stalled.any():
-            self.anchor[self.stalled & rest] = measured[self.stalled & rest]
+            settling = self.stalled & ~self.settled
+            self.rest_count = np.where(settling & rest, self.rest_count + 1, 0)
+            now = settling & (self.rest_count >= SETTLE_SAMPLES)
+            self.anchor[now] = measured[now]
+            self.settled |= now
             waited = (stamp_ns - self.since_ns) * 1e-9 >= retry_s
-            arrived = rest & (np.abs(command - self.anchor) <= AT_ANCHOR)
+            arrived = self.settled & rest & (np.abs(command - self.anchor) <= AT_ANCHOR)
             resumed = self.stalled & arrived & ((vr * self.direction < 0) |
                                                 (waited & (vr != 0)))
             self.stalled &= ~resumed
@@ -157,6 +168,8 @@ class LeadGuard:
             self.direction[new] = np.where(over[new], 1.0, -1.0)
             self.since_ns[new] = stamp_ns
             self.anchor[new] = np.asarray(measured, float)[new]
+            self.settled[new] = False
+            self.rest_count[new] = 0
             self.stalls += int(new.sum())
         self.last_lead = np.asarray(command, float) - np.asarray(measured, float)
         return new

@@ -367,7 +367,7 @@ def test_a_measurement_waits_for_the_pose_of_its_stamp():
 
 
 def test_lead_guard_bounds_against_a_direct_computation():
-    from dob_control.command_guard import LeadGuard
+    from dob_control.command_guard import SETTLE_SAMPLES, LeadGuard
     g = LeadGuard(3)
     cmd, meas = np.array([1.0, 2.0, 3.0]), np.array([0.9802, 2.0, 3.001])
     lo, hi, resumed = g.bounds(0, cmd, meas, [0, 0, 0], period_s=0.002, max_lead=0.02,
@@ -385,28 +385,31 @@ def test_lead_guard_bounds_against_a_direct_computation():
                              max_speed=0.25, retry_s=1.0)
     assert not resumed.any()                       # the command is not back at the anchor
     at_anchor = np.array([0.9802, 2.0, 3.0])
-    _, _, resumed = g.bounds(3, at_anchor, meas, [-0.1, 0, 0], period_s=0.002, max_lead=0.02,
-                             max_speed=0.25, retry_s=1.0)
+    resumed = np.zeros(3, bool)
+    for k in range(SETTLE_SAMPLES):                # the robot at rest: the anchor settles
+        resumed |= g.bounds(3 + k, at_anchor, meas, [-0.1, 0, 0], period_s=0.002,
+                            max_lead=0.02, max_speed=0.25, retry_s=1.0)[2]
     assert resumed.tolist() == [True, False, False]          # the reference leads away
 
 
 def test_at_the_emulator_s_reach_limit_the_robot_can_always_be_backed_out():
     """
-    The controller core against the emulator core (realistic preset, pose 1).
+    Drive the controller core against the emulator core into the +x reach limit and out.
 
-    A reference held into the +x reach limit, then let go, then reversed. The emulator refuses any
-    jump of more than max_speed T from the last command it accepted, and a robot held at a limit
-    settles onto that command: the re-anchored command must come back to where the robot rests (not
-    where it was measured while still moving), or every later command is a refused jump and the
-    robot can never back out.
+    Realistic preset, pose 1: a reference held into the limit for 30 s, let go, then
+    reversed. The emulator refuses any jump of more than max_speed T from the last command it
+    accepted, and a robot held at a limit settles onto that command: the re-anchored command
+    must come back to where the robot rests, or every later command is a refused jump. And
+    the anchor must not follow the robot once it rests: a command that follows a creeping
+    robot lets it creep on (90 mm along the stop, and 86 mm down in z, in 80 s before).
     """
     from robot_emulator.emulator import Config, Emulator
     from robot_emulator.safety import Command
     ig = _integrator(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=7.5)
     emu = Emulator(Config.from_preset('realistic', seed=1, lockstep=True))
     out = emu.outputs()
-    x0 = out.position[0]
-    refused = []
+    p0 = out.position.copy()
+    refused, path = [], []
 
     def run(n, vr):
         nonlocal out
@@ -417,13 +420,16 @@ def test_at_the_emulator_s_reach_limit_the_robot_can_always_be_backed_out():
             v = emu.submit(Command('base_link', out.stamp_ns, a.position, a.orientation))
             refused.append(not v.ok)
             out = emu.advance(a.position if v.ok else None)
+            path.append(out.position - p0)
 
-    run(4500, 0.1)                                 # 9 s: the limit is 0.298 m away
-    x_limit = out.position[0]
-    assert x_limit - x0 > 0.25 and ig.counts['stalls'] >= 1 and any(refused)
-    run(1000, 0.0)                                 # let go: the robot comes to rest
-    n = len(refused)
-    run(500, 0.0)
-    assert not any(refused[n:])                    # at rest, every command is accepted
+    run(15000, 0.05)                               # 30 s: the limit is 0.298 m (6 s) away
+    path_ = np.array(path)
+    assert any(refused) and ig.counts['stalls'] >= 1
+    assert 0.29 < path_[:, 0].max() < 0.298 + 0.002          # the reach table's +x stop
+    assert np.abs(path_[:, 1:]).max() < 0.003                # no creep across it
+    run(1000, 0.0)                                 # let go: the robot stays where it is
+    x_rest = out.position.copy()
+    run(1000, 0.0)
+    assert np.abs(out.position - x_rest).max() < 5e-4
     run(1000, -0.1)                                # and it backs out along the reference
-    assert out.position[0] < x_limit - 0.08
+    assert out.position[0] < x_rest[0] - 0.08
