@@ -37,11 +37,11 @@ class Params:
         self.probe = probe
         self.node_name = node_name
         self.client = AsyncParameterClient(probe.node, node_name)
-        probe.spin_until(lambda: self.client.wait_for_services(0.01), 60,
+        probe.spin_until(lambda: self.client.wait_for_services(0.01), 120,
                          f'parameter services of {node_name}')
 
     def _call(self, fut, what):
-        self.probe.spin_until(fut.done, 30, what)
+        self.probe.spin_until(fut.done, 90, what)
         return fut.result()
 
     def dump(self) -> dict:

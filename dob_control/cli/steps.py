@@ -36,9 +36,10 @@ class StepsVerb:
     and OUT/steps.md), OUT/steps.json, and paper-style plots in OUT (velocity vs time per method,
     RMS bar chart, tau_n sweep when present).
 
-    Definitions (along the step axis, times from the step): overshoot over the first second
-    after the step, rise time 10-90 % of Vr, steady RMS error sqrt(mean((V - Vr)^2)) from 1 s
-    after the step to the end; 'RMS / No DOB' is relative to the No-DOB run at the same speed.
+    Definitions (along the step axis, times from the step): overshoot over the transient, the
+    first 0.4 s after the step; rise time 10-90 % of Vr; steady RMS error sqrt(mean((V -
+    Vr)^2)) from 0.4 s after the step to the end; 'RMS / No DOB' is relative to the No-DOB run
+    at the same speed.
 
     For example:
       dob-analyze steps out/steps/step_*.mcap --out out/steps/analysis

@@ -79,6 +79,8 @@ COMMAND_TOPIC = '/robot/pose_command'
 REFERENCE_TOPIC = '/dob_controller/reference_velocity'
 EVENTS_TOPIC = '/identification/events'
 GLOBAL_TOPICS = ('/diagnostics',)
+ROBOT_OUTPUTS = ('/robot/pose', '/robot/velocity', '/robot/joint_states')
+"""Published by the robot at every step: a stamp skipped on them is a sample not received."""
 
 # name, default, unit, description  (also the --help table and the README's)
 PARAMETERS = [
@@ -230,6 +232,7 @@ def _make():
             self._finishing = []                    # (Recorder, StampDrain, wall deadline)
             self._all_done = False
             self._window_start = None               # first stamp the open recorder takes
+            self._window_end = None                 # last one (a step run, once known)
             self._validate()                        # before waiting for anything
             self.qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
             # the recording subscriptions buffer ~2 s of a 500 Hz robot's traffic, so a
@@ -376,13 +379,15 @@ def _make():
                 return
             if st > self._seen.get(topic, -1):
                 self._seen[topic] = st
-            self._count_gap(topic, st)
+            if topic in ROBOT_OUTPUTS:
+                self._count_gap(topic, st)
             for rec, drain, _ in self._finishing:
                 if st <= drain.end_ns:
                     rec.write_serialized(topic, TYPES[topic], data, st)
                     break
             else:
-                if self.recorder is not None and st >= self._window_start:
+                if self.recorder is not None and st >= self._window_start and (
+                        self._window_end is None or st <= self._window_end):
                     self.recorder.write_serialized(topic, TYPES[topic], data, st)
                 else:
                     self._recent.append((topic, st, data))
@@ -459,13 +464,11 @@ def _make():
                                    f'{rec.bytes_written / 1e6:.2f} MB)')
             gaps, self._gaps, self._written = self._gaps, {}, {}
             if gaps:
+                # a robot output skipped in lockstep is a sample the recorder lost (a real-time
+                # robot skips missed periods; a controller may skip a step it holds): said in
+                # one line here, and counted again by `dob-analyze steps`
                 text = ', '.join(f'{t} {n}' for t, n in sorted(gaps.items()))
-                if self.emulator_params.get('lockstep'):
-                    # lockstep publishes every step: a gap is a sample the recorder lost
-                    self._fail(1, f'{rec.path}: samples missing inside the run ({text}): '
-                                  'the recorder did not receive them')
-                self.get_logger().warning(f'{rec.path}: stamps skipped inside the run ({text})'
-                                          ': missed periods of a real-time robot, or lost')
+                self.get_logger().warning(f'{rec.path}: stamps skipped inside the run ({text})')
 
         def _ros(self, topic: str) -> str:
             """
@@ -725,6 +728,13 @@ def _make():
                 if self._origin == 0 and not self._zero_sent and stamp > 0:
                     self.get_logger().warn(f'the robot is already at {stamp * 1e-9:.3f} s '
                                            'before the reference was sent')
+            if self._window_end is None:
+                # the run ends on the first sample past duration_s: a message of another
+                # topic stamped later may arrive before that pose does, and is no part of it
+                period = int(round(1e9 / float(self.emulator_params.get('rate_hz',
+                                                                        self.p['rate_hz']))))
+                self._window_end = self._origin + int(round(self.p['duration_s'] * 1e9)) + \
+                    period
             t = stamp - self._origin
             if t >= step_ns and not self._step_due:
                 if not self._zero_sent:
