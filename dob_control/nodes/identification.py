@@ -79,6 +79,8 @@ COMMAND_TOPIC = '/robot/pose_command'
 REFERENCE_TOPIC = '/dob_controller/reference_velocity'
 EVENTS_TOPIC = '/identification/events'
 GLOBAL_TOPICS = ('/diagnostics',)
+MATCH_WAIT_S = 5.0
+"""Wall time a step run waits for its recording subscriptions to match before it starts."""
 ROBOT_OUTPUTS = ('/robot/pose', '/robot/velocity', '/robot/joint_states')
 """Published by the robot at every step: a stamp skipped on them is a sample not received."""
 
@@ -688,6 +690,7 @@ def _make():
             self.create_subscription(PoseStamped, self._ros('/robot/pose'), self._on_pose_step,
                                      self.qos)
             self._zero_sent = False
+            self._match_wait_since = None
             self._step_due = False
             self.create_timer(0.2, self._send_reference)
             self.get_logger().info(
@@ -709,6 +712,15 @@ def _make():
         def _send_reference(self):
             if self.ref_pub.get_subscription_count() == 0 or self._step_due:
                 return
+            if not self._zero_sent and not all(
+                    sub.get_publisher_count() > 0 for sub in self._raw_subs
+                    if sub.topic_name not in GLOBAL_TOPICS):
+                # the run starts with the first reference: give the recorder's subscriptions
+                # up to MATCH_WAIT_S to match every publisher first (a topic nobody publishes,
+                # e.g. a controller without the observer's outputs, does not hold it longer)
+                self._match_wait_since = self._match_wait_since or time.monotonic()
+                if time.monotonic() - self._match_wait_since < MATCH_WAIT_S:
+                    return
             if not self._zero_sent:
                 self._reference(0, 0.0)
                 self._zero_sent = True
@@ -746,7 +758,7 @@ def _make():
                 # the run's last stamp: the recording ends when every topic has reached it
                 self.get_logger().info(f'step experiment: run ends at {stamp * 1e-9:.3f} s')
                 self._all_done = True
-                self._finish(stamp, TOPICS_STEP)
+                self._finish(min(stamp, self._window_end), TOPICS_STEP)
 
         # ---- shutdown -------------------------------------------------------------------
         def close(self):
