@@ -40,14 +40,26 @@ class Params:
         probe.spin_until(lambda: self.client.wait_for_services(0.01), 120,
                          f'parameter services of {node_name}')
 
-    def _call(self, fut, what):
-        self.probe.spin_until(fut.done, 90, what)
-        return fut.result()
+    def _call(self, make, what):
+        """
+        Call the service ``make()`` asks, again if unanswered for 20 s (up to 4 times).
+
+        Right after a restart the graph can still list the stopped node's services; a
+        request that reached them is never answered, a new one reaches the new node.
+        """
+        for attempt in range(4):
+            fut = make()
+            try:
+                self.probe.spin_until(fut.done, 20, what)
+                return fut.result()
+            except TimeoutError:
+                if attempt == 3:
+                    raise
 
     def dump(self) -> dict:
         from rclpy.parameter import parameter_value_to_python
-        names = sorted(self._call(self.client.list_parameters(), 'list').result.names)
-        values = self._call(self.client.get_parameters(names), 'get').values
+        names = sorted(self._call(self.client.list_parameters, 'list').result.names)
+        values = self._call(lambda: self.client.get_parameters(names), 'get').values
         out = {}
         for n, v in zip(names, values):
             value = parameter_value_to_python(v)
@@ -56,13 +68,13 @@ class Params:
         return out
 
     def read_only(self, names) -> set:
-        desc = self._call(self.client.describe_parameters(names), 'describe').descriptors
+        desc = self._call(lambda: self.client.describe_parameters(names), 'describe').descriptors
         return {d.name for d in desc if d.read_only}
 
     def load(self, values: dict):
         from rclpy.parameter import Parameter
         params = [Parameter(k, value=v) for k, v in values.items()]
-        return self._call(self.client.set_parameters(params), 'set').results
+        return self._call(lambda: self.client.set_parameters(params), 'set').results
 
 
 def _node_names(probe):
