@@ -64,6 +64,21 @@ def _messages(path):
     return sorted(out, key=lambda m: PER_STEP.index(m[0]))      # stable: order per topic
 
 
+def _difference(model, alone, side):
+    """Where the cell's recording departs from the one alone, topic by topic (for a failure)."""
+    lines = [f'{model}: the namespaced cell recorded differently from alone']
+    for topic in PER_STEP:
+        a = [m[1:] for m in alone if m[0] == topic]
+        s = [m[1:] for m in side if m[0] == topic]
+        if a == s:
+            continue
+        first = next((i for i, (x, y) in enumerate(zip(a, s)) if x != y), min(len(a), len(s)))
+        lines.append(f'  {topic}: {len(a)} alone, {len(s)} in the cell, first difference at '
+                     f'#{first}: alone {a[first] if first < len(a) else None!s:.300}; '
+                     f'cell {s[first] if first < len(s) else None!s:.300}')
+    return '\n'.join(lines)
+
+
 def test_two_namespaced_cells_record_what_each_records_alone(tmp_path, node_log_dir):
     from ros_harness import stop_all
     alone = {}
@@ -79,7 +94,7 @@ def test_two_namespaced_cells_record_what_each_records_alone(tmp_path, node_log_
     for model in ('proposed', 'reduced'):
         topics = {t for t, _, _ in alone[model]}
         assert topics == set(PER_STEP), topics
-        assert len(side[model]) == len(alone[model]) > 6 * 700
-        assert side[model] == alone[model], model
+        assert len(alone[model]) > 6 * 700
+        assert side[model] == alone[model], _difference(model, alone[model], side[model])
     # the two models really differ: nothing of one cell reached the other
     assert side['proposed'] != side['reduced']

@@ -83,6 +83,8 @@ MATCH_WAIT_S = 5.0
 """Wall time a step run waits for its recording subscriptions to match before it starts."""
 ROBOT_OUTPUTS = ('/robot/pose', '/robot/velocity', '/robot/joint_states')
 """Published by the robot at every step: a stamp skipped on them is a sample not received."""
+CONTROLLER_OUTPUTS = ('/dob_controller/command_velocity', '/dob_controller/disturbance')
+"""Published by the controller with every pose command, stamped alike."""
 
 # name, default, unit, description  (also the --help table and the README's)
 PARAMETERS = [
@@ -231,6 +233,7 @@ def _make():
             self._seen: dict = {}                   # topic -> newest stamp delivered
             self._written: dict = {}                # topic -> newest stamp recorded
             self._gaps: dict = {}                   # topic -> samples missing in between
+            self._distinct: dict = {}               # topic -> distinct stamps recorded
             self._finishing = []                    # (Recorder, StampDrain, wall deadline)
             self._all_done = False
             self._window_start = None               # first stamp the open recorder takes
@@ -373,16 +376,18 @@ def _make():
             else the open one from its first stamp), and counted towards the end of the finishing
             ones.
             """
-            st = _stamp_from_cdr(data) or self._latest_stamp
             if topic in UNSTEPPED:
+                st = _stamp_from_cdr(data) or self._latest_stamp
                 rec = self.recorder or (self._finishing[-1][0] if self._finishing else None)
                 if rec is not None:
                     rec.write_serialized(topic, TYPES[topic], data, st)
                 return
+            # logged at its own stamp, 0 included: the lockstep emulator's resting state,
+            # repeated until the run starts, must not take the stamp of a later step
+            st = _stamp_from_cdr(data)
             if st > self._seen.get(topic, -1):
                 self._seen[topic] = st
-            if topic in ROBOT_OUTPUTS:
-                self._count_gap(topic, st)
+            self._count_gap(topic, st)
             for rec, drain, _ in self._finishing:
                 if st <= drain.end_ns:
                     rec.write_serialized(topic, TYPES[topic], data, st)
@@ -450,21 +455,31 @@ def _make():
             """
             Count samples of a per-step topic that never arrived.
 
-            Stamps are one period apart; a repeat or an older stamp is no gap.
+            Stamps of the robot's outputs are one period apart; a repeat or an older stamp is
+            no gap. Distinct stamps are counted on every topic (the controller's outputs are
+            compared with its pose commands when the recording closes).
             """
             last = self._written.get(topic)
-            if last is not None and st > last:
+            if last is not None and st <= last:
+                return
+            self._written[topic] = st
+            self._distinct[topic] = self._distinct.get(topic, 0) + 1
+            if last is not None and topic in ROBOT_OUTPUTS:
                 period = 1e9 / float(self.emulator_params.get('rate_hz', self.p['rate_hz']))
                 skipped = int(round((st - last) / period)) - 1
                 if skipped > 0:
                     self._gaps[topic] = self._gaps.get(topic, 0) + skipped
-            if last is None or st > last:
-                self._written[topic] = st
 
         def _closed_recording(self, rec):
             self.get_logger().info(f'recorded {rec.path} ({rec.message_count} messages, '
                                    f'{rec.bytes_written / 1e6:.2f} MB)')
             gaps, self._gaps, self._written = self._gaps, {}, {}
+            counts, self._distinct = self._distinct, {}
+            for topic in CONTROLLER_OUTPUTS:
+                # published with every pose command: a stamp missing on them is a sample lost
+                lost = counts.get(COMMAND_TOPIC, 0) - counts.get(topic, 0)
+                if topic in counts and lost > 0:
+                    gaps[topic] = lost
             if gaps:
                 # a robot output skipped in lockstep is a sample the recorder lost (a real-time
                 # robot skips missed periods; a controller may skip a step it holds): said in
@@ -706,8 +721,7 @@ def _make():
             data = serialize_message(msg)
             self.ref_pub.publish(data)
             if self.recorder is not None:
-                self.recorder.write_serialized(REFERENCE_TOPIC, TwistStamped, data,
-                                               stamp_ns or self._latest_stamp)
+                self.recorder.write_serialized(REFERENCE_TOPIC, TwistStamped, data, stamp_ns)
 
         def _send_reference(self):
             if self.ref_pub.get_subscription_count() == 0 or self._step_due:
