@@ -123,14 +123,15 @@ from .emulator import EFFECTS, PRESETS, Config, Emulator, load_poses
 from .kinematic_limits import __doc__ as _LIMITS_DOC
 from .safety import Command, RateLimiter
 
-PUBLISHER_DEPTH = 500
+PUBLISHER_DEPTH = 5000
 QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                  depth=10, durability=DurabilityPolicy.VOLATILE)
 PUB_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                      depth=PUBLISHER_DEPTH, durability=DurabilityPolicy.VOLATILE)
-"""The outputs' writer keeps the last second of samples (at 500 Hz): a reliable reader that is
-starved of CPU for a moment (a recorder beside the loop on a busy machine) still receives
-every sample; with a depth of 10 it lost tens of them. Readers keep their own depth."""
+"""The outputs' writer keeps the last 10 s of samples at 500 Hz (KEEP_LAST never blocks the
+loop): a reliable reader starved of CPU (a recorder beside the loop on a busy machine, seconds
+behind the lockstep traffic) still receives every sample; with depths of 10 and then 500 one
+lost tens of them. Readers keep their own depth."""
 RESTING_REPUBLISH_S = 0.05
 LATENESS_BIN_US = 10.0
 LATENESS_BINS = 5001  # 0 .. 50 ms, the last bin collects everything later

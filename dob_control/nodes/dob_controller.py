@@ -93,9 +93,10 @@ def _make_node():
             # node's own signals private; /diagnostics global as in the ROS ecosystem
             self.diag_name = status_prefix(self.get_namespace(), self.get_name()) + ': loop'
             self.robot_status = status_prefix(self.get_namespace(), ROBOT_STATUS)
-            # writers keep the last second (500 samples): a reader starved of CPU for a moment
-            # (a recorder on a busy machine) still gets every sample; readers keep 10
-            pub_qos = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE,
+            # writers keep the last 10 s at 500 Hz (5000 samples, never blocking): a reliable
+            # reader starved of CPU (a recorder on a busy machine, lagging by seconds of
+            # lockstep traffic) still gets every sample; with 500 one lost 27; readers keep 10
+            pub_qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE,
                                  history=HistoryPolicy.KEEP_LAST)
             self.pub_cmd = self.create_publisher(PoseStamped, 'robot/pose_command', pub_qos)
             self.pub_vi = self.create_publisher(TwistStamped, '~/command_velocity', pub_qos)
