@@ -5,7 +5,8 @@
 # exists, else as the installed executable that `ros2 run` would resolve through the ament
 # index (<prefix of dob_control>/lib/dob_control/<exe>). Each started process is recorded by
 # its PID and stopped by that PID when the script exits, whatever the reason: on EXIT, and on
-# SIGINT / SIGTERM (then the script exits 130 / 143). Stopping is SIGINT to every node at once
+# SIGINT / SIGTERM / SIGHUP / SIGPIPE (then the script exits 130 / 143 / 129 / 141: a closed
+# terminal or `script | head` stops the run too). Stopping is SIGINT to every node at once
 # (SIGTERM to a helper script), a bounded wait (DOB_STOP_WAIT_S, default 10 s), then SIGKILL.
 # Traffic stays private: its own ROS_DOMAIN_ID (DOB_DOMAIN_ID to choose one) and discovery
 # limited to localhost. Nothing is written or removed outside OUT.
@@ -167,11 +168,14 @@ dob_setup_env() {
   trap 'dob_stop_all' EXIT
   trap 'dob_on_signal 130 SIGINT' INT
   trap 'dob_on_signal 143 SIGTERM' TERM
+  # a closed terminal or a reader that went away (`script | head`) stops the run too
+  trap 'dob_on_signal 129 SIGHUP' HUP
+  trap 'dob_on_signal 141 SIGPIPE' PIPE
 }
 
 # A signal: no second one interrupts the clean-up; stop everything, exit 128 + signal.
 dob_on_signal() {
-  trap '' INT TERM
+  trap '' INT TERM HUP PIPE
   # shellcheck disable=SC2086  # a list of PIDs
   set -- "$1" "$2" $DOB_PIDS
   _os_code=$1; _os_sig=$2; shift 2

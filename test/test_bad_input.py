@@ -53,6 +53,11 @@ NODE_CASES = [
     ('identification', ['--ros-args', '-p', 'output_dir:=a_file/sub'], 'a_file is not a '
      'directory'),
     ('identification', ['--ros-args', '-h'], 'unknown ROS argument'),
+    # a misspelt -p (rcl would ignore it silently and leave the default in force)
+    ('dob_controller', ['--ros-args', '-p', 'max_command_lead:=0.05'],
+     "no parameter 'max_command_lead' (did you mean max_command_lead_m?)"),
+    ('robot_emulator', ['--ros-args', '-p', 'lockstepp:=true'], 'did you mean lockstep?'),
+    ('identification', ['--ros-args', '-p', 'duration:=3.0'], "no parameter 'duration'"),
     ('dob_controller', ['--ros-args', '--bogus'], 'unknown ROS argument'),
     ('identification', ['--ros-args', '-p', 'experiment:=bogus'],
      "experiment must be 'multisine' or 'step'"),
@@ -118,3 +123,18 @@ def test_dob_analyze_refuses_in_one_line(scratch, index):
     assert words in lines[0], (args, lines[0])
     assert out == ''
     assert _files(scratch) == before, args
+
+
+def test_unknown_names_in_a_parameter_file_are_named_not_refused(tmp_path):
+    """A file may be shared between nodes: its unknown keys are one warning line each."""
+    from dob_control.nodes.entry import unknown_parameter_problem
+    f = tmp_path / 'p.yaml'
+    f.write_text('/**:\n  ros__parameters:\n    tau_nn: 0.1\n    tau_n: 0.05\n'
+                 'other_node:\n  ros__parameters:\n    anything: 1\n'
+                 '/**/dob_controller:\n  ros__parameters:\n    q_cutof_hz: 7.5\n')
+    argv = ['dob_controller', '--ros-args', '--params-file', str(f), '-p', 'tau_n:=0.02']
+    problem, warnings = unknown_parameter_problem(argv, 'dob_controller',
+                                                  ['tau_n', 'q_cutoff_hz'])
+    assert problem is None
+    assert len(warnings) == 2 and 'tau_nn' in warnings[0] and 'did you mean tau_n' in warnings[0]
+    assert 'q_cutof_hz' in warnings[1] and 'anything' not in ' '.join(warnings)

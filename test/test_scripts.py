@@ -228,6 +228,10 @@ SIGNAL_RUNS = [
     ('record_identification.sh', ['{out}', 'x', '1'], {'POSES': '1', 'PRESETS': 'linear'},
      signal.SIGTERM, 143),
     ('run_tau_sweep.sh', ['-o', '{out}', '-d', '3', '-t', '0.05'], {}, signal.SIGINT, 130),
+    # the reader of its output went away (`script 2>&1 | head`)
+    ('run_step_experiments.sh',
+     ['-o', '{out}', '-d', '6', '-s', 'slow', '-f', '7.5', '-m', 'none'],
+     {}, signal.SIGPIPE, 141),
 ]
 
 

@@ -286,6 +286,71 @@ def params_file_problem(argv) -> str | None:
     return None
 
 
+def command_line_parameters(argv) -> list[str]:
+    """Names given with ``-p NAME:=VALUE`` (or ``--param``) in the ROS section of ``argv``."""
+    ros = ros_section(argv)
+    return [ros[i + 1].split(':=', 1)[0] for i, a in enumerate(ros[:-1])
+            if a in ('-p', '--param') and ':=' in ros[i + 1]]
+
+
+def file_parameters(argv, node_name: str) -> list[str]:
+    """
+    Parameter names that the ``--params-file`` files of ``argv`` give a node called ``node_name``.
+
+    Under the keys that match it whatever its namespace (``/**``, ``node_name``,
+    ``/**/node_name``, ``/node_name``); nested mappings as dotted names. Unreadable files are
+    rcl's to report.
+    """
+    import yaml
+    ros, names = ros_section(argv), []
+    keys = ('/**', node_name, f'/{node_name}', f'/**/{node_name}')
+
+    def walk(prefix, tree):
+        for k, v in tree.items():
+            if isinstance(v, dict):
+                walk(f'{prefix}{k}.', v)
+            else:
+                names.append(f'{prefix}{k}')
+    for i, a in enumerate(ros[:-1]):
+        if a != '--params-file':
+            continue
+        try:
+            with open(ros[i + 1], encoding='utf-8') as f:
+                doc = yaml.safe_load(f)
+        except Exception:  # noqa: BLE001 - rcl reports the file
+            continue
+        for key in keys:
+            section = doc.get(key) if isinstance(doc, dict) else None
+            if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
+                walk('', section['ros__parameters'])
+    return names
+
+
+def unknown_parameter_problem(argv, prog: str, known) -> tuple[str | None, list[str]]:
+    """
+    Check the parameter names of ``argv`` against the node's ``known`` ones.
+
+    Returns (one line refusing the first unknown ``-p`` name, or None; warning lines for
+    unknown names in its parameter files). rcl and rclpy ignore both silently: a misspelt
+    ``-p max_command_lead:=0.05`` would leave the safety bound at its default unnoticed. A
+    file is only warned about, since a shared file may hold other nodes' parameters.
+    """
+    import difflib
+    known = set(known) | {'use_sim_time'}
+
+    def hint(name):
+        close = difflib.get_close_matches(name, sorted(known), n=1)
+        return f' (did you mean {close[0]}?)' if close else ''
+    for name in command_line_parameters(argv):
+        if name not in known:
+            return (f'-p {name}: {prog} has no parameter {name!r}{hint(name)}; '
+                    f'`{prog} --help` lists them'), []
+    warnings = [f'warning: parameter file sets {name!r}, which {prog} does not have{hint(name)}: '
+                'ignored' for name in dict.fromkeys(file_parameters(argv, prog))
+                if name not in known]
+    return None, warnings
+
+
 _RCL_TAIL = re.compile(r',? at /\S+:\d+.*$', re.S)
 _RULE = re.compile(r"Couldn't parse parameter override rule: '(?:-p )?([^']*)'\. Error: (.*)",
                    re.S)
@@ -368,6 +433,13 @@ def _run_node(node_factory, prog, description, parameters, argv) -> int:
         print(f'{prog}: error: {ros_args_message(err)}', file=sys.stderr)
         return EXIT_USAGE
     parser.parse_args(rest[1:])
+    if parameters:
+        problem, warnings = unknown_parameter_problem(argv, prog, (p[0] for p in parameters))
+        if problem:
+            print(f'{prog}: error: {problem}', file=sys.stderr)
+            return EXIT_USAGE
+        for line in warnings:
+            print(f'{prog}: {line}', file=sys.stderr)
     if stop_requested() is not None:
         return exit_code_for(stop_requested())
 
