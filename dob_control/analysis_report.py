@@ -1,8 +1,8 @@
 """
 Plots and Markdown summary of the offline analysis (``dob-analyze report``).
 
-Figures are drawn on `matplotlib.figure.Figure` objects with the Agg canvas (no pyplot, no
-display, no global backend state) and saved as PNG:
+Figures are drawn in the project's plotting style (`dob_control.plot_style`: Figure objects
+with their own Agg canvas, no pyplot) and saved as PNG:
 
 - ``bode_nominal_models.png``: magnitude and phase of the nominal models against the inner loop R,
   with the band the proposed model sweeps over the usable ``tau_n`` range (docs/reference.md §2)
@@ -30,9 +30,8 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
+from dob_control import plot_style as ps
 from dob_control.nominal_models import (MODEL_NAMES, TAU_N_USABLE_RANGE_S, Proposed, QFilter,
                                         tau_n_range_hz)
 from dob_control.plant import TwoMass, freqresp, inner_loop_tf
@@ -50,7 +49,6 @@ POSE_VARIANTS = (
 """Modelled pose variants of the two-mass plant (total mass and damping kept)."""
 
 DOB_MODELS = ('full', 'reduced', 'proposed')
-COLORS = {'none': 'black', 'full': 'tab:blue', 'reduced': 'tab:red', 'proposed': 'tab:green'}
 SG_FREQ_HZ = np.logspace(-1, np.log10(250.0), 3000)
 """Grid of the small-gain check: 0.1 Hz up to the 500 Hz interface's Nyquist frequency."""
 
@@ -65,65 +63,67 @@ def variants(setup: AnalysisSetup):
     return [(label, pose_variant(setup.dynamics, a, b)) for label, a, b in POSE_VARIANTS]
 
 
-def _save(fig: Figure, path: Path) -> None:
-    FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=110)
-
-
 def _db(x):
     return 20 * np.log10(np.abs(x))
+
+
+def _one_series(f, curves):
+    """Concatenate curves on the same `f` with NaN between: one line, one legend entry."""
+    x = np.concatenate([np.append(f, np.nan) for _ in curves])
+    y = np.concatenate([np.append(c, np.nan) for c in curves])
+    return x, y
 
 
 def bode_figure(setup: AnalysisSetup, path: Path) -> None:
     """Magnitude and phase of R, the reduced and the proposed models, tau_n band shaded."""
     f = np.logspace(-1, np.log10(250.0), 1500)
-    fig = Figure(figsize=(9, 7.5))
-    ax_m, ax_p = fig.subplots(2, 1, sharex=True)
-    for label, dyn in variants(setup):
-        r_var = freqresp(inner_loop_tf(setup.pi, dyn), f)
-        kw = dict(color='0.75', lw=0.9)
-        ax_m.semilogx(f, _db(r_var), **kw)
-        ax_p.semilogx(f, np.degrees(np.unwrap(np.angle(r_var))), **kw)
-    ax_m.plot([], [], color='0.75', label='modelled pose variants (R)')
-    lo_tau, hi_tau = TAU_N_USABLE_RANGE_S
-    band = [freqresp(Proposed(t).tf(), f) for t in (lo_tau, hi_tau)]
-    ax_m.fill_between(f, _db(band[0]), _db(band[1]), color=COLORS['proposed'], alpha=0.18,
-                      label=f'proposed, usable tau_n {lo_tau:g}..{hi_tau:g} s')
-    ax_p.fill_between(f, np.degrees(np.angle(band[0])), np.degrees(np.angle(band[1])),
-                      color=COLORS['proposed'], alpha=0.18)
-    f_hi, f_lo = tau_n_range_hz()
-    for ax in (ax_m, ax_p):
-        ax.axvspan(f_lo, f_hi, color='gold', alpha=0.15, lw=0)
-    ax_m.plot([], [], color='gold', alpha=0.4, lw=6,
-              label=f'cut-off 1/(2 pi tau_n): {f_lo:.1f}..{f_hi:.1f} Hz')
-    curves = [('R (true inner loop) = full model', setup.model('full'), 'black', '-'),
-              (f'reduced (kpn {setup.kpn:g}, kin {setup.kin:g}, Mrn {setup.mrn:g}, '
-               f'Brn {setup.brn:g})', setup.model('reduced'), COLORS['reduced'], '--'),
-              (f'proposed, tau_n = {setup.tau_n:g} s', setup.model('proposed'),
-               COLORS['proposed'], '-'),
-              (f'proposed, tau_n = Brn/kin = {setup.brn / setup.kin:g} s',
-               Proposed(setup.brn / setup.kin), COLORS['proposed'], ':')]
-    for label, model, color, style in curves:
-        h = freqresp(model.tf(), f)
-        ax_m.semilogx(f, _db(h), color=color, ls=style, lw=1.6, label=label)
-        ax_p.semilogx(f, np.degrees(np.unwrap(np.angle(h))), color=color, ls=style, lw=1.6)
-    for f_mark, text, side, x in ((setup.dynamics.anti_resonance_hz(), 'anti-resonance',
-                                   'right', 0.98),
-                                  (setup.dynamics.resonance_hz(), 'resonance', 'left', 1.02)):
+    with ps.figure(path, (9, 7.5), 2, 1, sharex=True) as (fig, (ax_m, ax_p)):
+        r_vars = [freqresp(inner_loop_tf(setup.pi, dyn), f) for _, dyn in variants(setup)]
+        ax_m.semilogx(*_one_series(f, [_db(r) for r in r_vars]), color=ps.GREY, lw=0.9,
+                      ls=':', label='R of the modelled pose variants')
+        ax_p.semilogx(*_one_series(f, [np.degrees(np.unwrap(np.angle(r))) for r in r_vars]),
+                      color=ps.GREY, lw=0.9, ls=':')
+        lo_tau, hi_tau = TAU_N_USABLE_RANGE_S
+        band = [freqresp(Proposed(t).tf(), f) for t in (lo_tau, hi_tau)]
+        green = ps.MODEL_STYLE['proposed']['color']
+        ax_m.fill_between(f, _db(band[0]), _db(band[1]), color=green, alpha=ps.BAND_ALPHA,
+                          lw=0, label=f'proposed over the usable $\\tau_n$ = {lo_tau:g}..'
+                          f'{hi_tau:g} s')
+        ax_p.fill_between(f, np.degrees(np.angle(band[0])), np.degrees(np.angle(band[1])),
+                          color=green, alpha=ps.BAND_ALPHA, lw=0)
+        f_hi, f_lo = tau_n_range_hz()
+        ax_m.axvspan(f_lo, f_hi, color=ps.OKABE_ITO[4], alpha=ps.BAND_ALPHA, lw=0,
+                     label=f'cut-off 1/(2 pi $\\tau_n$) = {f_lo:.1f}..{f_hi:.1f} Hz')
+        ax_p.axvspan(f_lo, f_hi, color=ps.OKABE_ITO[4], alpha=ps.BAND_ALPHA, lw=0)
+        curves = [('R (true inner loop) = full model', setup.model('full'),
+                   ps.model_style('full')),
+                  (f'reduced (kpn {setup.kpn:g} N s/m, kin {setup.kin:g} N/m, Mrn '
+                   f'{setup.mrn:g} kg, Brn {setup.brn:g} N s/m)', setup.model('reduced'),
+                   ps.model_style('reduced')),
+                  (ps.tau_label(setup.tau_n), setup.model('proposed'),
+                   ps.model_style('proposed')),
+                  (ps.tau_label(setup.brn / setup.kin) + ' (Brn/kin)',
+                   Proposed(setup.brn / setup.kin), dict(color=green, ls=':'))]
+        for label, model, style in curves:
+            h = freqresp(model.tf(), f)
+            ax_m.semilogx(f, _db(h), lw=1.6, label=label, **style)
+            ax_p.semilogx(f, np.degrees(np.unwrap(np.angle(h))), lw=1.6, **style)
+        for f_mark, text, side, x in ((setup.dynamics.anti_resonance_hz(), 'anti-resonance',
+                                       'right', 1 / 1.03),
+                                      (setup.dynamics.resonance_hz(), 'resonance', 'left', 1.03)):
+            for ax in (ax_m, ax_p):
+                ax.axvline(f_mark, color='0.35', lw=0.8, ls='-.')
+            ax_m.text(f_mark * x, 0.97, f'{text}\n{f_mark:.1f} Hz', fontsize=7, color='0.25',
+                      transform=ax_m.get_xaxis_transform(), va='top', ha=side,
+                      bbox=dict(fc='white', ec='none', alpha=0.8, pad=1))
+        ax_m.margins(y=0.08)
+        ax_m.set_ylabel('magnitude (dB)')
+        ax_p.set_ylabel('phase (deg)')
+        ax_p.set_xlabel('frequency (Hz)')
+        ax_m.set_title('Nominal models Pn against the inner velocity loop R (no delay)')
+        ps.legend(ax_m, loc='lower left')
         for ax in (ax_m, ax_p):
-            ax.axvline(f_mark, color='0.4', lw=0.8, ls='-.')
-        ax_m.text(f_mark * x, 7, f'{text}\n{f_mark:.1f} Hz', fontsize=7, color='0.3', ha=side)
-    ax_m.set_ylim(-40, 12)
-    ax_m.set_ylabel('magnitude [dB]')
-    ax_p.set_ylabel('phase [deg]')
-    ax_p.set_ylim(-110, 10)
-    ax_p.set_xlabel('frequency [Hz]')
-    ax_m.set_title('Nominal models Pn against the inner velocity loop R (no delay)')
-    ax_m.legend(fontsize=7, loc='lower left')
-    for ax in (ax_m, ax_p):
-        ax.grid(True, which='both', alpha=0.3)
-    fig.tight_layout()
-    _save(fig, path)
+            ax.grid(True, which='both', alpha=0.3)
 
 
 def step_figure(responses: dict, setup: AnalysisSetup, path: Path, t_show: float = 0.5) -> None:
@@ -131,25 +131,28 @@ def step_figure(responses: dict, setup: AnalysisSetup, path: Path, t_show: float
     n = len(responses)
     ncols = 2 if n > 1 else 1
     nrows = math.ceil(n / ncols)
-    fig = Figure(figsize=(10, 3.6 * nrows))
-    axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False)).ravel()
-    for ax, (fq, by_model) in zip(axes, responses.items()):
-        for name, resp in by_model.items():
-            keep = resp.t <= t_show
-            ax.plot(resp.t[keep], resp.v[keep], color=COLORS[name], lw=1.4, label=name)
-        ax.axhspan(0.98, 1.02, color='0.85', alpha=0.6, lw=0)
-        ax.set_title(f'fQ = {fq:g} Hz')
-        ax.set_xlabel('time [s]')
-        ax.set_ylabel('V / Vr step')
-        ax.set_xlim(0, t_show)
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, loc='lower right')
-    for ax in axes[n:]:
-        ax.set_visible(False)
-    fig.suptitle(f'Unit step of Vr with the {1e3 * setup.delay_s:g} ms delay '
-                 f'(proposed tau_n = {setup.tau_n:g} s; grey: 2 % band)')
-    fig.tight_layout()
-    _save(fig, path)
+    with ps.figure(path, (10, 3.8 * nrows), nrows, ncols, squeeze=False) as (fig, axes):
+        axes = axes.ravel()
+        for ax, (fq, by_model) in zip(axes, responses.items()):
+            ax.axhspan(0.98, 1.02, color=ps.OKABE_ITO[2], alpha=ps.BAND_ALPHA, lw=0,
+                       label='2 % band')
+            grid = np.linspace(0, t_show, 501)
+            on_grid = {}
+            for name, resp in by_model.items():
+                keep = resp.t <= t_show
+                label = ps.tau_label(setup.tau_n) if name == 'proposed' else name
+                ax.plot(resp.t[keep], resp.v[keep], lw=1.5, label=label, **ps.model_style(name),
+                        zorder=3 if name == 'full' else 2)      # full dashed over none
+                on_grid[name] = np.interp(grid, resp.t, resp.v)
+            ps.call_out_overlap(ax, grid, on_grid, tol=0.01, where=(0.3, 0.04))
+            ax.set_title(f'fQ = {fq:g} Hz')
+            ax.set_xlabel('time after the step (s)')
+            ax.set_ylabel('V / Vr step (-)')
+            ax.set_xlim(0, t_show)
+            ps.legend(ax, loc='lower right')
+        for ax in axes[n:]:
+            ax.set_visible(False)
+        fig.suptitle(f'Unit step of Vr with the {1e3 * setup.delay_s:g} ms delay')
 
 
 def small_gain_data(setup: AnalysisSetup, fq: float, models=DOB_MODELS, f_hz=SG_FREQ_HZ):
@@ -173,28 +176,28 @@ def small_gain_data(setup: AnalysisSetup, fq: float, models=DOB_MODELS, f_hz=SG_
 def small_gain_figure(setup: AnalysisSetup, fq: float, path: Path, f_hz=SG_FREQ_HZ) -> dict:
     """Draw the small-gain picture; returns the margins of `small_gain_data`."""
     delta_inv, gains, margins = small_gain_data(setup, fq, f_hz=f_hz)
-    fig = Figure(figsize=(10, 3.4 * len(gains)))
-    axes = np.atleast_1d(fig.subplots(len(gains), 1, sharex=True))
-    greys = ['0.25', '0.45', '0.6', '0.75']
-    for ax, (name, (g, t)) in zip(axes, gains.items()):
-        for (label, d), grey in zip(delta_inv.items(), greys):
-            ax.semilogx(f_hz, _db(d), color=grey, lw=1.0, label=f'|Delta^-1| {label}')
-        ax.semilogx(f_hz, _db(g), color=COLORS[name], lw=2, label='|G| (reference §2.2)')
-        ax.semilogx(f_hz, _db(t), color=COLORS[name], lw=1.5, ls='--',
-                    label='|T_Delta| = |G Q / Pn|')
-        worst = min(m[0].margin_db for m in margins[name].values())
-        worst_t = min(m[1].margin_db for m in margins[name].values())
-        ax.set_title(f'{name} model, fQ = {fq:g} Hz: worst margin {worst:+.1f} dB (|G|), '
-                     f'{worst_t:+.1f} dB (|T_Delta|)', fontsize=10)
-        ax.set_ylim(-60, 40)
-        ax.set_ylabel('magnitude [dB]')
-        ax.grid(True, which='both', alpha=0.3)
-        ax.legend(fontsize=7, loc='lower left', ncol=2)
-    axes[-1].set_xlabel('frequency [Hz]')
-    fig.suptitle(f'Small gain: loop gains against the inverse multiplicative uncertainty of '
-                 f'modelled pose variants (proposed tau_n = {setup.tau_n:g} s)', fontsize=10)
-    fig.tight_layout()
-    _save(fig, path)
+    with ps.figure(path, (10, 3.6 * len(gains)), len(gains), 1, sharex=True) as (fig, axes):
+        axes = np.atleast_1d(axes)
+        for ax, (name, (g, t)) in zip(axes, gains.items()):
+            for i, (label, d) in enumerate(delta_inv.items()):
+                ax.semilogx(f_hz, _db(d), lw=1.0, label=f'|Delta^-1| {label}',
+                            **ps.pose_style(i + 1))
+            colour = ps.MODEL_STYLE[name]['color']
+            ax.semilogx(f_hz, _db(g), color=colour, ls='-', lw=2,
+                        label=f'|G| {name} (reference §2.2)')
+            ax.semilogx(f_hz, _db(t), color=colour, ls=(0, (1, 1)), lw=1.8,
+                        label=f'|T_Delta| = |G Q / Pn| {name}')
+            worst = min(m[0].margin_db for m in margins[name].values())
+            worst_t = min(m[1].margin_db for m in margins[name].values())
+            ax.set_title(f'{name} model, fQ = {fq:g} Hz: worst margin {worst:+.1f} dB (|G|), '
+                         f'{worst_t:+.1f} dB (|T_Delta|)')
+            ax.margins(y=0.05)
+            ax.set_ylabel('magnitude (dB)')
+            ax.grid(True, which='both', alpha=0.3)
+            ps.legend(ax, loc='lower left', ncol=2)
+        axes[-1].set_xlabel('frequency (Hz)')
+        fig.suptitle('Small gain: loop gains against the inverse multiplicative uncertainty of '
+                     f'modelled pose variants (proposed tau_n = {setup.tau_n:g} s)')
     return margins
 
 

@@ -102,6 +102,10 @@ def identify(paths, opts: IdentifyOptions = IdentifyOptions(), progress=None) ->
     for e in exps:
         per.setdefault((e.pose, e.axis), []).append(e.frf())
     keys = sorted(per, key=lambda k: (_pose_sort_key(k[0]), k[1]))
+    poses = sorted({k[0] for k in keys}, key=_pose_sort_key)
+    if opts.reference_pose not in poses:
+        raise ValueError(f'reference pose {opts.reference_pose!r} is not among the recorded '
+                         f"poses ({', '.join(poses)}); choose one of them")
     responses = {k: fre.average(per[k], label=f'{k[0]} {k[1]} mean of {len(per[k])}')
                  for k in keys}
     fits, reduced = {}, {}
@@ -268,81 +272,89 @@ def to_json(res: IdentifyResult, plots: dict | None = None) -> dict:
 
 
 def write_plots(res: IdentifyResult, out_dir: Path) -> dict:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    """Write ``identify_frf_<axis>.png`` and ``identify_small_gain_<axis>.png``; name -> path."""
+    from dob_control import plot_style as ps
+    from dob_control.robust_stability import uncertainty_loop_gains
     out_dir.mkdir(parents=True, exist_ok=True)
     plots = {}
 
-    def save(fig, name):          # -> out_dir/identify_<name>.png, listed as plots[name]
-        fig.tight_layout()
-        path = out_dir / f'identify_{name}.png'
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        plots[name] = str(path)
+    def db(x):
+        return 20 * np.log10(np.abs(x))
 
     axes = sorted({k[1] for k in res.responses})
     for axis in axes:
         keys = [k for k in res.responses if k[1] == axis]
         keys.sort(key=lambda k: _pose_sort_key(k[0]))
-        fig, (am, ap) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
-        for key in keys:
-            r = res.responses[key]
-            am.semilogx(r.f_hz, 20 * np.log10(np.abs(r.H)), lw=0.9, label=key[0])
-            ap.semilogx(r.f_hz, np.degrees(np.unwrap(np.angle(r.H))), lw=0.9)
-        Hs = np.array([res.responses[k].H for k in keys])
-        if len(keys) > 1 and all(res.responses[k].f_hz.shape == Hs[0].shape for k in keys):
-            mean = Hs.mean(axis=0)
-            f = res.responses[keys[0]].f_hz
-            am.semilogx(f, 20 * np.log10(np.abs(mean)), 'k', lw=2, label='mean of poses')
-            ap.semilogx(f, np.degrees(np.unwrap(np.angle(mean))), 'k', lw=2)
         ref = _reference_key(res, axis)
         fit = res.fits[ref]
-        fd = np.geomspace(res.responses[ref].f_hz.min(), res.responses[ref].f_hz.max(), 400)
-        model = mf.model_response(fit, fd, res.sampling)
-        am.semilogx(fd, 20 * np.log10(np.abs(model)), 'r--', lw=1.5,
-                    label=f'fit {ref[0]} (sampled Td R)')
-        ap.semilogx(fd, np.degrees(np.unwrap(np.angle(model))), 'r--', lw=1.5)
-        r = res.responses[ref]
-        am.fill_between(r.f_hz, 20 * np.log10(np.maximum(np.abs(r.H) - 2 * r.std, 1e-9)),
-                        20 * np.log10(np.abs(r.H) + 2 * r.std), color='grey', alpha=0.3,
-                        label=f'{ref[0]} +-2 sigma')
-        am.set_ylabel('|V / Vi| [dB]')
-        ap.set_ylabel('phase [deg]')
-        ap.set_xlabel('frequency [Hz]')
-        am.set_title(f'axis {axis}: command velocity to measured velocity')
-        am.grid(True, which='both', alpha=0.3)
-        ap.grid(True, which='both', alpha=0.3)
-        am.legend(fontsize=7, ncol=2)
-        save(fig, f'frf_{axis}')
+        path = out_dir / f'identify_frf_{axis}.png'
+        with ps.figure(path, (8, 7), 2, 1, sharex=True) as (fig, (am, ap)):
+            r = res.responses[ref]
+            am.fill_between(r.f_hz, db(np.maximum(np.abs(r.H) - 2 * r.std, 1e-9)),
+                            db(np.abs(r.H) + 2 * r.std), color=ps.GREY, alpha=ps.BAND_ALPHA,
+                            lw=0, label=f'{ref[0]} +-2 sigma (period-to-period noise)')
+            for i, key in enumerate(keys):
+                r = res.responses[key]
+                st = ps.pose_style(i)
+                am.semilogx(r.f_hz, db(r.H), lw=0.9, label=f'measured {key[0]}', **st)
+                ap.semilogx(r.f_hz, np.degrees(np.unwrap(np.angle(r.H))), lw=0.9, **st)
+            Hs = [res.responses[k].H for k in keys]
+            if len(keys) > 1 and all(h.shape == Hs[0].shape for h in Hs):
+                mean = np.mean(Hs, axis=0)
+                f = res.responses[keys[0]].f_hz
+                am.semilogx(f, db(mean), color=ps.OKABE_ITO[5], ls='-', lw=2,
+                            label='mean of the poses')
+                ap.semilogx(f, np.degrees(np.unwrap(np.angle(mean))), color=ps.OKABE_ITO[5],
+                            ls='-', lw=2)
+            fd = np.geomspace(res.responses[ref].f_hz.min(), res.responses[ref].f_hz.max(), 400)
+            model = mf.model_response(fit, fd, res.sampling)
+            am.semilogx(fd, db(model), color=ps.OKABE_ITO[6], ls='--', lw=1.5,
+                        label=f'fit of {ref[0]} (sampled Td R)')
+            ap.semilogx(fd, np.degrees(np.unwrap(np.angle(model))), color=ps.OKABE_ITO[6],
+                        ls='--', lw=1.5)
+            r = res.responses[ref]
+            ps.call_out_overlap(am, r.f_hz, {f'measured {ref[0]}': db(r.H), 'its fit': db(
+                mf.model_response(fit, r.f_hz, res.sampling))}, tol=0.5, where=(0.55, 0.55))
+            am.set_ylabel('|V / Vi| (dB)')
+            ap.set_ylabel('phase of V / Vi (deg)')
+            ap.set_xlabel('frequency (Hz)')
+            am.set_title(f'axis {axis}: command velocity Vi to measured velocity V')
+            am.grid(True, which='both', alpha=0.3)
+            ap.grid(True, which='both', alpha=0.3)
+            ps.legend(am, loc='lower left', ncol=2)
+        plots[f'frf_{axis}'] = str(path)
 
-        fig, ax = plt.subplots(figsize=(8, 5))
-        for key in keys:
-            if key == ref:
-                continue
-            d = res.delta_inv[key]
-            ax.semilogx(res.responses[key].f_hz, 20 * np.log10(np.abs(d)), lw=1,
-                        label=f'|Delta^-1| {key[0]}')
-        fg = np.asarray(res.responses[ref].f_hz)
-        plant = RobotPlant(fit.pi, fit.dynamics, fit.delay_s)
-        from dob_control.robust_stability import uncertainty_loop_gains
-        styles = {'full': 'r', 'reduced': 'm', 'proposed': 'k'}
-        for name, model in nominal_models(res, axis).items():
-            if name == 'none':
-                continue
-            G, T = uncertainty_loop_gains(plant, model, QFilter(res.options.fq_hz), fg)
-            ax.semilogx(fg, 20 * np.log10(np.abs(G)), styles[name], lw=2,
-                        label=f'|G| {name}')
-            ax.semilogx(fg, 20 * np.log10(np.abs(T)), styles[name] + ':', lw=1.2,
-                        label=f'|G Q/Pn| {name}')
-        ax.set_ylim(-40, 40)
-        ax.set_xlabel('frequency [Hz]')
-        ax.set_ylabel('[dB]')
-        ax.set_title(f'small gain, axis {axis}: fQ {res.options.fq_hz:g} Hz, tau_n '
-                     f'{res.options.tau_n:g} s, nominal R = {ref[0]} fit')
-        ax.grid(True, which='both', alpha=0.3)
-        ax.legend(fontsize=7, ncol=2)
-        save(fig, f'small_gain_{axis}')
+        path = out_dir / f'identify_small_gain_{axis}.png'
+        with ps.figure(path, (8, 5)) as (fig, ax):
+            others = [k for k in keys if k != ref]
+            for i, key in enumerate(keys):
+                if key == ref:
+                    continue
+                ax.semilogx(res.responses[key].f_hz, db(res.delta_inv[key]), lw=1,
+                            label=f'|Delta^-1| {key[0]}', **ps.pose_style(i))
+            fg = np.asarray(res.responses[ref].f_hz)
+            plant = RobotPlant(fit.pi, fit.dynamics, fit.delay_s)
+            for name, model in nominal_models(res, axis).items():
+                if name == 'none':
+                    continue
+                G, T = uncertainty_loop_gains(plant, model, QFilter(res.options.fq_hz), fg)
+                colour = ps.MODEL_STYLE[name]['color']
+                ax.semilogx(fg, db(G), color=colour, ls='-', lw=2, label=f'|G| {name}')
+                ax.semilogx(fg, db(T), color=colour, ls=(0, (1, 1)), lw=1.5,
+                            label=f'|G Q/Pn| {name}')
+            if not others:
+                ax.text(0.5, 0.6, f'only the reference pose ({ref[0]}) was measured:\n'
+                        'no |Delta^-1| to check the loop gains against',
+                        transform=ax.transAxes, ha='center', va='center', fontsize=8,
+                        bbox=dict(boxstyle='round', fc='white', ec=ps.GREY))
+            ax.margins(y=0.05)
+            ax.set_xlabel('frequency (Hz)')
+            ax.set_ylabel('magnitude (dB)')
+            ax.set_title(f'small gain, axis {axis}: fQ = {res.options.fq_hz:g} Hz, '
+                         f'$\\tau_n$ = {res.options.tau_n:g} s, nominal R = {ref[0]} fit')
+            ax.grid(True, which='both', alpha=0.3)
+            ps.legend(ax, loc='lower left', ncol=2)
+        plots[f'small_gain_{axis}'] = str(path)
     return plots
 
 
@@ -394,15 +406,20 @@ def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None
                          f"{_fmt(d['B2'])} | {_fmt(d['k'])} | {d['rms_rel_error']:.2%} | "
                          f"{d['median_rel_noise']:.2%} | {_fmt(d['Mrn'])} | {_fmt(d['Brn'])} | "
                          f"{d['tau_n']:.4f} |")
-    lines += ['', _poorly_determined(res)]
+    lines += ['', 'Columns: exp. = multisine experiments averaged; delay (ms); M1, M2 (kg); B1, '
+              'B2 (N s/m); k (N/m) of Td R; fit rms err = RMS of the relative fit error over '
+              'the measured lines; noise = median relative period-to-period noise of the '
+              'measured response; Mrn (kg), Brn (N s/m) of the reduced model; tau_n = '
+              'Brn/kin (s).', '', _poorly_determined(res)]
     if truth:
         m = js['fit']
         se = js['fit_std'] or {}
         lines += ['', f"## {js['fit_of']} fit against the figures the robot really had", '',
                   'True: the emulator rebuilt from the recorded parameters, reference §1 figures '
                   'on this axis at the pose (B1 with the joint viscous friction). Standard error: '
-                  "from the fit's Jacobian and residual; a figure with a large one is poorly "
-                  'determined by these data.', '',
+                  "from the fit's Jacobian and residual, relative to the fitted value; a figure "
+                  'with a large one is poorly determined by these data. Error: fitted / true - '
+                  '1. Units as in the table above.', '',
                   '| figure | fitted | standard error | true | error |', '|---|---|---|---|---|']
         for k, v in truth.items():
             if k in m:
@@ -433,7 +450,10 @@ def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None
               f"the measured lines {js['small_gain']['f_range_hz'][0]:g}.."
               f"{js['small_gain']['f_range_hz'][1]:g} Hz. Margin = min |Delta^-1| / |G| "
               '(> 1 holds), worst frequency in brackets; the second figure is the loop the '
-              'uncertainty sees, |G Q/Pn|.', '',
+              'uncertainty sees, |G Q/Pn|. Columns: the measured pose and axis (the reference '
+              'pose itself is not listed: it is the nominal R), then one column per nominal '
+              "model, each cell 'holds' or 'fails' by |G|, its margin (unitless), the worst "
+              'frequency, and after the slash the margin of |G Q/Pn|.', '',
               '| pose | axis | full | reduced | proposed |', '|---|---|---|---|---|']
     fails, loop_fails = [], []
     for pose, axes in js['small_gain']['results'].items():
@@ -456,11 +476,18 @@ def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None
                                       f"{lp['margin']:.2f})")
             lines.append(f'| {pose} | {axis} | ' + ' | '.join(cells) + ' |')
     lines += ['']
-    if fails:
+    checked = [k for k in res.small_gain if k != _reference_key(res, k[1])]
+    if not checked:
+        del lines[-3:]                 # no rows: drop the table header
+        lines += ['No pose other than the reference was measured (' + ', '.join(
+            f'{p} {a}' for p, a in res.small_gain) + '): the small-gain check has no data '
+            'and shows nothing, neither a pass nor a failure. Record more poses '
+            '(config/identification.yaml) to check the models against the pose change.']
+    elif fails:
         lines += ['Where the reference §2.2 check fails:', ''] + [f'- {f}' for f in fails]
     else:
-        lines += ['Every model passes the reference §2.2 check (|G| < |Delta^-1|) at every '
-                  'measured pose.']
+        lines += [f'Every model passes the reference §2.2 check (|G| < |Delta^-1|) at the '
+                  f'{len(checked)} measured pose(s) and axis(es) other than the reference.']
     if loop_fails:
         lines += ['', 'With the loop the uncertainty actually sees (|G Q/Pn| < |Delta^-1|), '
                   'it fails for:', ''] + [f'- {f}' for f in loop_fails]

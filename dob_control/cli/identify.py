@@ -93,14 +93,19 @@ class IdentifyVerb:
                 raise CliError(f'{name} must be positive, got {v}')
         if args.latency_samples < 0:
             raise CliError(f'--latency-samples must be >= 0, got {args.latency_samples}')
-        rates = set()
-        for p in paths:                   # the Nyquist check before the fit, from metadata
+        rates, poses = set(), set()
+        for p in paths:                   # the checks before the fit, from metadata
             try:
-                design = read_experiment(p).get('design') or {}
+                meta = read_experiment(p)
             except Exception:  # noqa: BLE001 - identify() says what is wrong with the file
-                design = {}
+                meta = {}
+            design = meta.get('design') or {}
             if isinstance(design, dict) and design.get('rate_hz'):
                 rates.add(float(design['rate_hz']))
+            poses.add(meta.get('pose'))
+        if None not in poses and args.reference_pose not in poses:
+            raise CliError(f'--reference-pose {args.reference_pose}: not among the recorded '
+                           f"poses ({', '.join(sorted(poses))}); choose one of them")
         if rates and args.fq >= min(rates) / 2:
             raise CliError(f'--fq {args.fq:g} Hz is at or above the Nyquist frequency of '
                            f'{min(rates):g} Hz')
@@ -140,6 +145,16 @@ class IdentifyVerb:
             print(f"{js['fit_of']}: delay {f['delay_s'] * 1e3:.4g} ms, M1 {f['M1']:.5g}, "
                   f"B1 {f['B1']:.5g}, M2 {f['M2']:.5g}, B2 {f['B2']:.5g}, k {f['k']:.5g}; "
                   f"Mrn {f['Mrn']:.5g}, Brn {f['Brn']:.5g}, tau_n {f['tau_n']:.4f} s")
+            if truth:
+                se = js.get('fit_std') or {}
+                print(f"{js['fit_of']} against the figures the robot really had (fitted, "
+                      'relative standard error, true, error = fitted/true - 1):')
+                for k, v in truth.items():
+                    if k in f:
+                        print(f"  {k:<8} {f[k]:>12.6g} {se.get(k, float('nan')) / abs(f[k]):>8.2%}"
+                              f' {v:>12.6g} {f[k] / v - 1:>+9.3%}')
+            elif args.truth:
+                print('--truth: the recordings are not from the emulator: no truth to compare')
             print(f"summary: {out / 'identify_summary.md'}")
         return 0
 
