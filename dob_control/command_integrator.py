@@ -22,7 +22,9 @@ converts messages. Per measurement of the TCP velocity ``V`` with stamp ``t_k``:
 
 ``enabled: false`` stops commanding motion at once: ``Vi = 0`` on every axis (the robot comes
 to rest at the last command, within ``max_command_lead_m`` of its measured position),
-observers restarted; ``enabled: true`` resumes from there with fresh observers.
+observers restarted; ``enabled: true`` resumes from there with fresh observers. A stopped
+reference stream (``reference_timeout_s``) is held the same way once ``Vr`` has ramped to
+zero, until the next reference arrives.
 
 Reactions (each counted, the node reports them on /diagnostics):
 
@@ -214,9 +216,16 @@ class CommandIntegrator:
         return answer
 
     def _guarded_update(self, stamp_ns: int, v, vr):
-        """Run the DOB update with the lead bound and the hold of ``enabled: false``."""
+        """
+        Run the DOB update with the lead bound and the holds.
+
+        Held (``Vi = 0``, observer restarted) with ``enabled: false`` and once a stopped
+        reference stream has ramped to zero: with ``Vr = 0`` the observer would otherwise keep
+        whatever it last estimated (its Q-filtered integral has no reason to return to zero
+        while the robot stands), so the robot crept on at up to 1.3 mm/s after a timeout.
+        """
         values = self.config.values
-        hold = not values['enabled']
+        hold = not values['enabled'] or self.references.stopped
         guard = self.guard
         lo, hi, resumed = guard.bounds(
             stamp_ns, self.position_cmd, self.measured_position, vr,
@@ -262,5 +271,6 @@ class CommandIntegrator:
                         f"stall_retry_s {v['stall_retry_s']:g} s)"))
         if self.references.timed_out:
             out.append((1, 'reference stream stopped (nothing for reference_timeout_s '
-                        f"{v['reference_timeout_s']:g} s): Vr ramped to zero"))
+                        f"{v['reference_timeout_s']:g} s): Vr ramped to zero" +
+                        (', holding position (Vi = 0)' if self.references.stopped else '')))
         return out

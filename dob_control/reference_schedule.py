@@ -15,7 +15,8 @@ inputs give the same log, bit for bit.
 A stream that stops is a stopped input (`at` with ``timeout_ns > 0``): a message is fresh
 from the robot time it was received (the newest measurement stamp then) or, if later, its own
 stamp; once the newest message is older than ``timeout_ns``, ``Vr`` ramps linearly to zero
-over ``ramp_ns`` and stays there until the next message (which takes effect as usual). All
+over ``ramp_ns`` and stays there until the next message (which takes effect as usual);
+`stopped` is true once the ramp is over (the controller then holds the robot where it is). All
 times are robot time (measurement stamps), so lockstep runs stay deterministic. Experiments
 that schedule their whole plan ahead run with the timeout off (0).
 """
@@ -40,6 +41,7 @@ class ReferenceSchedule:
         self.received = 0
         self.fresh_ns = -1            # robot time of the newest message (receipt or stamp)
         self.timed_out = False        # the stream stopped: Vr ramped towards zero
+        self.stopped = False          # ... and the ramp is over: Vr = 0
         self.timeouts = 0
         self.rejected = 0
         self.stale = 0
@@ -99,6 +101,7 @@ class ReferenceSchedule:
             stamp, _, value = due[-1]
             self.current = value
             self.current_stamp_ns = stamp
+        self.stopped = False
         if timeout_ns <= 0 or self.fresh_ns < 0:
             self.timed_out = False
             return self.current
@@ -110,6 +113,7 @@ class ReferenceSchedule:
             self.timed_out = True
             self.timeouts += 1
         if late >= ramp_ns:
+            self.stopped = True
             return np.zeros(self.n_axes)
         return self.current * (1.0 - late / ramp_ns)
 
@@ -118,3 +122,4 @@ class ReferenceSchedule:
         self._pending.clear()
         self.current = np.zeros(self.n_axes)
         self.timed_out = False
+        self.stopped = False

@@ -340,6 +340,32 @@ def test_a_stopped_reference_stream_ramps_to_zero():
     assert a.vr[0] == 0.03 and not ig.conditions()
 
 
+def test_a_stopped_reference_stream_holds_the_robot_once_the_ramp_is_over():
+    """
+    The observer's estimate does not leak on as motion after the stream stopped.
+
+    With a disturbance the observer has learnt (a constant -0.01 m/s), Vr = 0 alone would leave
+    Vi at the observer's estimate. Once the ramp is over Vi is exactly 0 (a position interface
+    then holds its last command), and the next reference resumes with a fresh observer.
+    """
+    ig = _integrator(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=7.5,
+                     reference_timeout_s=0.5, reference_ramp_s=0.2)
+    ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1])
+    ig.add_reference(0, [0.05, 0, 0])
+    state = {'v': np.zeros(3)}
+    out = _run(ig, 500, state, dist=-0.01)                   # 1.0 s
+    t = np.arange(500) * 0.002
+    vi = np.array([a.vi[0] for a in out])
+    assert abs(out[349].d_hat[0]) > 0.001                    # learnt before the stream stops
+    assert np.all(vi[t >= 0.7] == 0.0)
+    assert ig.references.stopped and 'holding position' in ig.conditions()[0][1]
+    ig.add_reference(0, [0.03, 0, 0])                        # the stream resumes
+    again = _run(ig, 200, state, dist=-0.01, start=500)
+    assert again[0].vr[0] == 0.03 and not ig.references.stopped and not ig.conditions()
+    # moving again, the observer compensating: the toy plant runs at Vi + 0.01 m/s
+    assert abs(again[-1].vi[0] - 0.02) < 0.002
+
+
 def test_reference_timeout_off_keeps_the_last_reference():
     ig = _integrator(nominal_model='none', reference_timeout_s=0.0)
     ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1])

@@ -141,12 +141,14 @@ def test_a_stopped_reference_stream_stops_the_robot(probe, node_log_dir):
                      'the controller to report the stopped reference stream')
     probe.spin_until(lambda: max(cell.poses) - stopped_at > 3_000_000_000, 60,
                      '3 s of robot time after the stream stopped')
-    # Vr is zero once the ramp is over; what is left of Vi is the observer's estimate of the
-    # real-time emulator's missed periods (0.25-1.3 mm/s seen on a loaded machine, against
-    # the 20 mm/s the robot ran at): the robot stands still to within 2 mm/s
+    # once Vr has ramped to zero the controller holds: Vi is exactly 0 (before, the observer's
+    # estimate of the real-time emulator's missed periods left 0.25-1.3 mm/s on a loaded
+    # machine), and the robot stands still
     after = [v.twist.linear.x for v in cell.vis if _ns(v.header.stamp) > stopped_at +
              2_000_000_000]
-    assert after and max(abs(a) for a in after) < 0.1 * vr
+    assert after and max(abs(a) for a in after) == 0.0
+    probe.spin_until(lambda: cell.controller_status('holding position'), 30,
+                     'the controller to report that it holds')
     late = sorted(s for s in cell.poses if s > stopped_at + 2_000_000_000)
     span = (late[-1] - late[0]) * 1e-9
     assert abs(cell.poses[late[-1]] - cell.poses[late[0]]) < 0.1 * vr * span
