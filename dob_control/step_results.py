@@ -7,16 +7,22 @@ A recording of `identification` in step mode (see `scripts/run_step_experiments.
 and the ``experiment`` metadata with the controller's parameters. `load_run` reads one file
 through `dob_control.recording` (no ROS graph); `run_metrics` computes, along the step axis:
 
-- ``overshoot_pct``: ``100 (max V - Vr)/Vr`` over the transient window
-  ``[t_s, t_s + TRANSIENT_S)`` (0.4 s) (0 if V stays below Vr); the peak of the raw measured
-  velocity, noise and ripple included;
+- ``overshoot_pct``: the transient overshoot, ``100 (V_peak - Vr)/Vr`` at the first peak of
+  the step response (`step_metrics.first_peak`: the largest V of the first excursion above
+  Vr, which ends where V falls 2 % below Vr, looked for in the transient window
+  ``[t_s, t_s + TRANSIENT_S)``, 0.4 s); 0 if V does not reach Vr there; the raw measured
+  velocity, noise included. Later peaks are steady ripple (``ripple_amplitude``);
 - ``rise_time``: 10 % to 90 % of Vr, first crossings after the step, s (`step_metrics`);
-- ``settling_time``: last time outside Vr +- 2 % (NaN when it never settles: with cogging
-  and friction ripple a run may not stay inside 2 %), counted from the step, s;
+- ``ripple_amplitude``: the steady ripple, ``max |V - Vr|`` over the steady window, m/s;
+- ``settle_band_pct``: the settling band's half-width, the larger of 2 % of Vr and the
+  steady ripple (so that the band is one the steady ripple does not leave), %;
+- ``settling_time``: last time outside ``Vr +- settle_band_pct``, counted from the step, s
+  (within the transient window by construction);
 - ``rms_error``: steady-state RMS velocity error ``sqrt(mean((V - Vr)^2))`` from
   `STEADY_START_S` (0.4 s) after the step to the end of the recording, m/s; ``mean_error``: its
   mean, m/s;
-- ``peak``, ``peak_time`` (from the step);
+- ``peak``, ``peak_time`` (from the step): the first peak (the largest V of the transient
+  window when V does not reach Vr);
 - ``error_bands``: the steady error's RMS split into frequency bands (`ERROR_BANDS_HZ`, DC in
   the first; the squares add up to ``rms_error**2``, Parseval over the steady window), which
   shows what a DOB with a given fQ can act on: friction offset and slow sway at the bottom,
@@ -36,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from dob_control.recording import _ReadState, read_experiment, read_stamped_vectors
-from dob_control.step_metrics import step_metrics
+from dob_control.step_metrics import first_peak, settling_time, step_metrics
 
 STEADY_START_S = 0.4
 """The steady-state window starts this long after the step, s: past the transient (rise
@@ -53,8 +59,12 @@ ERROR_BANDS_HZ = ((0.0, 2.0), (2.0, 5.0), (5.0, 10.0), (10.0, 20.0), (20.0, math
 TOPICS = ('/robot/velocity', '/dob_controller/reference_velocity',
           '/dob_controller/command_velocity', '/dob_controller/disturbance')
 AXIS_INDEX = {'x': 0, 'y': 1, 'z': 2}
-METRIC_KEYS = ('overshoot_pct', 'rise_time', 'settling_time', 'peak', 'peak_time',
-               'rms_error', 'mean_error')
+METRIC_KEYS = ('overshoot_pct', 'rise_time', 'settling_time', 'settle_band_pct', 'peak',
+               'peak_time', 'ripple_amplitude', 'rms_error', 'mean_error')
+OVERSHOOT_HYSTERESIS = 0.02
+"""The first excursion above Vr ends where V falls this far (relative) below Vr."""
+MIN_SETTLE_BAND = 0.02
+"""The settling band is at least +-2 % of Vr (wider when the steady ripple is)."""
 
 
 class RunError(ValueError):
@@ -188,10 +198,14 @@ def run_metrics(run: StepRun) -> dict:
     tt, vv = run.t[after] - ts, run.v[after]
     m = step_metrics(tt, vv, final_value=vr)
     trans = tt < TRANSIENT_S
-    peak_i = int(np.argmax(vv[trans] * np.sign(vr)))
-    peak = float(vv[trans][peak_i])
+    peak_i = first_peak(vv / vr, OVERSHOOT_HYSTERESIS, end=int(np.count_nonzero(trans)))
+    if peak_i is None:                  # never reaches Vr in the transient: no overshoot
+        peak_i = int(np.argmax(vv[trans] * np.sign(vr)))
+    peak = float(vv[peak_i])
     steady = tt >= STEADY_START_S
     err = vv[steady] - vr
+    ripple = float(np.max(np.abs(err)))
+    band = max(MIN_SETTLE_BAND, ripple / abs(vr))
     F = np.fft.rfft(err)
     f = np.fft.rfftfreq(err.size, float(np.median(np.diff(tt))))
     power = np.abs(F) ** 2 / err.size ** 2
@@ -204,9 +218,11 @@ def run_metrics(run: StepRun) -> dict:
         'error_bands': bands,
         'overshoot_pct': max(0.0, 100.0 * (peak - vr) / vr),
         'rise_time': m['rise_time'],
-        'settling_time': m['settling_time'],
+        'settling_time': settling_time(tt, vv, vr, band * (1 + 1e-9)),   # rounding
+        'settle_band_pct': 100.0 * band,
         'peak': peak,
-        'peak_time': float(tt[trans][peak_i]),
+        'peak_time': float(tt[peak_i]),
+        'ripple_amplitude': ripple,
         'rms_error': float(np.sqrt(np.mean(err ** 2))),
         'mean_error': float(np.mean(err)),
     }
@@ -250,17 +266,52 @@ def _fmt(x, scale=1.0, digits=2):
     return f'{x * scale:.{digits}f}'
 
 
+TABLE_DEFINITIONS = (
+    ('speed, Vr', 'the step of the reference velocity Vr along the step axis, m/s (slow '
+     '0.0393, fast 0.1185); times count from the step'),
+    ('fQ', 'Q-filter cut-off of the DOB, Hz'),
+    ('overshoot', 'transient overshoot: 100 (V - Vr)/Vr at the first peak of the step '
+     'response (the largest V of the first excursion above Vr, which ends where V falls 2 % '
+     f'below Vr; within {TRANSIENT_S:g} s of the step), %; 0 when V does not reach Vr there'),
+    ('rise', '10 % to 90 % of Vr, first crossings, ms'),
+    ('settling', 'last time outside Vr +- the settling band, ms from the step'),
+    ('band', 'half-width of the settling band: the larger of 2 % of Vr and the steady '
+     'ripple, % of Vr (a band the steady ripple does not leave)'),
+    ('steady ripple', f'max |V - Vr| from {STEADY_START_S:g} s after the step to the '
+     'end of the run, mm/s'),
+    ('steady RMS error', 'sqrt(mean((V - Vr)^2)) over the same window, mm/s'),
+    ('RMS / No DOB', 'steady RMS error over that of the No-DOB run at the same speed'),
+    ('-', 'not applicable: no fQ for No DOB, no No-DOB run to compare with, or a level never '
+     'crossed'),
+)
+"""Column definitions of `markdown_table` (also written under it in ``steps.md``)."""
+
+
+def definitions_markdown() -> str:
+    """Return the column definitions of `markdown_table` as a Markdown list."""
+    return '\n'.join(f'- **{name}**: {text}.' for name, text in TABLE_DEFINITIONS)
+
+
 def markdown_table(rows: list[dict]) -> str:
     """Return the comparison table (Markdown; also what `steps` prints)."""
-    out = ['| speed | Vr (m/s) | method | fQ (Hz) | overshoot (%) | rise time (ms) | '
-           'settling 2 % (ms) | steady RMS error (mm/s) | RMS / No DOB |',
-           '|---|---|---|---|---|---|---|---|---|']
+    out = ['| speed | Vr (m/s) | method | fQ (Hz) | overshoot (%) | rise (ms) | '
+           'settling (ms) | band (+- %) | steady ripple (mm/s) | steady RMS error (mm/s) | '
+           'RMS / No DOB |',
+           '|---|---|---|---|---|---|---|---|---|---|---|']
     for r in rows:
         out.append(f"| {r['speed']} | {r['step_velocity']:g} | {r['method']} | "
                    f"{_fmt(r['q_cutoff_hz'], 1, 1)} | {_fmt(r['overshoot_pct'], 1, 1)} | "
                    f"{_fmt(r['rise_time'], 1e3, 1)} | {_fmt(r['settling_time'], 1e3, 0)} | "
+                   f"{_fmt(r['settle_band_pct'], 1, 1)} | "
+                   f"{_fmt(r['ripple_amplitude'], 1e3, 3)} | "
                    f"{_fmt(r['rms_error'], 1e3, 3)} | {_fmt(r['rms_ratio_to_none'], 1, 3)} |")
     return '\n'.join(out)
+
+
+BANDS_DEFINITION = ('The steady error V - Vr (same window as the steady RMS error) split by '
+                    'frequency: each column is the RMS of its band, mm/s (lower edge '
+                    'included, DC in the first); the squares add up to the total squared '
+                    '(Parseval).')
 
 
 def bands_table(rows: list[dict]) -> str:

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from dob_control.step_metrics import METRIC_KEYS, step_metrics
+from dob_control.step_metrics import first_peak, METRIC_KEYS, step_metrics
 
 
 def test_first_order_exponential():
@@ -69,3 +69,14 @@ def test_not_settled_within_record_is_nan():
 def test_zero_final_value_is_refused():
     with pytest.raises(ValueError, match='final value'):
         step_metrics([0, 1, 2], [0, 1, 0])
+
+
+def test_overshoot_is_the_first_peak_not_a_later_larger_one():
+    t = np.arange(0, 2.0, 1e-3)
+    y = 1 - np.exp(-t / 0.01) + 0.01 * np.exp(-((t - 0.1) / 0.02) ** 2) \
+        + 0.05 * np.exp(-((t - 0.8) / 0.05) ** 2) - 0.04 * np.exp(-((t - 0.5) / 0.05) ** 2)
+    m = step_metrics(t, y, final_value=1.0)
+    assert m['peak_time'] == pytest.approx(0.1, abs=0.02)
+    assert m['overshoot_pct'] == pytest.approx(1.0, abs=0.2)
+    assert first_peak(y / 1.0) == int(np.argmax(np.where(t < 0.3, y, 0)))
+    assert first_peak(0.5 * y) is None                  # never reaches the final value

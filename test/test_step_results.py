@@ -64,7 +64,25 @@ def test_metrics_match_the_synthetic_signal(tmp_path):
     assert np.all(np.diff(run.t) > 0)           # the repeated resting stamp is read once
     # RMS of a sine of amplitude a is a / sqrt(2) (the exponential has died out after 1 s)
     assert m['rms_error'] == pytest.approx(0.002 / math.sqrt(2), rel=0.02)
-    assert m['overshoot_pct'] == pytest.approx(100 * 0.002 / VR, rel=0.1)
+    # the steady ripple is reported as such; the overshoot is the first peak only
+    assert m['ripple_amplitude'] == pytest.approx(0.002, rel=0.02)
+    assert m['settle_band_pct'] == pytest.approx(100 * 0.002 / VR, rel=0.02)
+    v = run.v[run.t >= 2.0]
+    i0 = int(np.flatnonzero(v >= VR)[0])
+    i1 = i0 + int(np.flatnonzero(v[i0:] < 0.98 * VR)[0])
+    assert m['overshoot_pct'] == pytest.approx(100 * (v[i0:i1].max() - VR) / VR, rel=1e-9)
+    assert m['overshoot_pct'] < 0.9 * m['settle_band_pct']   # not the later ripple crest
+
+
+@pytest.mark.parametrize('ripple', [0.0, 0.0004, 0.002])
+def test_overshoot_is_the_transient_peak_and_settling_uses_the_ripple_band(tmp_path, ripple):
+    m = run_metrics(load_run(_record(tmp_path / 'b.mcap', 'reduced',
+                                     _first_order(0.02, overshoot=0.12, ripple=ripple))))
+    assert m['overshoot_pct'] == pytest.approx(12.0 + 100 * ripple / VR, abs=1.5)
+    assert m['peak_time'] == pytest.approx(0.1, abs=0.03)
+    assert m['settle_band_pct'] == pytest.approx(max(2.0, 100 * ripple / VR), rel=0.02)
+    # settled once the bump (gaussian, 30 ms wide at 0.1 s) has died into the band
+    assert 0.1 < m['settling_time'] < 0.25
 
 
 def test_overshoot_and_ratio_and_table(tmp_path):

@@ -36,10 +36,12 @@ class StepsVerb:
     and OUT/steps.md), OUT/steps.json, and paper-style plots in OUT (velocity vs time per method,
     RMS bar chart, tau_n sweep when present).
 
-    Definitions (along the step axis, times from the step): overshoot over the transient, the
-    first 0.4 s after the step; rise time 10-90 % of Vr; steady RMS error sqrt(mean((V -
-    Vr)^2)) from 0.4 s after the step to the end; 'RMS / No DOB' is relative to the No-DOB run
-    at the same speed.
+    Definitions (along the step axis, times from the step; also under the table in steps.md):
+    overshoot at the first peak of the step response (within 0.4 s of the step; later peaks
+    are steady ripple); rise time 10-90 % of Vr; settling into the band the steady ripple does
+    not leave (at least +-2 % of Vr); steady ripple max |V - Vr| and steady RMS error
+    sqrt(mean((V - Vr)^2)) from 0.4 s after the step to the end; 'RMS / No DOB' relative to
+    the No-DOB run at the same speed.
 
     For example:
       dob-analyze steps out/steps/step_*.mcap --out out/steps/analysis
@@ -60,8 +62,9 @@ class StepsVerb:
         parser.add_argument('--no-plots', action='store_true', help='skip the figures')
 
     def main(self, args) -> int:
-        from dob_control.step_results import (RunError, bands_table, load_run, markdown_table,
-                                              summarise, STEADY_START_S, TRANSIENT_S)
+        from dob_control.step_results import (BANDS_DEFINITION, RunError, TABLE_DEFINITIONS,
+                                              bands_table, definitions_markdown, load_run,
+                                              markdown_table, summarise)
         from dob_control.recording import mcap_problem, output_dir_problem
         why = output_dir_problem(args.out)
         if why:
@@ -103,13 +106,12 @@ class StepsVerb:
             plots = [str(p) for p in write_plots(runs, rows, out)]
         doc = {'runs': _clean(rows), 'plots': plots, 'table_markdown': table,
                'bands_markdown': bands,
-               'definitions': {'overshoot_pct': f'max over [t_step, t_step + {TRANSIENT_S:g} s)',
-                               'rise_time': '10-90 % of Vr, s',
-                               'rms_error': f'RMS of V - Vr from t_step + {STEADY_START_S:g} s '
-                                            'to the end, m/s'}}
+               'definitions': dict(TABLE_DEFINITIONS, bands=BANDS_DEFINITION)}
         (out / 'steps.md').write_text(
-            '# Closed-loop step experiments\n\n' + table + '\n\n## Steady RMS error by '
-            'frequency band (mm/s)\n\n' + bands + '\n')
+            '# Closed-loop step experiments\n\n' + table + '\n\nColumns:\n\n'
+            + definitions_markdown() + '\n\n## Steady RMS error by frequency band (mm/s)\n\n'
+            + bands + '\n\n' + BANDS_DEFINITION + ' "-": not applicable (no fQ for No DOB).\n'
+            + ''.join(f'\n![{Path(p).stem}]({Path(p).name})\n' for p in plots))
         (out / 'steps.json').write_text(json.dumps(doc, indent=1))
         if args.json:
             print(json.dumps(doc))
