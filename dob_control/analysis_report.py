@@ -201,7 +201,18 @@ def small_gain_figure(setup: AnalysisSetup, fq: float, path: Path, f_hz=SG_FREQ_
     return margins
 
 
-def _md_table(table: dict) -> list[str]:
+STEP_TABLE_DEFINITIONS = (
+    'Columns: unit step of Vr through G = Td R / (1 - Q + Td R Q Pn^-1) with the exact delay, '
+    'against the final value G(0) = 1. Rise time: 10 % to 90 %, first crossings (s). Settling '
+    'time: last time outside 1 +- 2 % (s). Overshoot: 100 (peak - 1) at the first peak, the '
+    'largest value of the first excursion above 1 (%). Peak: that value (unitless); peak time: '
+    'when it occurs (s). "-": the response never exceeds its final value, so it has no peak '
+    'time (and its peak is the final value, reached as t grows).')
+"""Definitions of the columns of `md_step_table` (written under it)."""
+
+
+def md_step_table(table: dict) -> list[str]:
+    """Return the Markdown lines of a `step_table.step_table` result."""
     lines = ['| model | rise time [s] | settling time [s] | overshoot [%] | peak [-] | '
              'peak time [s] |', '|---|---:|---:|---:|---:|---:|']
     for name, m in table.items():
@@ -278,7 +289,7 @@ def _summary(setup, fq_list, tables, sg_fq, sg_tau_n, sg_margins, per_fq, pngs) 
          'delay; 10-90 % rise, 2 % settling against the final value G(0) = 1. "-" as peak time: '
          'the response never exceeds its final value.', '', f'![Step responses]({pngs[1]})', '']
     for fq in fq_list:
-        L += [f'### fQ = {fq:g} Hz', ''] + _md_table(tables[fq]) + ['']
+        L += [f'### fQ = {fq:g} Hz', ''] + md_step_table(tables[fq]) + ['']
     L += ['## Robust stability (small gain)', '',
           "Modelled plant: the emulator's measured poses are not used here. Each pose variant "
           'scales the link-side mass M2 and the stiffness k of the two-mass model (total mass '

@@ -8,7 +8,8 @@
 #   -t TAUS     comma list of tau_n in s, each > 0 and <= 1
 #               (default: 0.0163,0.01875,0.0225,0.0265,0.03,0.04,0.05)
 #   -f FQ       Q cut-off in Hz, below 250 (default: 7.5)
-#   -a          then run `dob-analyze steps` into OUTDIR/analysis
+#   -a          then run `dob-analyze steps` into OUTDIR/analysis (without -a the script
+#               ends by saying where the recordings are and the command that analyses them)
 # Every value is checked before any process starts; a node that dies ends its run at once,
 # named with its log (OUTDIR/logs/<run>.<node>.log). The environment of
 # run_step_experiments.sh applies (DOB_PRESET, DOB_SEED, DOB_STEP_TIME_S, DOB_EMULATOR_ARGS,
@@ -48,4 +49,8 @@ for tau in $(echo "$TAUS" | tr ',' ' '); do
   dob_step_run "$OUT" "step_slow_proposed_tau${tau}_fq$FQ" 0.0393 "$DUR" \
     "$CFG/dob_proposed.yaml" "q_cutoff_hz:=$FQ" "tau_n:=$tau" || fail=$((fail + 1))
 done
-dob_experiment_end "$ANALYZE"
+dob_experiment_end "$ANALYZE"; status=$?
+if [ "$ANALYZE" -eq 0 ]; then
+  dob_log "not analysed (no -a): recordings in $OUT; analyse them with: dob-analyze steps $OUT/step_*.mcap --out $OUT/analysis"
+fi
+exit "$status"

@@ -152,6 +152,31 @@ def test_report_refuses_a_file_as_out_dir(tmp_path, capsys):
     assert target.read_text() == 'keep me'
 
 
+def test_step_out_writes_the_figure_and_the_table_with_its_definitions(tmp_path, capsys):
+    out_dir = tmp_path / 'step'
+    status, out, err = run(capsys, 'step', '--fq', '15', '--out', str(out_dir))
+    assert status == 0, err
+    md = (out_dir / 'step.md').read_text()
+    assert '| proposed |' in md and 'first peak' in md and '"-"' in md
+    assert (out_dir / 'step_responses.png').read_bytes()[:4] == b'\x89PNG'
+    target = tmp_path / 'file.txt'
+    target.write_text('keep me')
+    status, out, err = run(capsys, 'step', '--out', str(target))
+    assert status == 2 and out == '' and len(err.strip().splitlines()) == 1
+    assert target.read_text() == 'keep me'
+
+
+def test_identify_refuses_an_unknown_reference_pose_before_any_work(tmp_path, capsys):
+    from pathlib import Path
+    bag = Path(__file__).resolve().parents[1] / 'bags' / 'identification' / \
+        'linear_pose1_x_rep1.mcap'
+    status, out, err = run(capsys, 'identify', str(bag), '--out', str(tmp_path / 'o'),
+                           '--reference-pose', 'pose9')
+    assert status == 2 and out == ''
+    assert len(err.strip().splitlines()) == 1 and 'pose9' in err and 'pose1' in err
+    assert not (tmp_path / 'o').exists()
+
+
 def test_paper_cutoffs():
     assert PAPER_FQ_HZ == (1.0, 5.0, 15.0, 30.0)
 

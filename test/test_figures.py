@@ -1,5 +1,5 @@
 """
-Every figure of `make demo`'s analysis, `report`, `identify` and `steps`, checked by program.
+Every figure of `make demo`'s analysis, `report`, `identify`, `step` and `steps`, checked.
 
 The verbs run in-process on small inputs (the shipped bags/, a synthetic set of step
 recordings with the demo's three methods and a three-point tau_n sweep, one report cut-off);
@@ -81,6 +81,7 @@ def figures(tmp_path_factory):
         'steps': ['steps', *runs, '--out', str(tmp / 'steps_out')],
         'demo': ['steps', *runs[:2], runs[-1], '--out', str(tmp / 'demo_out')],
         'report': ['report', '--out', str(tmp / 'report'), '--fq', '15'],
+        'step': ['step', '--fq', '15', '--out', str(tmp / 'step')],
         'identify': ['identify', str(BAGS / 'linear_pose1_x_rep1.mcap'),
                      str(BAGS / 'linear_pose2_x_rep1.mcap'), '--out', str(tmp / 'id'),
                      '--quiet'],
@@ -99,6 +100,7 @@ EXPECTED = {
     'steps': {'velocity_slow_fq7.5.png', 'rms_slow.png', 'tau_sweep_slow_fq7.5.png'},
     'demo': {'velocity_slow_fq7.5.png', 'rms_slow.png'},
     'report': {'bode_nominal_models.png', 'step_responses.png', 'small_gain.png'},
+    'step': {'step_responses.png'},
     'identify': {'identify_frf_x.png', 'identify_small_gain_x.png'},
     'identify_realistic': {'identify_frf_x.png', 'identify_small_gain_x.png'},
 }

@@ -5,6 +5,7 @@ import argparse
 import inspect
 import json
 import sys
+from pathlib import Path
 
 from dob_control.cli.main import CliError
 from dob_control.nominal_models import MODEL_NAMES
@@ -64,12 +65,15 @@ class StepVerb:
     exact 3 ms delay; the figures are the 10-90 % rise time, 2 % settling time, % overshoot, peak
     and peak time.
 
-    A response that never exceeds its final value shows peak = final value and no peak time
-    (- in the table, null in JSON).
+    Overshoot and peak are those of the first peak (the largest value of the first excursion
+    above the final value). A response that never exceeds its final value shows peak = final
+    value and no peak time (- in the table, null in JSON). With --out DIR, also writes
+    DIR/step_responses.png and DIR/step.md (the table with its definitions).
 
     For example:
       dob-analyze step --fq 15 --tau-n 0.0265
       dob-analyze step --fq 15 --tau-n 0.0265 --json
+      dob-analyze step --fq 15 --out out/step
     """
 
     name = 'step'
@@ -83,6 +87,9 @@ class StepVerb:
         add_setup_arguments(parser)
         parser.add_argument('--models', default=','.join(MODEL_NAMES), metavar='LIST',
                             help=f"comma list of models (default {','.join(MODEL_NAMES)})")
+        parser.add_argument('--out', metavar='DIR',
+                            help='also write step_responses.png and step.md into DIR '
+                                 '(created)')
         parser.add_argument('--json', action='store_true',
                             help='print one JSON object {model: {rise_time, settling_time, '
                                  'overshoot_pct, peak, peak_time}} (s, s, %%, unitless, s)')
@@ -94,15 +101,40 @@ class StepVerb:
             check_setup(setup, (args.fq,), models)
         except ValueError as err:
             raise CliError(str(err)) from None
+        if args.out is not None:
+            from dob_control.recording import output_dir_problem
+            why = output_dir_problem(args.out)
+            if why:
+                raise CliError(f'--out {args.out}: {why}')
         table = step_table(args.fq, setup, models)
+        title = (f'Unit step of Vr, fQ = {args.fq:g} Hz, tau_n = {setup.tau_n:g} s, '
+                 f'reduced kpn {setup.kpn:g} kin {setup.kin:g} Mrn {setup.mrn:g} '
+                 f'Brn {setup.brn:g}, delay {1e3 * setup.delay_s:g} ms')
+        if args.out is not None:
+            _write_out(Path(args.out), args.fq, setup, models, table, title)
         if args.json:
             print(json.dumps(table))
         else:
-            title = (f'Unit step of Vr, fQ = {args.fq:g} Hz, tau_n = {setup.tau_n:g} s, '
-                     f'reduced kpn {setup.kpn:g} kin {setup.kin:g} Mrn {setup.mrn:g} '
-                     f'Brn {setup.brn:g}, delay {1e3 * setup.delay_s:g} ms')
             print(format_table(table, title))
+            if args.out is not None:
+                print(f"written: {Path(args.out) / 'step.md'}, "
+                      f"{Path(args.out) / 'step_responses.png'}")
         return 0
+
+
+def _write_out(out: Path, fq, setup, models, table, title) -> None:
+    """Write step_responses.png and step.md (table and definitions) into `out`."""
+    from dob_control.analysis_report import STEP_TABLE_DEFINITIONS, md_step_table, step_figure
+    from dob_control.step_table import step_responses
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise CliError(f'--out {out}: cannot create the directory ({err.strerror})') from None
+    step_figure({fq: step_responses(fq, setup, models, t_end=0.5)}, setup,
+                out / 'step_responses.png')
+    (out / 'step.md').write_text('\n'.join(
+        [f'# {title}', '', *md_step_table(table), '', STEP_TABLE_DEFINITIONS, '',
+         '![Step responses](step_responses.png)', '']), encoding='utf-8')
 
 
 StepVerb.__doc__ = inspect.cleandoc(StepVerb.__doc__)  # argparse shows it verbatim
