@@ -19,6 +19,7 @@ VERBS = [
     ('dob_control.cli.report', 'ReportVerb'),
     ('dob_control.cli.identify', 'IdentifyVerb'),
     ('dob_control.cli.steps', 'StepsVerb'),
+    ('dob_control.cli.tune', 'TuneVerb'),
 ]
 
 
