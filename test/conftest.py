@@ -6,6 +6,11 @@ localhost, set before any rclpy context is created here or in a started node. Th
 one no other test session on this machine holds: each session takes an exclusive lock on
 ``/tmp/dob_control-domain-N.lock`` for its whole life (released by the kernel when it ends,
 also on a crash), so two suites side by side never share a domain.
+
+Every test that starts a ROS node (an installed executable that creates one, or a script that
+starts them) or a DDS participant of its own is marked ``ros``: ``pytest -m "not ros"`` runs
+the ROS-free rest (the control mathematics, the analysis, the recordings, the cores of the
+nodes) in a minute or two.
 """
 import fcntl
 import os
@@ -60,3 +65,23 @@ def _stop_started_nodes():
     yield
     from ros_harness import stop_all
     stop_all()
+
+
+ROS_FIXTURES = {'probe', 'node_log_dir'}
+"""Fixtures of tests that start nodes or a participant (the graph probe, the nodes' logs)."""
+ROS_MODULES = {'test_bad_input', 'test_scripts', 'test_signals', 'test_step_experiments',
+               'test_two_hosts', 'test_namespaces'}
+"""Modules whose every test starts executables that create a node (or scripts that start
+them) without those fixtures."""
+
+
+def pytest_configure(config):
+    config.addinivalue_line('markers', 'ros: starts ROS nodes or a DDS participant '
+                                       '(pytest -m "not ros" runs the rest)')
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        module = item.module.__name__.rsplit('.', 1)[-1] if item.module else ''
+        if ROS_FIXTURES & set(getattr(item, 'fixturenames', ())) or module in ROS_MODULES:
+            item.add_marker(pytest.mark.ros)
