@@ -70,6 +70,7 @@ def _stop_started_nodes():
 ROS_FIXTURES = {'probe', 'node_log_dir'}
 """Fixtures of tests that start nodes or a participant (the graph probe, the nodes' logs)."""
 ROS_MODULES = {'test_bad_input', 'test_scripts', 'test_signals', 'test_step_experiments',
+               'test_identification_node', 'test_controller_node', 'test_emulator_ros',
                'test_two_hosts', 'test_namespaces'}
 """Modules whose every test starts executables that create a node (or scripts that start
 them) without those fixtures."""
@@ -85,3 +86,21 @@ def pytest_collection_modifyitems(config, items):
         module = item.module.__name__.rsplit('.', 1)[-1] if item.module else ''
         if ROS_FIXTURES & set(getattr(item, 'fixturenames', ())) or module in ROS_MODULES:
             item.add_marker(pytest.mark.ros)
+
+
+@pytest.fixture(autouse=True)
+def _unmarked_tests_start_no_node(request, monkeypatch):
+    """
+    Fail a test without the ``ros`` marker that starts a node or a probe, naming the marker.
+
+    So ``pytest -m "not ros"`` stays free of ROS traffic as tests are added.
+    """
+    if request.node.get_closest_marker('ros') is not None:
+        return
+    import ros_harness
+
+    def refuse(*_args, **_kwargs):
+        pytest.fail(f'{request.node.nodeid} starts a ROS node or participant: mark it '
+                    '@pytest.mark.ros (see test/conftest.py)', pytrace=False)
+    monkeypatch.setattr(ros_harness.NodeProcess, '__init__', refuse)
+    monkeypatch.setattr(ros_harness.GraphProbe, '__init__', refuse)
