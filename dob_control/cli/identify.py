@@ -16,7 +16,7 @@ import json
 import sys
 from pathlib import Path
 
-from dob_control.cli.main import CliError
+from dob_control.cli.main import CliError, multisine_recordings
 
 _LATENCY_HELP = ('whole samples of latency between a command and the measurement, on top of '
                  'the delay (default 0: the robot_emulator answers a command stamped t_k over '
@@ -67,26 +67,11 @@ class IdentifyVerb:
     def main(self, args) -> int:
         from dob_control.identification_report import (IdentifyOptions, identify,
                                                        summary_markdown, to_json, write_plots)
-        from dob_control.recording import mcap_problem, output_dir_problem, read_experiment
+        from dob_control.recording import output_dir_problem, read_experiment
         why = output_dir_problem(args.out)
         if why:
             raise CliError(f'--out {args.out}: {why}')
-        paths = []
-        for b in args.bags:
-            p = Path(b)
-            if p.is_dir():
-                found = sorted(p.glob('*.mcap'))
-                if not found:
-                    raise CliError(f'no .mcap files in directory {p}')
-                paths += found
-            elif p.is_file():
-                paths.append(p)
-            else:
-                raise CliError(f'no such recording or directory: {p}')
-        for p in paths:
-            why = mcap_problem(p)
-            if why:
-                raise CliError(f'{why}; give multisine recordings of the identification node')
+        paths = multisine_recordings(args.bags)
         for name, v in (('--kp', args.kp), ('--ki', args.ki), ('--fq', args.fq),
                         ('--tau-n', args.tau_n), ('--reduced-band', args.reduced_band)):
             if not v > 0:

@@ -27,6 +27,36 @@ class CliError(Exception):
     """A user error: printed as one line, exit status 2, nothing written."""
 
 
+def multisine_recordings(bags) -> list:
+    """
+    Return the MCAP files that ``bags`` name (files, or directories of ``*.mcap``), checked.
+
+    Raises `CliError` for a path that does not exist, an empty directory or a file that is not
+    a readable MCAP recording: before any work, as every verb that reads identification
+    recordings must.
+    """
+    from pathlib import Path
+
+    from dob_control.recording import mcap_problem
+    paths = []
+    for b in bags:
+        p = Path(b)
+        if p.is_dir():
+            found = sorted(p.glob('*.mcap'))
+            if not found:
+                raise CliError(f'no .mcap files in directory {p}')
+            paths += found
+        elif p.is_file():
+            paths.append(p)
+        else:
+            raise CliError(f'no such recording or directory: {p}')
+    for p in paths:
+        why = mcap_problem(p)
+        if why:
+            raise CliError(f'{why}; give multisine recordings of the identification node')
+    return paths
+
+
 def _load_verbs():
     return [getattr(importlib.import_module(mod), cls)() for mod, cls in VERBS]
 

@@ -27,7 +27,7 @@ import math
 import sys
 from pathlib import Path
 
-from dob_control.cli.main import CliError
+from dob_control.cli.main import CliError, multisine_recordings
 
 
 class TuneVerb:
@@ -64,7 +64,7 @@ class TuneVerb:
         parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
 
     def main(self, args) -> int:
-        from dob_control.recording import mcap_problem, output_dir_problem
+        from dob_control.recording import output_dir_problem
         if not (math.isfinite(args.margin) and args.margin > 0):
             raise CliError(f'--margin {args.margin:g}: must be a ratio > 0 (e.g. 2 for 6 dB)')
         if not (math.isfinite(args.min_delay_margin) and 0 <= args.min_delay_margin <= 0.05):
@@ -82,22 +82,7 @@ class TuneVerb:
         why = output_dir_problem(args.out)
         if why:
             raise CliError(f'--out {args.out}: {why}')
-        paths = []
-        for b in args.bags:
-            p = Path(b)
-            if p.is_dir():
-                found = sorted(p.glob('*.mcap'))
-                if not found:
-                    raise CliError(f'no .mcap files in directory {p}')
-                paths += found
-            elif p.is_file():
-                paths.append(p)
-            else:
-                raise CliError(f'no such recording or directory: {p}')
-        for p in paths:
-            why = mcap_problem(p)
-            if why:
-                raise CliError(f'{why}; give multisine recordings of the identification node')
+        paths = multisine_recordings(args.bags)
 
         def progress(msg):
             if not args.quiet:
