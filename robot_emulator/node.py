@@ -96,6 +96,7 @@ from __future__ import annotations
 from dob_control.nodes import entry  # noqa: F401 - SIGINT/SIGTERM handled before the heavy imports
 
 import os  # noqa: I100 - entry comes first on purpose (above)
+import re
 import sys
 import threading
 import time
@@ -697,12 +698,33 @@ def _plain(value) -> str:
     return str(value)
 
 
+_UNIT_SUFFIX = re.compile(r'^(.*), (Hz|s|kg|N s/m|N/m|N m s/rad|N m|rad/s|m/s|m|rad)'
+                          r'( at the joint)?( \(\d values\))?$')
+"""The descriptions of `PARAMS` end in ``, <unit>`` (what ``ros2 param describe`` shows);
+--help writes the unit apart, as the other nodes do."""
+_UNITS = {'kp': 'N s/m', 'ki': 'N/m'}
+
+
 def parameter_rows():
-    """``(name, default, unit, description)`` of every parameter, for --help."""
+    """``(name, default, unit, description, allowed, read_only)`` of every parameter (--help)."""
+    from dob_control.nodes.entry import allowed_range
     rows = []
-    for name, (text, _range, read_only) in PARAMS.items():
+    for name, (text, rng, read_only) in PARAMS.items():
         default = EXTRA_DEFAULTS.get(name, getattr(_D, name, None))
-        rows.append((name, default, '', text + (' (read-only)' if read_only else '')))
+        unit = _UNITS.get(name, '')
+        m = _UNIT_SUFFIX.match(text)
+        if m:
+            unit = m.group(2)
+            text = m.group(1) + (' (at the joint)' if m.group(3) else '')
+        if isinstance(rng, tuple) and rng and isinstance(rng[0], str):
+            allowed = 'one of ' + ', '.join(rng)
+        elif isinstance(rng, tuple):
+            allowed = allowed_range(*rng, unit)
+            if name in ARRAY_LEN:
+                allowed += f' each, {ARRAY_LEN[name]} values'
+        else:
+            allowed = ''
+        rows.append((name, default, unit, text, allowed, read_only))
     return rows
 
 

@@ -77,6 +77,21 @@ class Params:
         return self._call(lambda: self.client.set_parameters(params), 'set').results
 
 
+RCLPY_OWN = {'use_sim_time', 'start_type_description_service'}
+"""Parameters every rclpy node declares itself (not in a node's --help)."""
+
+
+def _help_read_only(exe) -> set:
+    """The parameters that ``exe --help`` marks read-only."""
+    import subprocess
+    from ros_harness import executable_path
+    out = subprocess.run([str(executable_path(exe)), '--help'], capture_output=True, text=True,
+                         timeout=120).stdout
+    rows = out[out.index('parameters ('):].splitlines()[1:]
+    return {line.split()[0] for line in rows
+            if line.startswith('  ') and line.rstrip().endswith('read-only)')}
+
+
 def _node_names(probe):
     return {(ns.rstrip('/') + '/' + n) for n, ns in probe.node.get_node_names_and_namespaces()}
 
@@ -113,8 +128,11 @@ def test_dump_restart_and_load_round_trip(exe, probe, node_log_dir, tmp_path):
     assert second.alive(), second.log()[-2000:]
     again = p2.dump()
     assert again == dumped
+    # --help marks read-only exactly what the node's descriptors declare read-only
+    read_only = p2.read_only(list(dumped))
+    assert _help_read_only(exe) == read_only - RCLPY_OWN
     # `ros2 param load` of the dump: every parameter that is not read-only is accepted
-    writable = {k: v for k, v in dumped.items() if k not in p2.read_only(list(dumped))}
+    writable = {k: v for k, v in dumped.items() if k not in read_only}
     results = p2.load(writable)
     refused = {k: r.reason for k, r in zip(writable, results) if not r.successful}
     assert not refused

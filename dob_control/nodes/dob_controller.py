@@ -414,7 +414,8 @@ def _make_node():
 
 def main(argv=None) -> int:
     from dob_control.nodes.entry import run_node
-    rows = [(p.name, p.default, p.unit, p.description) for p in PARAMS]
+    rows = [(p.name, p.default, p.unit, p.description, p.range_text(), p.read_only)
+            for p in PARAMS]
     return run_node(_make_node, NODE_NAME, __doc__.strip().split('\n\n')[0], rows, argv)
 
 

@@ -236,19 +236,47 @@ install_signal_handlers()     # as early as the executable imports this module
 # ---------------------------------------------------------------------------------------------
 
 def parameter_epilog(parameters) -> str:
-    """Format ``(name, default, unit, description)`` rows for --help, then the exit codes."""
+    """
+    Format parameter rows for --help, then the exit codes.
+
+    A row is ``(name, default, unit, description, allowed, read_only)``: what the node's
+    descriptors declare (``allowed`` the range or choices as text, '' for any). Every node
+    writes its unit the same way, ``[unit]``.
+    """
     lines = []
     if parameters:
         width = max(len(p[0]) for p in parameters)
         lines.append('parameters (set at start with --ros-args -p NAME:=VALUE or --params-file '
-                     'FILE; those the node does not declare read-only also at run time with '
-                     'ros2 param set):')
-        for name, default, unit, text in parameters:
+                     'FILE; those not marked read-only also at run time with ros2 param set):')
+        for name, default, unit, text, allowed, read_only in parameters:
             unit = f' [{unit}]' if unit else ''
-            lines.append(f'  {name:<{width}}  {text}{unit} (default: {default})')
+            facts = [f'default: {_plain(default)}'] + ([f'allowed: {allowed}'] if allowed
+                                                       else [])
+            if read_only:
+                facts.append('read-only')
+            lines.append(f"  {name:<{width}}  {text}{unit} ({'; '.join(facts)})")
         lines.append('')
     lines.append(EXIT_CODES_HELP)
     return '\n'.join(lines)
+
+
+def _plain(value) -> str:
+    """Write a default as a user writes it on the command line (true, [1.0, 2.0], 'text')."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(_plain(v) for v in value) + ']'
+    return repr(value) if isinstance(value, str) else str(value)
+
+
+def allowed_range(low, high, unit: str = '') -> str:
+    """``'0.001 .. 10 s'``: an inclusive range as --help writes it ('' when there is none)."""
+    if low is None:
+        return ''
+
+    def num(v):
+        return str(v) if isinstance(v, int) else f'{v:g}'
+    return f'{num(low)} .. {num(high)} {unit}'.rstrip()
 
 
 def ros_section(argv) -> list[str]:
@@ -336,7 +364,7 @@ def unknown_parameter_problem(argv, prog: str, known) -> tuple[str | None, list[
     file is only warned about, since a shared file may hold other nodes' parameters.
     """
     import difflib
-    known = set(known) | {'use_sim_time'}
+    known = set(known) | {'use_sim_time', 'start_type_description_service'}   # rclpy's own
 
     def hint(name):
         close = difflib.get_close_matches(name, sorted(known), n=1)

@@ -811,7 +811,10 @@ def main(argv=None) -> int:
             raise
         return node
 
-    code = run_node(factory, 'identification', __doc__.strip().split('\n\n')[0], PARAMETERS, argv)
+    from dob_control.nodes.entry import allowed_range
+    rows = [(name, default, unit, text, allowed_range(*RANGES.get(name, (None, None)), unit),
+             True) for name, default, unit, text in PARAMETERS]
+    code = run_node(factory, 'identification', __doc__.strip().split('\n\n')[0], rows, argv)
     node = holder.get('node')
     if node is not None and node.exit_code is not None:
         return node.exit_code
