@@ -82,7 +82,7 @@ RCLPY_OWN = {'use_sim_time', 'start_type_description_service'}
 
 
 def _help_read_only(exe) -> set:
-    """The parameters that ``exe --help`` marks read-only."""
+    """Return the parameters that ``exe --help`` marks read-only."""
     import subprocess
     from ros_harness import executable_path
     out = subprocess.run([str(executable_path(exe)), '--help'], capture_output=True, text=True,
