@@ -23,6 +23,11 @@ through `dob_control.recording` (no ROS graph); `run_metrics` computes, along th
   mean, m/s;
 - ``peak``, ``peak_time`` (from the step): the first peak (the largest V of the transient
   window when V does not reach Vr);
+- ``stopped_at``: when the robot stopped following, s after the step: the start of the
+  stretch (at least `STOP_MIN_S`, 50 ms) at the end of the recording where ``V`` stays below
+  half of ``Vr`` (a run driven into a limit: the emulator refuses commands and the
+  controller's lead bound stalls the axis); None for a run that follows to its end. Its
+  steady figures then describe no step response;
 - ``error_bands``: the steady error's RMS split into frequency bands (`ERROR_BANDS_HZ`, DC in
   the first; the squares add up to ``rms_error**2``, Parseval over the steady window), which
   shows what a DOB with a given fQ can act on: friction offset and slow sway at the bottom,
@@ -61,6 +66,8 @@ TOPICS = ('/robot/velocity', '/dob_controller/reference_velocity',
 AXIS_INDEX = {'x': 0, 'y': 1, 'z': 2}
 METRIC_KEYS = ('overshoot_pct', 'rise_time', 'settling_time', 'settle_band_pct', 'peak',
                'peak_time', 'ripple_amplitude', 'rms_error', 'mean_error')
+STOP_MIN_S = 0.05
+"""Shortest stretch below half of Vr at a recording's end that counts as stopped, s."""
 OVERSHOOT_HYSTERESIS = 0.02
 """The first excursion above Vr ends where V falls this far (relative) below Vr."""
 MIN_SETTLE_BAND = 0.02
@@ -215,6 +222,7 @@ def run_metrics(run: StepRun) -> dict:
     bands = {f'{lo:g}-{hi:g} Hz': float(np.sqrt(power[(f >= lo) & (f < hi)].sum()))
              for lo, hi in ERROR_BANDS_HZ}
     return {
+        'stopped_at': stopped_at(tt, vv, vr),
         'error_bands': bands,
         'overshoot_pct': max(0.0, 100.0 * (peak - vr) / vr),
         'rise_time': m['rise_time'],
@@ -226,6 +234,23 @@ def run_metrics(run: StepRun) -> dict:
         'rms_error': float(np.sqrt(np.mean(err ** 2))),
         'mean_error': float(np.mean(err)),
     }
+
+
+def stopped_at(tt, vv, vr) -> float | None:
+    """
+    Return when the robot stopped following ``vr``, s after the step, or None.
+
+    The start of the stretch at the end of the record where ``vv / vr`` stays below 0.5,
+    if it lasts at least `STOP_MIN_S` and starts after the transient (`TRANSIENT_S`).
+    """
+    slow = np.asarray(vv) / vr < 0.5
+    if not slow[-1]:
+        return None
+    following = np.flatnonzero(~slow)
+    start = float(tt[following[-1] + 1]) if following.size else float(tt[0])
+    if start < TRANSIENT_S or tt[-1] - start < STOP_MIN_S:
+        return None
+    return start
 
 
 def summarise(runs: list[StepRun]) -> list[dict]:

@@ -85,6 +85,24 @@ def test_overshoot_is_the_transient_peak_and_settling_uses_the_ripple_band(tmp_p
     assert 0.1 < m['settling_time'] < 0.25
 
 
+def test_a_run_into_a_limit_is_said_to_stop_and_a_whole_run_is_not(tmp_path, capsys):
+    """The robot stands from 3.5 s on (2 s steady before it): named in table and warning."""
+    def into_the_stop(t):
+        return 0.0 if t >= 3.5 else _first_order(0.02, ripple=0.002)(t)
+    stuck = run_metrics(load_run(_record(tmp_path / 'step_fast_stuck.mcap', 'proposed',
+                                         into_the_stop)))
+    assert stuck['stopped_at'] == pytest.approx(1.5, abs=T)
+    whole = run_metrics(load_run(_record(tmp_path / 'w.mcap', 'none',
+                                         _first_order(0.02, ripple=0.01))))
+    assert whole['stopped_at'] is None          # ripple of a quarter of Vr is no stop
+    from dob_control.cli.main import main
+    assert main(['steps', str(tmp_path / 'step_fast_stuck.mcap'), '--out',
+                 str(tmp_path / 'o'), '--no-plots']) == 0
+    err = capsys.readouterr().err
+    assert 'stopped following the reference 1.500 s after the step' in err
+    assert 'stopped following' in (tmp_path / 'o' / 'steps.md').read_text()
+
+
 def test_overshoot_and_ratio_and_table(tmp_path):
     a = load_run(_record(tmp_path / 'none.mcap', 'none', _first_order(0.02, ripple=0.002)))
     b = load_run(_record(tmp_path / 'red.mcap', 'reduced', _first_order(0.02, overshoot=0.3,

@@ -96,6 +96,11 @@ class StepsVerb:
                            f"to {ends.get(r['file'], float('nan')):.3f} s)")
             if r['gaps']:
                 why.append(f"{r['gaps']} gap(s) in the measurements")
+            if r['stopped_at'] is not None:
+                why.append(f"the robot stopped following the reference {r['stopped_at']:.3f} s "
+                           'after the step (a limit? the emulator says why on /diagnostics, '
+                           'recorded): its steady figures describe no step response; '
+                           'shorten the run')
             if why:
                 print(f"warning: {r['file']}: {'; '.join(why)}", file=sys.stderr)
         table = markdown_table(rows)
@@ -108,7 +113,11 @@ class StepsVerb:
                'bands_markdown': bands,
                'definitions': dict(TABLE_DEFINITIONS, bands=BANDS_DEFINITION)}
         (out / 'steps.md').write_text(
-            '# Closed-loop step experiments\n\n' + table + '\n\nColumns:\n\n'
+            '# Closed-loop step experiments\n\n' + table + '\n\n' + ''.join(
+                f"**{Path(r['file']).name}: the robot stopped following the reference "
+                f"{r['stopped_at']:.3f} s after the step** (a limit); its steady figures "
+                'describe no step response.\n\n' for r in rows if r['stopped_at'] is not None)
+            + 'Columns:\n\n'
             + definitions_markdown() + '\n\n## Steady RMS error by frequency band (mm/s)\n\n'
             + bands + '\n\n' + BANDS_DEFINITION + ' "-": not applicable (no fQ for No DOB).\n'
             + ''.join(f'\n![{Path(p).stem}]({Path(p).name})\n' for p in plots))
