@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from dob_control import plot_style as ps
-from dob_control.step_results import STEADY_START_S, TRANSIENT_S, StepRun
+from dob_control.step_results import STEADY_START_S, TRANSIENT_S, StepRun, stopped_at
 
 
 def _groups(runs):
@@ -84,19 +84,38 @@ def plot_velocity(runs, path: Path, title: str) -> None:
         ax.set_title('step response')
         ps.legend(ax, loc='lower right', fontsize=7)
         # steady state: V - Vr of each run, stacked
-        errs = []
+        errs, stops = [], []
         for r in runs:
             t = r.t - ts
             s = t >= STEADY_START_S
+            stop = stopped_at(t[t >= 0], r.v[t >= 0], vr)
+            stops.append(stop)
             errs.append((t[s], (r.v[s] - vr) * 1e3))
-        spread = max(float(np.ptp(e)) for _, e in errs) if errs else 1.0
+        # a run that stopped following (a limit) is drawn up to its stop, and marked there
+        # (up to where V last was within 10 % of Vr before the stop)
+        cuts = []
+        for (t, e), stop in zip(errs, stops):
+            near = np.flatnonzero((t < stop) & (np.abs(e) <= 100 * abs(vr))) \
+                if stop is not None else np.arange(t.size)
+            cuts.append(t[near[-1]] if near.size else -np.inf)
+        shown = [e[t <= cut] for (t, e), cut in zip(errs, cuts)]
+        spread = max(float(np.ptp(e)) for e in shown if e.size) if errs else 1.0
         gap = float(np.ceil(1.1 * spread * 10) / 10) or 0.1
-        for i, ((t, e), r, st) in enumerate(zip(errs, runs, styles)):
+        for i, ((t, e), r, st, stop, cut) in enumerate(zip(errs, runs, styles, stops, cuts)):
             off = -i * gap
             az.axhline(off, color=ps.GREY, lw=0.6, ls=':')
-            az.plot(t, e + off, label='_' + run_label(r), **st)
+            keep = t <= cut
+            az.plot(t[keep], e[keep] + off, label='_' + run_label(r), **st)
+            stopped = ''
+            if stop is not None:
+                az.plot([stop], [off], marker='X', ms=8, color=st['color'], ls='none',
+                        label='_stop')
+                az.annotate(f'stopped following at {stop:.2f} s (a limit)', (stop, off),
+                            xytext=(-6, 12), textcoords='offset points', fontsize=7,
+                            ha='right', color=st['color'])
+                stopped = ', stopped'
             az.text(0.01, off + 0.4 * gap,
-                    f'{run_label(r)}: RMS {np.sqrt(np.mean(e ** 2)):.3f} mm/s',
+                    f'{run_label(r)}: RMS {np.sqrt(np.mean(e ** 2)):.3f} mm/s{stopped}',
                     transform=az.get_yaxis_transform(), fontsize=7,
                     va='center', ha='left', color=st['color'],
                     bbox=dict(fc='white', ec='none', alpha=0.7, pad=0.5))
