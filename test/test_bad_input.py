@@ -71,6 +71,17 @@ NODE_CASES = [
     ('identification', ['--ros-args', '-p', 'experiment:=step', '-p', 'duration_s:=1.0',
                         '-p', 'step_time_s:=2.0'], 'duration_s > step_time_s'),
     ('identification', ['--no-such-option'], 'unrecognized arguments'),
+    # rclpy's own refusals of a start-up value, as one line with the value and the range
+    ('dob_controller', ['--ros-args', '-p', 'tau_n:=-1.0'],
+     'parameter tau_n: -1.0 is outside the allowed range 0.0 .. 1.0'),
+    ('dob_controller', ['--ros-args', '-p', 'tau_n:=-1'],
+     'parameter tau_n: -1 is integer, tau_n is double (write -1.0)'),
+    ('robot_emulator', ['--ros-args', '-p', 'delay_s:=abc'],
+     'parameter delay_s: abc is string, delay_s is double'),
+    ('dob_controller', ['--ros-args', '-p', 'nominal_model:=fourth'],
+     "error: invalid start-up parameters: nominal_model = 'fourth'"),
+    ('robot_emulator', ['--ros-args', '-p', 'pose:=pose9'],
+     "error: invalid parameters: unknown pose 'pose9'"),
 ]
 
 

@@ -69,7 +69,6 @@ def _make_node():
     from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped
     from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor,
                                     SetParametersResult)
-    from rclpy.exceptions import InvalidParameterValueException
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
 
@@ -81,8 +80,7 @@ def _make_node():
             try:
                 config = validate(self._values())
             except ParamError as err:
-                self.get_logger().fatal(f'invalid start-up parameters: {err}')
-                raise SystemExit(2)
+                raise SystemExit(f'error: invalid start-up parameters: {err}')
             self.integrator = CommandIntegrator(config)
             self.frame_id = config.values['frame_id']
             self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -151,14 +149,9 @@ def _make_node():
                     d.floating_point_range = [FloatingPointRange(
                         from_value=float(spec.low), to_value=float(high), step=0.0)]
                 default = spec.default
-                try:
-                    p = self.declare_parameter(spec.name, default, d)
-                except InvalidParameterValueException as err:
-                    self.get_logger().fatal(f'invalid start-up value of {spec.name}: {err}')
-                    raise SystemExit(2)
-                except Exception as err:   # wrong type from a params file, etc.
-                    self.get_logger().fatal(f'cannot declare {spec.name}: {err}')
-                    raise SystemExit(2)
+                # a value outside the descriptor or of another type raises rclpy's
+                # ParameterException: run_node prints it as one line and exits 2
+                p = self.declare_parameter(spec.name, default, d)
                 if spec.name == 'rate_hz':
                     rate = float(p.value)
 

@@ -425,6 +425,38 @@ def ros_args_message(err) -> str:
     return f'bad ROS arguments: {_clean(text)}'
 
 
+_RANGE = re.compile(r'out of range Min: (\S+), Max: (\S+), value: (\S+)')
+_TYPE = re.compile(r"to '(.*)' of type '(?:Type\.)?(\w+)', expecting type '(?:Type\.)?(\w+)'")
+
+
+def parameter_exception_message(err) -> str:
+    """
+    One line for rclpy's refusal of a start-up value (the reason, the value, what is allowed).
+
+    rclpy words a descriptor's range check as 'Invalid parameter value (...) for parameter.
+    Reason: Parameter NAME out of range Min: A, Max: B, value: V' and a type mismatch as
+    'Trying to set parameter ... of type INTEGER, expecting type DOUBLE'; a user needs the
+    name, the value and the allowed range (an integer written for a double: the decimal point).
+    Unrecognised wordings are passed on cleaned.
+    """
+    text, _, name = _clean(str(err)).rpartition(': ')    # rclpy appends ': NAME'
+    if not text:
+        text, name = name, '?'
+    m = _RANGE.search(text)
+    if m:
+        low, high, value = m.groups()
+        return f'parameter {name}: {value} is outside the allowed range {low} .. {high}'
+    m = _TYPE.search(text)
+    if m:
+        value, got, want = m.groups()
+        line = f'parameter {name}: {value} is {got.lower()}, {name} is {want.lower()}'
+        if got == 'INTEGER' and want == 'DOUBLE':
+            line += f' (write {value}.0)'
+        return line
+    reason = text.split('Reason: ', 1)[-1]
+    return f'parameter {name}: {reason}'
+
+
 # ---------------------------------------------------------------------------------------------
 # run
 # ---------------------------------------------------------------------------------------------
@@ -499,7 +531,7 @@ def _run_node(node_factory, prog, description, parameters, argv) -> int:
     except ExternalShutdownException:
         code = EXIT_DONE
     except ParameterException as err:   # a start-up value outside its declared range
-        print(f'{prog}: {err}', file=sys.stderr)
+        print(f'{prog}: error: {parameter_exception_message(err)}', file=sys.stderr)
         code = EXIT_USAGE
     except SystemExit as done:          # a node that finishes its job (or refuses) exits so
         if isinstance(done.code, str):
