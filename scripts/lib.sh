@@ -88,6 +88,10 @@ dob_is_number() {
 
 dob_check_number() {
   _cn_opt=$1; _cn_v=$2; _cn_lop=$3; _cn_lo=$4; _cn_hop=$5; _cn_hi=$6; _cn_u=${7:+ $7}
+  case $_cn_v in
+    -*) dob_is_number "${_cn_v#-}" &&
+          dob_usage_error "$_cn_opt $_cn_v: negative, must be $_cn_lop $_cn_lo$_cn_u and $_cn_hop $_cn_hi$_cn_u" ;;
+  esac
   dob_is_number "$_cn_v" || dob_usage_error "$_cn_opt '$_cn_v': not a number"
   awk -v x="$_cn_v" -v lo="$_cn_lo" -v hi="$_cn_hi" \
       "BEGIN { exit !((x + 0 $_cn_lop lo + 0) && (x + 0 $_cn_hop hi + 0)) }" ||

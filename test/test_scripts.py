@@ -85,7 +85,7 @@ BAD = [
     ('run_tau_sweep.sh', ['-t', 'abc'], {}, "-t 'abc': not a number"),
     ('run_tau_sweep.sh', ['-t', '0'], {}, 'out of range'),
     ('run_tau_sweep.sh', ['-t', '0.02,,0.03'], {}, 'empty item'),
-    ('run_tau_sweep.sh', ['-t', '-0.02'], {}, 'not a number'),
+    ('run_tau_sweep.sh', ['-t', '-0.02'], {}, '-t -0.02: negative, must be > 0 s'),
     ('run_tau_sweep.sh', ['-f', '300'], {}, 'out of range'),
     ('run_tau_sweep.sh', ['-d', '1'], {}, 'out of range'),
     ('run_tau_sweep.sh', ['-x'], {}, 'unknown option -x'),
