@@ -85,6 +85,7 @@ class CommandIntegrator:
         self.pose_stamp_ns: int | None = None
         self._was_disabled = False
         self.last_stamp_ns: int | None = None
+        self.seen_stamp_ns: int | None = None     # newest measurement, answered or not
         self.holding = False
         self.faulted = False
         self._restart_from_measured = False
@@ -128,8 +129,12 @@ class CommandIntegrator:
         return True
 
     def add_reference(self, stamp_ns: int, value) -> bool:
-        now = self.last_stamp_ns if self.last_stamp_ns is not None else 0
-        return self.references.add(stamp_ns, value, now)
+        # 'now' for a reference stamped 0: the last answered measurement, or, before the first
+        # answer (waiting for this very reference), the newest one seen; with 0 there, a
+        # robot whose clock is the wall clock would find the first message 55 years old and
+        # time it out at once
+        now = self.last_stamp_ns if self.last_stamp_ns is not None else self.seen_stamp_ns
+        return self.references.add(stamp_ns, value, now or 0)
 
     def hold(self) -> None:
         """Measurements stopped: the next one restarts the observer (see module docs)."""
@@ -155,6 +160,7 @@ class CommandIntegrator:
 
     def on_velocity(self, stamp_ns: int, velocity) -> Answer | None:
         """One measurement; the answer to publish, or None (see the module docstring)."""
+        self.seen_stamp_ns = stamp_ns
         if self.last_stamp_ns is not None and stamp_ns <= self.last_stamp_ns:
             if not (self.holding and stamp_ns < self.last_stamp_ns):
                 self.counts['repeated' if stamp_ns == self.last_stamp_ns else 'older'] += 1

@@ -366,6 +366,25 @@ def test_a_stopped_reference_stream_holds_the_robot_once_the_ramp_is_over():
     assert abs(again[-1].vi[0] - 0.02) < 0.002
 
 
+def test_a_first_reference_stamped_0_is_fresh_on_a_wall_clock_robot():
+    """
+    A `ros2 topic pub` reference (stamp 0) takes effect without a spurious timeout.
+
+    The controller waits for it answering nothing, so 'now' is the newest measurement seen:
+    with robot stamps on the wall clock (1.8e18 ns) the first message must not count as
+    stopped long ago.
+    """
+    ig = _integrator(nominal_model='none', reference_timeout_s=0.5, reference_ramp_s=0.2)
+    t0 = 1_797_000_000 * 10**9
+    ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1], t0)
+    assert ig.on_velocity(t0, [0, 0, 0]) is None and ig.counts['waiting_reference'] == 1
+    ig.add_reference(0, [0.05, 0, 0])
+    ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1], t0 + T_NS)
+    a = ig.on_velocity(t0 + T_NS, [0, 0, 0])
+    assert a.vr[0] == 0.05 and not ig.references.timed_out and not ig.conditions()
+    assert ig.counts['reference_timeouts'] == 0
+
+
 def test_reference_timeout_off_keeps_the_last_reference():
     ig = _integrator(nominal_model='none', reference_timeout_s=0.0)
     ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1])
