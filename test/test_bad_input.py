@@ -3,8 +3,9 @@ Bad input to the executables.
 
 Exit status 2, exactly one line on stderr, nothing written, and for the nodes before any waiting
 (no robot runs on the domain here, so a node that waited for one would sit out its 30 s
-wait_timeout_s; the subprocess time-out is far longer than a refusal takes even on a busy machine,
-and shorter than that wait would be).
+wait_timeout_s and then exit 1 naming the robot: the exit code and the line tell, not the time).
+The subprocess time-out only ends a hang: a refusal can take tens of seconds on a loaded machine
+(one took more than 25 s beside a second suite and a pip install: the executable's imports).
 """
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ BAG = ROOT / 'bags' / 'identification' / 'linear_pose1_x_rep1.mcap'
 README = ROOT / 'README.md'
 
 
-def _run(exe, *args, cwd, timeout=25.0):
+def _run(exe, *args, cwd, timeout=180.0):
     proc = subprocess.run([str(executable_path(exe)), *args], cwd=cwd, capture_output=True,
                           text=True, timeout=timeout, stdin=subprocess.DEVNULL,
                           env=dict(os.environ, RCUTILS_LOGGING_BUFFERED_STREAM='0'))

@@ -47,7 +47,7 @@ def test_ament_index_resolves_every_executable_like_ros2_run():
 def test_executable_help_runs(exe):
     """Each node executable starts and answers --help without a ROS graph."""
     out = subprocess.run([str(executable_path(exe)), '--help'], capture_output=True,
-                         text=True, timeout=60)
+                         text=True, timeout=180)
     assert out.returncode == 0, out.stderr
     assert 'usage' in out.stdout.lower()
 
