@@ -47,7 +47,7 @@ from . import effects as fx
 from .arm_model import ArmModel, damped_inverse
 from .axis_dynamics import LoopDynamics, LoopFigures
 from .kinematic_limits import JACOBIAN_LIPSCHITZ, back_out_verdict, joint_excess
-from .safety import Command, Limits, Verdict, check_command
+from .safety import LIMIT_CODES, Command, Limits, Verdict, check_command
 
 _NOM = TwoMass()
 _PI = PIController()
@@ -184,7 +184,19 @@ class Status:
     counts: dict = field(default_factory=dict)
     last_code: str | None = None
     last_message: str = ''
+    # the last limit refusal (workspace, joint_limits, singularity) while the robot has not
+    # had a command accepted inside every limit since: at a limit, a client whose command
+    # moves on is refused for 'speed' (a jump from the held command), which alone hides why
+    limit_code: str | None = None
+    limit_message: str = ''
     rebuilds: int = 0
+
+    def rejection_summary(self) -> str:
+        """One line for the latest refusal, naming the limit the robot is held at, if any."""
+        line = f'rejected commands ({self.last_code}: {self.last_message})'
+        if self.limit_code and self.last_code != self.limit_code:
+            line += f'; held at a limit since ({self.limit_code}: {self.limit_message})'
+        return line
 
 
 class Emulator:
@@ -407,8 +419,12 @@ class Emulator:
             if cmd.stamp_ns != 0:
                 self.last_stamp_ns = cmd.stamp_ns
             self._prev_excess = (np.array(cmd.position, float), target)
+            if target.inside:
+                self.status.limit_code, self.status.limit_message = None, ''
         else:
             self.note(v.code, v.message)
+            if v.code in LIMIT_CODES:
+                self.status.limit_code, self.status.limit_message = v.code, v.message
             if self.cfg.fault_reaction == 'fault':
                 self.status.fault = f'{v.code}: {v.message}'
         return v

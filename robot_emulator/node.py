@@ -85,11 +85,13 @@ robot_emulator.kinematic_limits``; table in ``--help``).
 Clock: the emulator owns time (lockstep: it publishes ``/clock``; real time: the wall
 clock), so ``use_sim_time`` true is refused, at start (exit status 2) and at run time.
 
-/diagnostics keys: mode, step, sim_time_s, pose, preset, fault, last_rejection,
-lockstep_timeouts, watchdog, missed_periods, periods, period_lateness_us_p50/_p99 (whole
-run, 10 us bins), period_lateness_us_max_all, compute_us_p50/_p99/_max (last 5000 steps),
-dynamics_rebuilds, count_<code> per rejection code. The status message names the last
-rejection's code and reason.
+/diagnostics keys: mode, step, sim_time_s, pose, preset, fault, last_rejection, held_at_limit
+(the last workspace / joint_limits / singularity refusal, until a command inside every limit is
+accepted), lockstep_timeouts, watchdog, missed_periods, periods, period_lateness_us_p50/_p99
+(whole run, 10 us bins), period_lateness_us_max_all, compute_us_p50/_p99/_max (last 5000
+steps), dynamics_rebuilds, count_<code> per rejection code. The status message names the last
+rejection's code and reason, and the limit the robot is held at when that rejection is another
+(at a limit, a client that moves on is refused for 'speed': a jump from the held command).
 """
 from __future__ import annotations
 
@@ -643,6 +645,8 @@ class RobotEmulatorNode(Node):
                 'pose': self.emu.pose['name'], 'preset': self.cfg.preset,
                 'fault': st.fault or 'none',
                 'last_rejection': f'{st.last_code}: {st.last_message}' if st.last_code else 'none',
+                'held_at_limit': (f'{st.limit_code}: {st.limit_message}' if st.limit_code
+                                  else 'none'),
                 'lockstep_timeouts': str(self.timeouts),
                 'watchdog': 'holding' if self.watchdog_active else 'ok',
                 'missed_periods': str(self.missed),
@@ -654,7 +658,7 @@ class RobotEmulatorNode(Node):
                 kv[f'count_{code}'] = str(n)
             compute = list(self.compute_us)
             hist = self.lateness_hist.copy()
-            fault, last_code, last_message = st.fault, st.last_code, st.last_message
+            fault, last_code, summary = st.fault, st.last_code, st.rejection_summary()
         # statistics outside the lock (the real-time thread must not wait for them)
         if compute:
             a = np.array(compute)
@@ -672,7 +676,7 @@ class RobotEmulatorNode(Node):
             level, message = DiagnosticStatus.WARN, 'command stream stopped: holding'
         elif last_code:
             level = DiagnosticStatus.WARN
-            message = f'rejected commands ({last_code}: {last_message})'
+            message = summary
         else:
             level, message = DiagnosticStatus.OK, 'running'
         arr = DiagnosticArray()

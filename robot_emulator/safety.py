@@ -46,6 +46,7 @@ import numpy as np
 CODES = ('frame', 'nonfinite', 'quaternion', 'stale', 'out_of_order', 'workspace', 'speed',
          'joint_limits', 'singularity', 'lockstep_timeout', 'watchdog')
 NOT_AN_ANSWER = ('stale', 'out_of_order')
+LIMIT_CODES = ('workspace', 'joint_limits', 'singularity')   # the robot's reach
 
 
 @dataclass

@@ -139,6 +139,10 @@ def test_ramp_into_the_singularity_stops_smoothly_and_backs_out(reaction):
         e.reset_fault()
     else:
         assert e.status.fault is None
+        # the client ramped on: those commands are jumps from the held one ('speed'), and the
+        # summary still names the limit that holds the robot
+        assert e.status.last_code == 'speed' and e.status.limit_code == 'singularity'
+        assert 'held at a limit since (singularity: ' in e.status.rejection_summary()
     # a command equal to the reported position is accepted at the limit, and so is the
     # reversed ramp (re-anchored on the reported position), at once and all the way back
     p = e.outputs().position.copy()
@@ -152,6 +156,7 @@ def test_ramp_into_the_singularity_stops_smoothly_and_backs_out(reaction):
         e.advance(p)
     assert e.status.fault is None
     assert x_stop - e.outputs().position[0] > 0.09
+    assert e.status.limit_code is None             # backed out: inside every limit again
 
 
 def _drive_to(e, target, speed=0.05):
