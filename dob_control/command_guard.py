@@ -35,6 +35,17 @@ command would cross the bound is *stalled*: the robot is not following. A stalle
   held: at a limit the observer's estimate alone would wander across it. Resuming anywhere
   but at the anchor would start with a jump from the command the robot holds.
 
+A Cartesian interface rejects or holds the pose command as a whole, so while one axis is
+stalled the others are not followed either: an axis with a zero reference stalls with it, as
+its *companion* (the same re-anchor, once, and observer restart; no direction, not counted as
+a stall), rather than integrating the robot's own sway into a command the robot never takes
+(an x-only reference held at the +x stop walked the z command to the bound before this
+rule). A companion holds its anchor while its reference stays zero, also through the other
+axis's retries (re-anchoring it at each would let the arm creep along the stop); it resumes,
+at its anchor with the robot at rest, once its reference is not zero or once no axis has been
+stalled on its own for ``retry_s`` (an axis still at its limit stalls again within
+``max_lead / |Vr|``, sooner than that).
+
 `hold` (the node's ``enabled: false``) stops commanding motion at once: ``Vi = 0`` on every
 axis, so the robot comes to rest at the last command, within ``max_lead`` of where it was
 measured.
@@ -76,12 +87,15 @@ class LeadGuard:
         self.anchor = np.zeros(n_axes)              # measured position when it stalled, m
         self.settled = np.zeros(n_axes, bool)       # the anchor moved to the rest position
         self.rest_count = np.zeros(n_axes, int)     # samples at rest in a row since then
+        self.companion = np.zeros(n_axes, bool)     # stalled with another axis (Vr = 0)
+        self.own_stall_ns = 0                       # last stamp with an axis stalled on its own
         self.stalls = 0                             # stall entries, all axes
         self.last_lead = np.zeros(n_axes)           # command - measured of the last sample, m
 
     def clear(self) -> None:
         """Forget every stall (a new session, a fault cleared)."""
         self.stalled[:] = False
+        self.companion[:] = False
         self.direction[:] = 0.0
 
     def bounds(self, stamp_ns: int, command, measured, vr, *, period_s: float,
@@ -135,9 +149,14 @@ class LeadGuard:
             self.settled |= now
             waited = (stamp_ns - self.since_ns) * 1e-9 >= retry_s
             arrived = self.settled & rest & (np.abs(command - self.anchor) <= AT_ANCHOR)
-            resumed = self.stalled & arrived & ((vr * self.direction < 0) |
-                                                (waited & (vr != 0)))
+            own = self.stalled & ~self.companion
+            resumed = own & arrived & ((vr * self.direction < 0) | (waited & (vr != 0)))
+            if (own & ~resumed).any():
+                self.own_stall_ns = stamp_ns
+            free = (stamp_ns - self.own_stall_ns) * 1e-9 >= retry_s
+            resumed |= self.companion & arrived & ((vr != 0) | free)
             self.stalled &= ~resumed
+            self.companion &= ~resumed
         if hold:
             zero = np.zeros(self.n_axes)
             return zero, zero, resumed
@@ -150,12 +169,13 @@ class LeadGuard:
         return lo, hi, resumed
 
     def after(self, stamp_ns: int, requested_vi, vi_low, vi_high, command, measured,
-              hold: bool = False) -> np.ndarray:
+              hold: bool = False, vr=None) -> np.ndarray:
         """
         Record the sample.
 
         Axes whose requested ``Vi`` (after ``max_command_speed``, before these bounds) crossed the
-        lead bound stall. Returns the axes that stalled now.
+        lead bound stall, and with them, as companions, the axes whose reference `vr` is zero.
+        Returns the axes that stalled now on their own.
         """
         requested_vi = np.asarray(requested_vi, float)
         over = requested_vi > vi_high
@@ -171,5 +191,15 @@ class LeadGuard:
             self.settled[new] = False
             self.rest_count[new] = 0
             self.stalls += int(new.sum())
+            self.own_stall_ns = stamp_ns
+            if vr is not None:
+                comp = (np.asarray(vr, float) == 0.0) & ~self.stalled
+                self.stalled |= comp
+                self.companion |= comp
+                self.direction[comp] = 0.0
+                self.since_ns[comp] = stamp_ns
+                self.anchor[comp] = np.asarray(measured, float)[comp]
+                self.settled[comp] = False
+                self.rest_count[comp] = 0
         self.last_lead = np.asarray(command, float) - np.asarray(measured, float)
         return new

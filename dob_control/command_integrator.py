@@ -247,7 +247,7 @@ class CommandIntegrator:
             self.dob.reset_axes(restart)
         vi, d = self.dob.update(v, vr, lo, hi)
         guard.after(stamp_ns, self.dob.last_vi_request, lo, hi,
-                    self.position_cmd + vi * self.period_s, self.measured_position, hold)
+                    self.position_cmd + vi * self.period_s, self.measured_position, hold, vr)
         self.counts['stalls'] = guard.stalls
         return vi, d
 
@@ -267,14 +267,21 @@ class CommandIntegrator:
         if not v['enabled']:
             out.append((1, 'disabled (enabled: false): holding position, Vi = 0'))
         g = self.guard
-        if g.stalled.any():
+        own = g.stalled & ~g.companion
+        held = ', '.join(a for i, a in enumerate('xyz') if g.companion[i])
+        if own.any():
             axes = ', '.join(f"{a} ({'+' if g.direction[i] > 0 else '-'})"
-                             for i, a in enumerate('xyz') if g.stalled[i])
+                             for i, a in enumerate('xyz') if own[i])
             out.append((1, f'robot not following on {axes}: the command would lead the '
                         'measured position by more than max_command_lead_m '
                         f"{v['max_command_lead_m']:g} m; re-anchored, observer restarted, "
                         'holding until the reference leads away (or, not zero, for '
-                        f"stall_retry_s {v['stall_retry_s']:g} s)"))
+                        f"stall_retry_s {v['stall_retry_s']:g} s)"
+                        + (f'; {held} (Vr = 0) held with it' if held else '')))
+        elif held:
+            out.append((1, f'{held} (Vr = 0) held after a stall: resuming once no axis has '
+                        f"stalled for stall_retry_s {v['stall_retry_s']:g} s (or with a "
+                        'reference)'))
         if self.references.timed_out:
             out.append((1, 'reference stream stopped (nothing for reference_timeout_s '
                         f"{v['reference_timeout_s']:g} s): Vr ramped to zero" +

@@ -265,6 +265,54 @@ def test_a_robot_at_a_limit_stalls_the_axis_and_backs_out_at_once():
     assert state['p'][0] < 0.85 - 0.04                      # the robot came back
 
 
+def test_axes_without_a_reference_hold_while_another_axis_is_stalled():
+    """
+    An x-only reference into a wall: the robot holds the whole pose, and sways on z.
+
+    The robot rejects every command beyond x = 0.85 m (the pose command as a whole: it holds
+    the last accepted one) and its z position sways by +-1.06 mm (2 mm/s at 0.3 Hz) while
+    held. The z observer must not integrate that sway into a command the robot never takes:
+    over 20 s the z command stays within the sway (2.2 mm) of the measured z, held with x
+    (a companion, not a stall of its own); without that it walked to the 20 mm bound. Once
+    the reference reverses and x has left the wall for stall_retry_s, y and z resume.
+    """
+    ig = _integrator(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=7.5)
+    rng = np.random.default_rng(3)
+    s = dict(p=np.array([0.8, 0.0, 0.9]), v=np.zeros(3), sway=np.zeros(3))
+    s['accepted'] = s['p'].copy()
+    ig.on_pose(s['p'], [0, 0, 0, 1], 0)
+    a_ = np.exp(-0.002 / 0.02)
+
+    def run(ks, vr):
+        ig.add_reference(0, vr)
+        worst, own_z = 0.0, False
+        for k in ks:
+            ig.on_pose(s['p'], [0, 0, 0, 1], k * T_NS)
+            ans = ig.on_velocity(k * T_NS, s['v'] + s['sway'] + rng.normal(0.0, 1e-3, 3))
+            ok = ans.position[0] <= 0.85 and np.abs(ans.position - s['accepted']).max() <= 0.002
+            cmd = ans.position if ok else s['accepted']
+            vi = (cmd - s['accepted']) / 0.002
+            s['accepted'] = cmd.copy()
+            s['v'] = a_ * s['v'] + (1 - a_) * vi
+            s['sway'] = np.array([0.0, 0.0, 2e-3 * np.sin(2 * np.pi * 0.3 * k * 0.002)])
+            s['p'] = s['p'] + (s['v'] + s['sway']) * 0.002
+            own_z |= bool(ig.guard.stalled[2] and not ig.guard.companion[2])
+            if k * 0.002 > 1.0:
+                worst = max(worst, abs(ans.position[2] - s['p'][2]))
+        return worst, own_z
+
+    worst, own_z = run(range(10000), [0.1, 0, 0])
+    assert ig.counts['stalls'] >= 10                  # x stalled, retried, stalled again
+    assert worst < 0.0025 and not own_z, (worst, own_z)
+    assert list(ig.guard.companion) == [False, True, True]
+    text = ig.conditions()[0][1]
+    assert 'robot not following on x (+)' in text or 'held after a stall' in text, text
+    assert 'y, z (Vr = 0) held' in text
+    run(range(10000, 11500), [-0.1, 0, 0])            # backs out; 1 s later y, z resume
+    assert not ig.guard.stalled.any() and not ig.conditions()
+    assert s['p'][0] < 0.85 - 0.1
+
+
 def test_the_command_never_leads_the_measured_position_by_more_than_the_bound():
     ig = _integrator(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=7.5,
                      max_command_lead_m=0.01)
