@@ -232,8 +232,11 @@ def test_bad_input_is_one_line_and_exit_2_and_nothing_written(tmp_path, case):
         args += ['--margin=-1']
     elif case == 'nan':
         args += ['--margin', 'nan']
-    p = subprocess.run([DOB_ANALYZE, 'tune', *args, '--out',
-                        str(out), '--quiet'], capture_output=True, text=True, timeout=300)
+    # every refusal comes before any work, so without --quiet too no progress line precedes
+    # it; only a truncated file is found while its data are read (after 'reading 1/1')
+    quiet = ['--quiet'] if case == 'truncated' else []
+    p = subprocess.run([DOB_ANALYZE, 'tune', *args, '--out', str(out), *quiet],
+                       capture_output=True, text=True, timeout=300)
     assert p.returncode == 2, (p.stdout, p.stderr)
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith('dob-analyze tune: error:'), p.stderr
@@ -250,7 +253,7 @@ def test_bad_input_is_one_line_and_exit_2_and_nothing_written(tmp_path, case):
     ('delay_margin.sh', ['-t', '0'], 'out of range'),
     ('delay_margin.sh', ['-y', 'nope'], 'not found'),
     ('tune_and_verify.sh', ['-p', 'bogus'], 'preset'),
-    ('tune_and_verify.sh', ['-m', '-1'], 'not a number'),
+    ('tune_and_verify.sh', ['-m', '-1'], '-m -1: negative'),
     ('tune_and_verify.sh', ['-m', '0'], 'out of range'),
     ('tune_and_verify.sh', ['extra'], 'unexpected argument'),
 ])
