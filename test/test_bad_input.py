@@ -111,6 +111,8 @@ def _cli_cases(d: Path):
         (['identify', str(BAG), '--out', out, '--fq', '400'], 'Nyquist'),
         (['identify', str(BAG), '--out', out, '--output', 'force'], 'invalid choice'),
         (['identify', '--out', out], 'required'),
+        (['identify', str(BAG), str(BAG.with_name('realistic_pose1_x_rep1.mcap')), '--out', out],
+         'different emulator presets (linear (linear_pose1_x_rep1.mcap), realistic'),
         (['steps', str(README), '--out', out], 'not an MCAP file'),
         (['steps', str(BAG), '--out', out], 'not a step experiment'),
         (['steps', str(BAG), '--out', under_file], 'a_file is not a directory'),
