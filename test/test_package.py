@@ -71,3 +71,14 @@ def test_colcon_build_installs_nodes_where_ros2_run_looks(tmp_path):
     assert (install / 'share' / PACKAGE / 'package.xml').exists()
     configs = {p.name for p in (ROOT / 'config').glob('*.yaml')}
     assert configs == {p.name for p in (install / 'share' / PACKAGE / 'config').glob('*.yaml')}
+
+
+def test_importing_the_nodes_leaves_ctrl_c_to_the_importer():
+    """A process that imports the node modules (this test session) keeps its own SIGINT."""
+    code = ('import signal, robot_emulator.node, dob_control.nodes.dob_controller, '
+            'dob_control.nodes.identification; '
+            'print(signal.getsignal(signal.SIGINT) is signal.default_int_handler)')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=180)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == 'True', out.stdout

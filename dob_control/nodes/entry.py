@@ -18,8 +18,9 @@ Signals. rclpy's own SIGINT/SIGTERM handlers are not installed
 (``SignalHandlerOptions.NO``): they raise ``KeyboardInterrupt`` in the main thread wherever
 it is, which inside an rclpy C call (``take_message``, node creation) surfaces as a
 ``RuntimeError`` or ``RCLError`` with exit status 1, or shut the context down under a node
-that is being built. Instead this module installs, as soon as it is imported, a Python
-handler that only *records* the signal, and wakes the executor through a wake-up pipe
+that is being built. Instead this module installs, as soon as a node executable imports it
+(only there: a test session that imports it keeps its Ctrl-C), a Python handler that only
+*records* the signal, and wakes the executor through a wake-up pipe
 (``signal.set_wakeup_fd``) read by a small thread. Nothing is ever raised asynchronously:
 the spin loop of `run_node` and the waits of a node (`sleep`, `wait_until`,
 `spin_until_done`, `check_stop`) see the request at a point of their choosing, the node's
@@ -228,7 +229,18 @@ def spin_until_done(node, future, timeout: float) -> bool:
     return True
 
 
-install_signal_handlers()     # as early as the executable imports this module
+NODE_EXECUTABLES = ('robot_emulator', 'dob_controller', 'identification')
+
+
+def _is_node_executable(argv0: str) -> bool:
+    """Whether this process is one of the node executables (their console scripts)."""
+    return os.path.basename(argv0) in NODE_EXECUTABLES
+
+
+# as early as the executable imports this module; a process that only imports it (a test
+# session, a notebook) keeps its own Ctrl-C: run_node installs the handlers itself
+if _is_node_executable(sys.argv[0] if sys.argv else ''):
+    install_signal_handlers()
 
 
 # ---------------------------------------------------------------------------------------------
