@@ -16,7 +16,8 @@
 #   config/identification_realistic.yaml: four experiments on a drift that keeps friction
 #   one-signed; AXES applies, REPS does not),
 #   IDENT_EXTRA (extra identification -p args),
-#   ROS_DOMAIN_ID (default: a random one, so that nothing else on this machine joins).
+#   DOB_DOMAIN_ID (as the other scripts; default: a random one, so that nothing else on this
+#   machine joins: an exported ROS_DOMAIN_ID, perhaps a live robot's, is not used).
 # Exit status: 0 done, 1 a recording failed, 2 bad usage, 130 / 143 SIGINT / SIGTERM.
 set -u
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -52,13 +53,11 @@ case " $presets " in *" linear "*)
       *) dob_usage_error "POSES: unknown pose '$p' (1..6, $pose_list)" ;; esac
   done ;;
 esac
-case ${ROS_DOMAIN_ID:-0} in
-  *[!0-9]*) dob_usage_error "ROS_DOMAIN_ID '$ROS_DOMAIN_ID': not a domain id (0..232)" ;; esac
-[ "${ROS_DOMAIN_ID:-0}" -le 232 ] || dob_usage_error "ROS_DOMAIN_ID $ROS_DOMAIN_ID: out of range 0..232"
+dob_check_domain
 dob_prepare_out OUT_DIR
 out=$OUT
 [ ! -f "$here/.venv/setup.sh" ] || . "$here/.venv/setup.sh"
-DOB_DOMAIN_ID=${ROS_DOMAIN_ID:-$(( $(od -An -N2 -tu2 /dev/urandom) % 200 + 1 ))}
+DOB_DOMAIN_ID=${DOB_DOMAIN_ID:-$(( $(od -An -N2 -tu2 /dev/urandom) % 200 + 1 ))}
 dob_setup_env
 logs=$out/logs
 mkdir -p "$logs" || exit 1

@@ -125,6 +125,7 @@ BAD = [
     ('record_identification.sh', ['new'], {'PRESETS': 'foo'}, "unknown preset 'foo'"),
     ('record_identification.sh', ['file/sub'], {}, 'cannot be created'),
     ('record_identification.sh', ['/'], {}, 'filesystem root'),
+    ('record_identification.sh', ['new'], {'DOB_DOMAIN_ID': '999'}, 'out of range'),
     ('install_ament_prefix.sh', ['-x'], {}, 'unknown option -x'),
     ('install_ament_prefix.sh', [], {}, 'PREFIX and at least one EXE'),
     ('install_ament_prefix.sh', ['file', 'robot_emulator'], {}, 'not an existing folder'),
