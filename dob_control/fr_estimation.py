@@ -164,22 +164,31 @@ def _by_stamp(stamps, xyz):
     return st[keep], v[keep]
 
 
-def extract_experiments(path, output: str = 'pose', events_topic='/identification/events',
-                        command_topic='/robot/pose_command', pose_topic='/robot/pose',
-                        velocity_topic='/robot/velocity') -> list[Experiment]:
-    """
-    Return the multisine excitations recorded in ``path`` by the identification node.
-
-    ``output``: ``'pose'`` (measured velocity = finite difference of the measured position)
-    or ``'velocity'`` (the robot's velocity topic).
-    """
-    from dob_control.recording import read_experiment, read_messages, read_stamped_vectors
-    if output not in ('pose', 'velocity'):
-        raise ValueError(f"output must be 'pose' or 'velocity', got {output!r}")
+def multisine_settings(path) -> dict:
+    """Return the experiment metadata of ``path``; ValueError unless a multisine recording."""
+    from dob_control.recording import read_experiment
     settings = read_experiment(path)
     if settings.get('experiment') != 'multisine':
         raise ValueError(f'{path}: not a multisine recording of the identification node '
                          f"(experiment = {settings.get('experiment')!r})")
+    return settings
+
+
+def extract_experiments(path, output: str = 'pose', events_topic='/identification/events',
+                        command_topic='/robot/pose_command', pose_topic='/robot/pose',
+                        velocity_topic='/robot/velocity', settings=None) -> list[Experiment]:
+    """
+    Return the multisine excitations recorded in ``path`` by the identification node.
+
+    ``output``: ``'pose'`` (measured velocity = finite difference of the measured position)
+    or ``'velocity'`` (the robot's velocity topic). ``settings``: the file's
+    `multisine_settings`, if already read.
+    """
+    from dob_control.recording import read_messages, read_stamped_vectors
+    if output not in ('pose', 'velocity'):
+        raise ValueError(f"output must be 'pose' or 'velocity', got {output!r}")
+    if settings is None:
+        settings = multisine_settings(path)
     cols = read_stamped_vectors(path, [command_topic, pose_topic, velocity_topic])
     cmd = _by_stamp(*cols[command_topic])
     meas = _by_stamp(*cols[pose_topic if output == 'pose' else velocity_topic])
@@ -223,12 +232,27 @@ def _one_experiment(path, settings, ev, cmd, meas, pose, output) -> Experiment:
 
 
 def load_recordings(paths, output: str = 'pose', progress=None) -> list[Experiment]:
-    """`extract_experiments` over several files, checking they exist."""
-    out = []
-    for i, p in enumerate(paths):
+    """
+    `extract_experiments` over several files of one emulator preset.
+
+    Every file is checked from its metadata before any data are read (it exists, it is a
+    multisine recording, all name the same ``emulator_preset``): a bad set is refused at
+    once, not after the files before it have been read.
+    """
+    settings, presets = [], {}
+    for p in paths:
         if not Path(p).is_file():
             raise FileNotFoundError(f'no such recording: {p}')
+        settings.append(multisine_settings(p))
+        if settings[-1].get('emulator_preset') is not None:
+            presets.setdefault(str(settings[-1]['emulator_preset']), Path(p))
+    if len(presets) > 1:
+        named = ', '.join(f'{k} ({v.name})' for k, v in sorted(presets.items()))
+        raise ValueError(f'recordings from different emulator presets ({named}) would be '
+                         'averaged together: analyse them separately')
+    out = []
+    for i, (p, s) in enumerate(zip(paths, settings)):
         if progress:
             progress(i, len(paths), p)
-        out.extend(extract_experiments(p, output))
+        out.extend(extract_experiments(p, output, settings=s))
     return out

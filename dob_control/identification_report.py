@@ -7,7 +7,8 @@ wrapper.
 
 Steps
 -----
-1. `fr_estimation.load_recordings`: every multisine excitation of every file; the response
+1. `fr_estimation.load_recordings`: every multisine excitation of every file (one emulator
+   preset, refused from the metadata before any data are read otherwise); the response
    from command velocity to measured velocity over the whole measured periods, with its
    period-to-period noise; averaged per (pose, axis).
 2. `model_fit.fit_two_mass` per (pose, axis) with ``kp``, ``ki`` given: ``delay_s, M1, B1,
@@ -88,12 +89,6 @@ def identify(paths, opts: IdentifyOptions = IdentifyOptions(), progress=None) ->
                                progress=lambda i, n, p: say(f'reading {i + 1}/{n}: {p}'))
     if not exps:
         raise ValueError('no multisine excitation found in the recordings')
-    presets = {str(e.settings.get('emulator_preset')) for e in exps
-               if e.settings.get('emulator_preset') is not None}
-    if len(presets) > 1:
-        raise ValueError('recordings from different emulator presets '
-                         f"({', '.join(sorted(presets))})"
-                         ' would be averaged together: analyse them separately')
     rates = {e.rate_hz for e in exps}
     if len(rates) != 1:
         raise ValueError(f'recordings at different rates {sorted(rates)} Hz')

@@ -37,7 +37,7 @@ def multisine_recordings(bags) -> list:
     """
     from pathlib import Path
 
-    from dob_control.recording import mcap_problem, read_experiment
+    from dob_control.recording import mcap_problem
     paths = []
     for b in bags:
         p = Path(b)
@@ -50,22 +50,10 @@ def multisine_recordings(bags) -> list:
             paths.append(p)
         else:
             raise CliError(f'no such recording or directory: {p}')
-    presets = {}
     for p in paths:
         why = mcap_problem(p)
         if why:
             raise CliError(f'{why}; give multisine recordings of the identification node')
-        meta = read_experiment(p)          # metadata only: cheap, before reading any data
-        kind = meta.get('experiment')
-        if kind is not None and kind != 'multisine':
-            raise CliError(f'{p}: a {kind} recording (metadata experiment={kind!r}); give '
-                           'multisine recordings of the identification node')
-        if meta.get('emulator_preset') is not None:
-            presets.setdefault(str(meta['emulator_preset']), p)
-    if len(presets) > 1:
-        named = ', '.join(f'{k} ({v.name})' for k, v in sorted(presets.items()))
-        raise CliError(f'recordings from different emulator presets ({named}) would be '
-                       'averaged together: analyse them separately')
     return paths
 
 
