@@ -322,11 +322,11 @@ class RobotEmulatorNode(Node):
                 default = [float(v) for v in default]
             self.declare_parameter(name, default, self._descriptor(name, ptype))
         if preset not in PRESETS:
-            raise SystemExit(f"error: invalid preset '{preset}': allowed {sorted(PRESETS)}")
+            raise SystemExit(f"invalid preset '{preset}': allowed {sorted(PRESETS)}")
         bad = [self._check(n, self.get_parameter(n).value) for n in (*PARAMS, 'use_sim_time')]
         bad = [b for b in bad if b]
         if bad:
-            raise SystemExit('error: invalid parameters: ' + '; '.join(bad))
+            raise SystemExit('invalid parameters: ' + '; '.join(bad))
 
     def _descriptor(self, name, ptype) -> ParameterDescriptor:
         desc, rng, ro = PARAMS[name]

@@ -80,7 +80,7 @@ def _make_node():
             try:
                 config = validate(self._values())
             except ParamError as err:
-                raise SystemExit(f'error: invalid start-up parameters: {err}')
+                raise SystemExit(f'invalid start-up parameters: {err}')
             self.integrator = CommandIntegrator(config)
             self.frame_id = config.values['frame_id']
             self.add_on_set_parameters_callback(self._on_set_parameters)

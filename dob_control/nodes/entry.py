@@ -478,9 +478,9 @@ def run_node(node_factory, prog: str, description: str, parameters=(), argv=None
     Parse --help, start rclpy, spin the node made by ``node_factory()``, shut down cleanly.
 
     Returns the exit status of the module docstring. ``node_factory`` may raise
-    ``SystemExit(code)`` (a string code: printed, status 2), `ParameterException` (2) or
-    `Interrupted` (from `check_stop`); the node's own callbacks may raise ``SystemExit`` to
-    end the run with that status.
+    ``SystemExit(code)`` (a string code: printed as ``PROG: error: CODE``, status 2),
+    `ParameterException` (2) or `Interrupted` (from `check_stop`); the node's own callbacks
+    may raise ``SystemExit`` to end the run with that status.
     """
     try:
         return _run_node(node_factory, prog, description, parameters, argv)
@@ -547,7 +547,7 @@ def _run_node(node_factory, prog, description, parameters, argv) -> int:
         code = EXIT_USAGE
     except SystemExit as done:          # a node that finishes its job (or refuses) exits so
         if isinstance(done.code, str):
-            print(f'{prog}: {done.code}', file=sys.stderr)
+            print(f'{prog}: error: {done.code}', file=sys.stderr)
             code = EXIT_USAGE
         else:
             code = int(done.code or 0)

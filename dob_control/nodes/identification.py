@@ -303,7 +303,7 @@ def _make():
             """
             self.exit_code = code
             if code == 2:
-                raise SystemExit(f'error: {message}')
+                raise SystemExit(message)
             self.get_logger().error(message)
             raise SystemExit(code)
 
