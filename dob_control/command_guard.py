@@ -184,22 +184,21 @@ class LeadGuard:
         if hold:
             new[:] = False
         if new.any():
-            self.stalled |= new
-            self.direction[new] = np.where(over[new], 1.0, -1.0)
-            self.since_ns[new] = stamp_ns
-            self.anchor[new] = np.asarray(measured, float)[new]
-            self.settled[new] = False
-            self.rest_count[new] = 0
+            self._enter(new, np.where(over, 1.0, -1.0), stamp_ns, measured)
             self.stalls += int(new.sum())
             self.own_stall_ns = stamp_ns
             if vr is not None:
                 comp = (np.asarray(vr, float) == 0.0) & ~self.stalled
-                self.stalled |= comp
+                self._enter(comp, 0.0, stamp_ns, measured)
                 self.companion |= comp
-                self.direction[comp] = 0.0
-                self.since_ns[comp] = stamp_ns
-                self.anchor[comp] = np.asarray(measured, float)[comp]
-                self.settled[comp] = False
-                self.rest_count[comp] = 0
         self.last_lead = np.asarray(command, float) - np.asarray(measured, float)
         return new
+
+    def _enter(self, axes, direction, stamp_ns: int, measured) -> None:
+        """Stall `axes` now, anchored at the measured position, with the lead's `direction`."""
+        self.stalled |= axes
+        self.direction[axes] = np.broadcast_to(direction, axes.shape)[axes]
+        self.since_ns[axes] = stamp_ns
+        self.anchor[axes] = np.asarray(measured, float)[axes]
+        self.settled[axes] = False
+        self.rest_count[axes] = 0
