@@ -95,13 +95,16 @@ def test_each_stamp_answered_once_and_integration_from_measured_pose():
     assert ig.on_velocity(T_NS // 2, [0, 0, 0]) is None and ig.counts['older'] == 1
 
 
-def _run(ig, n, plant_state, dist=0.01, start=0, wall=np.inf, max_jump=np.inf):
+def _run(ig, n, plant_state, dist=0.01, start=0, wall=np.inf, max_jump=np.inf, sway=None,
+         noise=None):
     """
     First-order robot v+ = a v + (1 - a)(vi - dist) in the loop; returns the answers.
 
     The measured pose of each sample is given with its stamp; a command beyond x = `wall` is
     rejected (the robot holds its last accepted command), and so is one more than `max_jump` (m)
-    from the last accepted command (a robot's speed check).
+    from the last accepted command (a robot's speed check). ``sway(k)``: a velocity (m/s) the
+    robot adds of its own at sample k, whatever it is commanded; ``noise()``: measurement noise
+    added to the measured velocity.
     """
     a_ = np.exp(-0.002 / 0.02)
     out = []
@@ -109,8 +112,10 @@ def _run(ig, n, plant_state, dist=0.01, start=0, wall=np.inf, max_jump=np.inf):
         plant_state['p'] = ig.measured_position.copy()
         plant_state['accepted'] = plant_state['p'].copy()
     for k in range(start, start + n):
+        own = np.zeros(3) if sway is None else sway(k)
+        measured = plant_state['v'] + own + (0.0 if noise is None else noise())
         ig.on_pose(plant_state['p'], [0, 0, 0, 1], k * T_NS)
-        ans = ig.on_velocity(k * T_NS, plant_state['v'].copy())
+        ans = ig.on_velocity(k * T_NS, measured)
         ok = ans.position[0] <= wall and \
             np.abs(ans.position - plant_state['accepted']).max() <= max_jump
         cmd = ans.position if ok else plant_state['accepted']
@@ -118,7 +123,7 @@ def _run(ig, n, plant_state, dist=0.01, start=0, wall=np.inf, max_jump=np.inf):
         vi = (cmd - plant_state['accepted']) / 0.002
         plant_state['accepted'] = cmd.copy()
         plant_state['v'] = a_ * plant_state['v'] + (1 - a_) * (vi - dist)
-        plant_state['p'] = plant_state['p'] + plant_state['v'] * 0.002
+        plant_state['p'] = plant_state['p'] + (plant_state['v'] + own) * 0.002
         out.append(ans)
     return out
 
@@ -278,27 +283,21 @@ def test_axes_without_a_reference_hold_while_another_axis_is_stalled():
     """
     ig = _integrator(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=7.5)
     rng = np.random.default_rng(3)
-    s = dict(p=np.array([0.8, 0.0, 0.9]), v=np.zeros(3), sway=np.zeros(3))
-    s['accepted'] = s['p'].copy()
-    ig.on_pose(s['p'], [0, 0, 0, 1], 0)
-    a_ = np.exp(-0.002 / 0.02)
+    ig.on_pose([0.8, 0.0, 0.9], [0, 0, 0, 1])
+    state = {'v': np.zeros(3)}
+
+    def sway(k):
+        return np.array([0.0, 0.0, 2e-3 * np.sin(2 * np.pi * 0.3 * k * 0.002)])
 
     def run(ks, vr):
         ig.add_reference(0, vr)
         worst, own_z = 0.0, False
         for k in ks:
-            ig.on_pose(s['p'], [0, 0, 0, 1], k * T_NS)
-            ans = ig.on_velocity(k * T_NS, s['v'] + s['sway'] + rng.normal(0.0, 1e-3, 3))
-            ok = ans.position[0] <= 0.85 and np.abs(ans.position - s['accepted']).max() <= 0.002
-            cmd = ans.position if ok else s['accepted']
-            vi = (cmd - s['accepted']) / 0.002
-            s['accepted'] = cmd.copy()
-            s['v'] = a_ * s['v'] + (1 - a_) * vi
-            s['sway'] = np.array([0.0, 0.0, 2e-3 * np.sin(2 * np.pi * 0.3 * k * 0.002)])
-            s['p'] = s['p'] + (s['v'] + s['sway']) * 0.002
+            a = _run(ig, 1, state, dist=0.0, start=k, wall=0.85, max_jump=0.002, sway=sway,
+                     noise=lambda: rng.normal(0.0, 1e-3, 3))[0]
             own_z |= bool(ig.guard.stalled[2] and not ig.guard.companion[2])
             if k * 0.002 > 1.0:
-                worst = max(worst, abs(ans.position[2] - s['p'][2]))
+                worst = max(worst, abs(a.position[2] - state['p'][2]))
         return worst, own_z
 
     worst, own_z = run(range(10000), [0.1, 0, 0])
@@ -310,7 +309,7 @@ def test_axes_without_a_reference_hold_while_another_axis_is_stalled():
     assert 'y, z (Vr = 0) held' in text
     run(range(10000, 11500), [-0.1, 0, 0])            # backs out; 1 s later y, z resume
     assert not ig.guard.stalled.any() and not ig.conditions()
-    assert s['p'][0] < 0.85 - 0.1
+    assert state['p'][0] < 0.85 - 0.1
 
 
 def test_the_command_never_leads_the_measured_position_by_more_than_the_bound():
