@@ -40,12 +40,18 @@ AXIS_INDEX = {'x': 0, 'y': 1, 'z': 2}
 
 @dataclass(frozen=True)
 class PoseTarget:
-    """A named TCP pose: position (m) and orientation quaternion (x, y, z, w) in base_link."""
+    """
+    A named TCP pose: position (m) and orientation quaternion (x, y, z, w) in base_link.
+
+    ``joints``: the arm's joint angles there (rad, joint_1..joint_6), which the emulator
+    starts from.
+    """
 
     name: str
     number: int
     position: tuple
     orientation: tuple
+    joints: tuple = ()
 
     @property
     def label(self) -> str:
@@ -68,7 +74,8 @@ def load_poses(path=None) -> list[PoseTarget]:
     import yaml
     data = yaml.safe_load(Path(path or default_poses_file()).read_text())
     return [PoseTarget(p['name'], int(p['number']), tuple(map(float, p['position'])),
-                       tuple(map(float, p['orientation']))) for p in data['poses']]
+                       tuple(map(float, p['orientation'])), tuple(map(float, p['joints'])))
+            for p in data['poses']]
 
 
 def select_poses(all_poses: list[PoseTarget], wanted) -> list[PoseTarget]:
