@@ -12,7 +12,7 @@ Two kinds of figure, both in microseconds (docs/reference.md §5.4, §7):
   is kept apart.
 
 Both are written by the hot path and read by the diagnostics timer; a reader takes a copy
-(`Window.values`, `Histogram.copy`) and summarises it outside any lock.
+(`Window.copy`, `Histogram.copy`) and summarises it outside any lock.
 """
 from __future__ import annotations
 
@@ -36,6 +36,12 @@ class Window:
     def values(self) -> np.ndarray:
         """Return a copy of the samples (oldest first)."""
         return np.array(self._d, float)
+
+    def copy(self) -> 'Window':
+        """Return a copy to summarise outside the writer's lock (as `Histogram.copy`)."""
+        w = Window(self._d.maxlen)
+        w._d.extend(self._d)
+        return w
 
     def summary(self, empty: float | None = 0.0) -> dict:
         """
