@@ -30,6 +30,8 @@ import sys
 import time
 from pathlib import Path
 
+from dob_control import paper
+
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
@@ -84,7 +86,8 @@ def _start(rate_hz, lockstep, log_dir):
         lockstep=lockstep, preset='realistic', rate_hz=float(rate_hz), seed=1,
         command_timeout_s=0.5), log_dir=log_dir)
     ctl = NodeProcess('dob_controller', params=dict(
-        nominal_model='proposed', tau_n=0.05, q_cutoff_hz=7.5, rate_hz=float(rate_hz),
+        nominal_model='proposed', tau_n=paper.EXPERIMENT_TAU_N_S,
+        q_cutoff_hz=paper.TAU_SWEEP_FQ_HZ, rate_hz=float(rate_hz),
         measurement_timeout_s=0.5), log_dir=log_dir)
     return emu, ctl
 
@@ -102,7 +105,7 @@ def bench_realtime(rate_hz, seconds, log_dir):
         probe.g.wait_for_node('/robot_emulator', 60)
         probe.g.wait_for_node('/dob_controller', 60)
         probe.g.wait_for_subscriber(probe.pub_ref, 30)
-        probe.reference(0.0393)
+        probe.reference(paper.STEP_SLOW_M_S)
         probe.spin_for(3.0)                      # settle: discovery, first commands
         probe.diag.clear()
         probe.spin_for(1.2)
@@ -143,12 +146,12 @@ def bench_realtime(rate_hz, seconds, log_dir):
 
 def bench_lockstep(seconds, log_dir):
     probe = Probe()
-    emu, ctl = _start(500.0, True, log_dir)
+    emu, ctl = _start(paper.RATE_HZ, True, log_dir)
     try:
         probe.g.wait_for_node('/robot_emulator', 60)
         probe.g.wait_for_node('/dob_controller', 60)
         probe.g.wait_for_subscriber(probe.pub_ref, 30)
-        probe.reference(0.0393)
+        probe.reference(paper.STEP_SLOW_M_S)
         probe.g.spin_until(lambda: float(probe.diag.get('robot_emulator', {}).get(
             'sim_time_s', 0)) > 0.5, 60, 'the lockstep run to start')
         s0, w0 = float(probe.diag['robot_emulator']['sim_time_s']), time.monotonic()
@@ -162,8 +165,8 @@ def bench_lockstep(seconds, log_dir):
         emu.stop()
         probe.close()
     wall = w1 - w0
-    return {'rate_hz': 500.0, 'x_real_time': round((s1 - s0) / wall, 2),
-            'steps_per_s': round((s1 - s0) * 500.0 / wall, 1),
+    return {'rate_hz': paper.RATE_HZ, 'x_real_time': round((s1 - s0) / wall, 2),
+            'steps_per_s': round((s1 - s0) * paper.RATE_HZ / wall, 1),
             'cpu_pct_of_one_core': {n: round(100 * (c1[n] - c0[n]) / wall, 1) for n in c0}}
 
 
@@ -173,9 +176,9 @@ def bench_in_process(steps=3000):
     from dob_control.command_integrator import CommandIntegrator
     from dob_control.controller_params import validate
     emu = Emulator(Config.from_preset('realistic', seed=1, lockstep=True))
-    ig = CommandIntegrator(validate(dict(nominal_model='proposed', tau_n=0.05,
-                                         q_cutoff_hz=7.5)))
-    ig.add_reference(0, [0.0393, 0, 0])
+    ig = CommandIntegrator(validate(dict(nominal_model='proposed', tau_n=paper.EXPERIMENT_TAU_N_S,
+                                         q_cutoff_hz=paper.TAU_SWEEP_FQ_HZ)))
+    ig.add_reference(0, [paper.STEP_SLOW_M_S, 0, 0])
     out = emu.outputs()
     t_ctl = 0.0
     t0 = time.perf_counter()

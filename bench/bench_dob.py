@@ -19,6 +19,7 @@ import time
 import numpy as np
 from scipy import signal
 
+from dob_control import paper
 from dob_control.dob import DiscreteDob
 from dob_control.nominal_models import FullOrder, Proposed, QFilter, Reduced
 
@@ -94,7 +95,7 @@ def main() -> int:
     print(f"{'model':<10}{'DiscreteDob [us]':>18}{'2x lfilter/axis [us]':>22}{'ratio':>8}"
           f"{'max |dVi|':>12}")
     worst = 0.0
-    for model in (Proposed(0.0265), Reduced(), FullOrder()):
+    for model in (Proposed(paper.STEP_TABLE_TAU_N_S), Reduced(), FullOrder()):
         us_dob = us_ref = np.inf
         for _ in range(REPEATS):
             t, out_dob = timed_updates(_DobVi(model), v, vr)

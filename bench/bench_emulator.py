@@ -68,6 +68,7 @@ while rclpy.ok():
 
 # ---- 1. compute per step ---------------------------------------------------------------
 def bench_compute(steps: int) -> None:
+    from dob_control import paper
     from robot_emulator.axis_dynamics import continuous_matrices
     from robot_emulator.emulator import Config, Emulator
     from robot_emulator.safety import Command
@@ -76,7 +77,7 @@ def bench_compute(steps: int) -> None:
     for preset in ('linear', 'realistic'):
         e = Emulator(Config.from_preset(preset, lockstep=True))
         p = e.outputs().position.copy()
-        d = np.array([0.0393 * e.T, 0, 0])
+        d = np.array([paper.STEP_SLOW_M_S * e.T, 0, 0])
         n = min(steps, 2000)  # 0.157 m along x: stays inside the reach
         ts = []
         for k in range(n):

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dob_control import paper
 from dob_control import plot_style as ps
 from dob_control.nominal_models import (MODEL_NAMES, TAU_N_USABLE_RANGE_S, Proposed, QFilter,
                                         tau_n_range_hz)
@@ -49,7 +50,7 @@ POSE_VARIANTS = (
 """Modelled pose variants of the two-mass plant (total mass and damping kept)."""
 
 DOB_MODELS = ('full', 'reduced', 'proposed')
-SG_FREQ_HZ = np.logspace(-1, np.log10(250.0), 3000)
+SG_FREQ_HZ = np.logspace(-1, np.log10(paper.RATE_HZ / 2), 3000)
 """Grid of the small-gain check: 0.1 Hz up to the 500 Hz interface's Nyquist frequency."""
 
 
@@ -76,7 +77,7 @@ def _one_series(f, curves):
 
 def bode_figure(setup: AnalysisSetup, path: Path) -> None:
     """Magnitude and phase of R, the reduced and the proposed models, tau_n band shaded."""
-    f = np.logspace(-1, np.log10(250.0), 1500)
+    f = np.logspace(-1, np.log10(paper.RATE_HZ / 2), 1500)
     with ps.figure(path, (9, 7.5), 2, 1, sharex=True) as (fig, (ax_m, ax_p)):
         r_vars = [freqresp(inner_loop_tf(setup.pi, dyn), f) for _, dyn in variants(setup)]
         ax_m.semilogx(*_one_series(f, [_db(r) for r in r_vars]), color=ps.GREY, lw=0.9,

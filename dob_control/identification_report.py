@@ -35,6 +35,7 @@ import numpy as np
 
 from dob_control import fr_estimation as fre
 from dob_control import model_fit as mf
+from dob_control import paper
 from dob_control.nominal_models import (TAU_N_USABLE_RANGE_S, FullOrder, NoDob, Proposed,
                                         QFilter, Reduced)
 from dob_control.plant import RobotPlant, freqresp
@@ -43,13 +44,13 @@ from dob_control.robust_stability import inverse_multiplicative_uncertainty, sma
 
 @dataclass
 class IdentifyOptions:
-    kp: float = 2000.0
-    ki: float = 40000.0
+    kp: float = paper.INNER_KP_NS_M
+    ki: float = paper.INNER_KI_N_M
     output: str = 'pose'
     latency_samples: int = 0
     reduced_band_hz: float = 5.0
-    fq_hz: float = 15.0
-    tau_n: float = 0.0187
+    fq_hz: float = paper.SMALL_GAIN_FQ_HZ
+    tau_n: float = paper.TAU_N_S
     reference_pose: str = 'pose1'
 
 

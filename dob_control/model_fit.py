@@ -39,6 +39,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy import linalg, optimize, signal
 
+from dob_control import paper
 from dob_control.plant import NOMINAL_DELAY_S, PIController, TwoMass, inner_loop_tf
 
 
@@ -190,7 +191,7 @@ class SamplingModel:
     `discrete_response`).
     """
 
-    rate_hz: float = 500.0
+    rate_hz: float = paper.RATE_HZ
     latency_samples: int = 0
     output: str = 'pose'
 
@@ -233,9 +234,9 @@ def _single_mass_model(theta, pi, f, sampling, delay=None):
     return sampling.response(tf, f, d)
 
 
-def fit_reduced(f_hz, H, std=None, kp=2000.0, ki=40000.0, sampling=SamplingModel(),
-                band_hz: float = 5.0, delay_s: float | None = None,
-                start=(50.0, 750.0)) -> ReducedFit:
+def fit_reduced(f_hz, H, std=None, kp=paper.INNER_KP_NS_M, ki=paper.INNER_KI_N_M,
+                sampling=SamplingModel(), band_hz: float = 5.0, delay_s: float | None = None,
+                start=(paper.REDUCED_MRN_KG, paper.REDUCED_BRN_NS_M)) -> ReducedFit:
     """Fit ``Mrn, Brn`` (and the delay, unless given) on ``f <= band_hz``."""
     f = np.asarray(f_hz, float)
     sel = f <= band_hz
@@ -263,8 +264,9 @@ def fit_reduced(f_hz, H, std=None, kp=2000.0, ki=40000.0, sampling=SamplingModel
                       float(th[2] if delay_s is None else delay_s), band_hz, rel)
 
 
-def fit_two_mass(f_hz, H, std=None, kp=2000.0, ki=40000.0, sampling=SamplingModel(),
-                 rel_floor: float = 1e-3, n_starts: int = 4) -> TwoMassFit:
+def fit_two_mass(f_hz, H, std=None, kp=paper.INNER_KP_NS_M, ki=paper.INNER_KI_N_M,
+                 sampling=SamplingModel(), rel_floor: float = 1e-3,
+                 n_starts: int = 4) -> TwoMassFit:
     """Fit ``delay_s, M1, B1, M2, B2, k`` of ``Td R`` to the measured ``H(f)``."""
     f = np.asarray(f_hz, float)
     H = np.asarray(H, complex)

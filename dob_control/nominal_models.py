@@ -17,11 +17,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dob_control import paper
 from dob_control.plant import PIController, TwoMass, inner_loop_tf
 
 MODEL_NAMES = ('none', 'full', 'reduced', 'proposed')
 
-TAU_N_USABLE_RANGE_S = (0.0163, 0.0300)
+TAU_N_USABLE_RANGE_S = paper.TAU_N_USABLE_S
 """Usable ``tau_n`` (s) stated by the method: cut-off ``1/(2 pi tau_n)`` from 9.8 Hz down to
 5.3 Hz, so that the model's bandwidth stays below the anti-resonance and resonance (15.9 and
 17.8 Hz) where the pose-dependent responses spread. The method gives the figures, not a
@@ -71,10 +72,10 @@ class Reduced:
 
     """
 
-    kpn: float = 2000.0
-    kin: float = 40000.0
-    Mrn: float = 50.0
-    Brn: float = 750.0
+    kpn: float = paper.REDUCED_KPN_NS_M
+    kin: float = paper.REDUCED_KIN_N_M
+    Mrn: float = paper.REDUCED_MRN_KG
+    Brn: float = paper.REDUCED_BRN_NS_M
     name: str = field(default='reduced', init=False)
 
     def tf(self):
@@ -90,7 +91,7 @@ class Reduced:
 class Proposed:
     """``Pn = 1/(tau_n s + 1)``, ``tau_n`` in seconds."""
 
-    tau_n: float = 0.01875
+    tau_n: float = paper.TAU_N_S
     name: str = field(default='proposed', init=False)
 
     def tf(self):
@@ -135,7 +136,8 @@ class QFilter:
         return np.array([self.wq]), np.array([1.0, self.wq])
 
 
-def make_model(name: str, *, tau_n=0.01875, kpn=2000.0, kin=40000.0, mrn=50.0, brn=750.0,
+def make_model(name: str, *, tau_n=paper.TAU_N_S, kpn=paper.REDUCED_KPN_NS_M,
+               kin=paper.REDUCED_KIN_N_M, mrn=paper.REDUCED_MRN_KG, brn=paper.REDUCED_BRN_NS_M,
                pi: PIController = PIController(), dynamics: TwoMass = TwoMass()):
     """Build the nominal model called `name` (one of MODEL_NAMES) from flat parameters."""
     if name == 'none':

@@ -15,7 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-NOMINAL_DELAY_S = 0.003
+from dob_control import paper
+
+NOMINAL_DELAY_S = paper.DELAY_S
 """Delay Td between the external and internal controllers, in seconds."""
 
 
@@ -23,8 +25,8 @@ NOMINAL_DELAY_S = 0.003
 class PIController:
     """Velocity PI controller ``Rc(s) = kp + ki/s``."""
 
-    kp: float = 2000.0
-    ki: float = 40000.0
+    kp: float = paper.INNER_KP_NS_M
+    ki: float = paper.INNER_KI_N_M
 
     def tf(self) -> tuple[np.ndarray, np.ndarray]:
         """``Rc(s)`` as ``(num, den)``."""
@@ -53,11 +55,11 @@ class TwoMass:
 
     """
 
-    M1: float = 88.889
-    B1: float = 222.42
-    M2: float = 22.231
-    B2: float = 722.47
-    k: float = 2.2231e5
+    M1: float = paper.M1_KG
+    B1: float = paper.B1_NS_M
+    M2: float = paper.M2_KG
+    B2: float = paper.B2_NS_M
+    k: float = paper.K_N_M
 
     def tf(self) -> tuple[np.ndarray, np.ndarray]:
         """

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dob_control import paper
 from dob_control import plot_style as ps
 from dob_control.step_results import STEADY_START_S, TRANSIENT_S, StepRun, stopped_at
 
@@ -177,7 +178,8 @@ def plot_tau_sweep(rows, path: Path, speed: str, fq: float) -> None:
            and r['q_cutoff_hz'] == fq]
     tau, rms, ov = (np.array(c) for c in zip(*pts))
     with ps.figure(path, (6.0, 4.0)) as (fig, ax):
-        ax.axvspan(16.3, 30.0, color=ps.OKABE_ITO[4], alpha=ps.BAND_ALPHA, lw=0, zorder=0,
+        ax.axvspan(*(1e3 * t for t in paper.TAU_N_USABLE_S), color=ps.OKABE_ITO[4],
+                   alpha=ps.BAND_ALPHA, lw=0, zorder=0,
                    label='usable τn (reference §2)')
         ax.plot(tau * 1e3, rms * 1e3, marker='o', color=ps.OKABE_ITO[3], ls='-',
                 label='proposed: steady RMS error')

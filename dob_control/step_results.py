@@ -46,6 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dob_control import paper
 from dob_control.recording import _ReadState, read_experiment, read_stamped_vectors
 from dob_control.step_metrics import first_peak, settling_time, step_metrics
 
@@ -101,7 +102,7 @@ class StepRun:
     @property
     def speed(self) -> str:
         """'slow' / 'fast' for the paper's two references, else the value."""
-        for name, value in (('slow', 0.0393), ('fast', 0.1185)):
+        for name, value in paper.STEP_SPEEDS_M_S.items():
             if math.isclose(self.step_velocity, value, rel_tol=1e-6):
                 return name
         return f'{self.step_velocity:g} m/s'
@@ -293,7 +294,7 @@ def _fmt(x, scale=1.0, digits=2):
 
 TABLE_DEFINITIONS = (
     ('speed, Vr', 'the step of the reference velocity Vr along the step axis, m/s (slow '
-     '0.0393, fast 0.1185); times count from the step'),
+     f'{paper.STEP_SLOW_M_S:g}, fast {paper.STEP_FAST_M_S:g}); times count from the step'),
     ('fQ', 'Q-filter cut-off of the DOB, Hz'),
     ('overshoot', 'transient overshoot: 100 (V - Vr)/Vr at the first peak of the step '
      'response (the largest V of the first excursion above Vr, which ends where V falls 2 % '

@@ -23,16 +23,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dob_control import paper
 from dob_control.closed_loop import closed_loop_freqresp, step_response
 from dob_control.nominal_models import MODEL_NAMES, QFilter, make_model
 from dob_control.plant import NOMINAL_DELAY_S, PIController, RobotPlant, TwoMass
 from dob_control.step_metrics import METRIC_KEYS, step_metrics
 
-PAPER_FQ_HZ = (1.0, 5.0, 15.0, 30.0)
+PAPER_FQ_HZ = paper.STEP_TABLE_FQ_HZ
 """Q cut-offs of reference §2.1's step analysis, Hz."""
-PAPER_TAU_N_S = 0.0265
+PAPER_TAU_N_S = paper.STEP_TABLE_TAU_N_S
 """tau_n of the paper's tabulated step analysis, s."""
-DEFAULT_RATE_HZ = 500.0
+DEFAULT_RATE_HZ = paper.RATE_HZ
 """Interface rate at which the DOB runs; its Nyquist frequency bounds the Q cut-off."""
 
 _MAX_DELAY_S = 0.05
@@ -52,10 +53,10 @@ class AnalysisSetup:
     """
 
     tau_n: float = PAPER_TAU_N_S
-    kpn: float = 2000.0
-    kin: float = 40000.0
-    mrn: float = 50.0
-    brn: float = 750.0
+    kpn: float = paper.REDUCED_KPN_NS_M
+    kin: float = paper.REDUCED_KIN_N_M
+    mrn: float = paper.REDUCED_MRN_KG
+    brn: float = paper.REDUCED_BRN_NS_M
     delay_s: float = NOMINAL_DELAY_S
     rate_hz: float = DEFAULT_RATE_HZ
     pi: PIController = field(default_factory=PIController)

@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dob_control import model_fit as mf
+from dob_control import paper
 from dob_control import sampled_loop as sl
 from dob_control.nominal_models import FullOrder, Proposed, QFilter, Reduced
 from dob_control.plant import RobotPlant, freqresp, inner_loop_tf
@@ -52,8 +53,10 @@ OVERSHOOT_WINDOW_S = 0.4
 """The transient window of the measured runs (`step_results.TRANSIENT_S`), s."""
 
 PAPER_SETTINGS = {
-    'config/dob_proposed.yaml': {'tau_n': 0.05, 'fq_hz': 7.5},
-    'reference §2.1 table': {'tau_n': 0.0265, 'fq_hz': 15.0},
+    'config/dob_proposed.yaml': {'tau_n': paper.EXPERIMENT_TAU_N_S,
+                                 'fq_hz': paper.EXPERIMENT_FQ_HZ[0]},
+    'reference §2.1 table': {'tau_n': paper.STEP_TABLE_TAU_N_S,
+                             'fq_hz': paper.STEP_TABLE_TABULATED_FQ_HZ},
 }
 """The paper's hand choices marked on the plots: the experiment's ``tau_n = Brn/kin = 0.05 s``
 at fQ 7.5 Hz (``config/dob_proposed.yaml``) and the analysis setting ``tau_n = 0.0265 s``
@@ -74,7 +77,7 @@ class TuneOptions:
 
     model: str = 'proposed'
     margin: float = 2.0
-    min_delay_margin_s: float = 0.003
+    min_delay_margin_s: float = paper.DELAY_S
     max_overshoot_pct: float = 1.0
     band_hz: tuple = (0.2, 10.0)
     n_band: int = 40

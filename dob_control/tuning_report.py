@@ -18,13 +18,14 @@ from pathlib import Path
 import numpy as np
 
 from dob_control import model_fit as mf
+from dob_control import paper
 from dob_control import sampled_loop as sl
 from dob_control import tuning as tu
 from dob_control.nominal_models import TAU_N_USABLE_RANGE_S, NoDob, Proposed, QFilter
 from dob_control.plant import freqresp
 from dob_control.robust_stability import small_gain
 
-STEP_VELOCITY = 0.0393
+STEP_VELOCITY = paper.STEP_SLOW_M_S
 """The slow step of the paper (m/s): the predicted step is scaled to it, as the runs are."""
 LINE_FLOOR = 4.0
 """A disturbance line stands this many times above the median of the unexcited bins."""

@@ -65,7 +65,7 @@ def test_linear_pose1_fit_within_2_percent_of_the_emulator_figures(linear_result
 def test_small_gain_of_the_proposed_model_holds_across_the_six_poses(linear_result):
     js, out, _ = linear_result
     sg = js['small_gain']
-    assert sg['fq_hz'] == 15.0 and sg['tau_n'] == 0.0187
+    assert sg['fq_hz'] == 15.0 and sg['tau_n'] == 0.01875   # Brn/kin (the paper prints 0.0187)
     checked = 0
     for pose, axes in sg['results'].items():
         if pose == 'pose1':

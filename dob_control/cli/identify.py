@@ -16,6 +16,7 @@ import json
 import sys
 from pathlib import Path
 
+from dob_control import paper
 from dob_control.cli.main import CliError, multisine_recordings
 
 _LATENCY_HELP = ('whole samples of latency between a command and the measurement, on top of '
@@ -40,10 +41,12 @@ class IdentifyVerb:
                                  'identify.json')
         parser.add_argument('--json', action='store_true',
                             help='print one JSON object (fit, fits, small_gain, ...) on stdout')
-        parser.add_argument('--kp', type=float, default=2000.0,
-                            help='inner PI gain kp taken as known, N s/m (default 2000)')
-        parser.add_argument('--ki', type=float, default=40000.0,
-                            help='inner PI gain ki taken as known, N/m (default 40000)')
+        parser.add_argument('--kp', type=float, default=paper.INNER_KP_NS_M,
+                            help='inner PI gain kp taken as known, N s/m (default '
+                                 f'{paper.INNER_KP_NS_M:g})')
+        parser.add_argument('--ki', type=float, default=paper.INNER_KI_N_M,
+                            help='inner PI gain ki taken as known, N/m (default '
+                                 f'{paper.INNER_KI_N_M:g})')
         parser.add_argument('--output', choices=('pose', 'velocity'), default='pose',
                             help="measured velocity: 'pose' = finite difference of the "
                                  "measured position (default), 'velocity' = the robot's "
@@ -52,10 +55,12 @@ class IdentifyVerb:
                             help=_LATENCY_HELP)
         parser.add_argument('--reduced-band', type=float, default=5.0, metavar='HZ',
                             help='fit the reduced model below this frequency (default 5)')
-        parser.add_argument('--fq', type=float, default=15.0, metavar='HZ',
-                            help='Q-filter cut-off of the small-gain check, Hz (default 15)')
-        parser.add_argument('--tau-n', type=float, default=0.0187, metavar='S',
-                            help='tau_n of the proposed model in the check, s (default 0.0187)')
+        parser.add_argument('--fq', type=float, default=paper.SMALL_GAIN_FQ_HZ, metavar='HZ',
+                            help='Q-filter cut-off of the small-gain check, Hz (default '
+                                 f'{paper.SMALL_GAIN_FQ_HZ:g})')
+        parser.add_argument('--tau-n', type=float, default=paper.TAU_N_S, metavar='S',
+                            help='tau_n of the proposed model in the check, s (default Brn/kin '
+                                 f'= {paper.TAU_N_S:g}, docs/reference.md §2)')
         parser.add_argument('--reference-pose', default='pose1', metavar='POSE',
                             help='pose whose fit is the nominal R (default pose1)')
         parser.add_argument('--truth', action='store_true',

@@ -8,6 +8,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from dob_control import paper
 from dob_control.cli.main import CliError
 from dob_control.cli.step import add_setup_arguments, one_line_errors, setup_from_args
 from dob_control.step_table import PAPER_FQ_HZ, check_setup
@@ -41,12 +42,12 @@ class ReportVerb:
                             metavar='HZ', help='Q cut-offs of the step analysis, Hz '
                             '(default 1 5 15 30)')
         add_setup_arguments(parser)
-        parser.add_argument('--sg-fq', type=float, default=15.0, metavar='HZ',
-                            help='Q cut-off of the small-gain picture, Hz (default 15, '
-                                 'docs/reference.md §2.2)')
+        parser.add_argument('--sg-fq', type=float, default=paper.SMALL_GAIN_FQ_HZ,
+                            metavar='HZ', help='Q cut-off of the small-gain picture, Hz '
+                            f'(default {paper.SMALL_GAIN_FQ_HZ:g}, docs/reference.md §2.2)')
         parser.add_argument('--sg-tau-n', type=float, default=None, metavar='S',
                             help='tau_n of the small-gain picture, s (default Brn/kin = '
-                                 '0.01875, docs/reference.md §2.2)')
+                                 f'{paper.TAU_N_S:g}, docs/reference.md §2.2)')
 
     def main(self, args) -> int:
         setup = setup_from_args(args)

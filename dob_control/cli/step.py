@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from dob_control import paper
 from dob_control.cli.main import CliError
 from dob_control.nominal_models import MODEL_NAMES
 from dob_control.step_table import (DEFAULT_RATE_HZ, PAPER_TAU_N_S, AnalysisSetup,
@@ -16,10 +17,11 @@ from dob_control.step_table import (DEFAULT_RATE_HZ, PAPER_TAU_N_S, AnalysisSetu
 def add_setup_arguments(parser: argparse.ArgumentParser, tau_n_default=PAPER_TAU_N_S) -> None:
     """Plant and nominal-model options shared by `step` and `report`."""
     s = AnalysisSetup()
+    lo, hi = paper.TAU_N_USABLE_S
     g = parser.add_argument_group('nominal models and plant')
     g.add_argument('--tau-n', type=float, default=tau_n_default, metavar='S',
                    help='time constant of the proposed model 1/(tau_n s + 1), s '
-                        f'(default {tau_n_default:g}; usable about 0.0163..0.0300)')
+                        f'(default {tau_n_default:g}; usable about {lo:.4f}..{hi:.4f})')
     g.add_argument('--kpn', type=float, default=s.kpn,
                    help=f'reduced model: nominal PI gain kpn, N s/m (default {s.kpn:g})')
     g.add_argument('--kin', type=float, default=s.kin,
@@ -82,8 +84,9 @@ class StepVerb:
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         one_line_errors(parser)
-        parser.add_argument('--fq', type=float, default=15.0, metavar='HZ',
-                            help='Q-filter cut-off fQ, Hz (default 15)')
+        parser.add_argument('--fq', type=float, default=paper.STEP_TABLE_TABULATED_FQ_HZ,
+                            metavar='HZ', help='Q-filter cut-off fQ, Hz (default '
+                            f'{paper.STEP_TABLE_TABULATED_FQ_HZ:g})')
         add_setup_arguments(parser)
         parser.add_argument('--models', default=','.join(MODEL_NAMES), metavar='LIST',
                             help=f"comma list of models (default {','.join(MODEL_NAMES)})")

@@ -27,6 +27,7 @@ import math
 import sys
 from pathlib import Path
 
+from dob_control import paper
 from dob_control.cli.main import CliError, multisine_recordings
 
 
@@ -50,9 +51,10 @@ class TuneVerb:
                             help='smallest small-gain margin min |Delta^-1|/|loop gain| in '
                                  'both readings at every pose and axis, a ratio > 0 '
                                  '(default 2, i.e. 6 dB)')
-        parser.add_argument('--min-delay-margin', type=float, default=0.003, metavar='S',
-                            help='extra delay the sampled loop must tolerate at every pose, '
-                                 's (default 0.003: the nominal delay may double)')
+        parser.add_argument('--min-delay-margin', type=float, default=paper.DELAY_S,
+                            metavar='S', help='extra delay the sampled loop must tolerate at '
+                            f'every pose, s (default {paper.DELAY_S:g}: the nominal delay may '
+                            'double)')
         parser.add_argument('--max-overshoot', type=float, default=1.0, metavar='PCT',
                             help='largest predicted step overshoot at any pose, %% (default 1)')
         parser.add_argument('--model', choices=('proposed', 'reduced', 'full'),
