@@ -437,7 +437,7 @@ def ros_args_message(err) -> str:
     return f'bad ROS arguments: {_clean(text)}'
 
 
-_RANGE = re.compile(r'out of range Min: (\S+), Max: (\S+), value: (\S+)')
+_RANGE = re.compile(r'out of range\.? Min: (\S+), Max: (\S+), value: (\S+)')   # double, integer
 _TYPE = re.compile(r"to '(.*)' of type '(?:Type\.)?(\w+)', expecting type '(?:Type\.)?(\w+)'")
 
 
@@ -480,12 +480,22 @@ def run_node(node_factory, prog: str, description: str, parameters=(), argv=None
     Returns the exit status of the module docstring. ``node_factory`` may raise
     ``SystemExit(code)`` (a string code: printed as ``PROG: error: CODE``, status 2),
     `ParameterException` (2) or `Interrupted` (from `check_stop`); the node's own callbacks
-    may raise ``SystemExit`` to end the run with that status.
+    may raise ``SystemExit`` to end the run with that status. A node with a ``done`` future
+    (``rclpy.task.Future``) ends its run by completing it: spinning stops and its result is
+    the status, read as a ``SystemExit`` code.
     """
     try:
         return _run_node(node_factory, prog, description, parameters, argv)
     finally:
         _ignore_signals_while_exiting()     # on every way out, also the early returns
+
+
+def _exit_status(prog: str, code) -> int:
+    """Return the status of a ``SystemExit`` code: a string is a refusal, printed (2)."""
+    if isinstance(code, str):
+        print(f'{prog}: error: {code}', file=sys.stderr)
+        return EXIT_USAGE
+    return int(code or 0)
 
 
 def _run_node(node_factory, prog, description, parameters, argv) -> int:
@@ -534,9 +544,13 @@ def _run_node(node_factory, prog, description, parameters, argv) -> int:
         _STATE.executors.append(executor)
         executor.add_node(node)
         timeout = None if _STATE.wakeup else POLL_S
-        while stop_requested() is None and node.context.ok():
+        run_done = getattr(node, 'done', None)
+        while stop_requested() is None and node.context.ok() and not (
+                run_done is not None and run_done.done()):
             executor.spin_once(timeout_sec=timeout)
-        if stop_requested() is None:
+        if run_done is not None and run_done.done():
+            code = _exit_status(prog, run_done.result())    # the run ended
+        elif stop_requested() is None:
             code = EXIT_DONE            # the context was shut down from outside
     except Interrupted:
         pass
@@ -546,11 +560,7 @@ def _run_node(node_factory, prog, description, parameters, argv) -> int:
         print(f'{prog}: error: {parameter_exception_message(err)}', file=sys.stderr)
         code = EXIT_USAGE
     except SystemExit as done:          # a node that finishes its job (or refuses) exits so
-        if isinstance(done.code, str):
-            print(f'{prog}: error: {done.code}', file=sys.stderr)
-            code = EXIT_USAGE
-        else:
-            code = int(done.code or 0)
+        code = _exit_status(prog, done.code)
     finally:
         if executor is not None and executor in _STATE.executors:
             _STATE.executors.remove(executor)
