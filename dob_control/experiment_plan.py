@@ -167,7 +167,7 @@ def reference_timeout_problem(reference_timeout_s, run_s: float,
 
 
 @dataclass(frozen=True)
-class Limits:
+class PlanLimits:
     """What the robot accepts: peak TCP speed (m/s) and an axis-aligned workspace box (m)."""
 
     max_speed: float = 0.5
@@ -178,7 +178,9 @@ class Limits:
 
 
 @dataclass(frozen=True)
-class Experiment:
+class MultisineRun:
+    """One experiment of the plan: a multisine along one axis at one pose (one recording)."""
+
     index: int          # 1-based
     pose: PoseTarget
     axis: str
@@ -203,23 +205,24 @@ class PlanSettings:
     same stretch in both directions, so direction-dependent effects (friction asymmetry,
     the dynamics changing along the stretch) average out instead of biasing the fit."""
 
-    def design_for(self, exp: 'Experiment') -> MultisineDesign:
+    def design_for(self, exp: 'MultisineRun') -> MultisineDesign:
         """Return one experiment's multisine design (its drift sign, see ``alternate_drift``)."""
         if self.alternate_drift and exp.repetition % 2 == 0 and self.design.drift_velocity:
             return replace(self.design, drift_velocity=-self.design.drift_velocity)
         return self.design
 
 
-def experiments(settings: PlanSettings) -> list[Experiment]:
+def experiments(settings: PlanSettings) -> list[MultisineRun]:
     out = []
     for pose in settings.poses:
         for axis in settings.axes:
             for rep in range(1, settings.repetitions + 1):
-                out.append(Experiment(len(out) + 1, pose, axis, rep))
+                out.append(MultisineRun(len(out) + 1, pose, axis, rep))
     return out
 
 
-def check_plan(settings: PlanSettings, limits: Limits, start_position=None) -> list[str]:
+def check_plan(settings: PlanSettings, limits: PlanLimits,
+               start_position=None) -> list[str]:
     """
     Reasons the plan cannot run within ``limits`` (empty list: it can).
 
@@ -248,7 +251,7 @@ def check_plan(settings: PlanSettings, limits: Limits, start_position=None) -> l
     return problems
 
 
-def _check_multisine(ms: Multisine, settings: PlanSettings, limits: Limits,
+def _check_multisine(ms: Multisine, settings: PlanSettings, limits: PlanLimits,
                      v_allowed: float) -> list[str]:
     """Speed, direction and workspace problems of one multisine at every pose and axis."""
     problems = []
@@ -342,12 +345,12 @@ class MovePath:
 # ---------------------------------------------------------------------------------------------
 
 @dataclass
-class Command:
+class PlannedCommand:
     """What to do for one measurement step: the pose command, and actions for the node."""
 
     position: np.ndarray
     orientation: np.ndarray
-    actions: list = field(default_factory=list)   # ('begin', Experiment) / ('end', ...) /
+    actions: list = field(default_factory=list)   # ('begin', MultisineRun) / ('end', ...) /
     #                                                ('event', dict) / ('done', None)
 
 
@@ -370,10 +373,10 @@ class Sequencer:
         self.experiments = experiments(settings)
         self._settle_steps = int(round(settings.settle_s * self.rate_hz))
         self._gen = None
-        self.current: Experiment | None = None
+        self.current: MultisineRun | None = None
         self.done = False
 
-    def multisine_for(self, exp: Experiment) -> Multisine:
+    def multisine_for(self, exp: MultisineRun) -> Multisine:
         """Return the generated multisine of one experiment (cached per design)."""
         d = self.settings.design_for(exp)
         if d not in self._multisines:
@@ -393,7 +396,7 @@ class Sequencer:
                                    self.settings.move_rot_speed).n_steps
         return per * len(self.experiments) + moves
 
-    def step(self, stamp_ns: int, position, orientation) -> Command | None:
+    def step(self, stamp_ns: int, position, orientation) -> PlannedCommand | None:
         if self.done:
             return None
         if self._gen is None:
@@ -406,7 +409,7 @@ class Sequencer:
             return None
 
     def _run(self, position, orientation):
-        """Generate the commands: receive each step's stamp, yield that step's `Command`."""
+        """Generate the commands: receive each step's stamp, yield its `PlannedCommand`."""
         stamp = yield
         pos, quat = position, orientation
         s = self.settings
@@ -418,7 +421,7 @@ class Sequencer:
                 p, q = path.at(i)
                 acts = [('event', dict(event='move', pose=pose.label, steps=path.n_steps,
                                        stamp_ns=stamp))] if i == 0 else []
-                stamp = yield Command(p, q, acts)
+                stamp = yield PlannedCommand(p, q, acts)
             pos, quat = goal, q_goal
             for exp in (e for e in self.experiments if e.pose == pose):
                 self.current = exp
@@ -433,10 +436,10 @@ class Sequencer:
                 if np.any(base != goal):
                     for i in range(to_base.n_steps):
                         p, q = to_base.at(i)
-                        stamp = yield Command(p, q, acts)
+                        stamp = yield PlannedCommand(p, q, acts)
                         acts = []
                 for i in range(self._settle_steps):
-                    stamp = yield Command(base, q_goal, acts)
+                    stamp = yield PlannedCommand(base, q_goal, acts)
                     acts = []
                 start = dict(event='excitation_start', stamp_ns=stamp, pose=pose.label,
                              pose_name=pose.name, axis=exp.axis, repetition=exp.repetition,
@@ -452,7 +455,7 @@ class Sequencer:
                 for offset in ms.position:
                     p = base.copy()
                     p[axis] += offset
-                    stamp = yield Command(p, q_goal, acts)
+                    stamp = yield PlannedCommand(p, q_goal, acts)
                     acts = []
                 # back to the pose (a drifting run ends away from it)
                 last = base.copy()
@@ -463,8 +466,8 @@ class Sequencer:
                                        index=exp.index))]
                 for i in range(back.n_steps):
                     p, q = back.at(i)
-                    stamp = yield Command(p, q, acts)
+                    stamp = yield PlannedCommand(p, q, acts)
                     acts = []
-                stamp = yield Command(goal, q_goal, [('end', exp)])
+                stamp = yield PlannedCommand(goal, q_goal, [('end', exp)])
                 self.current = None
-        yield Command(pos, quat, [('done', None)])
+        yield PlannedCommand(pos, quat, [('done', None)])

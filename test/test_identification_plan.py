@@ -7,7 +7,7 @@ multisine, files named after pose/axis/repetition.
 import numpy as np
 import pytest
 
-from dob_control.experiment_plan import (Limits, PlanSettings, Sequencer, check_plan,
+from dob_control.experiment_plan import (PlanLimits, PlanSettings, Sequencer, check_plan,
                                          load_poses, select_poses)
 from dob_control.multisine import MultisineDesign, generate
 
@@ -46,11 +46,11 @@ def test_poses_by_number_and_name():
 
 
 def test_plan_within_limits_passes_and_over_limits_is_refused():
-    limits = Limits(max_speed=1.0, workspace_min=(0.3, -0.7, 0.3),
-                    workspace_max=(1.35, 0.7, 1.4))
+    limits = PlanLimits(max_speed=1.0, workspace_min=(0.3, -0.7, 0.3),
+                        workspace_max=(1.35, 0.7, 1.4))
     assert check_plan(_settings(), limits) == []
     fast = _settings(design=MultisineDesign(amplitude=0.5))
-    assert any('max_speed' in w for w in check_plan(fast, Limits(max_speed=0.3)))
+    assert any('max_speed' in w for w in check_plan(fast, PlanLimits(max_speed=0.3)))
     big = _settings(design=MultisineDesign(amplitude=0.6, amplitude_kind='position'))
     assert any('outside the workspace' in w for w in check_plan(big, limits))
     assert any('move_speed' in w for w in check_plan(_settings(move_speed=2.0), limits))
@@ -133,7 +133,7 @@ def test_a_drift_that_the_multisine_still_reverses_is_refused():
     per = ms.period_velocity
     between = 0.5 * (per.max() + (-per.min()))
     assert per.max() < between < -per.min()           # the case a peak-only check misses
-    limits = Limits(1.0, (0.3, -0.7, 0.3), (1.35, 0.7, 1.4))
+    limits = PlanLimits(1.0, (0.3, -0.7, 0.3), (1.35, 0.7, 1.4))
     # (drift, alternate, refused): -between alone clears the +0.0184 peak, but alternating
     # also plays +between, which the -0.0200 trough reverses
     for drift, alternate, refused in ((between, False, True), (-between, False, False),
