@@ -42,13 +42,15 @@ from typing import Any, Iterable, Iterator
 
 from mcap.exceptions import EndOfFile, McapError
 from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
-from mcap.writer import CompressionType, Writer
+from mcap.well_known import MessageEncoding, Profile, SchemaEncoding
+from mcap.writer import CompressionType, MCAP0_MAGIC, Writer
 
-ROS2_PROFILE = 'ros2'
-SCHEMA_ENCODING = 'ros2msg'
-MESSAGE_ENCODING = 'cdr'
+ROS2_PROFILE = Profile.ROS2
+SCHEMA_ENCODING = SchemaEncoding.ROS2
+MESSAGE_ENCODING = MessageEncoding.CDR
 EXPERIMENT_METADATA = 'experiment'
 LIBRARY = 'dob_control.recording'
 _TRUNCATED = (EndOfFile, struct.error)
@@ -381,6 +383,8 @@ class _ReadState:
 
 
 def _decompress(chunk: Chunk) -> bytes:
+    # the chunk's compression names ('', 'zstd', 'lz4') are the MCAP specification's; the
+    # mcap package writes them as literals too (mcap.writer), it has no constants for them
     if chunk.compression == '':
         data = chunk.data
     elif chunk.compression == 'zstd':
@@ -413,6 +417,8 @@ def iter_raw(path, topics: Iterable[str] | None = None,
     skipped without building objects), several times faster than the generic record parser.
     """
     wanted = set(topics) if topics is not None else None
+    op_message, op_schema, op_channel = (int(Opcode.MESSAGE), int(Opcode.SCHEMA),
+                                         int(Opcode.CHANNEL))
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     wanted_ids: set[int] = set()
@@ -439,17 +445,17 @@ def iter_raw(path, topics: Iterable[str] | None = None,
                         op = data[pos]
                         (length,) = unpack('<Q', data, pos + 1)
                         body, end = pos + 9, pos + 9 + length
-                        if op == 0x05:
+                        if op == op_message:
                             cid, seq, lt, pt = unpack('<HIQQ', data, body)
                             if cid in wanted_ids:
                                 ch = channels[cid]
                                 yield ch, schemas.get(ch.schema_id), Message(
                                     channel_id=cid, sequence=seq, log_time=lt,
                                     publish_time=pt, data=data[body + 22:end])
-                        elif op == 0x03:
+                        elif op == op_schema:
                             sc = _read_inner(Schema, data, body, end)
                             schemas[sc.id] = sc
-                        elif op == 0x04:
+                        elif op == op_channel:
                             add_channel(_read_inner(Channel, data, body, end))
                         pos = end
                 elif isinstance(rec, Message):
@@ -684,7 +690,8 @@ def output_dir_problem(path) -> str | None:
     return None
 
 
-MCAP_MAGIC = b'\x89MCAP0\r\n'
+MCAP_MAGIC = MCAP0_MAGIC
+"""The 8 bytes every MCAP file starts with."""
 
 
 def mcap_problem(path) -> str | None:
