@@ -1,0 +1,125 @@
+"""
+The step experiment's protocol without DDS (`dob_control.step_protocol`).
+
+Each test drives `StepSequencer` with measurement stamps and timer ticks and checks one rule of
+the module docstring against numbers written out by hand: the zero reference stamped 0 once,
+the step stamped ``origin + step_time_s`` sent ahead and repeated until due, the origin, the
+failure when the step falls due unannounced, the run's end and window, and the drain.
+"""
+import pytest
+
+from dob_control.step_protocol import (MATCH_WAIT_S, Reference, StepSequencer, StepSettings,
+                                       UNSTEPPED)
+
+MS = 1_000_000
+S = 1_000_000_000
+PERIOD = 2 * MS                     # 500 Hz
+
+
+def _seq(step_time_s=0.5, duration_s=1.0, velocity=0.05, **kw):
+    return StepSequencer(StepSettings('x', velocity, step_time_s, duration_s, PERIOD), **kw)
+
+
+def test_settings_from_the_node_values():
+    s = StepSettings.from_values(dict(step_axis='y', step_velocity=0.0393, step_time_s=2.0,
+                                      duration_s=6.0), 500.0)
+    assert (s.axis, s.velocity, s.period_ns) == ('y', 0.0393, 2 * MS)
+    assert (s.step_ns, s.duration_ns) == (2 * S, 6 * S)
+
+
+def test_zero_once_then_the_step_repeated_until_due():
+    seq = _seq()
+    assert seq.references(0.0, subscribed=False, matched=True) == []    # nobody listens
+    assert seq.references(0.2, True, True) == [Reference(0, 0.0), Reference(S // 2, 0.05)]
+    assert seq.references(0.4, True, True) == [Reference(S // 2, 0.05)]  # repeated
+    for k in range(0, 250):                                             # 0 .. 0.498 s
+        assert seq.measurement(k * PERIOD).new
+    assert seq.references(0.6, True, True) == [Reference(S // 2, 0.05)]
+    seq.measurement(250 * PERIOD)                                       # 0.5 s: due
+    assert seq.step_due
+    assert seq.references(0.8, True, True) == []                        # no longer sent
+
+
+def test_the_first_reference_waits_for_the_recorder_to_match_at_most_match_wait_s():
+    seq = _seq()
+    assert seq.references(10.0, True, matched=False) == []
+    assert seq.references(10.0 + MATCH_WAIT_S - 0.01, True, False) == []
+    refs = seq.references(10.0 + MATCH_WAIT_S, True, False)
+    assert refs[0] == Reference(0, 0.0)
+    # once the run started, matching does not hold the repeats
+    assert seq.references(10.0 + MATCH_WAIT_S + 0.2, True, False) == [Reference(S // 2, 0.05)]
+
+
+def test_repeated_and_older_stamps_are_ignored():
+    seq = _seq()
+    seq.references(0.0, True, True)
+    assert seq.measurement(10 * PERIOD).new
+    assert not seq.measurement(10 * PERIOD).new
+    assert not seq.measurement(9 * PERIOD).new
+    assert seq.last_stamp_ns == 10 * PERIOD
+
+
+def test_origin_is_zero_in_lockstep_and_the_first_stamp_on_a_wall_clock_robot():
+    lock = _seq()
+    lock.references(0.0, True, True)
+    lock.measurement(0)
+    assert lock.origin_ns == 0 and lock.window_end_ns == 1 * S + PERIOD
+    wall = _seq()
+    first = 1_700_000_000 * S                                   # a robot on the wall clock
+    assert wall.measurement(first).warning is None
+    assert wall.origin_ns == first
+    assert wall.window_end_ns == first + S + PERIOD
+    assert wall.references(0.0, True, True) == [Reference(0, 0.0),
+                                                Reference(first + S // 2, 0.05)]
+
+
+def test_a_robot_already_running_before_the_reference_is_a_warning():
+    seq = _seq()
+    m = seq.measurement(100 * MS)                               # before step_time_s, not 0
+    assert m.new and m.failure is None
+    assert m.warning == 'the robot is already at 0.100 s before the reference was sent'
+
+
+def test_the_step_falling_due_before_the_zero_reference_was_sent_fails_the_run():
+    seq = _seq()
+    seq.measurement(0)
+    m = seq.measurement(S // 2)
+    assert m.failure is not None and 'step_time_s (0.5 s)' in m.failure
+    assert 'start this node first' in m.failure and not seq.step_due
+
+
+def test_the_first_measurement_after_duration_s_ends_the_run_on_its_stamp():
+    seq = _seq()
+    seq.references(0.0, True, True)
+    ends = []
+    for k in range(0, 520):
+        m = seq.measurement(k * PERIOD)
+        if m.end_ns is not None:
+            ends.append((k, m.end_ns))
+    assert ends == [(501, 501 * PERIOD)]        # 1.002 s > 1.0 s; once
+    assert seq.end_ns == 501 * PERIOD <= seq.window_end_ns
+
+
+def test_the_end_is_clipped_to_the_window_when_measurements_jump():
+    seq = _seq()
+    seq.references(0.0, True, True)
+    seq.measurement(0)
+    m = seq.measurement(3 * S)                  # a robot that skipped far ahead
+    assert m.end_ns == seq.window_end_ns == S + PERIOD
+
+
+def test_the_drain_waits_for_every_published_per_step_topic_but_not_diagnostics():
+    seq = _seq()
+    seq.references(0.0, True, True)
+    with pytest.raises(RuntimeError):
+        seq.expect(['/robot/pose'])
+    for k in range(0, 502):
+        seq.measurement(k * PERIOD)
+    end = seq.end_ns
+    drain = seq.expect(['/robot/pose', '/robot/velocity', *UNSTEPPED],
+                       {'/robot/pose': end, '/robot/velocity': end - PERIOD})
+    assert drain.topics == ('/robot/pose', '/robot/velocity')
+    assert not seq.done
+    assert seq.lagging() == '/robot/velocity (last 1.000 s)'
+    drain.note('/robot/velocity', end)
+    assert seq.done and seq.lagging() == ''
