@@ -215,8 +215,8 @@ def test_step_mode_publishes_the_reference_ahead_and_records(tmp_path, probe):
 
 
 @pytest.mark.parametrize('params,words', [
-    (dict(repetitions=0), 'allowed 1..1000'),
-    (dict(experiment='sweep'), "experiment must be 'multisine' or 'step'"),
+    (dict(repetitions=0), 'repetitions: 0 is outside the allowed range 1 .. 1000'),
+    (dict(experiment='sweep'), "experiment = 'sweep': unknown; allowed one of multisine, step"),
     (dict(poses=['9']), 'unknown pose'),
 ])
 def test_bad_parameters_exit_2_with_the_reason(tmp_path, params, words):
