@@ -37,24 +37,16 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy import linalg, optimize, signal
+from scipy import optimize, signal
 
 from dob_control import paper
 from dob_control.plant import NOMINAL_DELAY_S, PIController, TwoMass, inner_loop_tf
+from dob_control.zero_order_hold import zoh_map
 
 
 # ---------------------------------------------------------------------------------------------
 # exact sampled-data response
 # ---------------------------------------------------------------------------------------------
-
-def _hold_integrals(A, B, h):
-    """``(e^{A h}, int_0^h e^{A s} ds B)`` by one matrix exponential."""
-    n, m = B.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n], M[:n, n:] = A, B
-    E = linalg.expm(M * h)
-    return E[:n, :n], E[:n, n:]
-
 
 def discrete_response(tf, f_hz, rate_hz: float, delay_s: float = NOMINAL_DELAY_S,
                       latency_samples: int = 0, output: str = 'velocity') -> np.ndarray:
@@ -115,9 +107,9 @@ def discrete_response(tf, f_hz, rate_hz: float, delay_s: float = NOMINAL_DELAY_S
 def _discrete_response_ss(tf, z, T, m, frac):
     """State-space version of the sampled response (repeated poles)."""
     A, B, C, _ = signal.tf2ss(*tf)
-    Phi, G0 = _hold_integrals(A, B, T - frac)
+    Phi, G0 = zoh_map(A, B, T - frac)
     if frac > 0:
-        Phi_rest, Gf = _hold_integrals(A, B, frac)
+        Phi_rest, Gf = zoh_map(A, B, frac)
         Phi_full, G1 = Phi @ Phi_rest, Phi @ Gf
     else:
         Phi_full, G1 = Phi, np.zeros_like(G0)

@@ -28,10 +28,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import linalg, signal
+from scipy import signal
 
 from dob_control.dob import continuous_observer
 from dob_control.nominal_models import QFilter
+from dob_control.zero_order_hold import zoh_map
 
 
 @dataclass(frozen=True)
@@ -56,15 +57,6 @@ class SampledPlant:
         return self.Phi.shape[0]
 
 
-def _hold(A, B, h):
-    """``(e^{A h}, int_0^h e^{A s} ds B)``."""
-    n, m = B.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n], M[:n, n:] = A, B
-    E = linalg.expm(M * h)
-    return E[:n, :n], E[:n, n:]
-
-
 def sample_plant(inner_loop_tf, rate_hz: float, delay_s: float) -> SampledPlant:
     """
     Sample ``exp(-delay_s s) R(s)`` with a held input and a sampled velocity output.
@@ -87,9 +79,9 @@ def sample_plant(inner_loop_tf, rate_hz: float, delay_s: float) -> SampledPlant:
     frac = max(0.0, delay_s - m * T)
     if frac < 1e-15:
         frac = 0.0
-    Phi0, G0 = _hold(A, B, T - frac)
+    Phi0, G0 = zoh_map(A, B, T - frac)
     if frac > 0:
-        Phif, Gf = _hold(A, B, frac)
+        Phif, Gf = zoh_map(A, B, frac)
         Phi, G1 = Phi0 @ Phif, Phi0 @ Gf
     else:
         Phi, G1 = Phi0, np.zeros_like(G0)

@@ -31,7 +31,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import expm
+
+from dob_control.zero_order_hold import zoh_map
 
 NX = 15
 NW = 9
@@ -82,16 +83,6 @@ def continuous_matrices(fig: LoopFigures) -> tuple[np.ndarray, np.ndarray]:
     return A, B
 
 
-def discretise(A, B, h) -> tuple[np.ndarray, np.ndarray]:
-    """Exact ZOH map over ``h`` seconds: ``(Phi, Gamma)``."""
-    n, m = B.shape
-    aug = np.zeros((n + m, n + m))
-    aug[:n, :n] = A
-    aug[:n, n:] = B
-    E = expm(aug * h)
-    return E[:n, :n].copy(), E[:n, n:].copy()
-
-
 def split_delay(delay_s: float, period_s: float) -> tuple[int, float]:
     """``Td = (n + f) T``: whole periods ``n`` and fraction ``f`` in [0, 1)."""
     r = delay_s / period_s
@@ -138,7 +129,7 @@ class LoopDynamics:
             h = (b - a) * self.T
             key = round(h, 15)
             if key not in cache:
-                cache[key] = discretise(self.A, self.B, h)
+                cache[key] = zoh_map(self.A, self.B, h)
             Phi, Gam = cache[key]
             self.pieces.append(Piece(h, a >= self.f_delay, Phi, Gam))
         # whole-period linear map without forces: x+ = Phi_T x + G_old u_old + G_new u_new
