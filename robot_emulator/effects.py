@@ -103,10 +103,25 @@ class Cogging:
             self.phase = np.array([0.0, 1.1, 2.3, 0.4, 1.7, 2.9])
         self.wave = self.pole_pairs * self.gear_ratio  # cogging periods per joint radian
         self.gear_wave = self.gear_per_rev * self.gear_ratio
+        # the 12 phases (6 cogging, then 6 ripple) are slopes * [q, q] + offsets
+        self.slopes = np.concatenate([self.wave, self.gear_wave])
+        self.offsets = np.concatenate([self.phase, 2.0 * self.phase])
+        self._amplitudes = np.concatenate([self.amplitude, self.gear_amplitude])
 
     def torque(self, q: np.ndarray) -> np.ndarray:
-        return (self.amplitude * np.sin(self.wave * q + self.phase)
-                + self.gear_amplitude * np.sin(self.gear_wave * q + 2.0 * self.phase))
+        """Return the ripple torque at joint angles `q` (rad), N m per joint."""
+        q = np.asarray(q, float)
+        return self.torque_at_phases(self.slopes * np.concatenate([q, q]) + self.offsets)
+
+    def torque_at_phases(self, phases: np.ndarray) -> np.ndarray:
+        """
+        Return the ripple torque from the 12 phases ``slopes * [q, q] + offsets`` (rad), N m.
+
+        The emulator computes the phases from its state with one matrix product
+        (``Emulator._build_force_map``) and calls this; `torque` is the same from ``q``.
+        """
+        r = np.sin(phases) * self._amplitudes
+        return r[:6] + r[6:]
 
     def frequency_hz(self, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(motor cogging, gear ripple) frequency per joint at joint speed ``qd`` (rad/s)."""

@@ -367,19 +367,15 @@ class Emulator:
         J, cog = self.Jinv3, self.cog
         S = np.zeros((18, 15))
         S[0:6, 9:12] = J
-        S[6:12, 3:6] = cog.wave[:, None] * J
-        S[12:18, 3:6] = cog.gear_wave[:, None] * J
-        c = np.concatenate([np.zeros(6), cog.wave * self._q_off + cog.phase,
-                            cog.gear_wave * self._q_off + 2.0 * cog.phase])
+        S[6:18, 3:6] = cog.slopes[:, None] * np.vstack([J, J])   # phases: slopes [q, q] + offsets
+        c = np.concatenate([np.zeros(6), cog.slopes * np.tile(self._q_off, 2) + cog.offsets])
         self._S, self._c = S, c
-        self._amps = np.concatenate([cog.amplitude, cog.gear_amplitude])
 
     def _forces(self, x, t):
         """Nonlinear forces on the motor-side mass: friction and cogging through J^-T."""
         z = self._S @ x + self._c
         if self.cfg.cogging:
-            r = np.sin(z[6:]) * self._amps
-            tau = r[:6] + r[6:]
+            tau = self.cog.torque_at_phases(z[6:])
             if self.cfg.friction:
                 tau += self.friction.torque(z[:6])
         else:
