@@ -122,6 +122,74 @@ def identify(paths, opts: IdentifyOptions = IdentifyOptions(), progress=None) ->
     return res
 
 
+LINEAR_MODEL_FIGURES = ('M1', 'B1', 'M2', 'B2', 'k')
+"""Order of the emulator's ``linear_model_<axis>`` parameter, kg, N s/m, kg, N s/m, N/m."""
+
+
+class NoRecordedTruth(ValueError):
+    """An emulator recording that does not carry the emulator's linear model."""
+
+
+def recorded_truth(settings: dict, axis: str) -> dict | None:
+    """
+    Return the reference §1 figures the emulator really had on ``axis``, from the metadata.
+
+    The identification node records every emulator parameter with each experiment
+    (``emulator_parameters``); the emulator states its linear model at the start pose as the
+    read-only ``linear_model_x``, ``_y``, ``_z`` = ``[M1, B1, M2, B2, k]`` (B1 with its joint
+    viscous friction) and its delay as ``delay_s``. Nothing is rebuilt or imported from the
+    emulator: `dob_control` only reads what it recorded.
+
+    Parameters
+    ----------
+    settings : dict
+        The ``experiment`` metadata of one recording (`recording.read_experiment`).
+    axis : str
+        ``'x'``, ``'y'`` or ``'z'``.
+
+    Returns
+    -------
+    dict or None
+        ``{'delay_s', 'M1', 'B1', 'M2', 'B2', 'k'}`` (s, kg, N s/m, kg, N s/m, N/m), or None
+        when the recording is not from the emulator (no emulator parameters).
+
+    Raises
+    ------
+    NoRecordedTruth
+        The emulator's parameters are there but not its linear model (a recording made
+        before the emulator stated it), or the model is not five numbers.
+
+    """
+    params = settings.get('emulator_parameters') or {}
+    if not params:
+        return None
+    name = f'linear_model_{axis}'
+    values = params.get(name)
+    if values is None:
+        raise NoRecordedTruth(f'the recordings carry no {name} among their emulator parameters '
+                              '(recorded before the emulator stated its linear model): '
+                              're-record them to compare with the truth')
+    try:
+        figures = [float(v) for v in values]
+    except (TypeError, ValueError):
+        figures = []
+    if len(figures) != len(LINEAR_MODEL_FIGURES):
+        raise NoRecordedTruth(f'{name} = {values!r} in the recordings: expected '
+                              f"[{', '.join(LINEAR_MODEL_FIGURES)}]")
+    truth = {'delay_s': float(params['delay_s'])} if 'delay_s' in params else {}
+    truth.update(zip(LINEAR_MODEL_FIGURES, figures))
+    return truth
+
+
+def main_truth(res: IdentifyResult) -> dict | None:
+    """`recorded_truth` of the main fit's (pose, axis), from its first experiment."""
+    pose, axis = res.main_key
+    for e in res.experiments:
+        if (e.pose, e.axis) == (pose, axis):
+            return recorded_truth(e.settings, axis)
+    return None
+
+
 def _reference_key(res: IdentifyResult, axis: str):
     key = (res.options.reference_pose, axis)
     if key in res.fits:
@@ -411,8 +479,9 @@ def summary_markdown(res: IdentifyResult, plots: dict, truth: dict | None = None
         m = js['fit']
         se = js['fit_std'] or {}
         lines += ['', f"## {js['fit_of']} fit against the figures the robot really had", '',
-                  'True: the emulator rebuilt from the recorded parameters, reference §1 figures '
-                  'on this axis at the pose (B1 with the joint viscous friction). Standard error: '
+                  "True: the emulator's own linear model on this axis at the pose, recorded "
+                  'with the experiment (its linear_model and delay_s parameters: reference §1 '
+                  'figures, B1 with the joint viscous friction). Standard error: '
                   "from the fit's Jacobian and residual, relative to the fitted value; a figure "
                   'with a large one is poorly determined by these data. Error: fitted / true - '
                   '1. Units as in the table above.', '',

@@ -18,6 +18,27 @@ BAGS = Path(__file__).resolve().parent.parent / 'bags' / 'identification'
 LINEAR = sorted(BAGS.glob('linear_pose*_x_rep1.mcap'))
 CLI = [sys.executable, '-c', 'import sys; from dob_control.cli.main import main; sys.exit(main())',
        'identify']
+OLD_BAGS = 'recorded before the emulator stated its linear model'
+
+
+def _truth(js, stderr, bag, axis='x'):
+    """
+    Return the figures the emulator had and ``fitted/true - 1`` of the main fit.
+
+    As ``--truth`` read them from the recordings' metadata; for bags recorded before the
+    emulator stated its linear model (``--truth`` says so in one line), rebuilt here from the
+    recorded emulator parameters with robot_emulator itself (a test may import it; dob_control
+    may not).
+    """
+    if 'truth' in js:
+        return js['truth'], js['fit_error']
+    lines = [ln for ln in stderr.splitlines() if '--truth' in ln]
+    assert len(lines) == 1 and OLD_BAGS in lines[0], stderr[-2000:]
+    from dob_control.recording import read_experiment
+    from robot_emulator.emulator import Config, Emulator
+    params = read_experiment(bag)['emulator_parameters']
+    truth = Emulator(Config.from_parameters(params)).linear_axis_figures()[axis]
+    return truth, {k: js['fit'][k] / v - 1 for k, v in truth.items()}
 
 
 @pytest.fixture(scope='module')
@@ -57,7 +78,8 @@ def test_linear_pose1_fit_within_2_percent_of_the_emulator_figures(linear_result
     assert set(js['fit']) == {'kp', 'ki', 'delay_s', 'M1', 'B1', 'M2', 'B2', 'k', 'Mrn',
                               'Brn', 'tau_n'}
     assert js['fit']['kp'] == 2000.0 and js['fit']['ki'] == 40000.0
-    for name, err in js['fit_error'].items():
+    _, fit_error = _truth(js, linear_result[2], LINEAR[0])
+    for name, err in fit_error.items():
         assert abs(err) < 0.02, (name, err)
     assert js['fit']['tau_n'] == pytest.approx(js['fit']['Brn'] / 40000.0)
 
@@ -120,9 +142,10 @@ def test_realistic_pose1_fit_within_10_percent_of_the_emulator_figures(tmp_path)
         capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     js = json.loads(proc.stdout)
-    err, fit, se = js['fit_error'], js['fit'], js['fit_std']
+    truth, err = _truth(js, proc.stderr, REALISTIC[0])
+    fit, se = js['fit'], js['fit_std']
     assert set(err) == {'delay_s', 'M1', 'B1', 'M2', 'B2', 'k'}
-    assert js['truth']['B1'] > 1.2 * 222.42      # the viscous friction is in the truth
+    assert truth['B1'] > 1.2 * 222.42      # the viscous friction is in the truth
     rel_se = {k: se[k] / fit[k] for k in err}
     assert max(rel_se, key=rel_se.get) == 'B1', rel_se
     determined = {k: e for k, e in err.items() if rel_se[k] <= 0.10}
@@ -131,5 +154,22 @@ def test_realistic_pose1_fit_within_10_percent_of_the_emulator_figures(tmp_path)
     for k in set(err) - set(determined):
         assert abs(err[k]) < 2 * rel_se[k], (k, err[k], rel_se[k])
     summary = (tmp_path / 'identify_summary.md').read_text()
-    assert 'standard error' in summary and 'really had' in summary
+    assert 'standard error' in summary
+    assert ('really had' in summary) == ('truth' in js)
     assert 'Poorly determined by these data' in summary and 'pose1 x B1' in summary
+
+
+def test_truth_is_read_from_the_recorded_metadata_not_rebuilt():
+    """`recorded_truth` on synthetic metadata: the emulator's linear model, or one clear reason."""
+    from dob_control.identification_report import NoRecordedTruth, recorded_truth
+    params = {'delay_s': 0.003, 'linear_model_x': [88.9, 300.4, 22.2, 722.5, 2.2e5],
+              'linear_model_y': [1.0, 2.0, 3.0, 4.0, 5.0]}
+    assert recorded_truth({'emulator_parameters': params}, 'x') == {
+        'delay_s': 0.003, 'M1': 88.9, 'B1': 300.4, 'M2': 22.2, 'B2': 722.5, 'k': 2.2e5}
+    assert recorded_truth({'emulator_parameters': params}, 'y')['k'] == 5.0
+    assert recorded_truth({'emulator_parameters': {}}, 'x') is None     # not the emulator
+    assert recorded_truth({}, 'x') is None
+    with pytest.raises(NoRecordedTruth, match='no linear_model_z .*' + OLD_BAGS):
+        recorded_truth({'emulator_parameters': params}, 'z')
+    with pytest.raises(NoRecordedTruth, match='expected'):
+        recorded_truth({'emulator_parameters': {'linear_model_x': [1.0, 2.0]}}, 'x')

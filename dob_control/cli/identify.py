@@ -65,8 +65,8 @@ class IdentifyVerb:
                             help='pose whose fit is the nominal R (default pose1)')
         parser.add_argument('--truth', action='store_true',
                             help='compare the main fit with the figures the emulator really '
-                                 "had (rebuilt from the recordings' metadata; B1 includes "
-                                 'its joint viscous friction)')
+                                 "had (its linear model, from the recordings' metadata; B1 "
+                                 'includes its joint viscous friction)')
         parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
 
     def main(self, args) -> int:
@@ -120,7 +120,14 @@ class IdentifyVerb:
         out.mkdir(parents=True, exist_ok=True)
         progress('plots')
         plots = write_plots(res, out)
-        truth = _truth(res) if args.truth else None
+        truth, no_truth = None, 'the recordings are not from the emulator: no truth to compare'
+        if args.truth:
+            from dob_control.identification_report import NoRecordedTruth, main_truth
+            try:
+                truth = main_truth(res)
+            except NoRecordedTruth as err:
+                no_truth = None          # said once, here, also with --json
+                print(f'identify: --truth: {err}', file=sys.stderr)
         (out / 'identify_summary.md').write_text(summary_markdown(res, plots, truth),
                                                  encoding='utf-8')
         js = to_json(res, plots)
@@ -143,26 +150,7 @@ class IdentifyVerb:
                     if k in f:
                         print(f"  {k:<8} {f[k]:>12.6g} {se.get(k, float('nan')) / abs(f[k]):>8.2%}"
                               f' {v:>12.6g} {f[k] / v - 1:>+9.3%}')
-            elif args.truth:
-                print('--truth: the recordings are not from the emulator: no truth to compare')
+            elif args.truth and no_truth:
+                print(f'--truth: {no_truth}')
             print(f"summary: {out / 'identify_summary.md'}")
         return 0
-
-
-def _truth(res) -> dict | None:
-    """
-    Return what the emulator behind the main experiment really had on that axis.
-
-    None if the recording is not from the emulator. Its parameters, recorded with the experiment,
-    rebuild it offline, and `Emulator.linear_axis_figures` gives reference §1's figures there (B1
-    with the joint viscous friction of the realistic preset).
-    """
-    pose, axis = res.main_key
-    for e in res.experiments:
-        if (e.pose, e.axis) == (pose, axis):
-            p = e.settings.get('emulator_parameters') or {}
-            if not p:
-                return None
-            from robot_emulator.emulator import Config, Emulator
-            return Emulator(Config.from_parameters(p)).linear_axis_figures()[axis]
-    return None
