@@ -1,0 +1,148 @@
+"""
+The `dob_controller` node's message policy, without ROS: what each input does, and when.
+
+The node converts each message and its arrival time into one call here and publishes what
+comes back; `CommandIntegrator` does the sample itself. The rules (docs/reference.md §5.2):
+
+- **Each stamp answered once, when it can be**: a measured velocity with a stamp the
+  integrator would not answer (already answered, or older) is only counted. A new one that
+  cannot be answered yet (its pose has not arrived, or no first reference with
+  ``require_reference``) is kept as the pending measurement, the newest such; the pose or the
+  reference that was missing answers it on arrival (`pose`, `reference`). Pose and velocity
+  of one sample come on two topics in either order; the command is bounded against the pose
+  of its own sample.
+- **Measurement watchdog**: once commanding has started, no new measurement for
+  ``measurement_timeout_s`` (the node's monotonic wall clock) is a HOLD
+  (`CommandIntegrator.hold`): nothing is sent, and the next measurement restarts the
+  observer. Before the first answer there is nothing to hold (a lockstep emulator only
+  repeats its resting stamp meanwhile).
+- **Robot faults**: the robot's ``/diagnostics`` statuses go through `robot_fault.RobotFault`;
+  a change of the fault state is applied to the integrator.
+- **Parameters**: a validated set is applied at the next sample, bumpless
+  (`CommandIntegrator.apply_config`).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from dob_control.command_integrator import Answer, CommandIntegrator
+from dob_control.controller_params import ControllerConfig
+from dob_control.parameters import plain
+from dob_control.robot_fault import FaultChange, RobotFault
+
+
+def watchdog_period_s(timeout_s: float) -> float:
+    """Return how often (s) to check for a measurement time-out of `timeout_s` (s)."""
+    return min(0.1, max(0.01, timeout_s / 2))
+
+
+class ControllerLoop:
+    """
+    One controller: the integrator, its pending measurement, watchdog and fault policy.
+
+    Parameters
+    ----------
+    config : ControllerConfig
+        The validated start-up parameters.
+    robot_status : str
+        The name of the robot's statuses in this namespace (`robot_fault.status_prefix`).
+
+    """
+
+    def __init__(self, config: ControllerConfig, robot_status: str):
+        self.integrator = CommandIntegrator(config)
+        self.fault = RobotFault(robot_status)
+        self.pending: tuple[int, tuple] | None = None   # (stamp ns, velocity m/s)
+        self.last_measurement_s: float | None = None    # arrival of the newest new stamp
+
+    @property
+    def config(self) -> ControllerConfig:
+        return self.integrator.config
+
+    # -- measurements --------------------------------------------------------------------
+    def measurement(self, stamp_ns: int, velocity, now_s: float) -> Answer | None:
+        """
+        Take the measured velocity (m/s) of stamp `stamp_ns` arriving at `now_s` (s).
+
+        Returns the answer to publish, or None (a repeated or older stamp; or kept pending).
+        """
+        ig = self.integrator
+        if not ig.is_new(stamp_ns):
+            ig.on_velocity(stamp_ns, None)           # counted as repeated / older
+            return None
+        self.last_measurement_s = now_s
+        answer = ig.on_velocity(stamp_ns, velocity)
+        self.pending = None if answer is not None else (stamp_ns, velocity)
+        return answer
+
+    def is_finite(self, velocity) -> bool:
+        """Whether every component of `velocity` is finite (else the answer holds)."""
+        return bool(np.all(np.isfinite(velocity)))
+
+    def _answer_pending(self) -> Answer | None:
+        if self.pending is None:
+            return None
+        answer = self.integrator.on_velocity(*self.pending)
+        if answer is not None:
+            self.pending = None
+        return answer
+
+    def pose(self, position, orientation, stamp_ns: int | None) -> tuple[bool, Answer | None]:
+        """
+        Take the measured position (m) and orientation (x, y, z, w) stamped `stamp_ns`.
+
+        Returns ``(usable, answer)``: False for an unusable pose (nothing else happens), and
+        the answer to the pending measurement if this pose was what it waited for.
+        """
+        if not self.integrator.on_pose(position, orientation, stamp_ns):
+            return False, None
+        return True, self._answer_pending()
+
+    def reference(self, stamp_ns: int, value) -> tuple[bool, Answer | None]:
+        """
+        Take a reference velocity `value` (m/s) in effect from `stamp_ns` (0: now).
+
+        Returns ``(accepted, answer)`` as `pose` does; a refusal's reason is
+        ``integrator.references.last_rejection``.
+        """
+        if not self.integrator.add_reference(stamp_ns, value):
+            return False, None
+        return True, self._answer_pending()
+
+    # -- time and faults -----------------------------------------------------------------
+    def watchdog(self, now_s: float) -> str | None:
+        """Check for a measurement time-out at `now_s` (s); the line to report if it HOLDs."""
+        ig = self.integrator
+        last = self.last_measurement_s
+        if last is None or ig.holding or ig.last_answer is None:
+            return None
+        timeout = ig.config.values['measurement_timeout_s']
+        if now_s - last <= timeout:
+            return None
+        ig.hold()
+        return (f'no measurement for {timeout:g} s: HOLD (no command sent); the next '
+                'measurement resets the observer')
+
+    def robot_status(self, name: str, level: int, message: str) -> FaultChange | None:
+        """Read one ``/diagnostics`` status (any node's); the fault change it made, or None."""
+        ig = self.integrator
+        change = self.fault.update(name, level, message, ig.faulted,
+                                   bool(ig.config.values['reset_on_fault']))
+        if change is not None:
+            ig.set_fault(change.faulted)
+        return change
+
+    # -- parameters ----------------------------------------------------------------------
+    def apply(self, config: ControllerConfig, changed: dict) -> str:
+        """
+        Apply a validated set; `changed` the values a request set, ``{name: value}``.
+
+        Returns ``'name: old -> new, ...'`` for the values that differ ('' for none).
+        """
+        old = self.integrator.config.values
+        diff = {k: v for k, v in changed.items() if old.get(k) != v}
+        self.integrator.apply_config(config)
+        return ', '.join(f'{k}: {plain(old.get(k))} -> {plain(v)}' for k, v in diff.items())
+
+
+__all__ = ['ControllerLoop', 'watchdog_period_s']

@@ -1,0 +1,215 @@
+"""
+What the `dob_controller` node reports, without ROS: its /diagnostics status, logs and figures.
+
+One status ``<namespace>/dob_controller: loop`` (docs/reference.md §5.4), at 1 Hz and within
+0.2 s of a change of condition (`ConditionChanges`). Its level and message (`report`), first
+match wins:
+
+1. ERROR ``robot fault: <the robot's status>`` while a robot fault is in force;
+2. WARN, the first of `CommandIntegrator.conditions` (worst first: HOLD, ``enabled: false``,
+   a stalled axis, a reference time-out);
+3. WARN ``waiting for a first reference`` / ``waiting for measurements`` before the first
+   answer;
+4. OK ``running``, or WARN when the median step between answered stamps (over the last 500,
+   once more than 10) differs from ``1/rate_hz`` by more than 1 %.
+
+Its values, in this order: the model figures, the loop figures of `LoopStatistics` (the
+callback time and the measurement-to-command latency p50/p99/max in us over the last 5000
+answers, from the measurement's DDS source timestamp to the command's publish on the same host
+clock; ``late_commands`` answered more than one period after the measurement was sent; the
+median stamp step), the reference schedule, the last event, every condition, the robot's own
+status, the stalled axes and command lead, then `CommandIntegrator.counts` and, once
+answering, the last ``vr``, ``vi``, ``d_hat``.
+"""
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from dob_control.loop_health import Window
+from dob_control.robot_fault import ERROR, OK, WARN
+
+AXIS_NAMES = 'xyz'
+
+
+class LoopStatistics:
+    """
+    Timing of the answers (us) and the step between answered stamps (ns).
+
+    Parameters
+    ----------
+    period_s : float
+        The interface period ``1/rate_hz`` (s): a command later than that is late.
+    window : int
+        Answers in the latency windows.
+    steps : int
+        Stamp steps in the period estimate.
+
+    """
+
+    def __init__(self, period_s: float, window: int = 5000, steps: int = 500):
+        self.callback_us = Window(window)      # callback entry -> command sent
+        self.m2c_us = Window(window)           # measurement sent -> command sent
+        self.steps_ns = Window(steps)
+        self.late = 0
+        self._period_us = period_s * 1e6
+        self._last_stamp: int | None = None
+
+    def answered(self, stamp_ns: int, callback_us: float | None = None,
+                 m2c_us: float | None = None) -> None:
+        """
+        Count one answer to the measurement stamped `stamp_ns`.
+
+        `callback_us` is None for a pending measurement answered later (on its pose or
+        reference): not timed and no stamp step. `m2c_us` is None without a source timestamp.
+        """
+        if callback_us is not None:
+            self.callback_us.add(callback_us)
+            if m2c_us is not None:
+                self.m2c_us.add(m2c_us)
+                if m2c_us > self._period_us:
+                    self.late += 1
+            if self._last_stamp is not None:
+                self.steps_ns.add(stamp_ns - self._last_stamp)
+        self._last_stamp = stamp_ns
+
+    def median_step_ns(self) -> float:
+        """Return the median step between answered stamps (ns; 0 before two)."""
+        steps = self.steps_ns.values()
+        return float(np.median(steps)) if steps.size else 0.0
+
+    def values(self) -> dict:
+        """Return the loop figures of /diagnostics (text with one decimal, us; ms)."""
+        cb, m2c = self.callback_us.summary(), self.m2c_us.summary()
+        return {
+            'callback_latency_p50_us': f"{cb['p50']:.1f}",
+            'callback_latency_p99_us': f"{cb['p99']:.1f}",
+            'callback_latency_max_us': f"{cb['max']:.1f}",
+            'measurement_to_command_p50_us': f"{m2c['p50']:.1f}",
+            'measurement_to_command_p99_us': f"{m2c['p99']:.1f}",
+            'measurement_to_command_max_us': f"{m2c['max']:.1f}",
+            'late_commands': self.late,
+            'latency_window_samples': len(self.m2c_us),
+            'measured_period_median_ms': f'{self.median_step_ns() * 1e-6:.4f}',
+        }
+
+
+class EventLog:
+    """The last events (for ``last_event``) and a per-key limit on repeated log lines."""
+
+    def __init__(self, size: int = 20):
+        self._events: deque = deque(maxlen=size)
+        self._times: dict[str, float] = {}
+
+    def add(self, text: str) -> None:
+        self._events.append(text)
+
+    @property
+    def last(self) -> str:
+        return self._events[-1] if self._events else ''
+
+    def due(self, key: str, now_s: float, interval_s: float = 1.0) -> bool:
+        """Whether a line of kind `key` may be logged at `now_s` (s): one per `interval_s`."""
+        if now_s - self._times.get(key, -1e9) >= interval_s:
+            self._times[key] = now_s
+            return True
+        return False
+
+
+class ConditionChanges:
+    """
+    The lines to log when the conditions change, and whether to report at once.
+
+    At once means at most once per `min_interval_s` (s); the 1 Hz report comes anyway.
+    """
+
+    def __init__(self, min_interval_s: float = 0.2):
+        self.current: list[tuple[int, str]] = []
+        self.min_interval_s = min_interval_s
+        self._last_report = -1e9
+
+    def update(self, conditions: list[tuple[int, str]],
+               now_s: float) -> tuple[list[tuple[int, str]], bool]:
+        """
+        Take `conditions` (`CommandIntegrator.conditions`) at `now_s` (s).
+
+        Returns ``(lines, report_now)``: each new condition at its level, and ``running: ...
+        cleared`` (OK) when the last ones cleared.
+        """
+        if conditions == self.current:
+            return [], False
+        lines = [c for c in conditions if c not in self.current]
+        if not conditions and self.current:
+            cleared = ', '.join(t.split(':')[0] for _, t in self.current)
+            lines.append((OK, f'running: {cleared} cleared'))
+        self.current = conditions
+        if now_s - self._last_report >= self.min_interval_s:
+            self._last_report = now_s
+            return lines, True
+        return lines, False
+
+
+def _level_and_message(ig, fault_reason: str, conditions, stats: LoopStatistics):
+    if ig.faulted:
+        level, message = ERROR, f'robot fault: {fault_reason}'
+    elif conditions:
+        level, message = WARN, conditions[0][1]
+    elif ig.last_answer is None:
+        level = WARN
+        message = ('waiting for a first reference' if ig.counts['waiting_reference'] else
+                   'waiting for measurements')
+    else:
+        level, message = OK, 'running'
+    rate = ig.config.values['rate_hz']
+    period_ns = 1e9 / rate
+    median = stats.median_step_ns()
+    if len(stats.steps_ns) > 10 and abs(median - period_ns) > 0.01 * period_ns and level == OK:
+        level = WARN
+        message = f'measurement period {median * 1e-6:.3f} ms does not match rate_hz {rate:g}'
+    return level, message
+
+
+def report(ig, fault_reason: str, robot_problem: str, stats: LoopStatistics,
+           last_event: str) -> tuple[int, str, dict]:
+    """
+    Return the status ``(level, message, values)`` of the module docstring.
+
+    Parameters
+    ----------
+    ig : CommandIntegrator
+        The controller's integrator (its state, conditions, counts and parameters).
+    fault_reason, robot_problem : str
+        `RobotFault.reason` and `RobotFault.problem`.
+    stats : LoopStatistics
+        The answers' timing.
+    last_event : str
+        `EventLog.last`.
+
+    """
+    conditions = ig.conditions()
+    level, message = _level_and_message(ig, fault_reason, conditions, stats)
+    values = ig.config.values
+    kv = {
+        'nominal_model': values['nominal_model'], 'q_cutoff_hz': values['q_cutoff_hz'],
+        'tau_n': values['tau_n'], 'enabled': values['enabled'],
+        'axes': ','.join(a for a, on in zip(AXIS_NAMES, values['axes']) if on),
+        **stats.values(),
+        'pending_references': ig.references.pending,
+        'references_rejected': ig.references.rejected + ig.references.stale,
+        'last_event': last_event,
+        'conditions': ' | '.join(t for _, t in conditions) or 'none',
+        'robot_status': robot_problem or 'ok',
+        'stalled_axes': ','.join(a for a, s in zip(AXIS_NAMES, ig.guard.stalled) if s),
+        'command_lead_m': np.round(ig.guard.last_lead, 6).tolist(),
+        'reference_timed_out': ig.references.timed_out,
+    }
+    kv.update(ig.counts)
+    if ig.last_answer is not None:
+        a = ig.last_answer
+        kv.update(vr=np.round(a.vr, 6).tolist(), vi=np.round(a.vi, 6).tolist(),
+                  d_hat=np.round(a.d_hat, 6).tolist())
+    return level, message, kv
+
+
+__all__ = ['LoopStatistics', 'EventLog', 'ConditionChanges', 'report']

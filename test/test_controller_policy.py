@@ -1,0 +1,294 @@
+"""
+ROS-free tests of the controller node's policy and its /diagnostics status.
+
+Pending measurement, watchdog, robot faults, the status (level order, message, values) and
+its loop statistics. The node only converts messages and time into these calls
+(`dob_control.controller_loop`, `dob_control.robot_fault`, `dob_control.controller_status`);
+each rule is checked here against the rule as the modules' docstrings write it, the
+statistics against Python's `statistics` module.
+"""
+import statistics
+
+import numpy as np
+import pytest
+
+from dob_control.controller_loop import ControllerLoop, watchdog_period_s
+from dob_control.controller_params import DEFAULTS, validate
+from dob_control.controller_status import ConditionChanges, EventLog, LoopStatistics, report
+from dob_control.robot_fault import ERROR, OK, STALE, WARN, RobotFault, status_prefix
+
+T_NS = 2_000_000
+P0 = (0.8, 0.0, 0.9)
+Q0 = (0.0, 0.0, 0.0, 1.0)
+
+
+def _loop(**values):
+    v = dict(DEFAULTS, reference_timeout_s=0.0)
+    v.update(values)
+    return ControllerLoop(validate(v), 'robot_emulator')
+
+
+def _started(**values):
+    """Return a loop that has answered stamp 0 (reference 0.04 m/s on x)."""
+    loop = _loop(**values)
+    loop.reference(0, [0.04, 0, 0])
+    loop.pose(P0, Q0, 0)
+    assert loop.measurement(0, (0.0, 0.0, 0.0), now_s=0.0) is not None
+    return loop
+
+
+# -- the pending measurement ---------------------------------------------------------------
+def test_a_velocity_before_its_pose_is_answered_when_the_pose_arrives():
+    loop = _loop()
+    loop.reference(0, [0.04, 0, 0])
+    assert loop.measurement(0, (0.0, 0.0, 0.0), now_s=1.0) is None
+    assert loop.pending == (0, (0.0, 0.0, 0.0))
+    ok, answer = loop.pose(P0, Q0, 0)
+    assert ok and answer is not None and answer.stamp_ns == 0 and loop.pending is None
+    np.testing.assert_allclose(answer.position, np.add(P0, [0.04 * 0.002, 0, 0]))
+    # an older pose does not answer a newer velocity: still pending until its own pose
+    assert loop.measurement(T_NS, (0.04, 0.0, 0.0), now_s=1.1) is None
+    ok, answer = loop.pose(P0, Q0, 0)
+    assert ok and answer is None and loop.pending is not None
+    ok, answer = loop.pose(P0, Q0, T_NS)
+    assert answer.stamp_ns == T_NS and loop.pending is None
+
+
+def test_a_velocity_before_the_first_reference_is_answered_by_it():
+    loop = _loop()
+    loop.pose(P0, Q0, 0)
+    assert loop.measurement(0, (0.0, 0.0, 0.0), now_s=0.0) is None
+    assert loop.integrator.counts['waiting_reference'] == 1
+    ok, answer = loop.reference(0, [0.04, 0, 0])
+    assert ok and answer.stamp_ns == 0
+    # a refused reference answers nothing
+    assert loop.measurement(T_NS, (0.0, 0.0, 0.0), now_s=0.0) is None      # no pose of T
+    ok, answer = loop.reference(0, [np.nan, 0, 0])
+    assert not ok and answer is None and loop.integrator.references.last_rejection
+
+
+def test_only_the_newest_unanswered_velocity_is_kept_and_repeats_are_only_counted():
+    loop = _started()
+    assert loop.measurement(0, (0.0, 0.0, 0.0), now_s=5.0) is None          # repeated stamp
+    assert loop.pending is None and loop.integrator.counts['repeated'] == 1
+    assert loop.last_measurement_s == 0.0           # a repeat is not a new measurement
+    loop.measurement(T_NS, (0.1, 0.0, 0.0), now_s=5.0)
+    loop.measurement(2 * T_NS, (0.2, 0.0, 0.0), now_s=5.1)
+    assert loop.pending == (2 * T_NS, (0.2, 0.0, 0.0)) and loop.last_measurement_s == 5.1
+    _, answer = loop.pose(P0, Q0, 2 * T_NS)
+    assert answer.stamp_ns == 2 * T_NS
+    # the skipped stamp T is older than the answered one now: only counted
+    assert loop.measurement(T_NS, (0.1, 0.0, 0.0), now_s=5.2) is None
+    assert loop.integrator.counts['older'] == 1
+
+
+def test_an_unusable_pose_answers_nothing():
+    loop = _loop()
+    loop.reference(0, [0.04, 0, 0])
+    loop.measurement(0, (0.0, 0.0, 0.0), now_s=0.0)
+    ok, answer = loop.pose((np.nan, 0.0, 0.9), Q0, 0)
+    assert not ok and answer is None and loop.pending is not None
+
+
+# -- the watchdog --------------------------------------------------------------------------
+def test_watchdog_holds_only_after_commanding_started_and_the_timeout_passed():
+    loop = _loop(measurement_timeout_s=0.1)
+    loop.pose(P0, Q0, 0)
+    loop.measurement(0, (0.0, 0.0, 0.0), now_s=0.0)       # waits for a reference
+    assert loop.watchdog(10.0) is None                     # nothing commanded yet
+    loop.reference(0, [0.04, 0, 0])                        # answers stamp 0
+    assert loop.watchdog(0.1) is None                      # not longer than the timeout
+    text = loop.watchdog(0.1001)
+    assert text.startswith('no measurement for 0.1 s: HOLD') and loop.integrator.holding
+    assert loop.watchdog(1.0) is None and loop.integrator.counts['holds'] == 1
+    loop.pose(P0, Q0, T_NS)
+    assert loop.measurement(T_NS, (0.0, 0.0, 0.0), now_s=1.0) is not None
+    assert not loop.integrator.holding
+
+
+@pytest.mark.parametrize('timeout, period', [(0.1, 0.05), (0.001, 0.01), (5.0, 0.1)])
+def test_watchdog_period(timeout, period):
+    assert watchdog_period_s(timeout) == pytest.approx(period)
+
+
+# -- robot faults --------------------------------------------------------------------------
+def test_status_prefix_names_the_robot_of_this_namespace():
+    assert status_prefix('/', 'robot_emulator') == 'robot_emulator'
+    assert status_prefix('/arm1', 'robot_emulator') == 'arm1/robot_emulator'
+    assert status_prefix('/arm1/', 'dob_controller') == 'arm1/dob_controller'
+
+
+def test_only_the_robots_statuses_count():
+    f = RobotFault('arm1/robot_emulator')
+    assert f.is_robots('arm1/robot_emulator') and f.is_robots('arm1/robot_emulator: safety')
+    assert not f.is_robots('robot_emulator: safety')               # another namespace's
+    assert not f.is_robots('arm1/robot_emulator_x: safety')
+    assert f.update('arm2/robot_emulator: safety', ERROR, 'x', False, True) is None
+    assert f.problem == '' and f.reason == ''
+
+
+def test_error_is_a_fault_other_levels_only_shown():
+    f = RobotFault('robot_emulator')
+    assert f.update('robot_emulator: loop', WARN, 'late', False, True) is None
+    assert f.problem == 'robot_emulator: loop: late'
+    assert f.update('robot_emulator: loop', STALE, 'stale', False, True) is None
+    assert f.problem == 'robot_emulator: loop: stale'
+    change = f.update('robot_emulator: safety', ERROR, 'fault latched: speed', False, True)
+    assert change.faulted and change.level == ERROR
+    assert change.text == ('robot fault (robot_emulator: safety: fault latched: speed): '
+                           'observer reset, commanding the measured position')
+    assert f.reason == 'robot_emulator: safety: fault latched: speed'
+    assert f.update('robot_emulator: safety', ERROR, 'again', True, True) is None   # in force
+    change = f.update('robot_emulator: safety', OK, 'ok', True, True)
+    assert not change.faulted and change.level == OK and 'cleared' in change.text
+    assert f.reason == '' and f.problem == ''
+
+
+def test_reset_on_fault_false_ignores_a_new_fault_but_a_fault_in_force_clears():
+    f = RobotFault('robot_emulator')
+    assert f.update('robot_emulator: safety', ERROR, 'x', False, False) is None
+    assert f.problem == 'robot_emulator: safety: x' and f.reason == ''
+    assert f.update('robot_emulator: safety', OK, 'ok', True, False).faulted is False
+
+
+def test_a_fault_commands_the_measured_position_through_the_loop():
+    loop = _started()
+    change = loop.robot_status('robot_emulator: safety', ERROR, 'fault latched: speed')
+    assert change.faulted and loop.integrator.faulted
+    loop.pose((0.81, 0.0, 0.9), Q0, T_NS)
+    a = loop.measurement(T_NS, (0.0, 0.0, 0.0), now_s=0.0)
+    np.testing.assert_allclose(a.position, [0.81, 0.0, 0.9])
+    loop.robot_status('robot_emulator: safety', OK, 'ok')
+    assert not loop.integrator.faulted
+    off = _started(reset_on_fault=False)
+    assert off.robot_status('robot_emulator: safety', ERROR, 'x') is None
+    assert not off.integrator.faulted
+
+
+def test_apply_names_what_changed():
+    loop = _started()
+    old = loop.config.values
+    text = loop.apply(validate(dict(old, tau_n=0.03, axes=[True, False, True])),
+                      {'tau_n': 0.03, 'axes': [True, False, True], 'enabled': True})
+    assert text == 'tau_n: 0.01875 -> 0.03, axes: [true, true, true] -> [true, false, true]'
+    assert loop.config.values['tau_n'] == 0.03
+    assert loop.apply(loop.config, {'tau_n': 0.03}) == ''
+
+
+# -- /diagnostics ----------------------------------------------------------------------------
+def _report(loop, stats=None, event=''):
+    stats = stats or LoopStatistics(loop.config.period_s)
+    return report(loop.integrator, loop.fault.reason, loop.fault.problem, stats, event)
+
+
+def test_status_level_order():
+    loop = _loop()
+    assert _report(loop)[:2] == (WARN, 'waiting for measurements')
+    loop.pose(P0, Q0, 0)
+    loop.measurement(0, (0.0, 0.0, 0.0), now_s=0.0)
+    assert _report(loop)[:2] == (WARN, 'waiting for a first reference')
+    loop.reference(0, [0.04, 0, 0])
+    assert _report(loop)[:2] == (OK, 'running')
+    loop.integrator.apply_config(validate(dict(loop.config.values, enabled=False)))
+    level, message, kv = _report(loop)
+    assert (level, message) == (WARN, 'disabled (enabled: false): holding position, Vi = 0')
+    loop.integrator.hold()                  # HOLD comes before enabled: false
+    level, message, kv = _report(loop)
+    assert (level, message) == (WARN, 'HOLD: measurements stopped')
+    assert kv['conditions'] == ('HOLD: measurements stopped | disabled (enabled: false): '
+                                'holding position, Vi = 0')
+    loop.robot_status('robot_emulator: safety', ERROR, 'fault latched: speed')
+    level, message, kv = _report(loop)      # a fault comes first
+    assert (level, message) == (ERROR, 'robot fault: robot_emulator: safety: fault latched: '
+                                       'speed')
+    assert kv['robot_status'] == 'robot_emulator: safety: fault latched: speed'
+
+
+def test_a_measured_period_off_the_rate_warns_only_when_otherwise_ok():
+    loop = _started()
+    stats = LoopStatistics(loop.config.period_s)
+    for k in range(12):
+        stats.answered(k * 3 * T_NS // 2, callback_us=10.0)       # 3 ms steps at 500 Hz
+    level, message, kv = _report(loop, stats)
+    assert (level, message) == (WARN, 'measurement period 3.000 ms does not match rate_hz 500')
+    assert kv['measured_period_median_ms'] == '3.0000'
+    few = LoopStatistics(loop.config.period_s)
+    for k in range(11):                                           # 10 steps: too few
+        few.answered(k * 3 * T_NS // 2, callback_us=10.0)
+    assert _report(loop, few)[:2] == (OK, 'running')
+    loop.integrator.hold()
+    assert _report(loop, stats)[1] == 'HOLD: measurements stopped'
+
+
+def test_diagnostic_values_keep_their_keys_and_order():
+    loop = _started()
+    level, message, kv = _report(loop, event='set tau_n: 0.01875 -> 0.03')
+    keys = ['nominal_model', 'q_cutoff_hz', 'tau_n', 'enabled', 'axes',
+            'callback_latency_p50_us', 'callback_latency_p99_us', 'callback_latency_max_us',
+            'measurement_to_command_p50_us', 'measurement_to_command_p99_us',
+            'measurement_to_command_max_us', 'late_commands', 'latency_window_samples',
+            'measured_period_median_ms', 'pending_references', 'references_rejected',
+            'last_event', 'conditions', 'robot_status', 'stalled_axes', 'command_lead_m',
+            'reference_timed_out', *loop.integrator.counts, 'vr', 'vi', 'd_hat']
+    assert list(kv) == keys
+    assert kv['axes'] == 'x,y,z' and kv['conditions'] == 'none' and kv['robot_status'] == 'ok'
+    assert kv['last_event'] == 'set tau_n: 0.01875 -> 0.03'
+    assert kv['callback_latency_max_us'] == '0.0' and kv['measured_period_median_ms'] == '0.0000'
+    assert kv['vr'] == [0.04, 0.0, 0.0] and kv['answered'] == 1
+    assert 'vr' not in _report(_loop())[2]
+
+
+def test_loop_statistics_against_the_statistics_module():
+    rng = np.random.default_rng(3)
+    stats = LoopStatistics(0.002, window=50, steps=20)
+    cb = rng.uniform(5, 80, 120)
+    m2c = rng.uniform(500, 2600, 120)
+    stamp, last, steps = 0, None, []
+    for k in range(120):
+        stamp += int(rng.integers(1_900_000, 2_100_000))
+        stats.answered(stamp, callback_us=float(cb[k]),
+                       m2c_us=None if k % 7 == 0 else float(m2c[k]))
+        if last is not None:
+            steps.append(stamp - last)
+        last = stamp
+        if k % 5 == 0:        # a pending one answered later: not timed, no step of its own
+            stamp += 2_000_000
+            stats.answered(stamp)
+            last = stamp
+    timed_m2c = [float(m2c[k]) for k in range(120) if k % 7]
+    last_cb, last_m2c = list(cb[-50:]), timed_m2c[-50:]
+
+    def pct(xs, q):
+        return statistics.quantiles(xs, n=100, method='inclusive')[q - 1]
+    v = stats.values()
+    assert v['callback_latency_p50_us'] == f'{statistics.median(last_cb):.1f}'
+    assert v['callback_latency_p99_us'] == f'{pct(last_cb, 99):.1f}'
+    assert v['callback_latency_max_us'] == f'{max(last_cb):.1f}'
+    assert v['measurement_to_command_p50_us'] == f'{statistics.median(last_m2c):.1f}'
+    assert v['measurement_to_command_p99_us'] == f'{pct(last_m2c, 99):.1f}'
+    assert v['measurement_to_command_max_us'] == f'{max(last_m2c):.1f}'
+    assert v['late_commands'] == sum(1 for x in timed_m2c if x > 2000.0)
+    assert v['latency_window_samples'] == 50
+    assert v['measured_period_median_ms'] == f'{statistics.median(steps[-20:]) * 1e-6:.4f}'
+
+
+def test_condition_changes_log_each_new_condition_and_the_clearing():
+    c = ConditionChanges()
+    hold = (WARN, 'HOLD: measurements stopped')
+    fault = (ERROR, 'robot fault: commanding the measured position')
+    assert c.update([], 0.0) == ([], False)
+    assert c.update([hold], 1.0) == ([hold], True)
+    assert c.update([hold], 1.05) == ([], False)                  # no change
+    assert c.update([fault, hold], 1.1) == ([fault], False)       # within 0.2 s of a report
+    lines, now = c.update([], 1.3)
+    assert lines == [(OK, 'running: robot fault, HOLD cleared')] and now
+
+
+def test_event_log_limits_each_kind_to_one_line_a_second():
+    e = EventLog(size=2)
+    assert e.last == ''
+    assert e.due('pose', 10.0) and not e.due('pose', 10.5) and e.due('reference', 10.5)
+    assert e.due('pose', 11.0)
+    for text in ('a', 'b', 'c'):
+        e.add(text)
+    assert e.last == 'c'
