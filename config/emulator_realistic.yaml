@@ -1,7 +1,8 @@
 # robot_emulator in real time with every effect of docs/reference.md §1.2 on (the defaults,
 # written out).
 #   ros2 run dob_control robot_emulator --ros-args --params-file config/emulator_realistic.yaml
-# Units in the names; see robot_emulator/node.py (PARAMS) for each description and range.
+# Units in the names; see robot_emulator/parameters.py (TABLE) or robot_emulator --help for
+# each description and range.
 /**:                      # any node name and namespace (-r __ns:=/arm1)
   ros__parameters:
     rate_hz: 500.0              # read-only

@@ -35,136 +35,20 @@ the discretisation is rebuilt keeping the state. Off (linear preset): the loop i
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
-from pathlib import Path
+from dataclasses import dataclass, field
 
 import numpy as np
-import yaml
 
-from dob_control.plant import NOMINAL_DELAY_S, PIController, TwoMass
+from dob_control.experiment_plan import load_poses
 
 from . import effects as fx
 from .arm_model import ArmModel, damped_inverse
 from .axis_dynamics import LoopDynamics, LoopFigures
 from .kinematic_limits import JACOBIAN_LIPSCHITZ, back_out_verdict, joint_excess
+from .parameters import EFFECTS, NODE_POLICY, PRESETS, TABLE, Config, resolve_pose
 from .safety import LIMIT_CODES, Command, Limits, Verdict, check_command
 
-_NOM = TwoMass()
-_PI = PIController()
-
-EFFECTS = ('friction', 'cogging', 'coupling', 'disturbance', 'noise', 'quantisation',
-           'velocity_filter', 'pose_tracking')
-PRESETS = {'linear': dict.fromkeys(EFFECTS, False), 'realistic': dict.fromkeys(EFFECTS, True)}
-
-
-def poses_path() -> Path:
-    """config/poses.yaml: installed share/dob_control/config, else the source tree."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        p = Path(get_package_share_directory('dob_control')) / 'config' / 'poses.yaml'
-        if p.exists():
-            return p
-    except Exception:  # noqa: BLE001 - no ament index: fall back to the source tree
-        pass
-    return Path(__file__).resolve().parent.parent / 'config' / 'poses.yaml'
-
-
-def load_poses(path: Path | None = None) -> list[dict]:
-    data = yaml.safe_load(Path(path or poses_path()).read_text())
-    poses = data['poses']
-    for p in poses:
-        for key in ('joints', 'position', 'orientation'):
-            p[key] = np.asarray(p[key], float)
-    return sorted(poses, key=lambda p: p['number'])
-
-
-def resolve_pose(poses: list[dict], pose: str) -> dict:
-    """By name or number ('1'..'6')."""
-    for p in poses:
-        if pose == p['name'] or pose == str(p['number']):
-            return p
-    names = ', '.join(f"{p['number']}={p['name']}" for p in poses)
-    raise ValueError(f"unknown pose '{pose}'; known: {names}")
-
-
-@dataclass
-class Config:
-    """Every figure of the emulator (the node's parameters, same names and units)."""
-
-    rate_hz: float = 500.0
-    delay_s: float = NOMINAL_DELAY_S
-    kp: float = _PI.kp
-    ki: float = _PI.ki
-    m1: float = _NOM.M1
-    b1: float = _NOM.B1
-    m2: float = _NOM.M2
-    b2: float = _NOM.B2
-    k_spring: float = _NOM.k
-    substeps: int = 2
-    pose: str = 'nominal'
-    preset: str = 'realistic'
-    friction: bool = True
-    cogging: bool = True
-    coupling: bool = True
-    disturbance: bool = True
-    noise: bool = True
-    quantisation: bool = True
-    velocity_filter: bool = True
-    pose_tracking: bool = True
-    friction_coulomb_nm: tuple = fx.FRICTION_COULOMB_NM
-    friction_static_nm: tuple = fx.FRICTION_STATIC_NM
-    friction_stribeck_rad_s: float = fx.FRICTION_STRIBECK_RAD_S
-    friction_viscous_nms: tuple = fx.FRICTION_VISCOUS_NMS
-    cogging_nm: tuple = fx.COGGING_NM
-    gear_ripple_nm: tuple = fx.GEAR_RIPPLE_NM
-    gear_ripple_per_motor_rev: int = fx.GEAR_RIPPLE_PER_MOTOR_REV
-    disturbance_amplitude_m_s: float = fx.DISTURBANCE_AMPLITUDE_M_S
-    disturbance_frequency_hz: float = fx.DISTURBANCE_FREQUENCY_HZ
-    noise_position_m: float = fx.NOISE_POSITION_M
-    quantisation_m: float = fx.QUANTISATION_M
-    velocity_filter_hz: float = fx.VELOCITY_FILTER_HZ
-    max_speed: float = 1.0
-    workspace_min: tuple = (0.45, -0.7, 0.4)
-    workspace_max: tuple = (1.25, 0.7, 1.45)
-    joint_limit_margin_rad: float = 0.02
-    min_sigma: float = 0.08
-    quaternion_tolerance: float = 1e-3
-    max_command_age_s: float = 0.5
-    frame_id: str = 'base_link'
-    fault_reaction: str = 'reject'
-    lockstep: bool = False
-    seed: int = 0
-    kinematics_update_steps: int = 10
-    dynamics_update_steps: int = 50
-
-    @classmethod
-    def from_preset(cls, preset: str = 'realistic', **kw) -> 'Config':
-        if preset not in PRESETS:
-            raise ValueError(f"preset '{preset}' is not one of {sorted(PRESETS)}")
-        base = dict(PRESETS[preset])
-        base.update(kw)
-        return cls(preset=preset, **base)
-
-    @classmethod
-    def from_parameters(cls, params: dict) -> 'Config':
-        """
-        From the node's parameter values, ignoring names that are not figures here.
-
-        Values are ``name: value``, lists for the per-joint and per-axis figures, as ROS stores
-        them; names such as ``use_sim_time`` or ``rt_priority`` are ignored. This is how a
-        recording's ``emulator_parameters`` rebuild the emulator offline.
-        """
-        names = {f.name for f in fields(cls)}
-        kw = {k: tuple(v) if isinstance(v, (list, tuple)) else v
-              for k, v in params.items() if k in names}
-        if 'pose' in kw:
-            kw['pose'] = str(kw['pose'])
-        return cls(**kw)
-
-    def replace(self, **kw) -> 'Config':
-        d = {f.name: getattr(self, f.name) for f in fields(self)}
-        d.update(kw)
-        return Config(**d)
+__all__ = ['Emulator', 'Outputs', 'Status', 'Config', 'EFFECTS', 'PRESETS']
 
 
 @dataclass
@@ -201,12 +85,12 @@ class Status:
 
 class Emulator:
     def __init__(self, cfg: Config, arm: ArmModel | None = None,
-                 poses: list[dict] | None = None, start_ns: int = 0):
+                 poses: list | None = None, start_ns: int = 0):
         self.cfg = cfg
         self.arm = arm or ArmModel()
         self.poses = poses or load_poses()
-        self.pose = resolve_pose(self.poses, str(cfg.pose))
-        self.ref = self.arm.task_figures(resolve_pose(self.poses, '1')['joints'])
+        self.pose = resolve_pose(self.poses, cfg.pose)
+        self.ref = self.arm.task_figures(np.array(resolve_pose(self.poses, '1').joints))
         self._ref_link_inv_sqrt = _inv_sqrt_spd(self.ref.link_inertia)
         self._ref_stiffness_inv_sqrt = _inv_sqrt_spd(self.ref.stiffness)
         self.T_ns = int(round(1e9 / cfg.rate_hz))
@@ -214,10 +98,11 @@ class Emulator:
         self.start_ns = int(start_ns)
         self.rng = np.random.default_rng(cfg.seed)
         self.status = Status()
-        self.p0 = self.pose['position'].copy()
-        self.orientation = self.pose['orientation'].copy()
-        self._set_kinematics(self.pose['joints'].copy(), self.p0.copy())
-        self.tf_dyn = self.arm.task_figures(self.pose['joints'])
+        self.p0 = np.array(self.pose.position, float)
+        self.orientation = np.array(self.pose.orientation, float)
+        joints = np.array(self.pose.joints, float)
+        self._set_kinematics(joints.copy(), self.p0.copy())
+        self.tf_dyn = self.arm.task_figures(joints)
         self.p_dyn = self.p0.copy()
         self.loop = LoopDynamics(self.figures(self.tf_dyn), self.T, cfg.delay_s, cfg.substeps)
         self._make_effects()
@@ -286,13 +171,15 @@ class Emulator:
         """
         Apply new figures at run time: rebuild the discretisation, keep the state.
 
-        (rate_hz, delay_s, substeps, pose, preset, lockstep, seed need a new Emulator.)
+        The read-only parameters (``TABLE.read_only_names()``) need a new Emulator; the node's
+        own loop figures (`NODE_POLICY`: time-outs) are only stored.
         """
-        fixed = {'rate_hz', 'delay_s', 'substeps', 'pose', 'preset', 'lockstep', 'seed'}
-        bad = fixed & set(changes)
+        bad = TABLE.read_only_names() & set(changes)
         if bad:
             raise ValueError(f'{sorted(bad)} need a restart')
         self.cfg = self.cfg.replace(**changes)
+        if changes and set(changes) <= NODE_POLICY:
+            return
         self._prev_excess = None  # limits may have changed
         self.loop.set_figures(self.figures(self.tf_dyn))
         self._make_effects()

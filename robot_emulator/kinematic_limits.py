@@ -194,19 +194,23 @@ def reach(arm: ArmModel, q0, direction, *, min_sigma: float = 0.08,
     return Reach(s, 'beyond')
 
 
-def reach_table(poses: list[dict], arm: ArmModel | None = None, **limits) -> list[dict]:
-    """Per pose: ``{'number', 'name', 'position', 'sigma_min', '+x': Reach, '-x': ..., '-z'}``."""
+def reach_table(poses, arm: ArmModel | None = None, **limits) -> list[dict]:
+    """
+    Per pose: ``{'number', 'name', 'position', 'sigma_min', '+x': Reach, '-x': ..., '-z'}``.
+
+    `poses` are ``dob_control.experiment_plan.PoseTarget`` (``load_poses()``).
+    """
     arm = arm or ArmModel()
     rows = []
     for p in poses:
-        row = {'number': p['number'], 'name': p['name'], 'position': p['position'],
-               'sigma_min': float(np.linalg.svd(arm.jacobian(p['joints']),
-                                                compute_uv=False)[-1])}
+        q = np.array(p.joints, float)
+        row = {'number': p.number, 'name': p.name, 'position': np.array(p.position),
+               'sigma_min': float(np.linalg.svd(arm.jacobian(q), compute_uv=False)[-1])}
         for i, ax in enumerate('xyz'):
             for sign in (1, -1):
                 d = np.zeros(3)
                 d[i] = sign
-                row[f"{'+' if sign > 0 else '-'}{ax}"] = reach(arm, p['joints'], d, **limits)
+                row[f"{'+' if sign > 0 else '-'}{ax}"] = reach(arm, q, d, **limits)
         rows.append(row)
     return rows
 
@@ -224,7 +228,9 @@ def format_table(rows: list[dict]) -> str:
 
 
 def main(argv=None) -> int:
-    from .emulator import Config, load_poses
+    from dob_control.experiment_plan import load_poses
+
+    from .parameters import Config
     c = Config()
     ap = argparse.ArgumentParser(
         prog='python -m robot_emulator.kinematic_limits',

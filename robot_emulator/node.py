@@ -65,10 +65,16 @@ position and reports on ``/diagnostics`` until commands resume.
 
 Bad input: see ``robot_emulator.safety`` (codes, reactions ``reject``/``fault``); each
 rejection is logged (at most once per second per code, with a count of suppressed lines) and
-counted on ``/diagnostics``. Parameters: every one declared with a descriptor (description
-with unit, range, read-only when a restart is needed); invalid values are refused with a
-reason naming the value and the allowed range. Figures changed at run time rebuild the
-discretisation keeping the state.
+counted on ``/diagnostics``. Parameters: the rows of ``robot_emulator.parameters.TABLE``,
+each declared with a descriptor (description with unit, range, read-only when a restart is
+needed); a set is validated in ``on_set`` (refused with a reason naming the value and the
+allowed range) and applied in ``post_set``: figures changed at run time rebuild the
+discretisation keeping the state. ``linear_model_x/y/z`` are reported, not settable: the
+node sets them at start to the emulator's two-mass figures there.
+
+The loops' rules (latest valid command of the period, missed-period catch-up, watchdog,
+lockstep hold) are ``robot_emulator.loop_policy``; the /diagnostics keys and timing
+statistics ``robot_emulator.loop_status``.
 
 Limits (``workspace``, ``joint_limits``, ``singularity``): a target is checked at its own
 joint configuration (continuous, damped IK: the arm never changes branch), and refused with
@@ -98,20 +104,15 @@ from __future__ import annotations
 from dob_control.nodes import entry  # noqa: F401 - SIGINT/SIGTERM handled before the heavy imports
 
 import os  # noqa: I100 - entry comes first on purpose (above)
-import re
 import sys
 import threading
 import time
-from collections import deque
 
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
-from rcl_interfaces.msg import ParameterType as PT
 from rclpy.callback_groups import CallbackGroup
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -121,9 +122,16 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
+from dob_control.nodes.ros_parameters import Binding, declare, descriptor
+from dob_control.parameters import ParameterError
+
 from .arm_model import JOINT_NAMES
-from .emulator import EFFECTS, PRESETS, Config, Emulator, load_poses
+from .emulator import Emulator
 from .kinematic_limits import __doc__ as _LIMITS_DOC
+from .loop_policy import RealTimeLoop, Unreadable, hold_step
+from .loop_status import LoopHealth, status_level, status_values, timing_values
+from .parameters import (EFFECTS, FIGURES_TABLE, TABLE, Config, preset_defaults,
+                         reported_linear_model, reported_problem, sim_time_problem)
 from .safety import Command, RateLimiter
 
 PUBLISHER_DEPTH = 5000
@@ -136,86 +144,8 @@ loop): a reliable reader starved of CPU (a recorder beside the loop on a busy ma
 behind the lockstep traffic) still receives every sample; with depths of 10 and then 500 one
 lost tens of them. Readers keep their own depth."""
 RESTING_REPUBLISH_S = 0.05
-LATENESS_BIN_US = 10.0
-LATENESS_BINS = 5001  # 0 .. 50 ms, the last bin collects everything later
-
-# name: (description with unit, range (lo, hi) or choices, read_only)
-_D = Config()
-PARAMS = {
-    'rate_hz': ('interface rate, Hz', (50.0, 2000.0), True),
-    'delay_s': ('delay Td between external and internal controller, s', (0.0, 0.05), True),
-    'kp': ('inner PI proportional gain kp (force per m/s)', (1e-3, 1e6), False),
-    'ki': ('inner PI integral gain ki (force per m)', (0.0, 1e8), False),
-    'm1': ('motor-side task-space mass M1 at every pose, kg', (1e-3, 1e5), False),
-    'b1': ('motor-side damping B1, N s/m', (0.0, 1e6), False),
-    'm2': ('link-side mass M2 at pose 1 (scaled by the operational-space inertia), kg',
-           (1e-3, 1e5), False),
-    'b2': ('link-side damping B2, N s/m', (0.0, 1e6), False),
-    'k_spring': ('spring stiffness k at pose 1 (scaled by the joint stiffness through J), '
-                 'N/m', (1.0, 1e9), False),
-    'substeps': ('sub-steps per period over which friction/cogging forces are held', (1, 64),
-                 True),
-    'pose': ('starting pose: name or number 1..6 from config/poses.yaml (1 = nominal)', None,
-             True),
-    'preset': ("'linear' (every effect off) or 'realistic' (all on); sets the defaults of "
-               'the effect switches', tuple(PRESETS), True),
-    'friction': ('joint Coulomb+Stribeck+viscous friction on/off', None, False),
-    'cogging': ('motor cogging and reducer torque ripple on/off', None, False),
-    'coupling': ('axis coupling (off-diagonal task inertia/stiffness) on/off', None, False),
-    'disturbance': ('external velocity disturbance dV at the TCP on/off', None, False),
-    'noise': ('position measurement noise on/off', None, False),
-    'quantisation': ('encoder quantisation of the reported position on/off', None, False),
-    'velocity_filter': ('reported velocity = low-pass finite difference of the reported '
-                        'position (off: exact motor-side velocity)', None, False),
-    'pose_tracking': ('task-space figures follow the arm as it moves (off: fixed at the '
-                      'start pose)', None, False),
-    'friction_coulomb_nm': ('Coulomb friction per joint, N m (6 values)', (0.0, 1e4), False),
-    'friction_static_nm': ('static (breakaway) friction per joint, N m (6 values)',
-                           (0.0, 1e4), False),
-    'friction_stribeck_rad_s': ('Stribeck velocity, rad/s', (1e-4, 10.0), False),
-    'friction_viscous_nms': ('extra viscous friction per joint, N m s/rad (6 values)',
-                             (0.0, 1e4), False),
-    'cogging_nm': ('motor cogging amplitude per joint (periodic in pole pairs x motor angle),'
-                   ' N m at the joint (6 values)', (0.0, 1e3), False),
-    'gear_ripple_nm': ('reducer input-stage torque ripple per joint, N m at the joint '
-                       '(6 values)', (0.0, 1e3), False),
-    'gear_ripple_per_motor_rev': ('periods of the reducer ripple per motor turn', (1, 100),
-                                  False),
-    'disturbance_amplitude_m_s': ('amplitude of the velocity disturbance dV per axis, m/s',
-                                  (0.0, 1.0), False),
-    'disturbance_frequency_hz': ('frequency of dV, Hz', (0.0, 100.0), False),
-    'noise_position_m': ('std of the position noise per axis, m', (0.0, 1e-2), False),
-    'quantisation_m': ('position quantum, m', (0.0, 1e-2), False),
-    'velocity_filter_hz': ('cut-off of the velocity low-pass, Hz', (0.1, 1000.0), False),
-    'max_speed': ('largest accepted command jump per period / T, m/s', (1e-4, 10.0), False),
-    'workspace_min': ('workspace box lower corner x, y, z in base_link, m', (-3.0, 3.0), False),
-    'workspace_max': ('workspace box upper corner x, y, z in base_link, m', (-3.0, 3.0), False),
-    'joint_limit_margin_rad': ('margin inside the joint limits for commands, rad', (0.0, 0.5),
-                               False),
-    'min_sigma': ('smallest accepted singular value of the 6x6 Jacobian', (0.0, 1.0), False),
-    'quaternion_tolerance': ('accepted | |q| - 1 | of the command orientation', (1e-9, 0.5),
-                             False),
-    'max_command_age_s': ('real time: oldest accepted command stamp, s', (1e-3, 100.0), False),
-    'frame_id': ('required frame of commands and frame of outputs', None, True),
-    'fault_reaction': ("'reject': drop a bad sample and hold; 'fault': also latch a fault "
-                       '(hold position until ~/reset)', ('reject', 'fault'), False),
-    'lockstep': ('lockstep with the clients (publishes /clock) instead of real time', None,
-                 True),
-    'seed': ('seed of the random generator (noise)', (0, 2 ** 31 - 1), True),
-    'kinematics_update_steps': ('steps between IK/Jacobian refreshes', (1, 10000), True),
-    'dynamics_update_steps': ('steps between pose-tracking rebuilds of the dynamics',
-                              (1, 100000), True),
-    'rt_priority': ('real time: SCHED_FIFO priority of the periodic thread (0: normal '
-                    'scheduling; needs CAP_SYS_NICE, otherwise a warning and normal '
-                    'scheduling)', (0, 99), True),
-    'lockstep_timeout_s': ('lockstep: wall time to wait for a command before holding, s',
-                           (1e-3, 3600.0), False),
-    'command_timeout_s': ('real time: watchdog on the command stream, s', (1e-3, 3600.0),
-                          False),
-}
-EXTRA_DEFAULTS = {'lockstep_timeout_s': 1.0, 'command_timeout_s': 0.1, 'rt_priority': 0}
-ARRAY_LEN = {'friction_coulomb_nm': 6, 'friction_static_nm': 6, 'friction_viscous_nms': 6,
-             'cogging_nm': 6, 'gear_ripple_nm': 6, 'workspace_min': 3, 'workspace_max': 3}
+LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
+          'ERROR': DiagnosticStatus.ERROR}
 
 
 class _OwnThread(CallbackGroup):
@@ -235,29 +165,27 @@ def _stamp(ns: int) -> TimeMsg:
     return TimeMsg(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
 
 
+def _refuse(why: str | None) -> None:
+    """End the start-up with one line (``run_node``: 'robot_emulator: error: ...', exit 2)."""
+    if why:
+        raise SystemExit(f'invalid parameters: {why}')
+
+
 class RobotEmulatorNode(Node):
 
     def __init__(self):
         super().__init__('robot_emulator')
-        self._declare_parameters()
-        self.cfg = self._config_from_params()
+        self.cfg = self._declare_parameters()
         self.lockstep = self.cfg.lockstep
-        self.lockstep_timeout_s = self.get_parameter('lockstep_timeout_s').value
-        self.command_timeout_s = self.get_parameter('command_timeout_s').value
         start_ns = 0 if self.lockstep else time.time_ns()
-        self.emu = Emulator(self.cfg, poses=load_poses(), start_ns=start_ns)
+        self.emu = Emulator(self.cfg, start_ns=start_ns)
+        self._declare_reported()
+        self.rt = RealTimeLoop(self.emu)
+        self.health = LoopHealth()
         self.lock = threading.RLock()
         self.logs = RateLimiter(1.0)
         self.diag_limiter = RateLimiter(0.2)
         self.started = False
-        self.timeouts = 0
-        self.watchdog_active = False
-        self.missed = 0
-        self.periods = 0
-        self.lateness_max_us = 0.0
-        self.lateness_hist = np.zeros(LATENESS_BINS, np.int64)  # whole run, 10 us bins
-        self.compute_us: deque = deque(maxlen=5000)
-        self.last_cmd_wall = None
         # the /diagnostics status name: 'robot_emulator', in a namespace 'arm1/robot_emulator'
         self.status_name = f'{self.get_namespace().strip("/")}/{self.get_name()}'.lstrip('/')
 
@@ -280,11 +208,11 @@ class RobotEmulatorNode(Node):
             callback_group=_OwnThread(),
             event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         self.create_service(Trigger, '~/reset', self._on_reset)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.binding = Binding(self, TABLE, self._apply, extra_checks=self._sim_time)
         self._msgs()
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
-            f"robot_emulator: pose '{self.emu.pose['name']}', preset '{self.cfg.preset}', "
+            f"robot_emulator: pose '{self.emu.pose.name}', preset '{self.cfg.preset}', "
             f'{self.cfg.rate_hz:g} Hz, delay {self.cfg.delay_s * 1e3:g} ms, '
             f"{'lockstep' if self.lockstep else 'real time'}, effects "
             f'{[e for e in EFFECTS if getattr(self.cfg, e)]}')
@@ -299,125 +227,41 @@ class RobotEmulatorNode(Node):
         self._thread.start()
 
     # ---- parameters ---------------------------------------------------------------------
-    def _declare_parameters(self) -> None:
-        preset_desc = self._descriptor('preset', PT.PARAMETER_STRING)
-        preset = self.declare_parameter('preset', 'realistic', preset_desc).value
-        defaults = PRESETS.get(preset, PRESETS['realistic'])
-        for name, (desc, rng, ro) in PARAMS.items():
-            if name == 'preset':
-                continue
-            default = EXTRA_DEFAULTS.get(name, getattr(_D, name, None))
-            if name in defaults:
-                default = defaults[name]
-            if isinstance(default, bool):
-                ptype = PT.PARAMETER_BOOL
-            elif isinstance(default, int):
-                ptype = PT.PARAMETER_INTEGER
-            elif isinstance(default, float):
-                ptype = PT.PARAMETER_DOUBLE
-            elif isinstance(default, str):
-                ptype = PT.PARAMETER_STRING
-            else:
-                ptype = PT.PARAMETER_DOUBLE_ARRAY
-                default = [float(v) for v in default]
-            self.declare_parameter(name, default, self._descriptor(name, ptype))
-        if preset not in PRESETS:
-            raise SystemExit(f"invalid preset '{preset}': allowed {sorted(PRESETS)}")
-        bad = [self._check(n, self.get_parameter(n).value) for n in (*PARAMS, 'use_sim_time')]
-        bad = [b for b in bad if b]
-        if bad:
-            raise SystemExit('invalid parameters: ' + '; '.join(bad))
+    def _declare_parameters(self) -> Config:
+        """Declare the figures (the preset first: it sets the defaults), check them at start."""
+        p = TABLE['preset']
+        preset = self.declare_parameter(p.name, p.default_value, descriptor(p)).value
+        self._defaults = preset_defaults(preset)
+        values = declare(self, FIGURES_TABLE, self._defaults)
+        _refuse(sim_time_problem(self.get_parameter('use_sim_time').value))
+        try:
+            return Config.from_parameters(FIGURES_TABLE.validate(values, self._defaults))
+        except ParameterError as err:
+            _refuse(str(err))
 
-    def _descriptor(self, name, ptype) -> ParameterDescriptor:
-        desc, rng, ro = PARAMS[name]
-        d = ParameterDescriptor(name=name, type=ptype, read_only=ro)
-        if name == 'pose':  # '-p pose:=2' arrives as an integer, 'pose:=front_low' as text
-            d.dynamic_typing = True
-        text = desc
-        if isinstance(rng, tuple) and rng and isinstance(rng[0], str):
-            text += f'; one of {list(rng)}'
-        elif rng is not None and ptype == PT.PARAMETER_INTEGER:
-            d.integer_range = [IntegerRange(from_value=int(rng[0]), to_value=int(rng[1]),
-                                            step=0)]
-        elif rng is not None and ptype == PT.PARAMETER_DOUBLE:
-            d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]),
-                                                         to_value=float(rng[1]), step=0.0)]
-        elif rng is not None:
-            text += f'; each in [{rng[0]:g}, {rng[1]:g}]'
-        if ro:
-            text += ' (read-only: set at start)'
-        d.description = text
-        return d
+    def _declare_reported(self) -> None:
+        """Declare ``linear_model_*`` with the emulator's figures; refuse other given values."""
+        reported = reported_linear_model(self.emu.linear_axis_figures())
+        values = declare(self, TABLE, {**self._defaults, **reported})
+        _refuse(reported_problem(values, reported))
 
-    def _check(self, name, value) -> str | None:
-        """Why ``value`` is not allowed for ``name`` (None when it is)."""
-        if name == 'use_sim_time':
-            return (None if value is False else
-                    f'use_sim_time = {value} is not allowed: robot_emulator owns the clock '
-                    '(lockstep publishes /clock, real time runs on the wall clock); only false')
-        if name not in PARAMS:
-            return None
-        _, rng, _ = PARAMS[name]
-        if name == 'pose':
-            try:
-                from .emulator import resolve_pose
-                resolve_pose(load_poses(), str(value))
-            except ValueError as exc:
-                return str(exc)
-            return None
-        if isinstance(rng, tuple) and rng and isinstance(rng[0], str):
-            return None if value in rng else f"{name} = '{value}' is not one of {list(rng)}"
-        if rng is None:
-            return None
-        vals = [value] if isinstance(value, (str, bytes)) or not hasattr(value, '__len__') \
-            else list(value)
-        shown = '[' + ', '.join(map(_plain, vals)) + ']' if name in ARRAY_LEN else _plain(value)
-        if name in ARRAY_LEN and len(vals) != ARRAY_LEN[name]:
-            return f'{name} = {shown}: needs {ARRAY_LEN[name]} values, got {len(vals)}'
-        for i, v in enumerate(vals):
-            if isinstance(v, bool) or not np.isfinite(float(v)) or not rng[0] <= v <= rng[1]:
-                which = f' (element {i}: {_plain(v)})' if name in ARRAY_LEN else ''
-                return (f'{name} = {shown}{which} is outside the allowed range '
-                        f'[{rng[0]:g}, {rng[1]:g}]')
+    def _sim_time(self, params) -> str | None:
+        for p in params:
+            if p.name == 'use_sim_time':
+                return sim_time_problem(p.value)
         return None
 
-    def _config_from_params(self) -> Config:
-        return Config.from_parameters({name: self.get_parameter(name).value
-                                       for name in PARAMS})
-
-    def _on_set_parameters(self, params) -> SetParametersResult:
-        changes = {}
-        for p in params:
-            if p.name in PARAMS and PARAMS[p.name][2]:
-                return SetParametersResult(successful=False,
-                                           reason=f'{p.name} is read-only: needs a restart')
-            why = self._check(p.name, p.value)
-            if why:
-                return SetParametersResult(successful=False, reason=why)
-            if p.name in ('lockstep_timeout_s', 'command_timeout_s', 'rt_priority'):
-                continue
-            if hasattr(_D, p.name):
-                changes[p.name] = (tuple(float(v) for v in p.value) if p.name in ARRAY_LEN
-                                   else p.value)
-        if not hasattr(self, 'emu'):
-            return SetParametersResult(successful=True)
-        cfg = self.emu.cfg.replace(**changes)
-        if np.any(np.asarray(cfg.workspace_min) >= np.asarray(cfg.workspace_max)):
-            return SetParametersResult(successful=False, reason=(
-                f'workspace_min {list(cfg.workspace_min)} must be below workspace_max '
-                f'{list(cfg.workspace_max)} on every axis'))
+    def _apply(self, accepted: dict, changed: dict) -> None:
+        """Post-set: apply an accepted set's changed figures to the emulator, under the lock."""
+        changes = {name: tuple(accepted[name]) if isinstance(accepted[name], list)
+                   else accepted[name] for name in changed}
+        if not changes:
+            return
         with self.lock:
             try:
-                if changes:
-                    self.emu.reconfigure(**changes)
-            except (ValueError, np.linalg.LinAlgError) as exc:
-                return SetParametersResult(successful=False, reason=str(exc))
-            for p in params:
-                if p.name == 'lockstep_timeout_s':
-                    self.lockstep_timeout_s = p.value
-                elif p.name == 'command_timeout_s':
-                    self.command_timeout_s = p.value
-        return SetParametersResult(successful=True)
+                self.emu.reconfigure(**changes)
+            except (ValueError, np.linalg.LinAlgError) as exc:  # validated: should not happen
+                self.get_logger().error(f'parameters {sorted(changes)} not applied: {exc}')
 
     # ---- messages -----------------------------------------------------------------------
     def _msgs(self) -> None:
@@ -480,7 +324,6 @@ class RobotEmulatorNode(Node):
         except Exception as exc:  # noqa: BLE001 - a malformed message must not kill us
             self._report('malformed', f'cannot read command: {exc}')
             return
-        self.last_cmd_wall = time.monotonic()
         with self.lock:
             t0 = time.perf_counter()
             v = self.emu.submit(cmd)
@@ -488,7 +331,7 @@ class RobotEmulatorNode(Node):
                 self._report(v.code, v.message)
                 return
             out = self.emu.advance(cmd.position if v.ok else None, defer_housekeeping=True)
-            self.compute_us.append((time.perf_counter() - t0) * 1e6)
+            self.health.compute.add((time.perf_counter() - t0) * 1e6)
             self.started = True
             self._publish_outputs(out)
             self.last_publish_wall = time.monotonic()
@@ -501,7 +344,8 @@ class RobotEmulatorNode(Node):
         handle = self.cmd_sub.handle
         while not self._stop.is_set() and self.context.ok():
             if self.started:
-                wait = self.last_publish_wall + self.lockstep_timeout_s - time.monotonic()
+                wait = (self.last_publish_wall + self.emu.cfg.lockstep_timeout_s
+                        - time.monotonic())
             else:
                 wait = self.last_publish_wall + RESTING_REPUBLISH_S - time.monotonic()
             wait = min(max(wait, 0.0), 0.05)
@@ -529,14 +373,10 @@ class RobotEmulatorNode(Node):
                     self._publish_outputs(self.emu.outputs())
                     self.last_publish_wall = now
                 return
-            if now - self.last_publish_wall < self.lockstep_timeout_s:
+            if now - self.last_publish_wall < self.emu.cfg.lockstep_timeout_s:
                 return
-            self.timeouts += 1
-            k = self.emu.k
-            msg = (f'no command for step {k} within lockstep_timeout_s '
-                   f'{self.lockstep_timeout_s:g} s: holding the last command')
-            self.emu.note('lockstep_timeout', msg)
-            out = self.emu.advance(None)
+            self.health.lockstep_timeouts += 1
+            out, msg = hold_step(self.emu)
             self._publish_outputs(out)
             self.last_publish_wall = time.monotonic()
         self._report('lockstep_timeout', msg)
@@ -545,7 +385,7 @@ class RobotEmulatorNode(Node):
     def _realtime_loop(self) -> None:
         # the executor thread must hand over the GIL quickly when this thread wakes up
         sys.setswitchinterval(2e-4)
-        prio = self.get_parameter('rt_priority').value
+        prio = self.cfg.rt_priority
         if prio > 0:
             try:
                 os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))  # this thread
@@ -553,7 +393,6 @@ class RobotEmulatorNode(Node):
             except (OSError, AttributeError) as exc:
                 self.get_logger().warning(f'rt_priority {prio} not applied ({exc}): normal '
                                           'scheduling')
-        handle = self.cmd_sub.handle
         T = self.emu.T
         t0 = time.monotonic()
         with self.lock:
@@ -566,63 +405,40 @@ class RobotEmulatorNode(Node):
             if delay > 0:
                 time.sleep(delay)
             late = time.monotonic() - deadline
-            late_us = late * 1e6
-            self.lateness_hist[min(int(late_us // LATENESS_BIN_US), LATENESS_BINS - 1)] += 1
-            self.periods += 1
-            if late_us > self.lateness_max_us:
-                self.lateness_max_us = late_us
+            self.health.lateness.add(late * 1e6)
             try:
-                self._realtime_period(handle, late, T)
+                self._realtime_period(late)
             except Exception as exc:  # noqa: BLE001 - shutting down, or a bug: say which
                 if self._stop.is_set() or not self.context.ok():
                     return
                 self.get_logger().error(f'real-time loop: {type(exc).__name__}: {exc}')
             k = self.emu.k
 
-    def _realtime_period(self, handle, late: float, T: float) -> None:
+    def _realtime_period(self, late: float) -> None:
         tc = time.perf_counter()
         with self.lock:
-            missed = int(late // T) if late > T else 0
-            for _ in range(missed):  # keep simulated time on the wall clock
-                self.emu.advance(None)
-            self.missed += missed
-            position, msgs = None, []
-            while True:
-                info = handle.take_message(PoseStamped, False)
-                if info is None:
-                    break
-                try:
-                    cmd = self._command(info[0])
-                except Exception as exc:  # noqa: BLE001 - never let a message kill us
-                    msgs.append(('malformed', f'cannot read command: {exc}'))
-                    continue
-                self.last_cmd_wall = time.monotonic()
-                v = self.emu.submit(cmd)
-                if v.ok:
-                    position = cmd.position
-                else:
-                    msgs.append((v.code, v.message))
-            self._watchdog()
-            out = self.emu.advance(position, defer_housekeeping=True)
-            self.compute_us.append((time.perf_counter() - tc) * 1e6)
-            self._publish_outputs(out)
+            r = self.rt.period(late, self._received(), time.monotonic)
+            self.health.compute.add((time.perf_counter() - tc) * 1e6)
+            self._publish_outputs(r.outputs)
             self.emu.housekeeping()
-        for code, m in msgs:
+            if r.watchdog and r.watchdog[0] == 'watchdog':
+                self._report(*r.watchdog)
+            elif r.watchdog:
+                self.get_logger().info(r.watchdog[1])
+        for code, m in r.refused:
             self._report(code, m)
 
-    def _watchdog(self) -> None:
-        if self.last_cmd_wall is None:
-            return
-        silent = time.monotonic() - self.last_cmd_wall
-        if silent > self.command_timeout_s and not self.watchdog_active:
-            self.watchdog_active = True
-            msg = (f'command stream stopped: nothing for {silent:.3f} s > command_timeout_s '
-                   f'{self.command_timeout_s:g} s: holding position')
-            self.emu.note('watchdog', msg)
-            self._report('watchdog', msg)
-        elif silent <= self.command_timeout_s and self.watchdog_active:
-            self.watchdog_active = False
-            self.get_logger().info('command stream resumed')
+    def _received(self):
+        """Yield the commands received since the last period (`Unreadable` for a bad one)."""
+        while True:
+            info = self.cmd_sub.handle.take_message(PoseStamped, False)
+            if info is None:
+                return
+            try:
+                cmd = self._command(info[0])
+            except Exception as exc:  # noqa: BLE001 - never let a message kill us
+                cmd = Unreadable(str(exc))
+            yield cmd
 
     # ---- service and diagnostics ----------------------------------------------------------
     def _on_reset(self, request, response):
@@ -636,53 +452,20 @@ class RobotEmulatorNode(Node):
 
     def _publish_diagnostics(self) -> None:
         with self.lock:
+            holding = self.rt.watchdog.holding
+            kv = status_values(self.emu, lockstep=self.lockstep, watchdog_holding=holding,
+                               missed=self.rt.missed, health=self.health)
+            compute, lateness = self.health.compute.copy(), self.health.lateness.copy()
             st = self.emu.status
+            level, message = status_level(st.fault, holding, st.last_code,
+                                          st.rejection_summary())
             stamp_ns = self.emu.stamp_ns
-            kv = {
-                'mode': 'lockstep' if self.lockstep else 'real time',
-                'step': str(self.emu.k),
-                'sim_time_s': f'{stamp_ns * 1e-9:.6f}',
-                'pose': self.emu.pose['name'], 'preset': self.cfg.preset,
-                'fault': st.fault or 'none',
-                'last_rejection': f'{st.last_code}: {st.last_message}' if st.last_code else 'none',
-                'held_at_limit': (f'{st.limit_code}: {st.limit_message}' if st.limit_code
-                                  else 'none'),
-                'lockstep_timeouts': str(self.timeouts),
-                'watchdog': 'holding' if self.watchdog_active else 'ok',
-                'missed_periods': str(self.missed),
-                'periods': str(self.periods),
-                'period_lateness_us_max_all': f'{self.lateness_max_us:.1f}',
-                'dynamics_rebuilds': str(st.rebuilds),
-            }
-            for code, n in sorted(st.counts.items()):
-                kv[f'count_{code}'] = str(n)
-            compute = list(self.compute_us)
-            hist = self.lateness_hist.copy()
-            fault, last_code, summary = st.fault, st.last_code, st.rejection_summary()
         # statistics outside the lock (the real-time thread must not wait for them)
-        if compute:
-            a = np.array(compute)
-            kv['compute_us_p50'] = f'{np.percentile(a, 50):.1f}'
-            kv['compute_us_p99'] = f'{np.percentile(a, 99):.1f}'
-            kv['compute_us_max'] = f'{a.max():.1f}'
-        if hist.sum():
-            c = np.cumsum(hist) / hist.sum()
-            for q in (50, 99):
-                kv[f'period_lateness_us_p{q}'] = (
-                    f'{(np.searchsorted(c, q / 100) + 1) * LATENESS_BIN_US:.0f}')
-        if fault:
-            level, message = DiagnosticStatus.ERROR, f'FAULT: {fault}'
-        elif self.watchdog_active:
-            level, message = DiagnosticStatus.WARN, 'command stream stopped: holding'
-        elif last_code:
-            level = DiagnosticStatus.WARN
-            message = summary
-        else:
-            level, message = DiagnosticStatus.OK, 'running'
+        kv.update(timing_values(compute, lateness))
         arr = DiagnosticArray()
         arr.header.stamp = _stamp(stamp_ns)
-        arr.status = [DiagnosticStatus(level=level, name=self.status_name, message=message,
-                                       hardware_id='emulated racer7_like',
+        arr.status = [DiagnosticStatus(level=LEVELS[level], name=self.status_name,
+                                       message=message, hardware_id='emulated racer7_like',
                                        values=[KeyValue(key=k, value=v) for k, v in kv.items()])]
         self.pub_diag.publish(arr)
 
@@ -691,45 +474,6 @@ class RobotEmulatorNode(Node):
         self._thread.join(timeout=1.0)
 
     close = shutdown     # what entry.run_node calls on the way out
-
-
-def _plain(value) -> str:
-    """Format a parameter value as a user writes it (no Python reprs such as array('d', ...))."""
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, float):
-        return f'{value:g}'
-    return str(value)
-
-
-_UNIT_SUFFIX = re.compile(r'^(.*), (Hz|s|kg|N s/m|N/m|N m s/rad|N m|rad/s|m/s|m|rad)'
-                          r'( at the joint)?( \(\d values\))?$')
-"""The descriptions of `PARAMS` end in ``, <unit>`` (what ``ros2 param describe`` shows);
---help writes the unit apart, as the other nodes do."""
-_UNITS = {'kp': 'N s/m', 'ki': 'N/m'}
-
-
-def parameter_rows():
-    """``(name, default, unit, description, allowed, read_only)`` of every parameter (--help)."""
-    from dob_control.nodes.entry import allowed_range
-    rows = []
-    for name, (text, rng, read_only) in PARAMS.items():
-        default = EXTRA_DEFAULTS.get(name, getattr(_D, name, None))
-        unit = _UNITS.get(name, '')
-        m = _UNIT_SUFFIX.match(text)
-        if m:
-            unit = m.group(2)
-            text = m.group(1) + (' (at the joint)' if m.group(3) else '')
-        if isinstance(rng, tuple) and rng and isinstance(rng[0], str):
-            allowed = 'one of ' + ', '.join(rng)
-        elif isinstance(rng, tuple):
-            allowed = allowed_range(*rng, unit)
-            if name in ARRAY_LEN:
-                allowed += f' each, {ARRAY_LEN[name]} values'
-        else:
-            allowed = ''
-        rows.append((name, default, unit, text, allowed, read_only))
-    return rows
 
 
 def help_description() -> str:
@@ -745,7 +489,7 @@ def help_description() -> str:
 def main(args=None) -> int:
     from dob_control.nodes.entry import run_node
     return run_node(RobotEmulatorNode, 'robot_emulator', help_description(),
-                    parameter_rows(), args)
+                    TABLE.help_rows(), args)
 
 
 if __name__ == '__main__':

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
+from dob_control.experiment_plan import default_poses_file, load_poses
 from robot_emulator.arm_model import JOINT_NAMES, ArmModel
-from robot_emulator.emulator import load_poses, poses_path
 
 
 @pytest.fixture(scope='module')
@@ -28,24 +28,24 @@ def test_reach_about_1_4_m(arm):
 
 def test_poses_file_six_named_poses(arm):
     poses = load_poses()
-    assert poses_path().exists()
-    assert [p['number'] for p in poses] == [1, 2, 3, 4, 5, 6]
-    assert poses[0]['name'] == 'nominal'
-    elbows = [p['joints'][2] for p in poses]
+    assert default_poses_file().exists()
+    assert [p.number for p in poses] == [1, 2, 3, 4, 5, 6]
+    assert poses[0].name == 'nominal'
+    elbows = [np.array(p.joints)[2] for p in poses]
     assert max(elbows) - min(elbows) > 0.3  # elbow variation
-    pos = np.array([p['position'] for p in poses])
+    pos = np.array([p.position for p in poses])
     assert np.ptp(pos, axis=0).min() > 0.3  # spread over the workspace on every axis
     for p in poses:
-        tcp, R = arm.fk(p['joints'])
-        np.testing.assert_allclose(tcp, p['position'], atol=2e-6)
-        assert arm.limit_violation(p['joints'], margin=0.2) is None
-        assert arm.task_figures(p['joints']).sigma_min > 0.15
-        q = p['orientation']
+        tcp, R = arm.fk(np.array(p.joints))
+        np.testing.assert_allclose(tcp, p.position, atol=2e-6)
+        assert arm.limit_violation(np.array(p.joints), margin=0.2) is None
+        assert arm.task_figures(np.array(p.joints)).sigma_min > 0.15
+        q = p.orientation
         assert np.linalg.norm(q) == pytest.approx(1.0, abs=1e-8)
 
 
 def test_ik_round_trip_from_a_nearby_configuration(arm):
-    q0 = load_poses()[0]['joints']
+    q0 = np.array(load_poses()[0].joints)
     p, R = arm.fk(q0)
     q, ok, err = arm.ik(p + [0.01, -0.02, 0.015], R, q0)
     assert ok and err < 1e-9
@@ -56,7 +56,7 @@ def test_ik_round_trip_from_a_nearby_configuration(arm):
 
 def test_task_figures_symmetric_positive_definite(arm):
     for p in load_poses():
-        tf = arm.task_figures(p['joints'])
+        tf = arm.task_figures(np.array(p.joints))
         for A in (tf.link_inertia, tf.motor_inertia, tf.stiffness):
             np.testing.assert_allclose(A, A.T, rtol=1e-12, atol=1e-9)
             assert np.all(np.linalg.eigvalsh(A) > 0)
@@ -69,7 +69,7 @@ def test_ik_keeps_its_branch_through_the_elbow_singularity(arm):
     The walk goes beyond reach; each IK starts from the previous solution: the joints move
     continuously, the elbow never folds the other way, and the walk back ends where it started.
     """
-    q0 = load_poses()[0]['joints']
+    q0 = np.array(load_poses()[0].joints)
     p0, R = arm.fk(q0)
     stretch_q3 = -np.pi / 2 + np.arctan2(0.08925, 0.593)
     path = np.r_[np.arange(0, 0.40, 1e-3), np.arange(0.40, -1e-9, -1e-3)]

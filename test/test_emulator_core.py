@@ -3,9 +3,10 @@ import numpy as np
 from scipy.linalg import sqrtm
 import pytest
 
+from dob_control.experiment_plan import load_poses
 from dob_control.plant import PIController, TwoMass, freqresp, inner_loop_tf
 from robot_emulator import effects as fx
-from robot_emulator.emulator import Config, Emulator, load_poses
+from robot_emulator.emulator import Config, Emulator
 from robot_emulator.safety import Command
 
 NOM = TwoMass()
@@ -100,7 +101,8 @@ def test_coupling_away_from_pose1_follows_the_arm(poses):
     """At pose 2 the link inertia and stiffness relative to pose 1 are full matrices."""
     e = Emulator(Config.from_preset('linear', coupling=True, pose='2'))
     arm = e.arm
-    ref, here = arm.task_figures(poses[0]['joints']), arm.task_figures(poses[1]['joints'])
+    ref = arm.task_figures(np.array(poses[0].joints))
+    here = arm.task_figures(np.array(poses[1].joints))
     # independent check of the calibration: M2 = m2 L1^-1/2 L L1^-1/2 <=> L1^1/2 M2 L1^1/2 = m2 L
     for got, A1, A, scale in ((e.loop.fig.M2, ref.link_inertia, here.link_inertia, NOM.M2),
                               (e.loop.fig.K, ref.stiffness, here.stiffness, NOM.k)):
@@ -302,6 +304,21 @@ def test_linear_axis_figures_add_the_joint_viscous_friction_to_b1():
 def test_config_from_recorded_parameters_round_trips():
     c = Config.from_preset('realistic', pose='3', seed=7, m2=30.0)
     params = {f: (list(v) if isinstance(v, tuple) else v) for f, v in vars(c).items()}
-    params.update(use_sim_time=False, rt_priority=0)   # node-only names are ignored
+    params.update(use_sim_time=False, linear_model_x=[1.0] * 5)   # not figures: ignored
     params['pose'] = 3                                   # as an integer, as YAML may give it
     assert Config.from_parameters(params) == c
+
+
+def test_cogging_formula_once():
+    """`Cogging.torque` (q) and the emulator's forces (phases from the state) agree."""
+    cog = fx.Cogging(np.array(fx.COGGING_NM), np.array(fx.GEAR_RIPPLE_NM))
+    q = np.array([0.1, -0.2, 0.3, 0.05, 1.2, -0.4])
+    expected = (cog.amplitude * np.sin(cog.wave * q + cog.phase)
+                + cog.gear_amplitude * np.sin(cog.gear_wave * q + 2.0 * cog.phase))
+    np.testing.assert_allclose(cog.torque(q), expected, rtol=1e-12, atol=1e-12)
+    e = Emulator(Config.from_preset('linear', cogging=True))
+    x = np.zeros(15)
+    x[3:6] = [1e-4, -2e-4, 5e-5]                     # motor-side displacement
+    F, _ = e._forces(x, 0.0)
+    tau = e.cog.torque(e._q_off + e.Jinv3 @ x[3:6])
+    np.testing.assert_allclose(F, tau @ e.Jinv3, rtol=1e-9, atol=1e-9)

@@ -10,7 +10,8 @@ from scipy import signal
 
 from dob_control.plant import PIController, TwoMass, inner_loop_tf
 from robot_emulator import kinematic_limits as kl
-from robot_emulator.emulator import Config, Emulator, load_poses
+from dob_control.experiment_plan import load_poses
+from robot_emulator.emulator import Config, Emulator
 from robot_emulator.safety import Command, box_excess
 
 VR_FAST = 0.1185           # m/s, docs/reference.md §4's fast step
@@ -117,7 +118,7 @@ def test_ramp_into_the_singularity_stops_smoothly_and_backs_out(reaction):
     # refused at the reach the model computes, saying which limit and what is allowed
     assert v.code == 'singularity'
     assert 'min_sigma 0.08' in v.message and 'allowed' in v.message
-    reach = kl.reach(e.arm, load_poses()[0]['joints'], [1, 0, 0]).distance
+    reach = kl.reach(e.arm, np.array(load_poses()[0].joints), [1, 0, 0]).distance
     assert abs(speed * e.T * (k_stop + 1) - reach) < 1e-3
     # smooth: joints continuous, on the starting elbow branch, far from the singularity itself
     assert np.abs(np.diff(qs, axis=0)).max() < 2 * speed * e.T / 0.08

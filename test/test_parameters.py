@@ -163,4 +163,4 @@ def test_use_sim_time_on_the_emulator_is_refused_with_a_reason(probe, node_log_d
     assert r.successful, r.reason
     # a refusal names the offending element and prints values as a user writes them
     (r,) = p.load({'friction_coulomb_nm': [1.0, 2.0, 3.0, -4.0, 5.0, 6.0]})
-    assert not r.successful and 'element 3: -4' in r.reason and 'array(' not in r.reason
+    assert not r.successful and 'element 3 = -4' in r.reason and 'array(' not in r.reason
