@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-AXES = ('x', 'y', 'z')
+from dob_control.plant import AXES
 
 
 @dataclass

@@ -20,6 +20,9 @@ from dob_control import paper
 NOMINAL_DELAY_S = paper.DELAY_S
 """Delay Td between the external and internal controllers, in seconds."""
 
+AXES = ('x', 'y', 'z')
+"""The translational TCP axes, each one independent loop of this model, in this order."""
+
 
 @dataclass(frozen=True)
 class PIController:

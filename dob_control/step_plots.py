@@ -21,7 +21,7 @@ import numpy as np
 
 from dob_control import paper
 from dob_control import plot_style as ps
-from dob_control.step_results import STEADY_START_S, TRANSIENT_S, StepRun, stopped_at
+from dob_control.step_results import MODEL_ORDER, STEADY_START_S, TRANSIENT_S, StepRun, stopped_at
 
 
 def _groups(runs):
@@ -40,7 +40,7 @@ def _groups(runs):
 
 
 def _order(run):
-    return ({'none': 0, 'full': 1, 'reduced': 2, 'proposed': 3}.get(run.model, 9),
+    return (MODEL_ORDER.get(run.model, 9),
             -(run.tau_n or 0))
 
 

@@ -47,6 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from dob_control import paper
+from dob_control.nominal_models import MODEL_NAMES
 from dob_control.recording import _ReadState, read_experiment, read_stamped_vectors
 from dob_control.step_metrics import first_peak, settling_time, step_metrics
 
@@ -278,11 +279,12 @@ def summarise(runs: list[StepRun]) -> list[dict]:
     return rows
 
 
-_MODEL_ORDER = {'none': 0, 'full': 1, 'reduced': 2, 'proposed': 3}
+MODEL_ORDER = {name: i for i, name in enumerate(MODEL_NAMES)}
+"""Rank of each nominal model in tables and legends: No DOB first, proposed last."""
 
 
 def _row_order(row):
-    return (row['step_velocity'], row['q_cutoff_hz'] or 0.0, _MODEL_ORDER.get(row['model'], 9),
+    return (row['step_velocity'], row['q_cutoff_hz'] or 0.0, MODEL_ORDER.get(row['model'], 9),
             -(row['tau_n'] or 0.0))
 
 

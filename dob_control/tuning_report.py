@@ -22,7 +22,7 @@ from dob_control import paper
 from dob_control import sampled_loop as sl
 from dob_control import tuning as tu
 from dob_control.nominal_models import TAU_N_USABLE_RANGE_S, NoDob, Proposed, QFilter
-from dob_control.plant import freqresp
+from dob_control.plant import AXES, freqresp
 from dob_control.robust_stability import small_gain
 
 STEP_VELOCITY = paper.STEP_SLOW_M_S
@@ -259,7 +259,7 @@ def coverage_notes(prep: tu.Prepared) -> list[str]:
                      'anti-resonance and resonance move (reference §1.2); record several '
                      'poses (scripts/record_identification.sh) before using this tuning '
                      'elsewhere.')
-    missing = [a for a in ('x', 'y', 'z') if a not in axes]
+    missing = [a for a in AXES if a not in axes]
     if missing:
         notes.append(f"Axis {', '.join(missing)} not measured: the tuning is checked on "
                      f"{', '.join(axes)} only, yet dob_tuned.yaml applies it to every axis "

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from dob_control import paper
 from dob_control.cli.main import CliError
-from dob_control.cli.step import add_setup_arguments, one_line_errors, setup_from_args
+from dob_control.cli.step import add_setup_arguments, setup_from_args
 from dob_control.step_table import PAPER_FQ_HZ, check_setup
 
 
@@ -34,7 +34,6 @@ class ReportVerb:
             'directory')
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
-        one_line_errors(parser)
         parser.add_argument('--out', required=True, metavar='DIR',
                             help='output directory (created; existing files of the same '
                                  'name are replaced)')

@@ -4,7 +4,6 @@ from __future__ import annotations
 import argparse
 import inspect
 import json
-import sys
 from pathlib import Path
 
 from dob_control import paper
@@ -42,14 +41,6 @@ def setup_from_args(args) -> AnalysisSetup:
                          brn=args.brn, delay_s=args.delay, rate_hz=args.rate)
 
 
-def one_line_errors(parser: argparse.ArgumentParser) -> None:
-    """Make argparse's own errors (bad number, unknown option) one line, exit status 2."""
-    def error(message):
-        print(f'{parser.prog}: error: {message} (see --help)', file=sys.stderr)
-        sys.exit(2)
-    parser.error = error
-
-
 def parse_models(text: str) -> list[str]:
     names = [n.strip() for n in text.split(',') if n.strip()]
     unknown = [n for n in names if n not in MODEL_NAMES]
@@ -83,7 +74,6 @@ class StepVerb:
             'per nominal model')
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
-        one_line_errors(parser)
         parser.add_argument('--fq', type=float, default=paper.STEP_TABLE_TABULATED_FQ_HZ,
                             metavar='HZ', help='Q-filter cut-off fQ, Hz (default '
                             f'{paper.STEP_TABLE_TABULATED_FQ_HZ:g})')

@@ -10,13 +10,6 @@ from pathlib import Path
 from dob_control.cli.main import CliError
 
 
-def _one_line_errors(parser: argparse.ArgumentParser) -> None:
-    def error(message):
-        print(f'{parser.prog}: error: {message} (see --help)', file=sys.stderr)
-        sys.exit(2)
-    parser.error = error
-
-
 def _clean(x):
     if isinstance(x, float) and not math.isfinite(x):
         return None
@@ -53,7 +46,6 @@ class StepsVerb:
             'recordings')
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
-        _one_line_errors(parser)
         parser.add_argument('bags', nargs='+', metavar='BAG', help='step-experiment MCAP files')
         parser.add_argument('--out', required=True, metavar='DIR',
                             help='output directory (table, JSON, plots)')
