@@ -535,3 +535,31 @@ def test_use_sim_time_is_refused(probe, node_log_dir):
     probe.spin_until(fut.done, 10, 'set use_sim_time false')
     assert fut.result().results[0].successful
     assert proc.alive()
+
+
+def test_linear_model_is_reported_not_settable(probe, node_log_dir):
+    """
+    linear_model_x/y/z are the emulator's two-mass figures at its start pose, set by itself.
+
+    A start with a value of its own ends with one line (exit 2); at run time they are
+    read-only. The figures are those of the ROS-free core with the same parameters.
+    """
+    from robot_emulator.emulator import Config, Emulator
+    proc = NodeProcess('robot_emulator', params={'lockstep': True,
+                                                 'linear_model_x': [1.0, 2.0, 3.0, 4.0, 5.0]})
+    assert proc.proc.wait(60) == 2
+    lines = [ln for ln in proc.log().strip().splitlines() if ln.strip()]
+    assert len(lines) == 1 and 'linear_model_x = [1, 2, 3, 4, 5]: reported by the emulator, ' \
+        'not settable' in lines[0], lines
+    proc = start({'lockstep': True, 'pose': 3}, probe)
+    cli = probe.node.create_client(GetParameters, '/robot_emulator/get_parameters')
+    assert cli.wait_for_service(timeout_sec=10)
+    names = ['linear_model_x', 'linear_model_y', 'linear_model_z']
+    fut = cli.call_async(GetParameters.Request(names=names))
+    probe.spin_until(fut.done, 10, 'get_parameters')
+    got = [list(v.double_array_value) for v in fut.result().values]
+    fig = Emulator(Config(lockstep=True, pose='3')).linear_axis_figures()
+    assert got == [[fig[a][k] for k in ('M1', 'B1', 'M2', 'B2', 'k')] for a in 'xyz']
+    r = _set(probe, 'linear_model_x', got[0], ParameterType.PARAMETER_DOUBLE_ARRAY)
+    assert not r.successful and 'read-only' in r.reason
+    assert proc.alive()
