@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from dob_control.command_integrator import CommandIntegrator
-from dob_control.controller_params import DEFAULTS, PARAMS, ParamError, validate
+from dob_control.controller_params import DEFAULTS, ParamError, TABLE, validate
 from dob_control.nominal_models import Proposed, Reduced
 from dob_control.reference_schedule import ReferenceSchedule
 
@@ -14,10 +14,10 @@ def test_defaults_validate_and_every_parameter_is_documented():
     cfg = validate({})
     assert cfg.model == Proposed(0.01875)
     assert cfg.period_s == pytest.approx(0.002)
-    for p in PARAMS:
+    for p in TABLE:
         assert p.description
-        if p.kind == 'double':
-            assert p.unit and p.low is not None and p.high > p.low
+        if p.type == 'double':
+            assert p.unit and p.bounds is not None and p.bounds[1] > p.bounds[0]
 
 
 @pytest.mark.parametrize('change, words', [
