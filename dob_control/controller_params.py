@@ -33,12 +33,11 @@ from typing import Any
 import numpy as np
 
 from dob_control.dob import check_observer_stable, continuous_observer
+from dob_control import paper
 from dob_control.nominal_models import (MODEL_NAMES, FullOrder, Proposed, QFilter, Reduced,
                                         inverse_split, make_model)
 from dob_control.parameters import Parameter, ParameterError, ParameterTable, plain
-from dob_control.plant import PIController, TwoMass
-
-AXES = ('x', 'y', 'z')
+from dob_control.plant import AXES, PIController, TwoMass
 
 ParamError = ParameterError
 """The refusal of a parameter set (the shared model's `ParameterError`, by its old name)."""
@@ -76,22 +75,26 @@ TABLE = ParameterTable('dob_controller', (
     Parameter('nominal_model', 'string', 'proposed',
               'Nominal model Pn of the DOB: none (Vi = Vr), full (PI + two-mass R), reduced '
               '(PI + single mass), proposed (1/(tau_n s + 1))', one_of=MODEL_NAMES),
-    Parameter('tau_n', 'double', 0.01875,
+    Parameter('tau_n', 'double', paper.TAU_N_S,
               'Time constant of the proposed model 1/(tau_n s + 1); tau_n = Brn/kin matches the '
-              'reduced model at low frequency; usable range 0.0163..0.0300 s '
-              '(docs/reference.md §2)',
+              'reduced model at low frequency; usable range '
+              '{:.4f}..{:.4f} s (docs/reference.md §2)'.format(*paper.TAU_N_USABLE_S),
               's', bounds=(0.0, 1.0), gt=0.0),
     Parameter('q_cutoff_hz', 'double', 15.0,
               'Cut-off fQ of the Q-filter wQ/(s + wQ), wQ = 2 pi fQ; below the Nyquist rate '
               'rate_hz/2', 'Hz', bounds=(0.0, 5000.0), gt=0.0,
               additional_constraints='> 0 and < rate_hz/2'),
-    Parameter('kpn', 'double', 2000.0, 'Reduced model: proportional gain of the nominal PI',
+    Parameter('kpn', 'double', paper.REDUCED_KPN_NS_M,
+              'Reduced model: proportional gain of the nominal PI',
               'N s/m', bounds=(0.0, 1e7), gt=0.0),
-    Parameter('kin', 'double', 40000.0, 'Reduced model: integral gain of the nominal PI',
+    Parameter('kin', 'double', paper.REDUCED_KIN_N_M,
+              'Reduced model: integral gain of the nominal PI',
               'N/m', bounds=(0.0, 1e9), gt=0.0),
-    Parameter('mrn', 'double', 50.0, 'Reduced model: nominal single mass Mrn', 'kg',
+    Parameter('mrn', 'double', paper.REDUCED_MRN_KG,
+              'Reduced model: nominal single mass Mrn', 'kg',
               bounds=(0.0, 1e6)),
-    Parameter('brn', 'double', 750.0, 'Reduced model: nominal damping Brn', 'N s/m',
+    Parameter('brn', 'double', paper.REDUCED_BRN_NS_M,
+              'Reduced model: nominal damping Brn', 'N s/m',
               bounds=(0.0, 1e7)),
     Parameter('full_kp', 'double', _PI.kp, 'Full model: proportional gain of the PI',
               'N s/m', bounds=(0.0, 1e7), gt=0.0),
@@ -115,7 +118,7 @@ TABLE = ParameterTable('dob_controller', (
               'Commanding motion; false = stop at once: Vi = 0, the robot holds the last '
               'command (within max_command_lead_m of its measured pose), observer '
               'restarted; true again resumes from there with a fresh observer'),
-    Parameter('rate_hz', 'double', 500.0,
+    Parameter('rate_hz', 'double', paper.RATE_HZ,
               'Interface rate; must equal the emulator/robot rate_hz (the pose command is '
               'integrated with T = 1/rate_hz)', 'Hz', bounds=(1.0, 10000.0), read_only=True),
     Parameter('d_limit', 'double', 0.1,

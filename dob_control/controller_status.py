@@ -28,9 +28,8 @@ from collections import deque
 import numpy as np
 
 from dob_control.loop_health import Window
+from dob_control.plant import AXES
 from dob_control.robot_fault import ERROR, OK, WARN
-
-AXIS_NAMES = 'xyz'
 
 
 class LoopStatistics:
@@ -193,14 +192,14 @@ def report(ig, fault_reason: str, robot_problem: str, stats: LoopStatistics,
     kv = {
         'nominal_model': values['nominal_model'], 'q_cutoff_hz': values['q_cutoff_hz'],
         'tau_n': values['tau_n'], 'enabled': values['enabled'],
-        'axes': ','.join(a for a, on in zip(AXIS_NAMES, values['axes']) if on),
+        'axes': ','.join(a for a, on in zip(AXES, values['axes']) if on),
         **stats.values(),
         'pending_references': ig.references.pending,
         'references_rejected': ig.references.rejected + ig.references.stale,
         'last_event': last_event,
         'conditions': ' | '.join(t for _, t in conditions) or 'none',
         'robot_status': robot_problem or 'ok',
-        'stalled_axes': ','.join(a for a, s in zip(AXIS_NAMES, ig.guard.stalled) if s),
+        'stalled_axes': ','.join(a for a, s in zip(AXES, ig.guard.stalled) if s),
         'command_lead_m': np.round(ig.guard.last_lead, 6).tolist(),
         'reference_timed_out': ig.references.timed_out,
     }
