@@ -1,5 +1,5 @@
 """
-Cost of one full `dob-analyze step` computation (four models) against a plain simulation.
+Cost of one full `dob-analyze predict` computation (four models) against a plain simulation.
 
 `step_table(15 Hz, tau_n 0.0265)` -- the stability check, the exact-delay simulation
 (block "method of steps", `closed_loop.step_response`) with horizon control, and the
@@ -23,7 +23,7 @@ from dob_control import paper
 from dob_control.closed_loop import _loop_system
 from dob_control.nominal_models import MODEL_NAMES, QFilter
 from dob_control.step_metrics import METRIC_KEYS, step_metrics
-from dob_control.step_table import AnalysisSetup, step_table
+from dob_control.step_prediction import AnalysisSetup, step_table
 
 FQ = paper.STEP_TABLE_TABULATED_FQ_HZ
 DT = 2e-5
@@ -66,7 +66,7 @@ def main() -> int:
     setup = AnalysisSetup(tau_n=paper.STEP_TABLE_TAU_N_S)
     t_fast, table = best(lambda: step_table(FQ, setup), REPEATS)
     t_plain, plain = best(lambda: {n: plain_step(setup, n) for n in MODEL_NAMES}, 1)
-    print(f'dob-analyze step, fQ = {FQ:g} Hz, tau_n = {setup.tau_n:g} s, four models')
+    print(f'dob-analyze predict, fQ = {FQ:g} Hz, tau_n = {setup.tau_n:g} s, four models')
     print(f'  step_table (exact delay, block propagation): {t_fast * 1e3:8.1f} ms '
           f'(best of {REPEATS})')
     print(f'  per-sample scipy/numpy loop, {DT * 1e6:g} us grid, {T_END:g} s: '

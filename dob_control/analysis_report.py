@@ -38,7 +38,7 @@ from dob_control.nominal_models import (MODEL_NAMES, TAU_N_USABLE_RANGE_S, Propo
 from dob_control.plant import TwoMass, freqresp, inner_loop_tf
 from dob_control.robust_stability import (inverse_multiplicative_uncertainty,
                                           small_gain_margin, uncertainty_loop_gains)
-from dob_control.step_table import AnalysisSetup, step_characteristics, step_responses
+from dob_control.step_prediction import AnalysisSetup, step_characteristics, step_responses
 
 POSE_VARIANTS = (
     # (label, factor on the link-side mass M2, factor on the stiffness k)
@@ -213,7 +213,7 @@ STEP_TABLE_DEFINITIONS = (
 
 
 def md_step_table(table: dict) -> list[str]:
-    """Return the Markdown lines of a `step_table.step_table` result."""
+    """Return the Markdown lines of a `step_prediction.step_table` result."""
     lines = ['| model | rise time [s] | settling time [s] | overshoot [%] | peak [-] | '
              'peak time [s] |', '|---|---:|---:|---:|---:|---:|']
     for name, m in table.items():
@@ -232,7 +232,7 @@ def write_report(out_dir, fq_list, setup: AnalysisSetup, sg_fq: float, sg_tau_n:
     """
     Write the PNGs and ``summary.md`` into `out_dir` (created); returns the paths.
 
-    The inputs must have been checked (`step_table.check_setup`) by the caller.
+    The inputs must have been checked (`step_prediction.check_setup`) by the caller.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -58,7 +58,7 @@ def predict(path) -> dict:
 
 def growth(path) -> float:
     """Pole radius per sample of the slowest mode of ``V - Vr`` late in one recording."""
-    from dob_control.step_results import load_run
+    from dob_control.step_recordings import load_run
     run = load_run(path)
     t = run.t - run.step_time_s
     if not np.all(np.isfinite(run.v)):

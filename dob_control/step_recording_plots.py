@@ -21,7 +21,8 @@ import numpy as np
 
 from dob_control import paper
 from dob_control import plot_style as ps
-from dob_control.step_results import MODEL_ORDER, STEADY_START_S, TRANSIENT_S, StepRun, stopped_at
+from dob_control.step_recordings import (MODEL_ORDER, STEADY_START_S, TRANSIENT_S, StepRun,
+                                         stopped_at)
 
 
 def _groups(runs):

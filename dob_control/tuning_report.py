@@ -6,7 +6,7 @@ functions (not the search's arrays): both small-gain readings with their worst f
 (`robust_stability.small_gain`, on the measured lines and on the fine grid of the fits), the
 delay margin of the sampled loop by bisection (`sampled_loop.delay_margin`), the predicted
 step response (`sampled_loop.step_response`) with the measured runs' metric definitions
-(`step_results.run_metrics`), the attenuation at the disturbance lines seen in the
+(`step_recordings.run_metrics`), the attenuation at the disturbance lines seen in the
 recordings and the steady RMS error those disturbances would leave. `write_outputs` writes
 ``dob_tuned.yaml``, ``tune_summary.md``, ``tune.json`` and the plots.
 """
@@ -48,7 +48,7 @@ def _sg(r):
 
 def predicted_step(prep: tu.Prepared, key, model, fq_hz) -> dict:
     """Predicted step of `key`'s sampled loop, with the measured runs' metrics (SI units)."""
-    from dob_control.step_results import StepRun, run_metrics
+    from dob_control.step_recordings import StepRun, run_metrics
     d = prep.data[key]
     obs = sl.sample_observer(model, QFilter(fq_hz), prep.rate_hz)
     t, v, _ = sl.step_response(d.plant0, obs, STEP_DURATION_S, STEP_VELOCITY)
@@ -331,7 +331,7 @@ def summary_markdown(prep, grid, chosen, paper, plots, dist) -> str:
         dr = e.get('disturbance_rms', float('nan'))
         L.append(f"| {ev['label']} | {s['rise_time'] * 1e3:.1f} | {s['overshoot_pct']:.2f} | "
                  f"{s['rms_error'] * 1e3:.4f} | {dr * 1e3:.3f} |")
-    L += ['', 'Same definitions as the measured runs (`step_results.run_metrics`: overshoot in '
+    L += ['', 'Same definitions as the measured runs (`step_recordings.run_metrics`: overshoot in '
           'the first 0.4 s, steady RMS from 0.4 s after the step). The last column passes the '
           "recordings' unexplained output (disturbances, ripple, noise, at the recordings' "
           'drift speed) through the predicted attenuation.', '',

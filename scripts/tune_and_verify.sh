@@ -21,7 +21,7 @@
 # 4. dob-analyze steps on the three runs into OUTDIR/analysis (table and plots), and
 #    OUTDIR/verify.md: rise, overshoot and steady RMS error, predicted (tune.json: the
 #    sampled loop at the reference pose; for RMS also the recordings' disturbances through
-#    the predicted attenuation) against measured (step_results.run_metrics).
+#    the predicted attenuation) against measured (step_recordings.run_metrics).
 # Every value is checked before any process starts; every process is stopped by its PID,
 # also on SIGINT / SIGTERM. Environment: DOB_DOMAIN_ID, DOB_SEED (see scripts/lib.sh).
 # Exit status: 0 done, 1 a stage failed, 2 bad usage, 130 / 143 SIGINT / SIGTERM.
@@ -81,7 +81,7 @@ dob_run_child dob-analyze steps "$OUT"/step_slow_none.mcap "$OUT"/step_slow_pape
 "$DOB_PY" - "$OUT" "$PRESET" <<'PY' > "$OUT/verify.md" || { dob_log "FAIL table"; exit 1; }
 import json, sys
 from pathlib import Path
-from dob_control.step_results import load_run, run_metrics
+from dob_control.step_recordings import load_run, run_metrics
 out, preset = Path(sys.argv[1]), sys.argv[2]
 tj = json.loads((out / 'tune' / 'tune.json').read_text())
 def ref_entry(ev):

@@ -12,7 +12,7 @@ from dob_control.closed_loop import step_response
 from dob_control.nominal_models import MODEL_NAMES, QFilter
 from dob_control.plant import RobotPlant
 from dob_control.step_metrics import METRIC_KEYS, step_metrics
-from dob_control.step_table import PAPER_FQ_HZ
+from dob_control.step_prediction import PAPER_FQ_HZ
 
 
 def run(capsys, *argv):
@@ -29,7 +29,7 @@ def run(capsys, *argv):
 def table_15():
     exe = shutil.which('dob-analyze')
     cmd = [exe] if exe else [sys.executable, '-m', 'dob_control.cli.main']
-    proc = subprocess.run(cmd + ['step', '--fq', '15', '--tau-n', '0.0265', '--json'],
+    proc = subprocess.run(cmd + ['predict', '--fq', '15', '--tau-n', '0.0265', '--json'],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     return proc.stdout
@@ -49,7 +49,7 @@ def test_step_json_is_one_object_with_the_contract_keys(table_15):
 def test_step_json_matches_a_direct_computation(table_15):
     """The verb prints what the simulation and the metrics give for a long fixed horizon."""
     table = json.loads(table_15)
-    from dob_control.step_table import AnalysisSetup
+    from dob_control.step_prediction import AnalysisSetup
     setup = AnalysisSetup(tau_n=0.0265)
     for name in MODEL_NAMES:
         resp = step_response(RobotPlant(), setup.model(name), QFilter(15.0), t_end=3.0)
@@ -59,10 +59,10 @@ def test_step_json_matches_a_direct_computation(table_15):
 
 
 def test_none_row_is_r_delayed_and_independent_of_fq(capsys):
-    status, out, _ = run(capsys, 'step', '--fq', '5', '--json', '--models', 'none')
+    status, out, _ = run(capsys, 'predict', '--fq', '5', '--json', '--models', 'none')
     assert status == 0
     row5 = json.loads(out)['none']
-    status, out, _ = run(capsys, 'step', '--fq', '30', '--json', '--models', 'none')
+    status, out, _ = run(capsys, 'predict', '--fq', '30', '--json', '--models', 'none')
     assert json.loads(out)['none'] == row5
     from scipy import signal
     t = np.linspace(0, 2, 200001)
@@ -74,7 +74,7 @@ def test_none_row_is_r_delayed_and_independent_of_fq(capsys):
 
 
 def test_step_human_table(capsys):
-    status, out, err = run(capsys, 'step', '--fq', '30', '--tau-n', '0.0265')
+    status, out, err = run(capsys, 'predict', '--fq', '30', '--tau-n', '0.0265')
     assert status == 0 and err == ''
     lines = out.splitlines()
     for name in MODEL_NAMES:
@@ -86,7 +86,7 @@ def test_step_human_table(capsys):
 
 
 def test_peak_of_monotone_response_is_null_in_json(capsys):
-    status, out, _ = run(capsys, 'step', '--fq', '30', '--json', '--models', 'proposed')
+    status, out, _ = run(capsys, 'predict', '--fq', '30', '--json', '--models', 'proposed')
     assert status == 0
     row = json.loads(out)['proposed']
     assert row['peak_time'] is None and row['overshoot_pct'] == 0.0 and row['peak'] == 1.0
@@ -106,7 +106,7 @@ def test_peak_of_monotone_response_is_null_in_json(capsys):
     (['--fq', 'nan'], '--fq'),
 ])
 def test_step_bad_arguments_one_line_nonzero_nothing_printed(capsys, argv, needle):
-    status, out, err = run(capsys, 'step', *argv)
+    status, out, err = run(capsys, 'predict', *argv)
     assert status != 0
     assert out == ''
     assert len(err.strip().splitlines()) == 1, err
@@ -154,14 +154,14 @@ def test_report_refuses_a_file_as_out_dir(tmp_path, capsys):
 
 def test_step_out_writes_the_figure_and_the_table_with_its_definitions(tmp_path, capsys):
     out_dir = tmp_path / 'step'
-    status, out, err = run(capsys, 'step', '--fq', '15', '--out', str(out_dir))
+    status, out, err = run(capsys, 'predict', '--fq', '15', '--out', str(out_dir))
     assert status == 0, err
     md = (out_dir / 'step.md').read_text()
     assert '| proposed |' in md and 'first peak' in md and '"-"' in md
     assert (out_dir / 'step_responses.png').read_bytes()[:4] == b'\x89PNG'
     target = tmp_path / 'file.txt'
     target.write_text('keep me')
-    status, out, err = run(capsys, 'step', '--out', str(target))
+    status, out, err = run(capsys, 'predict', '--out', str(target))
     assert status == 2 and out == '' and len(err.strip().splitlines()) == 1
     assert target.read_text() == 'keep me'
 
@@ -227,3 +227,12 @@ def test_steps_reads_a_truncated_recording_and_says_so_once(tmp_path, capsys, fr
                '--json')
     assert full[0] == 0 and full[2] == ''
     assert json.loads(full[1])['runs'][0]['truncated'] is False
+
+
+def test_step_is_the_hidden_former_name_of_predict(capsys):
+    """Scripts written for ``dob-analyze step`` keep working; ``--help`` lists ``predict`` only."""
+    assert run(capsys, 'step', '--fq', '5', '--json', '--models', 'none')[1] == \
+        run(capsys, 'predict', '--fq', '5', '--json', '--models', 'none')[1]
+    listing = run(capsys, '--help')[1].splitlines()
+    verbs = [ln.split()[0] for ln in listing if ln[:4] == '    ' and ln[4:5].strip()]
+    assert 'predict' in verbs and 'steps' in verbs and 'step' not in verbs, listing

@@ -81,7 +81,7 @@ def figures(tmp_path_factory):
         'steps': ['steps', *runs, '--out', str(tmp / 'steps_out')],
         'demo': ['steps', *runs[:2], runs[-1], '--out', str(tmp / 'demo_out')],
         'report': ['report', '--out', str(tmp / 'report'), '--fq', '15'],
-        'step': ['step', '--fq', '15', '--out', str(tmp / 'step')],
+        'step': ['predict', '--fq', '15', '--out', str(tmp / 'step')],
         'identify': ['identify', str(BAGS / 'linear_pose1_x_rep1.mcap'),
                      str(BAGS / 'linear_pose2_x_rep1.mcap'), '--out', str(tmp / 'id'),
                      '--quiet'],

@@ -9,7 +9,7 @@ from dob_control.nominal_models import FullOrder, NoDob, Proposed, QFilter, Redu
 from dob_control.plant import RobotPlant, TwoMass, freqresp, inner_loop_tf
 from dob_control.robust_stability import (inverse_multiplicative_uncertainty, small_gain,
                                           small_gain_margin, uncertainty_loop_gains)
-from dob_control.step_table import loop_is_stable
+from dob_control.step_prediction import loop_is_stable
 
 PLANT = RobotPlant()
 F = np.logspace(-1, np.log10(250.0), 800)

@@ -3,7 +3,7 @@ Closed-loop step experiments over real DDS, run by the same script CI and users 
 
 `scripts/run_step_experiments.sh` starts robot_emulator (lockstep), dob_controller and
 identification (step mode) as separate processes and records MCAP; these tests read the
-recordings with `dob_control.step_results` (short runs: 3 and 6 s of simulated time).
+recordings with `dob_control.step_recordings` (short runs: 3 and 6 s of simulated time).
 """
 import os
 import subprocess
@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dob_control.step_results import load_run, summarise
+from dob_control.step_recordings import load_run, summarise
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / 'scripts' / 'run_step_experiments.sh'

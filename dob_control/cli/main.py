@@ -2,7 +2,8 @@
 `dob-analyze`: offline analysis of the DOB method and of recorded experiments.
 
 Each verb is a small class in its own module (the ros2cli pattern): ``name``, ``help``,
-``add_arguments(parser)`` and ``main(args) -> int``. Shared logic lives in the library
+``add_arguments(parser)`` and ``main(args) -> int``; ``hidden_aliases`` are older names that
+still work but are not listed (``step`` for ``predict``). Shared logic lives in the library
 modules of ``dob_control``, not here.
 """
 from __future__ import annotations
@@ -15,7 +16,7 @@ from dob_control.cli.parser import OneLineParser
 
 # (module, class) of every verb, in the order --help lists them.
 VERBS = [
-    ('dob_control.cli.step', 'StepVerb'),
+    ('dob_control.cli.predict', 'PredictVerb'),
     ('dob_control.cli.report', 'ReportVerb'),
     ('dob_control.cli.identify', 'IdentifyVerb'),
     ('dob_control.cli.steps', 'StepsVerb'),
@@ -73,6 +74,11 @@ def build_parser(verbs) -> argparse.ArgumentParser:
                            formatter_class=argparse.RawDescriptionHelpFormatter)
         verb.add_arguments(p)
         p.set_defaults(_verb=verb)
+        for alias in getattr(verb, 'hidden_aliases', ()):   # no help=: not listed
+            a = sub.add_parser(alias, description=verb.__doc__,
+                               formatter_class=argparse.RawDescriptionHelpFormatter)
+            verb.add_arguments(a)
+            a.set_defaults(_verb=verb)
     return parser
 
 

@@ -1,4 +1,8 @@
-"""`dob-analyze step`: step characteristics of the DOB loop for the four nominal models."""
+"""
+`dob-analyze predict`: the model-predicted step of the DOB loop for the four nominal models.
+
+(``dob-analyze step`` is the same verb under its former name; ``steps`` reads recorded runs.)
+"""
 from __future__ import annotations
 
 import argparse
@@ -9,12 +13,12 @@ from pathlib import Path
 from dob_control import paper
 from dob_control.cli.main import CliError
 from dob_control.nominal_models import MODEL_NAMES
-from dob_control.step_table import (DEFAULT_RATE_HZ, PAPER_TAU_N_S, AnalysisSetup,
-                                    check_setup, format_table, step_table)
+from dob_control.step_prediction import (DEFAULT_RATE_HZ, PAPER_TAU_N_S, AnalysisSetup,
+                                         check_setup, format_table, step_table)
 
 
 def add_setup_arguments(parser: argparse.ArgumentParser, tau_n_default=PAPER_TAU_N_S) -> None:
-    """Plant and nominal-model options shared by `step` and `report`."""
+    """Plant and nominal-model options shared by `predict` and `report`."""
     s = AnalysisSetup()
     lo, hi = paper.TAU_N_USABLE_S
     g = parser.add_argument_group('nominal models and plant')
@@ -50,7 +54,7 @@ def parse_models(text: str) -> list[str]:
     return list(dict.fromkeys(names))
 
 
-class StepVerb:
+class PredictVerb:
     """
     Unit step of the reference velocity Vr through the DOB loop, for each nominal model.
 
@@ -64,13 +68,14 @@ class StepVerb:
     DIR/step_responses.png and DIR/step.md (the table with its definitions).
 
     For example:
-      dob-analyze step --fq 15 --tau-n 0.0265
-      dob-analyze step --fq 15 --tau-n 0.0265 --json
-      dob-analyze step --fq 15 --out out/step
+      dob-analyze predict --fq 15 --tau-n 0.0265
+      dob-analyze predict --fq 15 --tau-n 0.0265 --json
+      dob-analyze predict --fq 15 --out out/step
     """
 
-    name = 'step'
-    help = ('step-response characteristics (rise, settling, overshoot, peak) '  # noqa: A003
+    name = 'predict'
+    hidden_aliases = ('step',)
+    help = ('model-predicted step response (rise, settling, overshoot, peak) '  # noqa: A003
             'per nominal model')
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
@@ -118,7 +123,7 @@ class StepVerb:
 def _write_out(out: Path, fq, setup, models, table, title) -> None:
     """Write step_responses.png and step.md (table and definitions) into `out`."""
     from dob_control.analysis_report import STEP_TABLE_DEFINITIONS, md_step_table, step_figure
-    from dob_control.step_table import step_responses
+    from dob_control.step_prediction import step_responses
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
@@ -130,4 +135,4 @@ def _write_out(out: Path, fq, setup, models, table, title) -> None:
          '![Step responses](step_responses.png)', '']), encoding='utf-8')
 
 
-StepVerb.__doc__ = inspect.cleandoc(StepVerb.__doc__)  # argparse shows it verbatim
+PredictVerb.__doc__ = inspect.cleandoc(PredictVerb.__doc__)  # argparse shows it verbatim

@@ -10,8 +10,8 @@ from pathlib import Path
 
 from dob_control import paper
 from dob_control.cli.main import CliError
-from dob_control.cli.step import add_setup_arguments, setup_from_args
-from dob_control.step_table import PAPER_FQ_HZ, check_setup
+from dob_control.cli.predict import add_setup_arguments, setup_from_args
+from dob_control.step_prediction import PAPER_FQ_HZ, check_setup
 
 
 class ReportVerb:

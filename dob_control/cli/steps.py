@@ -54,9 +54,9 @@ class StepsVerb:
         parser.add_argument('--no-plots', action='store_true', help='skip the figures')
 
     def main(self, args) -> int:
-        from dob_control.step_results import (BANDS_DEFINITION, RunError, TABLE_DEFINITIONS,
-                                              bands_table, definitions_markdown, load_run,
-                                              markdown_table, summarise)
+        from dob_control.step_recordings import (BANDS_DEFINITION, RunError, TABLE_DEFINITIONS,
+                                                 bands_table, definitions_markdown, load_run,
+                                                 markdown_table, summarise)
         from dob_control.recording import mcap_problem, output_dir_problem
         why = output_dir_problem(args.out)
         if why:
@@ -99,7 +99,7 @@ class StepsVerb:
         bands = bands_table(rows)
         plots = []
         if not args.no_plots:
-            from dob_control.step_plots import write_plots
+            from dob_control.step_recording_plots import write_plots
             plots = [str(p) for p in write_plots(runs, rows, out)]
         doc = {'runs': _clean(rows), 'plots': plots, 'table_markdown': table,
                'bands_markdown': bands,
