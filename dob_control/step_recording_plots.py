@@ -1,5 +1,5 @@
 """
-Paper-style figures of the closed-loop step experiments, in the project's style (`plot_style`).
+Paper-style plots of the closed-loop step experiments, in the project's style (`plot_style`).
 
 - ``velocity_<speed>_fq<fQ>.png``: left, the measured velocity after the step for each
   method (No DOB, reduced, proposed at each tau_n) at one speed and Q cut-off, the
@@ -213,7 +213,7 @@ def _slug(speed: str) -> str:
 
 
 def write_plots(runs: list[StepRun], rows: list[dict], out: Path) -> list[Path]:
-    """All figures for a set of runs into `out`; the paths written."""
+    """Write all plots of a set of runs into `out`; return the paths written."""
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for (speed, fq), rs in sorted(_groups(runs).items(), key=lambda kv: (kv[0][0], kv[0][1] or 0)):

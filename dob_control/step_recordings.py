@@ -27,7 +27,7 @@ through `dob_control.recording` (no ROS graph); `run_metrics` computes, along th
   stretch (at least `STOP_MIN_S`, 50 ms) at the end of the recording where ``V`` stays below
   half of ``Vr`` (a run driven into a limit: the emulator refuses commands and the
   controller's lead bound stalls the axis); None for a run that follows to its end. Its
-  steady figures then describe no step response;
+  steady metrics then describe no step response;
 - ``error_bands``: the steady error's RMS split into frequency bands (`ERROR_BANDS_HZ`, DC in
   the first; the squares add up to ``rms_error**2``, Parseval over the steady window), which
   shows what a DOB with a given fQ can act on: friction offset and slow sway at the bottom,
@@ -195,7 +195,7 @@ def _float(x):
 
 
 def run_metrics(run: StepRun) -> dict:
-    """Compute the per-run figures of the module docstring."""
+    """Compute the per-run metrics of the module docstring."""
     vr = run.step_velocity
     if not (math.isfinite(vr) and vr != 0):
         raise RunError(f'{run.path}: step velocity {vr} is not a step')

@@ -59,7 +59,7 @@ class PredictVerb:
     Unit step of the reference velocity Vr through the DOB loop, for each nominal model.
 
     The loop is G = Td R / (1 - Q + Td R Q Pn^-1) (docs/reference.md §2.1), simulated with the
-    exact 3 ms delay; the figures are the 10-90 % rise time, 2 % settling time, % overshoot, peak
+    exact 3 ms delay; the metrics are the 10-90 % rise time, 2 % settling time, % overshoot, peak
     and peak time.
 
     Overshoot and peak are those of the first peak (the largest value of the first excursion

@@ -51,7 +51,7 @@ class StepsVerb:
                             help='output directory (table, JSON, plots)')
         parser.add_argument('--json', action='store_true',
                             help='print one JSON object (runs and table) instead of the table')
-        parser.add_argument('--no-plots', action='store_true', help='skip the figures')
+        parser.add_argument('--no-plots', action='store_true', help='skip the plots')
 
     def main(self, args) -> int:
         from dob_control.step_recordings import (BANDS_DEFINITION, RunError, TABLE_DEFINITIONS,
@@ -91,7 +91,7 @@ class StepsVerb:
             if r['stopped_at'] is not None:
                 why.append(f"the robot stopped following the reference {r['stopped_at']:.3f} s "
                            'after the step (a limit? the emulator says why on /diagnostics, '
-                           'recorded): its steady figures describe no step response; '
+                           'recorded): its steady metrics describe no step response; '
                            'shorten the run')
             if why:
                 print(f"warning: {r['file']}: {'; '.join(why)}", file=sys.stderr)
@@ -107,7 +107,7 @@ class StepsVerb:
         (out / 'steps.md').write_text(
             '# Closed-loop step experiments\n\n' + table + '\n\n' + ''.join(
                 f"**{Path(r['file']).name}: the robot stopped following the reference "
-                f"{r['stopped_at']:.3f} s after the step** (a limit); its steady figures "
+                f"{r['stopped_at']:.3f} s after the step** (a limit); its steady metrics "
                 'describe no step response.\n\n' for r in rows if r['stopped_at'] is not None)
             + 'Columns:\n\n'
             + definitions_markdown() + '\n\n## Steady RMS error by frequency band (mm/s)\n\n'
