@@ -161,10 +161,25 @@ class CommandIntegrator:
     def on_velocity(self, stamp_ns: int, velocity) -> Answer | None:
         """One measurement; the answer to publish, or None (see the module docstring)."""
         self.seen_stamp_ns = stamp_ns
+        if not self._admit(stamp_ns):
+            return None
+        v = np.asarray(velocity, float)
+        self._start_sample(stamp_ns)
+        values = self.config.values
+        vr = self.references.at(stamp_ns, int(values['reference_timeout_s'] * 1e9),
+                                int(values['reference_ramp_s'] * 1e9))
+        self.counts['reference_timeouts'] = self.references.timeouts
+        answer = self._answer(stamp_ns, v, vr)
+        self.counts['answered'] += 1
+        self.last_answer = answer
+        return answer
+
+    def _admit(self, stamp_ns: int) -> bool:
+        """Rules 1 and 2: whether `stamp_ns` is answered now (if not, counted why)."""
         if self.last_stamp_ns is not None and stamp_ns <= self.last_stamp_ns:
             if not (self.holding and stamp_ns < self.last_stamp_ns):
                 self.counts['repeated' if stamp_ns == self.last_stamp_ns else 'older'] += 1
-                return None
+                return False
             self.counts['restarts'] += 1            # the robot restarted: new session
             self.last_stamp_ns = None
             self._restart_from_measured = True
@@ -172,11 +187,14 @@ class CommandIntegrator:
         if self.measured_position is None or (self.pose_stamp_ns is not None
                                               and self.pose_stamp_ns < stamp_ns):
             self.counts['waiting_pose'] += 1
-            return None
+            return False
         if self.require_reference and not self.references.any_received:
             self.counts['waiting_reference'] += 1
-            return None
-        v = np.asarray(velocity, float)
+            return False
+        return True
+
+    def _start_sample(self, stamp_ns: int) -> None:
+        """Count a gap, anchor the command (first sample, restart), end a HOLD."""
         if self.last_stamp_ns is not None:
             dt = (stamp_ns - self.last_stamp_ns) * 1e-9
             if dt > 1.5 * self.period_s:
@@ -193,33 +211,28 @@ class CommandIntegrator:
             self.holding = False
             self.reset_observer()
         self.last_stamp_ns = stamp_ns
-        values = self.config.values
-        vr = self.references.at(stamp_ns, int(values['reference_timeout_s'] * 1e9),
-                                int(values['reference_ramp_s'] * 1e9))
-        self.counts['reference_timeouts'] = self.references.timeouts
+
+    def _answer(self, stamp_ns: int, v: np.ndarray, vr: np.ndarray) -> Answer:
+        """Rules 3 and 4, or the measured position (fault) or the last command (non-finite)."""
         zero = np.zeros(3)
         if self.faulted:
             self.position_cmd = self.measured_position.copy()
-            answer = Answer(stamp_ns, self.position_cmd.copy(), self.orientation, zero, zero, vr)
-        elif v.shape != (3,) or not np.all(np.isfinite(v)):
+            return Answer(stamp_ns, self.position_cmd.copy(), self.orientation, zero, zero, vr)
+        if v.shape != (3,) or not np.all(np.isfinite(v)):
             self.counts['nonfinite'] += 1
             self.reset_observer()
-            answer = Answer(stamp_ns, self.position_cmd.copy(), self.orientation, zero, zero, vr)
-        else:
-            vi, d = self._guarded_update(stamp_ns, v, vr)
-            if not (np.all(np.isfinite(vi)) and np.all(np.isfinite(d))):   # defensive
-                self.counts['nonfinite'] += 1
-                self.reset_observer()
-                vi, d = zero, zero
-            if self.dob.d_limit < np.inf and np.any(np.abs(d) >= self.dob.d_limit):
-                self.counts['d_clamped'] += 1
-            if self.dob.vi_limit < np.inf and np.any(np.abs(vi) >= self.dob.vi_limit):
-                self.counts['vi_clamped'] += 1
-            self.position_cmd = self.position_cmd + vi * self.period_s
-            answer = Answer(stamp_ns, self.position_cmd, self.orientation, vi, d, vr)
-        self.counts['answered'] += 1
-        self.last_answer = answer
-        return answer
+            return Answer(stamp_ns, self.position_cmd.copy(), self.orientation, zero, zero, vr)
+        vi, d = self._guarded_update(stamp_ns, v, vr)
+        if not (np.all(np.isfinite(vi)) and np.all(np.isfinite(d))):   # defensive
+            self.counts['nonfinite'] += 1
+            self.reset_observer()
+            vi, d = zero, zero
+        if self.dob.d_limit < np.inf and np.any(np.abs(d) >= self.dob.d_limit):
+            self.counts['d_clamped'] += 1
+        if self.dob.vi_limit < np.inf and np.any(np.abs(vi) >= self.dob.vi_limit):
+            self.counts['vi_clamped'] += 1
+        self.position_cmd = self.position_cmd + vi * self.period_s
+        return Answer(stamp_ns, self.position_cmd, self.orientation, vi, d, vr)
 
     def _guarded_update(self, stamp_ns: int, v, vr):
         """

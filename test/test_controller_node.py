@@ -231,6 +231,11 @@ def test_bad_measurements_hold_fault_and_diagnostics(probe, node_log_dir):
     assert 'HOLD' in hold.message
     for _ in range(20):
         robot.step()
+    # a WARN condition logged before the fault's ERROR one (one log call site each)
+    for enabled in (False, True):
+        assert all(r.successful for r in robot.set(enabled=enabled))
+        for _ in range(5):
+            robot.step()
     # a robot fault: the controller commands the measured position
     fault = DiagnosticArray()
     fault.status = [DiagnosticStatus(name='robot_emulator: safety', level=DiagnosticStatus.ERROR,
@@ -256,6 +261,9 @@ def test_bad_measurements_hold_fault_and_diagnostics(probe, node_log_dir):
     assert ctl.alive()
     log = ctl.log()
     assert 'non-finite measured velocity' in log and 'HOLD' in log and 'robot fault' in log
+    # the fault condition (ERROR) after the HOLD (WARN) is logged at its level, not dropped
+    assert '[ERROR] [' in log and 'robot fault: commanding the measured position' in log
+    assert 'dropped' not in log, log
 
 
 def test_future_reference_takes_effect_at_its_stamp(probe, node_log_dir):
