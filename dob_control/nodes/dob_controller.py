@@ -38,7 +38,7 @@ publishes its first reference.
 """
 from __future__ import annotations
 
-from dob_control.nodes import entry  # noqa: F401 - SIGINT/SIGTERM handled before the heavy imports
+from dob_control.nodes import entry  # first: SIGINT/SIGTERM handled before the heavy imports
 
 import time  # noqa: I100 - entry comes first on purpose (above)
 
