@@ -41,7 +41,7 @@ from scipy import optimize, signal
 
 from dob_control import paper
 from dob_control.plant import NOMINAL_DELAY_S, PIController, TwoMass, inner_loop_tf
-from dob_control.zero_order_hold import zoh_map
+from dob_control.zero_order_hold import delayed_hold_map
 
 
 # ---------------------------------------------------------------------------------------------
@@ -107,12 +107,7 @@ def discrete_response(tf, f_hz, rate_hz: float, delay_s: float = NOMINAL_DELAY_S
 def _discrete_response_ss(tf, z, T, m, frac):
     """State-space version of the sampled response (repeated poles)."""
     A, B, C, _ = signal.tf2ss(*tf)
-    Phi, G0 = zoh_map(A, B, T - frac)
-    if frac > 0:
-        Phi_rest, Gf = zoh_map(A, B, frac)
-        Phi_full, G1 = Phi @ Phi_rest, Phi @ Gf
-    else:
-        Phi_full, G1 = Phi, np.zeros_like(G0)
+    Phi_full, G0, G1 = delayed_hold_map(A, B, T, frac)
     n = Phi_full.shape[0]
     M = z[:, None, None] * np.eye(n) - Phi_full
     G = G0[None, :, :] + G1[None, :, :] / z[:, None, None]

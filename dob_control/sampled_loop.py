@@ -32,7 +32,7 @@ from scipy import signal
 
 from dob_control.dob import continuous_observer
 from dob_control.nominal_models import QFilter
-from dob_control.zero_order_hold import zoh_map
+from dob_control.zero_order_hold import delayed_hold_map
 
 
 @dataclass(frozen=True)
@@ -79,12 +79,7 @@ def sample_plant(inner_loop_tf, rate_hz: float, delay_s: float) -> SampledPlant:
     frac = max(0.0, delay_s - m * T)
     if frac < 1e-15:
         frac = 0.0
-    Phi0, G0 = zoh_map(A, B, T - frac)
-    if frac > 0:
-        Phif, Gf = zoh_map(A, B, frac)
-        Phi, G1 = Phi0 @ Phif, Phi0 @ Gf
-    else:
-        Phi, G1 = Phi0, np.zeros_like(G0)
+    Phi, G0, G1 = delayed_hold_map(A, B, T, frac)
     return SampledPlant(Phi, G0[:, 0], G1[:, 0], C[0], m, float(rate_hz), float(delay_s))
 
 
