@@ -35,14 +35,12 @@ while getopts ':o:y:p:t:d:h' opt; do
   case $opt in
     o) OUT=$OPTARG ;; y) YAML=$OPTARG ;; p) PRESET=$OPTARG ;; t) TOL_MS=$OPTARG ;;
     d) DUR=$OPTARG ;;
-    h) dob_usage; exit 0 ;;
-    :) dob_usage_error "option -$OPTARG needs a value" ;;
-    *) dob_usage_error "unknown option -$OPTARG" ;;
+    *) dob_common_option "$opt" ;;
   esac
 done
 shift $((OPTIND - 1))
-[ $# -eq 0 ] || dob_usage_error "unexpected argument '$1'"
-case $PRESET in linear|realistic) ;; *) dob_usage_error "-p '$PRESET': unknown preset (linear, realistic)" ;; esac
+dob_no_operands "$@"
+dob_check_preset -p "$PRESET"
 dob_check_number -t "$TOL_MS" '>=' 0.05 '<=' 10 ms
 dob_check_number -d "$DUR" '>=' 2.5 '<=' 30 s
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
@@ -59,7 +57,7 @@ case $pred in inf|0|0.0) dob_log "error: predicted margin $pred: nothing to bise
 # judge EXTRA_S: sets verdict to diverged or stable (or exits 1 when it cannot be judged)
 judge() {
   _x=$1
-  _d=$("$DOB_PY" -c "print(f'{0.003 + $_x:.6f}')")
+  _d=$("$DOB_PY" -c "print(f'{$DOB_DELAY_S + $_x:.6f}')")
   _name=dm_$(printf '%s' "$_d" | tr . p)
   n=$((n + 1))
   if DOB_EMULATOR_ARGS="-p delay_s:=$_d" dob_step_run "$OUT" "$_name" 0.005 "$DUR" "$YAML"; then

@@ -19,12 +19,10 @@ case ${1:-} in
 esac
 [ $# -le 1 ] || dob_usage_error "unexpected argument '$2' (one OUTDIR at most)"
 # the checks run_step_experiments.sh makes of its environment, made before anything starts
-STEP_T=${DOB_STEP_TIME_S:-2}
-dob_check_number DOB_STEP_TIME_S "$STEP_T" '>=' 0 '<' 3600 s
+dob_check_step_time
 DUR=${DOB_DEMO_DURATION_S:-6}
 dob_check_number DOB_DEMO_DURATION_S "$DUR" '>' "$STEP_T" '<=' 3600 s
-case ${DOB_PRESET:-realistic} in linear|realistic) ;;
-  *) dob_usage_error "DOB_PRESET '${DOB_PRESET:-}': unknown preset (linear, realistic)" ;; esac
+dob_check_preset DOB_PRESET "${DOB_PRESET:-realistic}"
 dob_check_domain
 OUT=${1-out}
 dob_prepare_out OUTDIR

@@ -70,6 +70,34 @@ dob_usage_error() {
   exit 2
 }
 
+# dob_common_option OPT: the getopts cases every script shares (in its `case $opt` as
+# `*) dob_common_option "$opt" ;;`): -h prints the usage, a missing value or an unknown
+# option is a usage error.
+dob_common_option() {
+  case $1 in
+    h) dob_usage; exit 0 ;;
+    :) dob_usage_error "option -$OPTARG needs a value" ;;
+    *) dob_usage_error "unknown option -$OPTARG" ;;
+  esac
+}
+
+# dob_no_operands "$@" (after the options are shifted off): none may be left.
+dob_no_operands() { [ $# -eq 0 ] || dob_usage_error "unexpected argument '$1'"; }
+
+# dob_check_preset NAME VALUE: VALUE is an emulator preset (NAME is the option or variable).
+dob_check_preset() {
+  case $2 in linear|realistic) ;;
+    *) if [ "$1" = DOB_PRESET ]; then _cp="DOB_PRESET '${DOB_PRESET:-}'"; else _cp="$1 '$2'"; fi
+       dob_usage_error "$_cp: unknown preset (linear, realistic)" ;;
+  esac
+}
+
+# dob_check_step_time: STEP_T from DOB_STEP_TIME_S (the step's time, s; default 2), checked.
+dob_check_step_time() {
+  STEP_T=${DOB_STEP_TIME_S:-2}
+  dob_check_number DOB_STEP_TIME_S "$STEP_T" '>=' 0 '<' 3600 s
+}
+
 dob_check_long_options() {
   for _lo in "$@"; do
     case $_lo in
@@ -169,12 +197,23 @@ dob_setup_env() {
       dob_log 'error: dob_control is not in the ament index (AMENT_PREFIX_PATH); run make setup'
       exit 2; }
   fi
+  dob_paper_figures
   trap 'dob_stop_all' EXIT
   trap 'dob_on_signal 130 SIGINT' INT
   trap 'dob_on_signal 143 SIGTERM' TERM
   # a closed terminal or a reader that went away (`script | head`) stops the run too
   trap 'dob_on_signal 129 SIGHUP' HUP
   trap 'dob_on_signal 141 SIGPIPE' PIPE
+}
+
+# dob_paper_figures: the paper's figures the scripts use, read once from dob_control/paper.py
+# (docs/reference.md §1 and §4) instead of written again here: DOB_VR_SLOW, DOB_VR_FAST (the
+# step speeds, m/s) and DOB_DELAY_S (the plant's delay Td, s).
+dob_paper_figures() {
+  _pf=$("$DOB_PY" -c 'from dob_control import paper as p
+print(f"DOB_VR_SLOW={p.STEP_SLOW_M_S!r} DOB_VR_FAST={p.STEP_FAST_M_S!r} DOB_DELAY_S={p.DELAY_S!r}")') || {
+    dob_log "error: $DOB_PY cannot import dob_control.paper; run make setup"; exit 2; }
+  eval "$_pf"
 }
 
 # A signal: no second one interrupts the clean-up; stop everything, exit 128 + signal.

@@ -40,26 +40,22 @@ while getopts ':o:d:F:s:f:m:ah' opt; do
   case $opt in
     o) OUT=$OPTARG ;; d) DUR=$OPTARG ;; F) DUR_FAST=$OPTARG ;; s) SPEEDS=$OPTARG ;; f) FQS=$OPTARG ;;
     m) METHODS=$OPTARG ;; a) ANALYZE=1 ;;
-    h) dob_usage; exit 0 ;;
-    :) dob_usage_error "option -$OPTARG needs a value" ;;
-    *) dob_usage_error "unknown option -$OPTARG" ;;
+    *) dob_common_option "$opt" ;;
   esac
 done
 shift $((OPTIND - 1))
-[ $# -eq 0 ] || dob_usage_error "unexpected argument '$1'"
-STEP_T=${DOB_STEP_TIME_S:-2}
-dob_check_number DOB_STEP_TIME_S "$STEP_T" '>=' 0 '<' 3600 s
+dob_no_operands "$@"
+dob_check_step_time
 dob_check_number -d "$DUR" '>' "$STEP_T" '<=' 3600 s
 dob_check_number -F "$DUR_FAST" '>' "$STEP_T" '<=' 3600 s
 dob_check_list -s "$SPEEDS" slow fast
 dob_check_list -m "$METHODS" none reduced proposed proposed0265 full
 dob_check_number_list -f "$FQS" '>' 0 '<' 250 Hz      # below the Nyquist rate of 500 Hz
-case ${DOB_PRESET:-realistic} in linear|realistic) ;;
-  *) dob_usage_error "DOB_PRESET '${DOB_PRESET:-}': unknown preset (linear, realistic)" ;; esac
+dob_check_preset DOB_PRESET "${DOB_PRESET:-realistic}"
 dob_experiment_begin
 for speed in $(echo "$SPEEDS" | tr ',' ' '); do
   case $speed in
-    slow) vr=0.0393; dur=$DUR ;; fast) vr=0.1185; dur=$DUR_FAST ;;
+    slow) vr=$DOB_VR_SLOW; dur=$DUR ;; fast) vr=$DOB_VR_FAST; dur=$DUR_FAST ;;
   esac
   first_fq=1
   for fq in $(echo "$FQS" | tr ',' ' '); do

@@ -26,27 +26,23 @@ dob_check_long_options "$@"
 while getopts ':o:d:t:f:ah' opt; do
   case $opt in
     o) OUT=$OPTARG ;; d) DUR=$OPTARG ;; t) TAUS=$OPTARG ;; f) FQ=$OPTARG ;; a) ANALYZE=1 ;;
-    h) dob_usage; exit 0 ;;
-    :) dob_usage_error "option -$OPTARG needs a value" ;;
-    *) dob_usage_error "unknown option -$OPTARG" ;;
+    *) dob_common_option "$opt" ;;
   esac
 done
 shift $((OPTIND - 1))
-[ $# -eq 0 ] || dob_usage_error "unexpected argument '$1'"
-STEP_T=${DOB_STEP_TIME_S:-2}
-dob_check_number DOB_STEP_TIME_S "$STEP_T" '>=' 0 '<' 3600 s
+dob_no_operands "$@"
+dob_check_step_time
 dob_check_number -d "$DUR" '>' "$STEP_T" '<=' 3600 s
 dob_check_number_list -t "$TAUS" '>' 0 '<=' 1 s
 dob_check_number -f "$FQ" '>' 0 '<' 250 Hz
-case ${DOB_PRESET:-realistic} in linear|realistic) ;;
-  *) dob_usage_error "DOB_PRESET '${DOB_PRESET:-}': unknown preset (linear, realistic)" ;; esac
+dob_check_preset DOB_PRESET "${DOB_PRESET:-realistic}"
 dob_experiment_begin
-dob_step_run "$OUT" step_slow_none 0.0393 "$DUR" "$CFG/dob_none.yaml" "q_cutoff_hz:=$FQ" || fail=$((fail + 1))
-dob_step_run "$OUT" "step_slow_reduced_fq$FQ" 0.0393 "$DUR" "$CFG/dob_reduced.yaml" "q_cutoff_hz:=$FQ" || fail=$((fail + 1))
+dob_step_run "$OUT" step_slow_none "$DOB_VR_SLOW" "$DUR" "$CFG/dob_none.yaml" "q_cutoff_hz:=$FQ" || fail=$((fail + 1))
+dob_step_run "$OUT" "step_slow_reduced_fq$FQ" "$DOB_VR_SLOW" "$DUR" "$CFG/dob_reduced.yaml" "q_cutoff_hz:=$FQ" || fail=$((fail + 1))
 n=2
 for tau in $(echo "$TAUS" | tr ',' ' '); do
   n=$((n + 1))
-  dob_step_run "$OUT" "step_slow_proposed_tau${tau}_fq$FQ" 0.0393 "$DUR" \
+  dob_step_run "$OUT" "step_slow_proposed_tau${tau}_fq$FQ" "$DOB_VR_SLOW" "$DUR" \
     "$CFG/dob_proposed.yaml" "q_cutoff_hz:=$FQ" "tau_n:=$tau" || fail=$((fail + 1))
 done
 dob_experiment_end "$ANALYZE"; status=$?

@@ -34,14 +34,12 @@ while getopts ':o:p:m:P:d:i:h' opt; do
   case $opt in
     o) OUT=$OPTARG ;; p) PRESET=$OPTARG ;; m) MARGIN=$OPTARG ;; P) POSES_LIN=$OPTARG ;;
     d) DUR=$OPTARG ;; i) IDENT=$OPTARG ;;
-    h) dob_usage; exit 0 ;;
-    :) dob_usage_error "option -$OPTARG needs a value" ;;
-    *) dob_usage_error "unknown option -$OPTARG" ;;
+    *) dob_common_option "$opt" ;;
   esac
 done
 shift $((OPTIND - 1))
-[ $# -eq 0 ] || dob_usage_error "unexpected argument '$1'"
-case $PRESET in linear|realistic) ;; *) dob_usage_error "-p '$PRESET': unknown preset (linear, realistic)" ;; esac
+dob_no_operands "$@"
+dob_check_preset -p "$PRESET"
 dob_check_number -m "$MARGIN" '>=' 0.1 '<=' 100
 dob_check_number -d "$DUR" '>=' 3 '<=' 60 s
 [ -n "$POSES_LIN" ] || dob_usage_error "-P '': no pose"
@@ -72,7 +70,7 @@ for run in none paper tuned; do
     tuned) cfg=$OUT/tune/dob_tuned.yaml ;;
   esac
   n=$((n + 1))
-  dob_step_run "$OUT" "step_slow_$run" 0.0393 "$DUR" "$cfg" || fail=$((fail + 1))
+  dob_step_run "$OUT" "step_slow_$run" "$DOB_VR_SLOW" "$DUR" "$cfg" || fail=$((fail + 1))
 done
 [ "$fail" -eq 0 ] || { dob_log "$fail step run(s) failed"; exit 1; }
 dob_log "4/4 analysis"
