@@ -18,27 +18,24 @@ BAGS = Path(__file__).resolve().parent.parent / 'bags' / 'identification'
 LINEAR = sorted(BAGS.glob('linear_pose*_x_rep1.mcap'))
 CLI = [sys.executable, '-c', 'import sys; from dob_control.cli.main import main; sys.exit(main())',
        'identify']
-OLD_BAGS = 'recorded before the emulator stated its linear model'
 
 
 def _truth(js, stderr, bag, axis='x'):
     """
     Return the figures the emulator had and ``fitted/true - 1`` of the main fit.
 
-    As ``--truth`` read them from the recordings' metadata; for bags recorded before the
-    emulator stated its linear model (``--truth`` says so in one line), rebuilt here from the
-    recorded emulator parameters with robot_emulator itself (a test may import it; dob_control
-    may not).
+    ``--truth`` reads them from the recordings' metadata (the emulator's reported
+    ``linear_model_<axis>``); they must equal what robot_emulator itself computes from the
+    recorded parameters (a test may import it; dob_control may not).
     """
-    if 'truth' in js:
-        return js['truth'], js['fit_error']
-    lines = [ln for ln in stderr.splitlines() if '--truth' in ln]
-    assert len(lines) == 1 and OLD_BAGS in lines[0], stderr[-2000:]
+    assert 'truth' in js, stderr[-2000:]
     from dob_control.recording import read_experiment
     from robot_emulator.emulator import Config, Emulator
     params = read_experiment(bag)['emulator_parameters']
-    truth = Emulator(Config.from_parameters(params)).linear_axis_figures()[axis]
-    return truth, {k: js['fit'][k] / v - 1 for k, v in truth.items()}
+    rebuilt = Emulator(Config.from_parameters(params)).linear_axis_figures()[axis]
+    for k, v in rebuilt.items():
+        assert js['truth'][k] == pytest.approx(v, rel=1e-12), (k, js['truth'][k], v)
+    return js['truth'], js['fit_error']
 
 
 @pytest.fixture(scope='module')
@@ -155,7 +152,7 @@ def test_realistic_pose1_fit_within_10_percent_of_the_emulator_figures(tmp_path)
         assert abs(err[k]) < 2 * rel_se[k], (k, err[k], rel_se[k])
     summary = (tmp_path / 'identify_summary.md').read_text()
     assert 'standard error' in summary
-    assert ('really had' in summary) == ('truth' in js)
+    assert 'really had' in summary
     assert 'Poorly determined by these data' in summary and 'pose1 x B1' in summary
 
 
@@ -169,7 +166,8 @@ def test_truth_is_read_from_the_recorded_metadata_not_rebuilt():
     assert recorded_truth({'emulator_parameters': params}, 'y')['k'] == 5.0
     assert recorded_truth({'emulator_parameters': {}}, 'x') is None     # not the emulator
     assert recorded_truth({}, 'x') is None
-    with pytest.raises(NoRecordedTruth, match='no linear_model_z .*' + OLD_BAGS):
+    old = 'no linear_model_z .*recorded before the emulator stated its linear model'
+    with pytest.raises(NoRecordedTruth, match=old):
         recorded_truth({'emulator_parameters': params}, 'z')
     with pytest.raises(NoRecordedTruth, match='expected'):
         recorded_truth({'emulator_parameters': {'linear_model_x': [1.0, 2.0]}}, 'x')
