@@ -33,8 +33,8 @@ from pathlib import Path
 import numpy as np
 
 from dob_control.multisine import Multisine, MultisineDesign, generate
+from dob_control.plant import AXES
 
-AXES = ('x', 'y', 'z')
 AXIS_INDEX = {'x': 0, 'y': 1, 'z': 2}
 
 

@@ -14,11 +14,11 @@ and ``step_axis`` the axis of ``step_direction``.
 from __future__ import annotations
 
 from dob_control import experiment_plan as ep
+from dob_control import paper
 from dob_control.multisine import MultisineDesign
 from dob_control.parameters import Parameter, ParameterError, ParameterTable
+from dob_control.plant import AXES as XYZ
 from dob_control.recording import output_dir_problem
-
-XYZ = ('x', 'y', 'z')
 
 
 def _ro(name, type_, default, description, unit='', **kw) -> Parameter:
@@ -42,7 +42,8 @@ PARAMETERS = (
     _ro('axes', 'bool_array', [True, True, True], 'axes excited at each pose, one boolean each '
         'for x, y, z (e.g. [true, false, false]: x only)', element_names=XYZ),
     _ro('repetitions', 'int', 5, 'experiments per pose and axis', bounds=(1, 1000)),
-    _ro('rate_hz', 'double', 500.0, 'interface rate (taken from the emulator when it answers)',
+    _ro('rate_hz', 'double', paper.RATE_HZ,
+        'interface rate (taken from the emulator when it answers)',
         'Hz', bounds=(1.0, 10000.0)),
     _ro('period_samples', 'int', 1000, 'multisine period; resolution rate_hz/period_samples',
         'samples', bounds=(4, 1000000)),
@@ -77,7 +78,8 @@ PARAMETERS = (
     _ro('step_direction', 'double_array', [1.0, 0.0, 0.0], 'step: axis of the reference step '
         'as a unit vector: [1.0, 0.0, 0.0] x, [0.0, 1.0, 0.0] y, [0.0, 0.0, 1.0] z (the other '
         'way: a negative step_velocity)', element_names=XYZ),
-    _ro('step_velocity', 'double', 0.0393, 'step: reference velocity after the step', 'm/s',
+    _ro('step_velocity', 'double', paper.STEP_SLOW_M_S,
+        'step: reference velocity after the step', 'm/s',
         bounds=(-10.0, 10.0)),
     _ro('step_time_s', 'double', 2.0, 'step: time of the step', 's', bounds=(0.0, 1e6)),
     _ro('duration_s', 'double', 6.0, 'step: the run ends after this time', 's',

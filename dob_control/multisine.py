@@ -25,6 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dob_control import paper
+
 
 @dataclass(frozen=True)
 class MultisineDesign:
@@ -58,7 +60,7 @@ class MultisineDesign:
 
     """
 
-    rate_hz: float = 500.0
+    rate_hz: float = paper.RATE_HZ
     period_samples: int = 1000
     f_min_hz: float = 0.5
     f_max_hz: float = 50.0

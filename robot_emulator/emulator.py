@@ -102,9 +102,10 @@ class Emulator:
         self.orientation = np.array(self.pose.orientation, float)
         joints = np.array(self.pose.joints, float)
         self._set_kinematics(joints.copy(), self.p0.copy())
-        self.tf_dyn = self.arm.task_figures(joints)
+        self.task_figures = self.arm.task_figures(joints)
         self.p_dyn = self.p0.copy()
-        self.loop = LoopDynamics(self.figures(self.tf_dyn), self.T, cfg.delay_s, cfg.substeps)
+        self.loop = LoopDynamics(self.figures(self.task_figures), self.T, cfg.delay_s,
+                                 cfg.substeps)
         self._make_effects()
         self.k = 0
         self.p_cmd_prev = None
@@ -181,7 +182,7 @@ class Emulator:
         if changes and set(changes) <= NODE_POLICY:
             return
         self._prev_excess = None  # limits may have changed
-        self.loop.set_figures(self.figures(self.tf_dyn))
+        self.loop.set_figures(self.figures(self.task_figures))
         self._make_effects()
 
     # ---- kinematics ---------------------------------------------------------------------
@@ -205,9 +206,9 @@ class Emulator:
             self._set_kinematics(q, p_true.copy())
         if (c.pose_tracking and self.k % c.dynamics_update_steps == 0
                 and np.linalg.norm(p_true - self.p_dyn) > 1e-3):
-            self.tf_dyn = self.arm.task_figures(self.q_ref)
+            self.task_figures = self.arm.task_figures(self.q_ref)
             self.p_dyn = p_true.copy()
-            self.loop.set_figures(self.figures(self.tf_dyn))
+            self.loop.set_figures(self.figures(self.task_figures))
             self.status.rebuilds += 1
 
     @property

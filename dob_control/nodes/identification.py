@@ -21,8 +21,9 @@ A thin rclpy shell over ROS-free modules: the parameters and their checks are
 
     The emulator's ``pose`` is fixed at its start (read-only), and with ``preset:=linear`` its
     dynamics do not follow the TCP; so on the emulator each pose is a run of its own (start
-    the emulator with ``pose:=N`` and this node with ``poses:=[N]``; scripts/record_bags.sh
-    does this). With a real robot, one run moves through all poses.
+    the emulator with ``pose:=N`` and this node with ``poses:=[N]``;
+    scripts/record_identification.sh does this). With a real robot, one run moves through all
+    poses.
 
 ``experiment:=step``
     Does not command the robot. Publishes the reference velocity on
