@@ -142,21 +142,7 @@ class LeadGuard:
         rest = (np.ones(self.n_axes, bool) if velocity is None else
                 np.abs(np.asarray(velocity, float)) < REST_SPEED)
         if not hold and self.stalled.any():
-            settling = self.stalled & ~self.settled
-            self.rest_count = np.where(settling & rest, self.rest_count + 1, 0)
-            now = settling & (self.rest_count >= SETTLE_SAMPLES)
-            self.anchor[now] = measured[now]
-            self.settled |= now
-            waited = (stamp_ns - self.since_ns) * 1e-9 >= retry_s
-            arrived = self.settled & rest & (np.abs(command - self.anchor) <= AT_ANCHOR)
-            own = self.stalled & ~self.companion
-            resumed = own & arrived & ((vr * self.direction < 0) | (waited & (vr != 0)))
-            if (own & ~resumed).any():
-                self.own_stall_ns = stamp_ns
-            free = (stamp_ns - self.own_stall_ns) * 1e-9 >= retry_s
-            resumed |= self.companion & arrived & ((vr != 0) | free)
-            self.stalled &= ~resumed
-            self.companion &= ~resumed
+            resumed = self._resume(stamp_ns, command, measured, vr, retry_s, rest)
         if hold:
             zero = np.zeros(self.n_axes)
             return zero, zero, resumed
@@ -167,6 +153,25 @@ class LeadGuard:
         lo = np.minimum(np.maximum(lo, -max_speed), max_speed)
         hi = np.minimum(np.maximum(hi, -max_speed), max_speed)
         return lo, hi, resumed
+
+    def _resume(self, stamp_ns, command, measured, vr, retry_s, rest) -> np.ndarray:
+        """Settle the stalled axes' anchors; return the axes that leave the stall now."""
+        settling = self.stalled & ~self.settled
+        self.rest_count = np.where(settling & rest, self.rest_count + 1, 0)
+        now = settling & (self.rest_count >= SETTLE_SAMPLES)
+        self.anchor[now] = measured[now]
+        self.settled |= now
+        waited = (stamp_ns - self.since_ns) * 1e-9 >= retry_s
+        arrived = self.settled & rest & (np.abs(command - self.anchor) <= AT_ANCHOR)
+        own = self.stalled & ~self.companion
+        resumed = own & arrived & ((vr * self.direction < 0) | (waited & (vr != 0)))
+        if (own & ~resumed).any():
+            self.own_stall_ns = stamp_ns
+        free = (stamp_ns - self.own_stall_ns) * 1e-9 >= retry_s
+        resumed |= self.companion & arrived & ((vr != 0) | free)
+        self.stalled &= ~resumed
+        self.companion &= ~resumed
+        return resumed
 
     def after(self, stamp_ns: int, requested_vi, vi_low, vi_high, command, measured,
               hold: bool = False, vr=None) -> np.ndarray:
