@@ -322,8 +322,9 @@ class ParameterTable:
             allowed = p.range_text()
             if p.gt is not None or p.additional_constraints:
                 allowed = f'{allowed}, {p.constraints_text()}'.lstrip(', ')
+            text = p.description.replace('|', '\\|')        # |d_hat| inside a table cell
             rows.append(f'| `{p.name}` | {p.type}{ro} | `{plain(d[p.name])}` | {p.unit} | '
-                        f'{allowed} | {p.description} |')
+                        f'{allowed} | {text} |')
         return '\n'.join(rows)
 
     def gpl_yaml(self) -> dict:

@@ -1,0 +1,480 @@
+# generated from the robot_emulator TABLE by test/test_parameter_docs.py
+robot_emulator:
+  rate_hz:
+    type: double
+    default_value: 500.0
+    description: interface rate [Hz]
+    read_only: true
+    validation:
+      bounds<>:
+      - 50.0
+      - 2000.0
+  delay_s:
+    type: double
+    default_value: 0.003
+    description: delay Td between external and internal controller [s]
+    read_only: true
+    validation:
+      bounds<>:
+      - 0.0
+      - 0.05
+  kp:
+    type: double
+    default_value: 2000.0
+    description: inner PI proportional gain kp (force per m/s) [N s/m]
+    read_only: false
+    validation:
+      bounds<>:
+      - 0.001
+      - 1000000.0
+  ki:
+    type: double
+    default_value: 40000.0
+    description: inner PI integral gain ki (force per m) [N/m]
+    read_only: false
+    validation:
+      bounds<>:
+      - 0.0
+      - 100000000.0
+  m1:
+    type: double
+    default_value: 88.889
+    description: motor-side task-space mass M1 at every pose [kg]
+    read_only: false
+    validation:
+      bounds<>:
+      - 0.001
+      - 100000.0
+  b1:
+    type: double
+    default_value: 222.42
+    description: motor-side damping B1 [N s/m]
+    read_only: false
+    validation:
+      bounds<>:
+      - 0.0
+      - 1000000.0
+  m2:
+    type: double
+    default_value: 22.231
+    description: link-side mass M2 at pose 1 (scaled by the operational-space inertia) [kg]
+    read_only: false
+    validation:
+      bounds<>:
+      - 0.001
+      - 100000.0
+  b2:
+    type: double
+    default_value: 722.47
+    description: link-side damping B2 [N s/m]
+    read_only: false
+    validation:
+      bounds<>:
+      - 0.0
+      - 1000000.0
+  k_spring:
+    type: double
+    default_value: 222310.0
+    description: spring stiffness k at pose 1 (scaled by the joint stiffness through J) [N/m]
+    read_only: false
+    validation:
+      bounds<>:
+      - 1.0
+      - 1000000000.0
+  substeps:
+    type: int
+    default_value: 2
+    description: sub-steps per period over which friction/cogging forces are held
+    read_only: true
+    validation:
+      bounds<>:
+      - 1
+      - 64
+  pose:
+    type: string
+    default_value: nominal
+    description: 'starting pose: name or number 1..6 from config/poses.yaml (1 = nominal)'
+    read_only: true
+  preset:
+    type: string
+    default_value: realistic
+    description: '''linear'' (every effect off) or ''realistic'' (all on); sets the defaults of the effect
+      switches'
+    read_only: true
+    validation:
+      one_of<>:
+      - - linear
+        - realistic
+  friction:
+    type: bool
+    default_value: true
+    description: joint Coulomb+Stribeck+viscous friction on/off
+    read_only: false
+  cogging:
+    type: bool
+    default_value: true
+    description: motor cogging and reducer torque ripple on/off
+    read_only: false
+  coupling:
+    type: bool
+    default_value: true
+    description: axis coupling (off-diagonal task inertia/stiffness) on/off
+    read_only: false
+  disturbance:
+    type: bool
+    default_value: true
+    description: external velocity disturbance dV at the TCP on/off
+    read_only: false
+  noise:
+    type: bool
+    default_value: true
+    description: position measurement noise on/off
+    read_only: false
+  quantisation:
+    type: bool
+    default_value: true
+    description: encoder quantisation of the reported position on/off
+    read_only: false
+  velocity_filter:
+    type: bool
+    default_value: true
+    description: 'reported velocity = low-pass finite difference of the reported position (off: exact
+      motor-side velocity)'
+    read_only: false
+  pose_tracking:
+    type: bool
+    default_value: true
+    description: 'task-space figures follow the arm as it moves (off: fixed at the start pose)'
+    read_only: false
+  friction_coulomb_nm:
+    type: double_array
+    default_value:
+    - 12.0
+    - 12.0
+    - 6.0
+    - 1.5
+    - 1.5
+    - 0.8
+    description: Coulomb friction per joint [N m]
+    read_only: false
+    validation:
+      element_bounds<>:
+      - 0.0
+      - 10000.0
+      fixed_size<>:
+      - 6
+  friction_static_nm:
+    type: double_array
+    default_value:
+    - 15.0
+    - 15.0
+    - 7.5
+    - 1.9
+    - 1.9
+    - 1.0
+    description: static (breakaway) friction per joint [N m]
+    read_only: false
+    validation:
+      element_bounds<>:
+      - 0.0
+      - 10000.0
+      fixed_size<>:
+      - 6
+  friction_stribeck_rad_s:
+    type: double
+    default_value: 0.02
+    description: Stribeck velocity [rad/s]
+    read_only: false
+    validation:
+      bounds<>:
+      - 0.0001
+      - 10.0
+  friction_viscous_nms:
+    type: double_array
+    default_value:
+    - 20.0
+    - 20.0
+    - 10.0
+    - 1.0
+    - 1.0
+    - 0.5
+    description: extra viscous friction per joint [N m s/rad]
+    read_only: false
+    validation:
+      element_bounds<>:
+      - 0.0
+      - 10000.0
+      fixed_size<>:
+      - 6
+  cogging_nm:
+    type: double_array
+    default_value:
+    - 1.2
+    - 1.2
+    - 0.8
+    - 0.12
+    - 0.12
+    - 0.05
+    description: motor cogging amplitude per joint (periodic in pole pairs x motor angle), at the joint
+      [N m]
+    read_only: false
+    validation:
+      element_bounds<>:
+      - 0.0
+      - 1000.0
+      fixed_size<>:
+      - 6
+  gear_ripple_nm:
+    type: double_array
+    default_value:
+    - 2.5
+    - 2.5
+    - 1.2
+    - 0.2
+    - 0.2
+    - 0.1
+    description: reducer input-stage torque ripple per joint, at the joint [N m]
+    read_only: false
+    validation:
+      element_bounds<>:
+      - 0.0
+      - 1000.0
+      fixed_size<>:
+      - 6
+  gear_ripple_per_motor_rev:
+    type: int
+    default_value: 1
+    description: periods of the reducer ripple per motor turn
+    read_only: false
+    validation:
+      bounds<>:
+      - 1
+      - 100
+  disturbance_amplitude_m_s:
+    type: double
+    default_value: 0.0003
+    description: amplitude of the velocity disturbance dV per axis [m/s]
+    read_only: false
+    validation:
+      bounds<>:
+      - 0.0
+      - 1.0
+  disturbance_frequency_hz:
+    type: double
+    default_value: 0.4
+    description: frequency of dV [Hz]
+    read_only: false
+    validation:
+      bounds<>:
+      - 0.0
+      - 100.0
+  noise_position_m:
+    type: double
+    default_value: 1.0e-07
+    description: std of the position noise per axis [m]
+    read_only: false
+    validation:
+      bounds<>:
+      - 0.0
+      - 0.01
+  quantisation_m:
+    type: double
+    default_value: 1.0e-07
+    description: position quantum [m]
+    read_only: false
+    validation:
+      bounds<>:
+      - 0.0
+      - 0.01
+  velocity_filter_hz:
+    type: double
+    default_value: 150.0
+    description: cut-off of the velocity low-pass [Hz]
+    read_only: false
+    validation:
+      bounds<>:
+      - 0.1
+      - 1000.0
+  max_speed:
+    type: double
+    default_value: 1.0
+    description: largest accepted command jump per period / T [m/s]
+    read_only: false
+    validation:
+      bounds<>:
+      - 0.0001
+      - 10.0
+  workspace_min:
+    type: double_array
+    default_value:
+    - 0.45
+    - -0.7
+    - 0.4
+    description: workspace box lower corner x, y, z in base_link [m]
+    read_only: false
+    validation:
+      element_bounds<>:
+      - -3.0
+      - 3.0
+      fixed_size<>:
+      - 3
+  workspace_max:
+    type: double_array
+    default_value:
+    - 1.25
+    - 0.7
+    - 1.45
+    description: workspace box upper corner x, y, z in base_link [m]
+    read_only: false
+    validation:
+      element_bounds<>:
+      - -3.0
+      - 3.0
+      fixed_size<>:
+      - 3
+  joint_limit_margin_rad:
+    type: double
+    default_value: 0.02
+    description: margin inside the joint limits for commands [rad]
+    read_only: false
+    validation:
+      bounds<>:
+      - 0.0
+      - 0.5
+  min_sigma:
+    type: double
+    default_value: 0.08
+    description: smallest accepted singular value of the 6x6 Jacobian
+    read_only: false
+    validation:
+      bounds<>:
+      - 0.0
+      - 1.0
+  quaternion_tolerance:
+    type: double
+    default_value: 0.001
+    description: accepted | |q| - 1 | of the command orientation
+    read_only: false
+    validation:
+      bounds<>:
+      - 1.0e-09
+      - 0.5
+  max_command_age_s:
+    type: double
+    default_value: 0.5
+    description: 'real time: oldest accepted command stamp [s]'
+    read_only: false
+    validation:
+      bounds<>:
+      - 0.001
+      - 100.0
+  frame_id:
+    type: string
+    default_value: base_link
+    description: required frame of commands and frame of outputs
+    read_only: true
+  fault_reaction:
+    type: string
+    default_value: reject
+    description: '''reject'': drop a bad sample and hold; ''fault'': also latch a fault (hold position
+      until ~/reset)'
+    read_only: false
+    validation:
+      one_of<>:
+      - - reject
+        - fault
+  lockstep:
+    type: bool
+    default_value: false
+    description: lockstep with the clients (publishes /clock) instead of real time
+    read_only: true
+  seed:
+    type: int
+    default_value: 0
+    description: seed of the random generator (noise)
+    read_only: true
+    validation:
+      bounds<>:
+      - 0
+      - 2147483647
+  kinematics_update_steps:
+    type: int
+    default_value: 10
+    description: steps between IK/Jacobian refreshes
+    read_only: true
+    validation:
+      bounds<>:
+      - 1
+      - 10000
+  dynamics_update_steps:
+    type: int
+    default_value: 50
+    description: steps between pose-tracking rebuilds of the dynamics
+    read_only: true
+    validation:
+      bounds<>:
+      - 1
+      - 100000
+  rt_priority:
+    type: int
+    default_value: 0
+    description: 'real time: SCHED_FIFO priority of the periodic thread (0: normal scheduling; needs
+      CAP_SYS_NICE, otherwise a warning and normal scheduling)'
+    read_only: true
+    validation:
+      bounds<>:
+      - 0
+      - 99
+  lockstep_timeout_s:
+    type: double
+    default_value: 1.0
+    description: 'lockstep: wall time to wait for a command before holding [s]'
+    read_only: false
+    validation:
+      bounds<>:
+      - 0.001
+      - 3600.0
+  command_timeout_s:
+    type: double
+    default_value: 0.1
+    description: 'real time: watchdog on the command stream [s]'
+    read_only: false
+    validation:
+      bounds<>:
+      - 0.001
+      - 3600.0
+  linear_model_x:
+    type: double_array
+    default_value: &id001
+    - 88.889
+    - 222.42
+    - 22.231
+    - 722.47
+    - 222310.0
+    description: "reported, not settable: [M1, B1, M2, B2, k] of the x axis at the start pose (kg, N\
+      \ s/m, kg, N s/m, N/m), set by the emulator at start (B1 with the joint viscous friction when friction\
+      \ is on; the default shown is reference \xA71's)"
+    read_only: true
+    validation:
+      fixed_size<>:
+      - 5
+  linear_model_y:
+    type: double_array
+    default_value: *id001
+    description: "reported, not settable: [M1, B1, M2, B2, k] of the y axis at the start pose (kg, N\
+      \ s/m, kg, N s/m, N/m), set by the emulator at start (B1 with the joint viscous friction when friction\
+      \ is on; the default shown is reference \xA71's)"
+    read_only: true
+    validation:
+      fixed_size<>:
+      - 5
+  linear_model_z:
+    type: double_array
+    default_value: *id001
+    description: "reported, not settable: [M1, B1, M2, B2, k] of the z axis at the start pose (kg, N\
+      \ s/m, kg, N s/m, N/m), set by the emulator at start (B1 with the joint viscous friction when friction\
+      \ is on; the default shown is reference \xA71's)"
+    read_only: true
+    validation:
+      fixed_size<>:
+      - 5
