@@ -30,9 +30,11 @@ _TYPES = {'bool': PT.PARAMETER_BOOL, 'int': PT.PARAMETER_INTEGER,
 
 def descriptor(p: Parameter, high: float | None = None) -> ParameterDescriptor:
     """
-    Build the ROS descriptor of one row; `high` narrows the upper bound.
+    Build the ROS descriptor of one row; `high` narrows the upper bound of a double.
 
-    (The controller's ``q_cutoff_hz`` ends below the Nyquist rate of its ``rate_hz``.)
+    No node narrows one today: the controller's ``q_cutoff_hz`` keeps its 0 .. 5000 Hz range
+    and the table's check refuses a value at or above the Nyquist rate ``rate_hz / 2`` with
+    that reason (a narrowed range would be refused first, in rclpy's words).
     """
     d = ParameterDescriptor(name=p.name, type=_TYPES[p.type],
                             description=p.full_description(), read_only=p.read_only,
