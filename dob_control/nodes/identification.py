@@ -4,7 +4,8 @@
 A thin rclpy shell over ROS-free modules: the parameters and their checks are
 `dob_control.identification_params`, the multisine protocol `dob_control.experiment_plan`
 (with the excitation of `dob_control.multisine`), the step protocol
-`dob_control.step_protocol`, the files `dob_control.recording`.
+`dob_control.step_protocol`, which recording each message goes into and when one closes
+`dob_control.run_recordings`, the files `dob_control.recording`.
 
 ``experiment:=multisine`` (default)
     Commands the robot on ``/robot/pose_command``. For each pose of ``poses`` (numbers or names
@@ -64,10 +65,8 @@ from __future__ import annotations
 from dob_control.nodes import entry  # noqa: F401 - SIGINT/SIGTERM handled before the heavy imports
 
 import json  # noqa: I100 - entry comes first on purpose (above)
-import struct
 import sys
 import time
-from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -87,47 +86,21 @@ from dob_control.identification_params import TABLE
 from dob_control.nodes.entry import run_node
 from dob_control.nodes.ros_parameters import declare
 from dob_control.parameters import ParameterError
-from dob_control.recording import Recorder, StampDrain, message_class
+from dob_control.recording import message_class
+from dob_control.run_recordings import (Closed, COMMAND_TOPIC, RunComplete, RunRecordings,
+                                        TimedOut, TYPES)
 from dob_control.step_protocol import (REFERENCE_TOPIC, StepSequencer, StepSettings,
-                                       TOPICS as TOPICS_STEP, UNSTEPPED)
+                                       TOPICS as TOPICS_STEP)
 
 TOPICS_ROBOT = ('/robot/pose', '/robot/velocity', '/robot/joint_states', '/diagnostics')
-COMMAND_TOPIC = '/robot/pose_command'
 EVENTS_TOPIC = '/identification/events'
 GLOBAL_TOPICS = ('/diagnostics',)
-ROBOT_OUTPUTS = ('/robot/pose', '/robot/velocity', '/robot/joint_states')
-"""Published by the robot at every step: a stamp skipped on them is a sample not received."""
-CONTROLLER_OUTPUTS = ('/dob_controller/command_velocity', '/dob_controller/disturbance')
-"""Published by the controller with every pose command, stamped alike."""
-TYPES = {'/robot/pose': 'geometry_msgs/msg/PoseStamped',
-         '/robot/pose_command': 'geometry_msgs/msg/PoseStamped',
-         '/robot/velocity': 'geometry_msgs/msg/TwistStamped',
-         '/robot/joint_states': 'sensor_msgs/msg/JointState',
-         '/dob_controller/command_velocity': 'geometry_msgs/msg/TwistStamped',
-         '/dob_controller/reference_velocity': 'geometry_msgs/msg/TwistStamped',
-         '/dob_controller/disturbance': 'geometry_msgs/msg/Vector3Stamped',
-         '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
-"""The type of every recorded topic."""
 CONTROLLER_SETTINGS = ('nominal_model', 'tau_n', 'q_cutoff_hz', 'kpn', 'kin', 'mrn', 'brn',
                        'enabled', 'axes', 'reference_timeout_s')
 """Controller parameters also written as ``controller_<name>`` keys of a step recording."""
 EMULATOR_SETTINGS = ('preset', 'pose', 'seed', 'lockstep', 'rate_hz', 'delay_s', 'kp', 'ki',
                      'm1', 'b1', 'm2', 'b2', 'k_spring')
 """Emulator parameters also written as ``emulator_<name>`` keys of every recording."""
-
-
-def _stamp_from_cdr(data: bytes) -> int:
-    """
-    Return the header (or Clock) stamp of a serialised message, ns.
-
-    The first field after the 4-byte CDR encapsulation is a builtin_interfaces/Time for every
-    recorded type.
-    """
-    if len(data) < 12:
-        return 0
-    little = data[1] == 1
-    sec, nsec = struct.unpack_from('<iI' if little else '>iI', data, 4)
-    return sec * 1_000_000_000 + nsec
 
 
 def _stamp_ns(msg) -> int:
@@ -152,8 +125,7 @@ class Identification(Node):
     def __init__(self):
         super().__init__('identification')
         self.done = Future()
-        self.recorder = None
-        self._finishing = []                    # (Recorder, StampDrain, wall deadline)
+        self.recordings = None                  # RunRecordings, once the rate is known
         try:
             self._start()
         except BaseException:
@@ -170,14 +142,6 @@ class Identification(Node):
         self._wall0 = time.monotonic()
         self._last_pose_wall = None             # wall time of the newest /robot/pose
         self._steps = 0
-        self._recent = deque(maxlen=256)        # (topic, stamp, data) of the last steps
-        self._seen: dict = {}                   # topic -> newest stamp delivered
-        self._written: dict = {}                # topic -> newest stamp recorded
-        self._gaps: dict = {}                   # topic -> samples missing in between
-        self._distinct: dict = {}               # topic -> distinct stamps recorded
-        self._all_done = False
-        self._window_start = None               # first stamp the open recorder takes
-        self._window_end = None                 # last one (a step run, once known)
         self.qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
         # the recording subscriptions buffer ~2 s of a 500 Hz robot's traffic, so a
         # recorder descheduled on a busy machine catches up instead of losing messages
@@ -189,6 +153,7 @@ class Identification(Node):
         self.emulator_params = self._read_parameters(self.p['emulator_node'],
                                                      float(self.p['wait_timeout_s']))
         self.rate_hz = float(self.emulator_params.get('rate_hz', self.p['rate_hz']))
+        self.recordings = RunRecordings(self.rate_hz, self.p['wait_timeout_s'])
         if self.p['experiment'] == 'multisine':
             self._setup_multisine()
         else:
@@ -215,13 +180,9 @@ class Identification(Node):
 
         No waiting here, whatever has arrived is kept.
         """
-        recs = [r for r, _, _ in self._finishing]
-        self._finishing = []
-        if self.recorder is not None:
-            recs.append(self.recorder)
-            self.recorder = None
-        for rec in recs:
-            rec.close()
+        if self.recordings is None:
+            return
+        for rec in self.recordings.close_all():
             if not self.done.done():
                 self.get_logger().warn(f'interrupted: {rec.path} finalised with '
                                        f'{rec.message_count} messages')
@@ -287,124 +248,27 @@ class Identification(Node):
 
     # ---- recordings -------------------------------------------------------------------
     def _record_raw(self, topic, data):
-        """
-        Write a message of a recorded topic.
-
-        Into the recording whose window holds its stamp (a finishing one up to its end stamp,
-        else the open one from its first stamp), and counted towards the end of the finishing
-        ones.
-        """
-        if topic in UNSTEPPED:
-            st = _stamp_from_cdr(data) or self._latest_stamp
-            rec = self.recorder or (self._finishing[-1][0] if self._finishing else None)
-            if rec is not None:
-                rec.write_serialized(topic, TYPES[topic], data, st)
-            return
-        # logged at its own stamp, 0 included: the lockstep emulator's resting state,
-        # repeated until the run starts, must not take the stamp of a later step
-        st = _stamp_from_cdr(data)
-        if st > self._seen.get(topic, -1):
-            self._seen[topic] = st
-        self._count_gap(topic, st)
-        for rec, drain, _ in self._finishing:
-            if st <= drain.end_ns:
-                rec.write_serialized(topic, TYPES[topic], data, st)
-                break
-        else:
-            if self.recorder is not None and st >= self._window_start and (
-                    self._window_end is None or st <= self._window_end):
-                self.recorder.write_serialized(topic, TYPES[topic], data, st)
-            else:
-                self._recent.append((topic, st, data))
-        if self._finishing:
-            for _, drain, _ in self._finishing:
-                drain.note(topic, st)
-            self._close_drained()
-
-    def _open(self, path, metadata, start_ns):
-        """
-        Open the recording of a run whose first stamp is ``start_ns``.
-
-        What already arrived of it is written first.
-        """
-        self.recorder = Recorder(path, metadata=metadata)
-        self._window_start = start_ns
-        for topic, st, data in self._recent:
-            if st >= start_ns:
-                self.recorder.write_serialized(topic, TYPES[topic], data, st)
-        self._recent.clear()
+        """Route a message of a recorded topic (`dob_control.run_recordings`)."""
+        self._report(self.recordings.record_raw(topic, data, time.monotonic(),
+                                                self._latest_stamp))
 
     def _finish(self, end_ns, topics, expect=None):
-        """
-        End the run of the open recording at ``end_ns``.
+        """End the run of the open recording at ``end_ns`` once ``topics`` reach it."""
+        with_publisher = [t for t in topics if self.count_publishers(self._ros(t)) > 0]
+        self._report(self.recordings.finish(end_ns, topics, with_publisher, time.monotonic(),
+                                            expect=expect))
 
-        Keep it open until every one of ``topics`` that is published has delivered that stamp
-        (`expect(published, last_seen)` makes the drain, else a `StampDrain` here).
-        """
-        rec, self.recorder = self.recorder, None
-        if rec is None:
-            return
-        published = [t for t in topics if t not in UNSTEPPED and
-                     (t in self._seen or self.count_publishers(self._ros(t)) > 0)]
-        drain = (expect(published, self._seen) if expect is not None
-                 else StampDrain(end_ns, published, self._seen))
-        deadline = time.monotonic() + float(self.p['wait_timeout_s'])
-        self._finishing.append((rec, drain, deadline))
-        self._close_drained()
-
-    def _close_drained(self):
-        keep = []
-        for rec, drain, deadline in self._finishing:
-            if drain.complete:
-                rec.close()
-                self._closed_recording(rec)
-            elif time.monotonic() > deadline:
-                rec.close()
-                self._end_run(1, f'{rec.path} finalised without the end of the run: '
-                                 f'{drain.describe_missing()} did not reach '
-                                 f'{drain.end_ns * 1e-9:.3f} s within wait_timeout_s '
-                                 f"{self.p['wait_timeout_s']:g} s")
-                return
-            else:
-                keep.append((rec, drain, deadline))
-        self._finishing = keep
-        if self._all_done and not self._finishing and self.recorder is None:
-            self._end_run(0)
-
-    def _count_gap(self, topic, st):
-        """
-        Count samples of a per-step topic that never arrived.
-
-        Stamps of the robot's outputs are one period apart; a repeat or an older stamp is
-        no gap. Distinct stamps are counted on every topic (the controller's outputs are
-        compared with its pose commands when the recording closes).
-        """
-        last = self._written.get(topic)
-        if last is not None and st <= last:
-            return
-        self._written[topic] = st
-        self._distinct[topic] = self._distinct.get(topic, 0) + 1
-        if last is not None and topic in ROBOT_OUTPUTS:
-            skipped = int(round((st - last) / (1e9 / self.rate_hz))) - 1
-            if skipped > 0:
-                self._gaps[topic] = self._gaps.get(topic, 0) + skipped
-
-    def _closed_recording(self, rec):
-        self.get_logger().info(f'recorded {rec.path} ({rec.message_count} messages, '
-                               f'{rec.bytes_written / 1e6:.2f} MB)')
-        gaps, self._gaps, self._written = self._gaps, {}, {}
-        counts, self._distinct = self._distinct, {}
-        for topic in CONTROLLER_OUTPUTS:
-            # published with every pose command: a stamp missing on them is a sample lost
-            lost = counts.get(COMMAND_TOPIC, 0) - counts.get(topic, 0)
-            if topic in counts and lost > 0:
-                gaps[topic] = lost
-        if gaps:
-            # a robot output skipped in lockstep is a sample the recorder lost (a real-time
-            # robot skips missed periods; a controller may skip a step it holds): said in
-            # one line here, and counted again by `dob-analyze steps`
-            text = ', '.join(f'{t} {n}' for t, n in sorted(gaps.items()))
-            self.get_logger().warning(f'{rec.path}: stamps skipped inside the run ({text})')
+    def _report(self, outcomes):
+        """Log what the recordings report and end the run when they say so."""
+        for outcome in outcomes:
+            if isinstance(outcome, Closed):
+                self.get_logger().info(outcome.summary())
+                if outcome.gaps:
+                    self.get_logger().warning(outcome.gap_warning())
+            elif isinstance(outcome, TimedOut):
+                self._end_run(1, outcome.reason)
+            elif isinstance(outcome, RunComplete):
+                self._end_run(0)
 
     # ---- names and subscriptions ----------------------------------------------------------
     def _ros(self, topic: str) -> str:
@@ -438,16 +302,15 @@ class Identification(Node):
     def _event(self, payload: dict):
         data = serialize_message(String(data=json.dumps(payload)))
         self.events.publish(data)
-        if self.recorder is not None:
-            self.recorder.write_serialized(EVENTS_TOPIC, String, data,
-                                           payload.get('stamp_ns') or self._latest_stamp)
+        self.recordings.record_own(EVENTS_TOPIC, String, data,
+                                   payload.get('stamp_ns') or self._latest_stamp)
 
     def _check_alive(self):
-        if self._finishing:
-            self._close_drained()
+        if self.recordings.finishing:
+            self._report(self.recordings.close_drained(time.monotonic()))
         quiet = (time.monotonic() - self._last_pose_wall
                  if self._last_pose_wall is not None else 0.0)
-        if quiet > self.p['wait_timeout_s'] and not self._all_done:
+        if quiet > self.p['wait_timeout_s'] and not self.recordings.all_done:
             self._end_run(1, f'the robot stopped publishing /robot/pose {quiet:.0f} s ago '
                              f'(wait_timeout_s {self.p["wait_timeout_s"]:g} s), last stamp '
                              f'{self._latest_stamp * 1e-9:.3f} s: the recording is finalised '
@@ -520,8 +383,8 @@ class Identification(Node):
     def _on_pose_multisine(self, msg):
         self._last_pose_wall = time.monotonic()
         stamp = _stamp_ns(msg)
-        if self.recorder is not None:
-            self.recorder.write('/robot/pose', msg, stamp)
+        if self.recordings.recorder is not None:
+            self.recordings.recorder.write('/robot/pose', msg, stamp)
         if stamp <= self._last_stamp:
             return                       # a step already answered (resting republish)
         first = self._last_stamp < 0
@@ -534,7 +397,7 @@ class Identification(Node):
             self._end_run(*problem)
             return
         cmd = self.sequencer.step(stamp, pos, quat)
-        if cmd is None or self._all_done:
+        if cmd is None or self.recordings.all_done:
             return
         for kind, arg in cmd.actions:
             if kind == 'begin':
@@ -559,8 +422,7 @@ class Identification(Node):
         data = serialize_message(out)
         self.cmd_pub.publish(data)
         self._steps += 1
-        if self.recorder is not None:
-            self.recorder.write_serialized(COMMAND_TOPIC, PoseStamped, data, stamp)
+        self.recordings.record_own(COMMAND_TOPIC, PoseStamped, data, stamp)
 
     def _begin(self, exp, stamp):
         path = self.out_dir / (exp.file_stem(self.plan.prefix) + '.mcap')
@@ -574,7 +436,7 @@ class Identification(Node):
             limits={'max_speed': self.limits.max_speed,
                     'workspace_min': list(self.limits.workspace_min),
                     'workspace_max': list(self.limits.workspace_max)})
-        self._open(path, settings, stamp)
+        self.recordings.start(path, settings, stamp)
         rate = self.sequencer.rate_hz
         left = self.sequencer.total_steps() / rate
         elapsed = time.monotonic() - self._wall0
@@ -595,8 +457,8 @@ class Identification(Node):
 
     def _done(self):
         self.get_logger().info(f'all {self.n_exp} experiments done')
-        self._all_done = True
-        self._close_drained()
+        self.recordings.end_of_run()
+        self._report(self.recordings.close_drained(time.monotonic()))
 
     # ---- step -----------------------------------------------------------------------
     def _setup_step(self):
@@ -616,7 +478,7 @@ class Identification(Node):
         self.step = StepSequencer(StepSettings.from_values(p, self.rate_hz))
         prefix = p['file_prefix'] or f"step_{p['step_axis']}"
         path = self.out_dir / f'{prefix}.mcap'
-        self._open(path, start_ns=-1, metadata=self._settings(
+        self.recordings.start(path, start_ns=-1, metadata=self._settings(
             controller_node=p['controller_node'],
             controller_parameters=self.controller_params,
             step_axis=p['step_axis'], step_velocity=p['step_velocity'],
@@ -645,9 +507,7 @@ class Identification(Node):
             setattr(msg.twist.linear, self.p['step_axis'], float(ref.velocity))
             data = serialize_message(msg)
             self.ref_pub.publish(data)
-            if self.recorder is not None:
-                self.recorder.write_serialized(REFERENCE_TOPIC, TwistStamped, data,
-                                               ref.stamp_ns)
+            self.recordings.record_own(REFERENCE_TOPIC, TwistStamped, data, ref.stamp_ns)
 
     def _on_pose_step(self, msg):
         self._last_pose_wall = time.monotonic()
@@ -656,7 +516,7 @@ class Identification(Node):
         if not m.new:
             return
         self._last_stamp = self._latest_stamp = stamp
-        self._window_end = self.step.window_end_ns
+        self.recordings.window_end_ns = self.step.window_end_ns
         if m.warning:
             self.get_logger().warn(m.warning)
         if m.failure:
@@ -664,7 +524,7 @@ class Identification(Node):
         elif m.end_ns is not None:
             # the run's last stamp: the recording ends when every topic has reached it
             self.get_logger().info(f'step experiment: run ends at {stamp * 1e-9:.3f} s')
-            self._all_done = True
+            self.recordings.end_of_run()
             self._finish(m.end_ns, TOPICS_STEP, expect=self.step.expect)
 
 
