@@ -139,8 +139,12 @@ def test_a_stopped_reference_stream_stops_the_robot(probe, node_log_dir):
     x_stop = cell.x()
     probe.spin_until(lambda: cell.controller_status('reference stream stopped'), 60,
                      'the controller to report the stopped reference stream')
+    # the probe's subscriptions deliver each topic in order but not in step with each other
+    # (on a loaded machine one lags): wait for the controller's own outputs to get there too
     probe.spin_until(lambda: max(cell.poses) - stopped_at > 3_000_000_000, 60,
                      '3 s of robot time after the stream stopped')
+    probe.spin_until(lambda: cell.vis and _ns(cell.vis[-1].header.stamp) - stopped_at >
+                     3_000_000_000, 60, 'commands 3 s of robot time after the stream stopped')
     # once Vr has ramped to zero the controller holds: Vi is exactly 0 (before, the observer's
     # estimate of the real-time emulator's missed periods left 0.25-1.3 mm/s on a loaded
     # machine), and the robot stands still

@@ -122,7 +122,9 @@ def test_dump_restart_and_load_round_trip(exe, probe, node_log_dir, tmp_path):
     # rcl reads back exactly what PyYAML wrote (no bare y, no mixed arrays)
     first.stop()
     assert first.proc.returncode == 130, first.log()[-2000:]   # stopped by SIGINT
-    probe.spin_until(lambda: f'/{exe}' not in _node_names(probe), 30, f'/{exe} to leave')
+    # the process has exited; its participant leaves the graph with its last announcement, or
+    # (that announcement lost on a loaded machine) when its DDS lease expires: up to minutes
+    probe.spin_until(lambda: f'/{exe}' not in _node_names(probe), 180, f'/{exe} to leave')
     second = NodeProcess(exe, log_dir=node_log_dir, ros_args=['--params-file', str(path)])
     p2 = Params(probe, f'/{exe}')
     assert second.alive(), second.log()[-2000:]
