@@ -394,8 +394,12 @@ class RobotEmulatorNode(Node):
                 self.get_logger().warning(f'rt_priority {prio} not applied ({exc}): normal '
                                           'scheduling')
         T = self.emu.T
-        t0 = time.monotonic()
         with self.lock:
+            # step 0 is stamped now, when the loop starts, not when the node was built (the
+            # arm model and the discretisation take about 0.5 s: the stamps ran that far
+            # behind the wall clock, and a reference stamped now() took effect that late)
+            self.emu.start_ns = time.time_ns()
+            t0 = time.monotonic()
             self._publish_outputs(self.emu.outputs())
         k = 0  # == self.emu.k: step k is due at t0 + k T
         while not self._stop.is_set() and rclpy.ok(context=self.context):

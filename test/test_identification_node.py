@@ -224,3 +224,20 @@ def test_bad_parameters_exit_2_with_the_reason(tmp_path, params, words):
                                                       emulator_node="''", **params))
     assert ident.proc.wait(60) == 2
     assert words in ident.log()
+
+
+def test_step_mode_without_a_controller_ends_after_wait_timeout_s(tmp_path):
+    """
+    A lockstep robot that nobody answers repeats its resting stamp: the run ends (exit 1).
+
+    Before, the node waited for ever (a newcomer's controller that never joined the domain).
+    """
+    code, ident = _run_identification(tmp_path, dict(preset='linear'), dict(
+        experiment='step', wait_timeout_s=3.0, duration_s=3.0, step_time_s=1.0))
+    log = ident.log()
+    assert code == 1, log[-2000:]
+    assert 'repeated its stamp 0.000 s for more than wait_timeout_s 3 s' in log
+    assert 'check dob_controller' in log
+    # what arrived is kept: the recording is finalised and readable
+    (path,) = tmp_path.glob('*.mcap')
+    assert read_experiment(path)['experiment'] == 'step'

@@ -55,7 +55,9 @@ first stamp seen is earlier than ``step_time_s`` (lockstep), else from the first
 (real-time mode on the wall clock). Every recorded message's log time is its header stamp.
 
 Exit status: 0 done; 1 failure (no measurements within ``wait_timeout_s``, or none for that
-long once the run started; a recorded topic that does not reach the run's end; robot
+long once the run started, or the robot's stamp not advancing for that long once this node
+commands or, in step mode, once its references are ready: a lockstep robot that nothing
+answers; a recorded topic that does not reach the run's end; robot
 faults); 2 refused plan or bad parameters; 130 interrupted by SIGINT (Ctrl-C), 143 by
 SIGTERM, at any moment (start-up, waiting for the robot, mid-run): the open recordings are
 finalised (see `dob_control.nodes.entry`).
@@ -141,6 +143,8 @@ class Identification(Node):
         self._latest_stamp = 0
         self._wall0 = time.monotonic()
         self._last_pose_wall = None             # wall time of the newest /robot/pose
+        self._last_new_wall = None              # ... of the newest new stamp on it
+        self._armed = False                     # commands / references are going out
         self._steps = 0
         self.qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
         # the recording subscriptions buffer ~2 s of a 500 Hz robot's traffic, so a
@@ -318,6 +322,16 @@ class Identification(Node):
         elif self._last_stamp < 0 and time.monotonic() - self._wall0 > self.p['wait_timeout_s']:
             self._end_run(1, 'no measurement on /robot/pose within '
                              f"{self.p['wait_timeout_s']:g} s: is the robot (emulator) up?")
+        elif (self._armed and not self.recordings.all_done and
+              time.monotonic() - self._last_new_wall > self.p['wait_timeout_s']):
+            # poses arrive but repeat one stamp: a lockstep robot that nobody answers (its
+            # resting state republished); it would wait for ever
+            who = ('dob_controller (started, in this domain and namespace?)'
+                   if self.p['experiment'] == 'step' else 'the pose commands of this node')
+            self._end_run(1, f'the robot has repeated its stamp {self._latest_stamp * 1e-9:.3f} s '
+                             f"for more than wait_timeout_s {self.p['wait_timeout_s']:g} s: in "
+                             'lockstep it steps only when a command answers its step; nothing '
+                             f'answers: check {who}')
 
     # ---- multisine ----------------------------------------------------------------
     def _limits(self) -> ep.PlanLimits:
@@ -389,6 +403,8 @@ class Identification(Node):
             return                       # a step already answered (resting republish)
         first = self._last_stamp < 0
         self._last_stamp = self._latest_stamp = stamp
+        self._last_new_wall = time.monotonic()
+        self._armed = True
         pos = np.array([msg.pose.position.x, msg.pose.position.y, msg.pose.position.z])
         quat = np.array([msg.pose.orientation.x, msg.pose.orientation.y,
                          msg.pose.orientation.z, msg.pose.orientation.w])
@@ -491,6 +507,8 @@ class Identification(Node):
         self.create_subscription(PoseStamped, self._ros('/robot/pose'), self._on_pose_step,
                                  self.qos)
         self.create_timer(0.2, self._send_references)
+        # from here the run must step within wait_timeout_s (the controller answering)
+        self._armed, self._last_new_wall = True, time.monotonic()
         self.get_logger().info(
             f"step experiment: Vr {p['step_velocity']:g} m/s along {p['step_axis']} at "
             f"{p['step_time_s']:g} s, until {p['duration_s']:g} s -> {path}")
@@ -516,6 +534,7 @@ class Identification(Node):
         if not m.new:
             return
         self._last_stamp = self._latest_stamp = stamp
+        self._last_new_wall = time.monotonic()
         self.recordings.window_end_ns = self.step.window_end_ns
         if m.warning:
             self.get_logger().warn(m.warning)
