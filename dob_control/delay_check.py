@@ -30,17 +30,38 @@ controller's clamps (``d_limit``, the lead bound), where it would settle into a 
 with ``r = 1``; scripts/delay_margin.sh steps by 5 mm/s, far from them."""
 
 
+RCLPY_OWN = ('use_sim_time', 'start_type_description_service')
+"""Parameters every rclpy node has, in every ``ros2 param dump``: not the controller's."""
+
+
+def controller_values(path) -> dict:
+    """
+    Read the controller's values from a ROS 2 parameter file (a config file or a dump).
+
+    The first node's ``ros__parameters``, without rclpy's own (`RCLPY_OWN`). Raises
+    ValueError with one line for a file that is not such a parameter file.
+    """
+    import yaml
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:
+        raise ValueError(f'{path}: cannot read it as YAML ({type(err).__name__})') from None
+    node = next(iter(data.values()), None) if isinstance(data, dict) and data else None
+    values = node.get('ros__parameters') if isinstance(node, dict) else None
+    if not isinstance(values, dict):
+        raise ValueError(f'{path}: not a ROS 2 parameter file (expected <node>: '
+                         'ros__parameters: {name: value}), as config/dob_*.yaml or a '
+                         'ros2 param dump')
+    return {k: v for k, v in values.items() if k not in RCLPY_OWN}
+
+
 def predict(path) -> dict:
     """Predicted extra delay (s) of the controller parameter file `path`."""
-    import yaml
-
     from dob_control import sampled_loop as sl
     from dob_control.controller_params import validate
     from dob_control.nominal_models import QFilter
     from dob_control.plant import RobotPlant
-    data = yaml.safe_load(Path(path).read_text())
-    values = next(iter(data.values()))['ros__parameters']
-    cfg = validate(values)
+    cfg = validate(controller_values(path))
     plant = RobotPlant()
     obs = sl.sample_observer(cfg.model, QFilter(cfg.q_cutoff_hz), cfg.values['rate_hz'])
     out = {'nominal_plant_s': sl.delay_margin(plant.inner_loop(), cfg.values['rate_hz'],
@@ -74,10 +95,18 @@ def growth(path) -> float:
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 2 or argv[0] not in ('predict', 'growth'):
-        print('usage: python -m dob_control.delay_check predict FILE | growth BAG',
-              file=sys.stderr)
+    if len(argv) != 2 or argv[0] not in ('predict', 'growth', 'check'):
+        print('usage: python -m dob_control.delay_check check FILE | predict FILE | '
+              'growth BAG', file=sys.stderr)
         return 2
+    if argv[0] == 'check':           # the parameter file, before anything starts: 0 or 2
+        from dob_control.controller_params import ParamError, validate
+        try:
+            validate(controller_values(argv[1]))
+        except (ValueError, ParamError) as err:
+            print(err, file=sys.stderr)
+            return 2
+        return 0
     try:
         if argv[0] == 'predict':
             print(json.dumps(predict(argv[1])))

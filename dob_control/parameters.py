@@ -119,6 +119,12 @@ class Parameter:
             return f'{self.fixed_size} values'
         return ''
 
+    def allowed_text(self) -> str:
+        """Return the range and the rules it does not show (``0 .. 1 s, > 0``): --help, docs."""
+        if self.gt is not None or self.additional_constraints:
+            return f'{self.range_text()}, {self.constraints_text()}'.lstrip(', ')
+        return self.range_text()
+
     def constraints_text(self) -> str:
         """Return the descriptor's ``additional_constraints``: rules its range does not show."""
         if self.additional_constraints:
@@ -309,7 +315,7 @@ class ParameterTable:
     def help_rows(self, defaults: dict | None = None) -> list[tuple]:
         """Return rows ``(name, default, unit, description, allowed, read_only)`` for --help."""
         d = self.defaults() if defaults is None else defaults
-        return [(p.name, d[p.name], p.unit, p.description, p.range_text(), p.read_only)
+        return [(p.name, d[p.name], p.unit, p.description, p.allowed_text(), p.read_only)
                 for p in self.parameters]
 
     def markdown(self, defaults: dict | None = None) -> str:
@@ -319,9 +325,7 @@ class ParameterTable:
                 '|---|---|---|---|---|---|']
         for p in self.parameters:
             ro = ' (read-only)' if p.read_only else ''
-            allowed = p.range_text()
-            if p.gt is not None or p.additional_constraints:
-                allowed = f'{allowed}, {p.constraints_text()}'.lstrip(', ')
+            allowed = p.allowed_text()
             text = p.description.replace('|', '\\|')        # |d_hat| inside a table cell
             rows.append(f'| `{p.name}` | {p.type}{ro} | `{plain(d[p.name])}` | {p.unit} | '
                         f'{allowed} | {text} |')

@@ -129,8 +129,9 @@ def check_command(cmd: Command, lim: Limits, *, period_s: float, lockstep: bool,
     q0 = previous_position.tolist()
     jump = math.sqrt((pl[0] - q0[0]) ** 2 + (pl[1] - q0[1]) ** 2 + (pl[2] - q0[2]) ** 2)
     if jump > lim.max_speed * period_s:
-        return Verdict(False, 'speed', f'jump of {jump * 1e3:.3f} mm in one period is '
-                       f'{jump / period_s:.3f} m/s, above max_speed {lim.max_speed:g} m/s')
+        return Verdict(False, 'speed', f'jump of {jump * 1e3:.3f} mm from the last accepted '
+                       f'command in one period is {jump / period_s:.3f} m/s, above max_speed '
+                       f'{lim.max_speed:g} m/s')
     return Verdict(True)
 
 

@@ -47,6 +47,8 @@ ROOT=$(cd "$(dirname "$0")/.." && pwd)
 [ -n "$YAML" ] || YAML=$ROOT/config/dob_proposed.yaml
 [ -f "$YAML" ] || dob_usage_error "-y $YAML: parameter file not found"
 case $YAML in /*) ;; *) YAML=$(pwd)/$YAML ;; esac
+dob_setup_env
+_why=$("$DOB_PY" -m dob_control.delay_check check "$YAML" 2>&1) || dob_usage_error "-y: $_why"
 dob_experiment_begin
 export DOB_PRESET=$PRESET DOB_STEP_TIME_S=0.5
 pred_json=$("$DOB_PY" -m dob_control.delay_check predict "$YAML") || { dob_log "error: cannot predict for $YAML"; exit 1; }

@@ -37,6 +37,8 @@ def _files(directory: Path) -> set:
 def scratch(tmp_path):
     (tmp_path / 'bad.yaml').write_text('foo: [\n')
     (tmp_path / 'a_file').write_text('not a directory\n')
+    (tmp_path / 'scalar.yaml').write_text('hi\n')                       # rcl: no parameters
+    (tmp_path / 'typo.yaml').write_text('/**:\n  ros_parameters:\n    tau_n: 0.05\n')
     return tmp_path
 
 
@@ -48,6 +50,11 @@ NODE_CASES = [
       for exe in ('robot_emulator', 'dob_controller', 'identification')],
     ('identification', ['--ros-args', '--params-file', str(README)],
      'not a ROS 2 parameter file'),
+    # YAML that rcl reads as no parameters at all (it started on the defaults, silently)
+    ('dob_controller', ['--ros-args', '--params-file', 'scalar.yaml'],
+     'scalar.yaml is not a ROS 2 parameter file (no <node>: ros__parameters'),
+    ('robot_emulator', ['--ros-args', '--params-file', 'typo.yaml'],
+     'typo.yaml is not a ROS 2 parameter file'),
     ('dob_controller', ['--ros-args', '-p', 'axes:=[x,y]'], 'parameter axes'),
     ('identification', ['--ros-args', '-p', 'output_dir:='], 'parameter output_dir'),
     ('identification', ['--ros-args', '-p', "output_dir:=''"], 'output_dir'),

@@ -56,7 +56,7 @@ def test_validate_completes_and_canonicalises():
 def test_documents_come_from_the_table():
     t = _table()
     rows = t.help_rows()
-    assert rows[0] == ('tau_n', 0.02, 's', 'time constant', '0 .. 1 s', False)
+    assert rows[0] == ('tau_n', 0.02, 's', 'time constant', '0 .. 1 s, > 0', False)
     assert t.read_only_names() == {'pose'}
     md = t.markdown().splitlines()
     assert len(md) == 2 + len(t.names) and '`tau_n`' in md[2] and '> 0' in md[2]

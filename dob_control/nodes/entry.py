@@ -308,7 +308,8 @@ def params_file_problem(argv) -> str | None:
     """
     One line about the first unreadable ``--params-file`` of ``argv``, else None.
 
-    Whether the file's content is a parameter file is for rcl to say.
+    A file that YAML reads but that holds no ``ros__parameters`` is refused here (rcl ignores
+    it); whether any other content is a parameter file is for rcl to say.
     """
     ros = ros_section(argv)
     for i, a in enumerate(ros):
@@ -323,7 +324,26 @@ def params_file_problem(argv) -> str | None:
             return f'--params-file {path}: not a regular file'
         if not os.access(path, os.R_OK):
             return f'--params-file {path}: not readable'
+        if not _has_ros_parameters(path):
+            # rcl reads a YAML scalar, or a mapping without ros__parameters, as no parameters
+            # at all and starts the node on its defaults without a word
+            return (f'--params-file {path} is not a ROS 2 parameter file (no '
+                    '<node>: ros__parameters: {name: value} in it; see config/*.yaml)')
     return None
+
+
+def _has_ros_parameters(path) -> bool:
+    """Whether `path` holds a ``ros__parameters`` mapping (True when not YAML: rcl says)."""
+    import yaml
+
+    def walk(tree) -> bool:
+        return isinstance(tree, dict) and any(
+            (k == 'ros__parameters' and isinstance(v, dict)) or walk(v) for k, v in tree.items())
+    try:
+        with open(path, encoding='utf-8') as f:
+            return walk(yaml.safe_load(f))
+    except (yaml.YAMLError, UnicodeDecodeError, OSError):
+        return True
 
 
 def command_line_parameters(argv) -> list[str]:
