@@ -30,10 +30,6 @@ controller's clamps (``d_limit``, the lead bound), where it would settle into a 
 with ``r = 1``; scripts/delay_margin.sh steps by 5 mm/s, far from them."""
 
 
-RCLPY_OWN = ('use_sim_time', 'start_type_description_service')
-"""Parameters every rclpy node has, in every ``ros2 param dump``: not the controller's."""
-
-
 def controller_values(path) -> dict:
     """
     Read the controller's values from a ROS 2 parameter file (a config file or a dump).
@@ -42,6 +38,8 @@ def controller_values(path) -> dict:
     ValueError with one line for a file that is not such a parameter file.
     """
     import yaml
+
+    from dob_control.parameters import RCLPY_OWN
     try:
         data = yaml.safe_load(Path(path).read_text())
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:

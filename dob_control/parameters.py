@@ -33,6 +33,9 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
+RCLPY_OWN = frozenset({'use_sim_time', 'start_type_description_service'})
+"""The parameters rclpy declares on every node (in every ``ros2 param dump``), not in a table."""
+
 TYPES = ('bool', 'int', 'double', 'string', 'bool_array', 'int_array', 'double_array',
          'string_array')
 
@@ -345,4 +348,4 @@ class ParameterTable:
         return {self.node_name: entries}
 
 
-__all__ = ['Parameter', 'ParameterTable', 'ParameterError', 'plain', 'TYPES']
+__all__ = ['Parameter', 'ParameterTable', 'ParameterError', 'plain', 'TYPES', 'RCLPY_OWN']

@@ -14,6 +14,8 @@ import yaml
 
 from ros_harness import NodeProcess
 
+from dob_control.parameters import RCLPY_OWN
+
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 PARAM_FILES = sorted(p for p in CONFIG.glob('*.yaml') if p.name != 'poses.yaml')
 
@@ -75,10 +77,6 @@ class Params:
         from rclpy.parameter import Parameter
         params = [Parameter(k, value=v) for k, v in values.items()]
         return self._call(lambda: self.client.set_parameters(params), 'set').results
-
-
-RCLPY_OWN = {'use_sim_time', 'start_type_description_service'}
-"""Parameters every rclpy node declares itself (not in a node's --help)."""
 
 
 def _help_read_only(exe) -> set:

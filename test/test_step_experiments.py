@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dob_control.parameters import RCLPY_OWN
 from dob_control.step_recordings import load_run, summarise
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -88,7 +89,7 @@ def _compare_in_process(run):
     from dob_control.command_integrator import CommandIntegrator
     from dob_control.controller_params import validate
     params = {k: v for k, v in run.params.items()
-              if k not in ('use_sim_time', 'start_type_description_service')}
+              if k not in RCLPY_OWN}
     ig = CommandIntegrator(validate(params))
     emu = Emulator(Config.from_preset('realistic', seed=1, lockstep=True))
     out = emu.outputs()

@@ -396,7 +396,8 @@ def unknown_parameter_problem(argv, prog: str, known) -> tuple[str | None, list[
     file is only warned about, since a shared file may hold other nodes' parameters.
     """
     import difflib
-    known = set(known) | {'use_sim_time', 'start_type_description_service'}   # rclpy's own
+    from dob_control.parameters import RCLPY_OWN
+    known = set(known) | RCLPY_OWN
 
     def hint(name):
         close = difflib.get_close_matches(name, sorted(known), n=1)
