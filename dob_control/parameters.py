@@ -28,7 +28,6 @@ Refusals name the parameter, the value as a user writes it and what is allowed, 
 """
 from __future__ import annotations
 
-import difflib
 import math
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable
@@ -290,11 +289,6 @@ class ParameterTable:
         out = {p.name: p.default_value for p in self.parameters}
         out.update(overrides or {})
         return out
-
-    def closest(self, name: str) -> str | None:
-        """Return the name a misspelt `name` most likely meant (None if none is close)."""
-        match = difflib.get_close_matches(name, self.names, n=1)
-        return match[0] if match else None
 
     def validate(self, values: dict, defaults: dict | None = None) -> dict:
         """

@@ -66,7 +66,6 @@ def test_documents_come_from_the_table():
                             'validation': {'bounds<>': [0.0, 1.0], 'gt<>': [0.0]}}
     assert gpl['box']['validation'] == {'element_bounds<>': [-3.0, 3.0], 'fixed_size<>': [3]}
     assert gpl['mode']['validation'] == {'one_of<>': [['a', 'b']]}
-    assert t.closest('tua_n') == 'tau_n' and t.closest('zzzz') is None
 
 
 def test_window_matches_numpy_on_the_last_samples():

@@ -28,13 +28,14 @@ _TYPES = {'bool': PT.PARAMETER_BOOL, 'int': PT.PARAMETER_INTEGER,
           'string_array': PT.PARAMETER_STRING_ARRAY}
 
 
-def descriptor(p: Parameter, high: float | None = None) -> ParameterDescriptor:
+def descriptor(p: Parameter) -> ParameterDescriptor:
     """
-    Build the ROS descriptor of one row; `high` narrows the upper bound of a double.
+    Build the ROS descriptor of one row.
 
-    No node narrows one today: the controller's ``q_cutoff_hz`` keeps its 0 .. 5000 Hz range
-    and the table's check refuses a value at or above the Nyquist rate ``rate_hz / 2`` with
-    that reason (a narrowed range would be refused first, in rclpy's words).
+    Ranges are the row's ``bounds`` as they stand: a rule between parameters (the
+    controller's ``q_cutoff_hz`` below the Nyquist rate ``rate_hz / 2``) is the table's
+    check, refused with its own reason, not a narrowed range (refused first, in rclpy's
+    words).
     """
     d = ParameterDescriptor(name=p.name, type=_TYPES[p.type],
                             description=p.full_description(), read_only=p.read_only,
@@ -45,7 +46,7 @@ def descriptor(p: Parameter, high: float | None = None) -> ParameterDescriptor:
     elif p.bounds is not None and p.type == 'double':
         d.floating_point_range = [FloatingPointRange(
             from_value=float(p.bounds[0]),
-            to_value=float(p.bounds[1] if high is None else high), step=0.0)]
+            to_value=float(p.bounds[1]), step=0.0)]
     elif p.bounds is not None and p.type == 'int':
         d.integer_range = [IntegerRange(from_value=int(p.bounds[0]),
                                         to_value=int(p.bounds[1]), step=0)]
@@ -63,21 +64,19 @@ def _ros_value(p: Parameter, value):
     return value
 
 
-def declare(node, table: ParameterTable, defaults: dict | None = None,
-            highs: dict | None = None) -> dict:
+def declare(node, table: ParameterTable, defaults: dict | None = None) -> dict:
     """
     Declare every row of `table` on `node`; return the values the node starts with.
 
-    `defaults` replaces the table's defaults (a preset's); `highs` narrows upper bounds by
-    name. A value outside the descriptor or of the wrong type raises rclpy's
-    ``ParameterException`` (``run_node`` prints it as one line and exits 2).
+    `defaults` replaces the table's defaults (a preset's). A value outside the descriptor or
+    of the wrong type raises rclpy's ``ParameterException`` (``run_node`` prints it as one
+    line and exits 2).
     """
     d = table.defaults() if defaults is None else defaults
     for p in table:
         if node.has_parameter(p.name):        # e.g. a preset declared first
             continue
-        node.declare_parameter(p.name, _ros_value(p, d[p.name]),
-                               descriptor(p, (highs or {}).get(p.name)))
+        node.declare_parameter(p.name, _ros_value(p, d[p.name]), descriptor(p))
     return values(node, table)
 
 
