@@ -35,6 +35,7 @@ the discretisation is rebuilt keeping the state. Off (linear preset): the loop i
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -225,6 +226,16 @@ class Emulator:
 
     def outputs(self) -> Outputs:
         return self._out
+
+    def restart_clock(self, start_ns: int) -> None:
+        """
+        Put step ``k`` at ``start_ns + k T`` (ns) from now on, the current outputs included.
+
+        The real-time node calls it when its loop starts, so that stamps follow the wall clock
+        from there rather than from the emulator's construction (about 0.5 s earlier).
+        """
+        self.start_ns = int(start_ns)
+        self._out = dataclasses.replace(self._out, stamp_ns=self.stamp_ns)
 
     def _true_position(self) -> np.ndarray:
         p = self.p0 + self.loop.position

@@ -177,8 +177,7 @@ class RobotEmulatorNode(Node):
         super().__init__('robot_emulator')
         self.cfg = self._declare_parameters()
         self.lockstep = self.cfg.lockstep
-        start_ns = 0 if self.lockstep else time.time_ns()
-        self.emu = Emulator(self.cfg, start_ns=start_ns)
+        self.emu = Emulator(self.cfg)          # real time: restart_clock when the loop starts
         self._declare_reported()
         self.rt = RealTimeLoop(self.emu)
         self.health = LoopHealth()
@@ -398,7 +397,7 @@ class RobotEmulatorNode(Node):
             # step 0 is stamped now, when the loop starts, not when the node was built (the
             # arm model and the discretisation take about 0.5 s: the stamps ran that far
             # behind the wall clock, and a reference stamped now() took effect that late)
-            self.emu.start_ns = time.time_ns()
+            self.emu.restart_clock(time.time_ns())
             t0 = time.monotonic()
             self._publish_outputs(self.emu.outputs())
         k = 0  # == self.emu.k: step k is due at t0 + k T

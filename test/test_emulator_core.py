@@ -322,3 +322,14 @@ def test_cogging_formula_once():
     F, _ = e._forces(x, 0.0)
     tau = e.cog.torque(e._q_off + e.Jinv3 @ x[3:6])
     np.testing.assert_allclose(F, tau @ e.Jinv3, rtol=1e-9, atol=1e-9)
+
+
+def test_restart_clock_restamps_the_current_outputs_and_the_steps_after():
+    """The real-time loop puts step 0 at its own start: no step keeps the build-time stamp."""
+    e = Emulator(Config(preset='linear'), start_ns=1000)
+    assert e.outputs().stamp_ns == 1000
+    before = e.outputs().position.copy()
+    e.restart_clock(5_000_000_000)
+    assert e.outputs().stamp_ns == 5_000_000_000
+    assert np.array_equal(e.outputs().position, before)      # only the stamp moves
+    assert e.advance(None).stamp_ns == 5_000_000_000 + e.T_ns
