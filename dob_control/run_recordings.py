@@ -18,7 +18,7 @@ Rules:
   written at its own stamp (the newest step's when it has none) into the open recording, else
   into the last finishing one, and is never waited for.
 - A finishing recording closes once every published per-step topic has delivered its end
-  stamp (a `dob_control.recording.StampDrain`, or the step protocol's ``expect``), or, when
+  stamp (a `dob_control.recording.StampDrain`), or, when
   ``wait_timeout_s`` of wall time pass first, is finalised with what arrived and the run fails
   naming the topics that lag and the last stamp each reached.
 - Samples missing in the robot's outputs (`ROBOT_OUTPUTS`, one period apart) and controller
@@ -221,13 +221,13 @@ class RunRecordings:
                 self.recorder.write_serialized(topic, self.types[topic], data, st)
         self._recent.clear()
 
-    def finish(self, end_ns: int, topics, with_publisher, now: float, expect=None) -> list:
+    def finish(self, end_ns: int, topics, with_publisher, now: float) -> list:
         """
         End the run of the open recording at `end_ns` (ns).
 
         Keep it open until every one of `topics` that is published (it has delivered a message
-        or is in `with_publisher`; `UNSTEPPED` ones never count) has delivered that stamp:
-        ``expect(published, seen)`` makes the drain, else a `StampDrain` here. Its deadline is
+        or is in `with_publisher`; `UNSTEPPED` ones never count) has delivered that stamp (a
+        `StampDrain`). Its deadline is
         `now` + ``wait_timeout_s`` (wall, s). Returns the outcomes of `close_drained` (none
         when no recording is open).
         """
@@ -237,8 +237,7 @@ class RunRecordings:
         with_publisher = set(with_publisher)
         published = [t for t in topics if t not in UNSTEPPED and
                      (t in self.seen or t in with_publisher)]
-        drain = (expect(published, self.seen) if expect is not None
-                 else StampDrain(end_ns, published, self.seen))
+        drain = StampDrain(end_ns, published, self.seen)
         self.finishing.append((rec, drain, now + float(self.wait_timeout_s)))
         return self.close_drained(now)
 

@@ -27,15 +27,14 @@ Time (`StepSequencer.measurement`, once per measurement stamp)
 End of the run
     The first measurement after ``duration_s`` is the run's last; the recording ends on
     ``min(stamp, window end)``. It is complete once every recorded per-step topic (not
-    `UNSTEPPED`) that is published has delivered that stamp (`StepSequencer.expect` returns the
-    `dob_control.recording.StampDrain` that tracks this); at a time-out,
-    `StepSequencer.lagging` names the topics that did not and the last stamp each reached.
+    `UNSTEPPED`) that is published has delivered that stamp, and at a time-out the topics that
+    did not are named with the last stamp each reached: both `dob_control.run_recordings`,
+    for the multisine run alike.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from dob_control.recording import StampDrain
 
 REFERENCE_TOPIC = '/dob_controller/reference_velocity'
 TOPICS = ('/robot/pose_command', '/robot/pose', '/robot/velocity', '/robot/joint_states',
@@ -131,7 +130,6 @@ class StepSequencer:
         """The last stamp the recording takes (None until the first measurement)."""
         self.last_stamp_ns = -1
         self.end_ns: int | None = None
-        self.drain: StampDrain | None = None
         self._match_wait_since: float | None = None
 
     # -- references -----------------------------------------------------------------------
@@ -190,29 +188,6 @@ class StepSequencer:
             self.end_ns = min(stamp_ns, self.window_end_ns)
             return Measurement(True, warning, end_ns=self.end_ns)
         return Measurement(True, warning)
-
-    # -- the end ------------------------------------------------------------------------
-    def expect(self, published, last_seen: dict | None = None) -> StampDrain:
-        """
-        Return the drain of the run's end: which recorded topics must reach `end_ns`.
-
-        `published` are the recorded topics that have a publisher or delivered a message;
-        `UNSTEPPED` ones are not waited for. `last_seen` ``{topic: stamp_ns}`` delivered so far.
-        """
-        if self.end_ns is None:
-            raise RuntimeError('the run has not ended yet')
-        topics = [t for t in published if t not in UNSTEPPED]
-        self.drain = StampDrain(self.end_ns, topics, last_seen)
-        return self.drain
-
-    @property
-    def done(self) -> bool:
-        """Whether the run ended and every expected topic has reached its last stamp."""
-        return self.drain is not None and self.drain.complete
-
-    def lagging(self) -> str:
-        """Name the topics that have not reached the end, with their last stamps ('' none)."""
-        return self.drain.describe_missing() if self.drain is not None else ''
 
 
 __all__ = ['MATCH_WAIT_S', 'REFERENCE_TOPIC', 'TOPICS', 'UNSTEPPED', 'Measurement',

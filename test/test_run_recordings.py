@@ -11,7 +11,6 @@ import struct
 
 from mcap.reader import make_reader
 
-from dob_control.recording import StampDrain
 from dob_control.run_recordings import (Closed, RunComplete, RunRecordings, stamp_from_cdr,
                                         TimedOut, TYPES)
 
@@ -159,19 +158,17 @@ def test_a_recording_closes_when_every_published_topic_reached_its_end_then_the_
     assert rec.closed and rec.stamps('/robot/velocity') == [18 * MS, 20 * MS]
 
 
-def test_the_step_protocols_drain_is_used_when_given():
-    calls = []
-
-    def expect(published, seen):
-        calls.append((list(published), dict(seen)))
-        return StampDrain(30 * MS, published, seen)
-
+def test_the_drain_waits_for_every_published_per_step_topic_but_not_diagnostics():
+    """The step run's end (moved here from the step protocol, which built the same drain)."""
     r = make()
     r.start('a.mcap', {}, start_ns=-1)
-    r.record_raw('/robot/pose', cdr(30 * MS), now=0.0)
-    rec = r.recorder
-    assert r.finish(30 * MS, ['/robot/pose'], [], now=0.0, expect=expect) == [Closed(rec, {})]
-    assert calls == [(['/robot/pose'], {'/robot/pose': 30 * MS})]
+    r.record_raw('/robot/pose', cdr(20 * MS), now=0.0)
+    r.record_raw('/robot/velocity', cdr(18 * MS), now=0.0)
+    assert r.finish(20 * MS, ['/robot/pose', '/robot/velocity', '/diagnostics'],
+                    ['/diagnostics'], now=0.0) == []
+    drain = r.finishing[0][1]
+    assert drain.topics == ('/robot/pose', '/robot/velocity')
+    assert drain.describe_missing() == '/robot/velocity (last 0.018 s)'
 
 
 def test_a_recording_past_its_wall_deadline_is_finalised_and_names_the_lagging_topics():

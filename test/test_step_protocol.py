@@ -4,12 +4,10 @@ The step experiment's protocol without DDS (`dob_control.step_protocol`).
 Each test drives `StepSequencer` with measurement stamps and timer ticks and checks one rule of
 the module docstring against numbers written out by hand: the zero reference stamped 0 once,
 the step stamped ``origin + step_time_s`` sent ahead and repeated until due, the origin, the
-failure when the step falls due unannounced, the run's end and window, and the drain.
+failure when the step falls due unannounced, the run's end and its window (the drain of the
+recording at the end is `dob_control.run_recordings`, tested there).
 """
-import pytest
-
-from dob_control.step_protocol import (MATCH_WAIT_S, Reference, StepSequencer, StepSettings,
-                                       UNSTEPPED)
+from dob_control.step_protocol import MATCH_WAIT_S, Reference, StepSequencer, StepSettings
 
 MS = 1_000_000
 S = 1_000_000_000
@@ -106,20 +104,3 @@ def test_the_end_is_clipped_to_the_window_when_measurements_jump():
     seq.measurement(0)
     m = seq.measurement(3 * S)                  # a robot that skipped far ahead
     assert m.end_ns == seq.window_end_ns == S + PERIOD
-
-
-def test_the_drain_waits_for_every_published_per_step_topic_but_not_diagnostics():
-    seq = _seq()
-    seq.references(0.0, True, True)
-    with pytest.raises(RuntimeError):
-        seq.expect(['/robot/pose'])
-    for k in range(0, 502):
-        seq.measurement(k * PERIOD)
-    end = seq.end_ns
-    drain = seq.expect(['/robot/pose', '/robot/velocity', *UNSTEPPED],
-                       {'/robot/pose': end, '/robot/velocity': end - PERIOD})
-    assert drain.topics == ('/robot/pose', '/robot/velocity')
-    assert not seq.done
-    assert seq.lagging() == '/robot/velocity (last 1.000 s)'
-    drain.note('/robot/velocity', end)
-    assert seq.done and seq.lagging() == ''

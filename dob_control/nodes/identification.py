@@ -256,11 +256,10 @@ class Identification(Node):
         self._report(self.recordings.record_raw(topic, data, time.monotonic(),
                                                 self._latest_stamp))
 
-    def _finish(self, end_ns, topics, expect=None):
+    def _finish(self, end_ns, topics):
         """End the run of the open recording at ``end_ns`` once ``topics`` reach it."""
         with_publisher = [t for t in topics if self.count_publishers(self._ros(t)) > 0]
-        self._report(self.recordings.finish(end_ns, topics, with_publisher, time.monotonic(),
-                                            expect=expect))
+        self._report(self.recordings.finish(end_ns, topics, with_publisher, time.monotonic()))
 
     def _report(self, outcomes):
         """Log what the recordings report and end the run when they say so."""
@@ -544,7 +543,7 @@ class Identification(Node):
             # the run's last stamp: the recording ends when every topic has reached it
             self.get_logger().info(f'step experiment: run ends at {stamp * 1e-9:.3f} s')
             self.recordings.end_of_run()
-            self._finish(m.end_ns, TOPICS_STEP, expect=self.step.expect)
+            self._finish(m.end_ns, TOPICS_STEP)
 
 
 def main(argv=None) -> int:
