@@ -51,6 +51,7 @@ import numpy as np
 from dob_control.command_guard import LeadGuard
 from dob_control.controller_params import ControllerConfig
 from dob_control.dob import DiscreteDob
+from dob_control.plant import AXES
 from dob_control.reference_schedule import ReferenceSchedule
 
 
@@ -280,21 +281,22 @@ class CommandIntegrator:
         if not v['enabled']:
             out.append((1, 'disabled (enabled: false): holding position, Vi = 0'))
         g = self.guard
-        own = g.stalled & ~g.companion
-        held = ', '.join(a for i, a in enumerate('xyz') if g.companion[i])
-        if own.any():
-            axes = ', '.join(f"{a} ({'+' if g.direction[i] > 0 else '-'})"
-                             for i, a in enumerate('xyz') if own[i])
-            out.append((1, f'robot not following on {axes}: the command would lead the '
-                        'measured position by more than max_command_lead_m '
-                        f"{v['max_command_lead_m']:g} m; re-anchored, observer restarted, "
-                        'holding until the reference leads away (or, not zero, for '
-                        f"stall_retry_s {v['stall_retry_s']:g} s)"
-                        + (f'; {held} (Vr = 0) held with it' if held else '')))
-        elif held:
-            out.append((1, f'{held} (Vr = 0) held after a stall: resuming once no axis has '
-                        f"stalled for stall_retry_s {v['stall_retry_s']:g} s (or with a "
-                        'reference)'))
+        if g.stalled.any():              # companions are stalled axes too: else nothing to say
+            own = g.stalled & ~g.companion
+            held = ', '.join(a for a, on in zip(AXES, g.companion) if on)
+            if own.any():
+                axes = ', '.join(f"{a} ({'+' if g.direction[i] > 0 else '-'})"
+                                 for i, a in enumerate(AXES) if own[i])
+                out.append((1, f'robot not following on {axes}: the command would lead the '
+                            'measured position by more than max_command_lead_m '
+                            f"{v['max_command_lead_m']:g} m; re-anchored, observer restarted, "
+                            'holding until the reference leads away (or, not zero, for '
+                            f"stall_retry_s {v['stall_retry_s']:g} s)"
+                            + (f'; {held} (Vr = 0) held with it' if held else '')))
+            elif held:
+                out.append((1, f'{held} (Vr = 0) held after a stall: resuming once no axis '
+                            f"has stalled for stall_retry_s {v['stall_retry_s']:g} s (or with "
+                            'a reference)'))
         if self.references.timed_out:
             out.append((1, 'reference stream stopped (nothing for reference_timeout_s '
                         f"{v['reference_timeout_s']:g} s): Vr ramped to zero" +
