@@ -52,7 +52,7 @@ from dob_control.controller_params import TABLE, validate
 from dob_control.controller_status import ConditionChanges, EventLog, LoopStatistics, report
 from dob_control.nodes.ros_parameters import Binding, declare
 from dob_control.parameters import ParameterError, plain
-from dob_control.robot_fault import ERROR, OK, ROBOT_STATUS, status_prefix
+from dob_control.robot_fault import ERROR, OK, ROBOT_STATUS, WARN, status_prefix
 
 NODE_NAME = 'dob_controller'
 
@@ -217,8 +217,7 @@ class DobController(Node):
 
     def _log_limited(self, key, text):
         if self.events.due(key, time.monotonic()):
-            self.get_logger().warning(text)
-            self.events.add(text)
+            self._log(WARN, text)
 
     def _after_answer(self):
         """Log and report (at once, at most 5 times a second) when the conditions change."""
@@ -231,8 +230,7 @@ class DobController(Node):
     def _watchdog(self):
         text = self.loop.watchdog(time.monotonic())
         if text is not None:
-            self.get_logger().warning(text)
-            self.events.add(text)
+            self._log(WARN, text)
             self._publish_diagnostics()
 
     def _publish_diagnostics(self):
