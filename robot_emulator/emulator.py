@@ -46,10 +46,10 @@ from . import effects as fx
 from .arm_model import ArmModel, damped_inverse
 from .axis_dynamics import LoopDynamics, LoopFigures
 from .kinematic_limits import JACOBIAN_LIPSCHITZ, back_out_verdict, joint_excess
-from .parameters import EFFECTS, NODE_POLICY, PRESETS, TABLE, Config, resolve_pose
+from .parameters import NODE_POLICY, TABLE, Config, resolve_pose
 from .safety import LIMIT_CODES, Command, Limits, Verdict, check_command
 
-__all__ = ['Emulator', 'Outputs', 'Status', 'Config', 'EFFECTS', 'PRESETS']
+__all__ = ['Emulator', 'Outputs', 'Status', 'Config']
 
 
 @dataclass

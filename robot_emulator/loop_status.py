@@ -27,7 +27,6 @@ class LoopHealth:
     def __init__(self):
         self.lateness = Histogram(LATENESS_BIN_US, LATENESS_BINS)
         self.compute = Window(COMPUTE_WINDOW)
-        self.lockstep_timeouts = 0
 
 
 def status_values(emu, *, lockstep: bool, watchdog_holding: bool, missed: int,
@@ -43,7 +42,8 @@ def status_values(emu, *, lockstep: bool, watchdog_holding: bool, missed: int,
         'last_rejection': f'{st.last_code}: {st.last_message}' if st.last_code else 'none',
         'held_at_limit': (f'{st.limit_code}: {st.limit_message}' if st.limit_code
                           else 'none'),
-        'lockstep_timeouts': str(health.lockstep_timeouts),
+        # each lockstep hold is noted with the emulator (`loop_policy.hold_step`): its count
+        'lockstep_timeouts': str(st.counts.get('lockstep_timeout', 0)),
         'watchdog': 'holding' if watchdog_holding else 'ok',
         'missed_periods': str(missed),
         'periods': str(health.lateness.total),
@@ -55,10 +55,10 @@ def status_values(emu, *, lockstep: bool, watchdog_holding: bool, missed: int,
     return kv
 
 
-def timing_values(compute: Window | None, lateness: Histogram) -> dict:
+def timing_values(compute: Window, lateness: Histogram) -> dict:
     """Return the compute-time and lateness percentiles (us) of copies taken under the lock."""
     kv = {}
-    for q, value in (compute.summary(empty=None) if compute is not None else {}).items():
+    for q, value in compute.summary(empty=None).items():
         kv[f'compute_us_{q}'] = f'{value:.1f}'
     for q in (50, 99):
         edge = lateness.percentile(q)

@@ -374,7 +374,6 @@ class RobotEmulatorNode(Node):
                 return
             if now - self.last_publish_wall < self.emu.cfg.lockstep_timeout_s:
                 return
-            self.health.lockstep_timeouts += 1
             out, msg = hold_step(self.emu)
             self._publish_outputs(out)
             self.last_publish_wall = time.monotonic()
