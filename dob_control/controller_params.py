@@ -13,7 +13,8 @@ Validation order (the reason reports the first failure):
 
 1. each value alone, in table order: its type and range (the node's descriptors enforce the
    same ranges first; repeated here so the ROS-free check is complete and NaN/inf is refused),
-   ``> 0`` for the gains, masses, stiffness, ``tau_n`` and ``q_cutoff_hz`` (``gt``),
+   ``> 0`` (``gt``) for ``tau_n``, ``q_cutoff_hz``, ``kpn``, ``kin``, ``full_kp``,
+   ``full_m1``, ``full_m2`` and ``full_k``,
    ``nominal_model`` one of ``none, full, reduced, proposed``, ``axes`` three booleans for
    x, y, z (a bool array survives YAML both ways: rcl's parser reads a bare ``y`` as a
    boolean, and PyYAML, which ``ros2 param dump`` uses, writes the string ``y`` bare);
@@ -22,7 +23,7 @@ Validation order (the reason reports the first failure):
    later switch cannot fail) has relative degree one (``Q Pn^-1`` proper) and ``Q Pn^-1``
    stable (`dob.check_observer_stable`: the zeros of ``Pn`` in the open left half-plane;
    `check_models`). Values at the edge of a range reach this check: ``kpn = 0`` is refused
-   before, but ``mrn = 0`` (relative degree two), ``full_ki = 0`` or ``full_b2 = 0`` (zeros
+   before, but ``mrn = 0`` (relative degree zero), ``full_ki = 0`` or ``full_b2 = 0`` (zeros
    of ``Pn`` on the imaginary axis) are refused here.
 """
 from __future__ import annotations
@@ -34,9 +35,8 @@ import numpy as np
 
 from dob_control.dob import check_observer_stable, continuous_observer
 from dob_control import paper
-from dob_control.nominal_models import (MODEL_NAMES, FullOrder, Proposed, QFilter, Reduced,
-                                        inverse_split, make_model)
-from dob_control.parameters import Parameter, ParameterError, ParameterTable, plain
+from dob_control.nominal_models import MODEL_NAMES, QFilter, inverse_split, make_model
+from dob_control.parameters import Parameter, ParameterError, ParameterTable
 from dob_control.plant import AXES, PIController, TwoMass
 
 ParamError = ParameterError
@@ -233,6 +233,6 @@ def validate(values: dict) -> ControllerConfig:
                             axes_mask=mask, models=models)
 
 
-__all__ = ['TABLE', 'DEFAULTS', 'ParamError', 'ControllerConfig', 'plain', 'validate',
+__all__ = ['TABLE', 'DEFAULTS', 'ParamError', 'ControllerConfig', 'validate',
            'build_model', 'check_model', 'check_models', 'check_nyquist', 'CHECKED_MODELS',
-           'AXES', 'FullOrder', 'Reduced', 'Proposed']
+           'AXES']

@@ -35,7 +35,7 @@ import numpy as np
 from dob_control.multisine import Multisine, MultisineDesign, generate
 from dob_control.plant import AXES
 
-AXIS_INDEX = {'x': 0, 'y': 1, 'z': 2}
+AXIS_INDEX = {a: i for i, a in enumerate(AXES)}
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ from dob_control import experiment_plan as ep
 from dob_control import paper
 from dob_control.multisine import MultisineDesign
 from dob_control.parameters import Parameter, ParameterError, ParameterTable
-from dob_control.plant import AXES as XYZ
+from dob_control.plant import AXES
 from dob_control.recording import output_dir_problem
 
 
@@ -40,7 +40,7 @@ PARAMETERS = (
     _ro('poses', 'string_array', ['1', '2', '3', '4', '5', '6'], 'poses (numbers or names of '
         'config/poses.yaml) visited in order', dynamic_typing=True),
     _ro('axes', 'bool_array', [True, True, True], 'axes excited at each pose, one boolean each '
-        'for x, y, z (e.g. [true, false, false]: x only)', element_names=XYZ),
+        'for x, y, z (e.g. [true, false, false]: x only)', element_names=AXES),
     _ro('repetitions', 'int', 5, 'experiments per pose and axis', bounds=(1, 1000)),
     _ro('rate_hz', 'double', paper.RATE_HZ,
         'interface rate (taken from the emulator when it answers)',
@@ -71,13 +71,13 @@ PARAMETERS = (
     _ro('max_speed', 'double', 1.0, 'speed limit used when no emulator answers', 'm/s',
         bounds=(1e-4, 100.0)),
     _ro('workspace_min', 'double_array', [0.3, -0.7, 0.3], 'workspace box, low corner (no '
-        'emulator)', 'm', element_names=XYZ),
+        'emulator)', 'm', element_names=AXES),
     _ro('workspace_max', 'double_array', [1.35, 0.7, 1.4], 'workspace box, high corner (no '
-        'emulator)', 'm', element_names=XYZ),
+        'emulator)', 'm', element_names=AXES),
     _ro('frame_id', 'string', 'base_link', 'frame of the pose commands'),
     _ro('step_direction', 'double_array', [1.0, 0.0, 0.0], 'step: axis of the reference step '
         'as a unit vector: [1.0, 0.0, 0.0] x, [0.0, 1.0, 0.0] y, [0.0, 0.0, 1.0] z (the other '
-        'way: a negative step_velocity)', element_names=XYZ),
+        'way: a negative step_velocity)', element_names=AXES),
     _ro('step_velocity', 'double', paper.STEP_SLOW_M_S,
         'step: reference velocity after the step', 'm/s',
         bounds=(-10.0, 10.0)),

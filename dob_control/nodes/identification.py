@@ -64,7 +64,7 @@ finalised (see `dob_control.nodes.entry`).
 """
 from __future__ import annotations
 
-from dob_control.nodes import entry  # noqa: F401 - SIGINT/SIGTERM handled before the heavy imports
+from dob_control.nodes import entry  # first: SIGINT/SIGTERM handled before the heavy imports
 
 import json  # noqa: I100 - entry comes first on purpose (above)
 import sys
@@ -85,7 +85,6 @@ from std_msgs.msg import String
 from dob_control import experiment_plan as ep
 from dob_control import identification_params
 from dob_control.identification_params import TABLE
-from dob_control.nodes.entry import run_node
 from dob_control.nodes.ros_parameters import declare
 from dob_control.parameters import ParameterError
 from dob_control.recording import message_class
@@ -548,8 +547,8 @@ class Identification(Node):
 
 def main(argv=None) -> int:
     """Run the node; the exit status is the module docstring's (0, 1, 2, 130, 143)."""
-    return run_node(Identification, 'identification', __doc__.strip().split('\n\n')[0],
-                    TABLE.help_rows(), argv)
+    return entry.run_node(Identification, 'identification',
+                          __doc__.strip().split('\n\n')[0], TABLE.help_rows(), argv)
 
 
 if __name__ == '__main__':
