@@ -257,7 +257,9 @@ class Identification(Node):
 
     def _finish(self, end_ns, topics):
         """End the run of the open recording at ``end_ns`` once ``topics`` reach it."""
-        with_publisher = [t for t in topics if self.count_publishers(self._ros(t)) > 0]
+        # a topic that delivered counts as published already: ask the graph about the others
+        with_publisher = [t for t in topics if t not in self.recordings.seen and
+                          self.count_publishers(self._ros(t)) > 0]
         self._report(self.recordings.finish(end_ns, topics, with_publisher, time.monotonic()))
 
     def _report(self, outcomes):
@@ -512,8 +514,12 @@ class Identification(Node):
             f"{p['step_time_s']:g} s, until {p['duration_s']:g} s -> {path}")
 
     def _send_references(self):
-        matched = all(sub.get_publisher_count() > 0 for sub in self._raw_subs
-                      if sub.topic_name not in GLOBAL_TOPICS)
+        if self.step.step_due:          # nothing more to send: no graph queries either
+            return
+        # the match only matters until the zero reference is out (StepSequencer.references)
+        matched = self.step.zero_sent or all(sub.get_publisher_count() > 0
+                                             for sub in self._raw_subs
+                                             if sub.topic_name not in GLOBAL_TOPICS)
         for ref in self.step.references(time.monotonic(),
                                         self.ref_pub.get_subscription_count() > 0, matched):
             msg = TwistStamped()
