@@ -18,6 +18,8 @@ comes back; `CommandIntegrator` does the sample itself. The rules (docs/referenc
   repeats its resting stamp meanwhile).
 - **Robot faults**: the robot's ``/diagnostics`` statuses go through `robot_fault.RobotFault`;
   a change of the fault state is applied to the integrator.
+- **Observer signals**: ``Vi`` and ``d_hat`` go out with every ``signal_decimation``-th
+  answer (`signals_due`); the pose command with every answer.
 - **Parameters**: a validated set is applied at the next sample, bumpless
   (`CommandIntegrator.apply_config`).
 """
@@ -74,6 +76,16 @@ class ControllerLoop:
         answer = ig.on_velocity(stamp_ns, velocity)
         self.pending = None if answer is not None else (stamp_ns, velocity)
         return answer
+
+    def signals_due(self) -> bool:
+        """
+        Whether the answer just made also goes out as ``Vi`` and ``d_hat``.
+
+        Every ``signal_decimation``-th answer, from the first (0: never); the node also skips
+        them while nobody subscribes.
+        """
+        n = self.integrator.config.values['signal_decimation']
+        return n > 0 and (self.integrator.counts['answered'] - 1) % n == 0
 
     def is_finite(self, velocity) -> bool:
         """Whether every component of `velocity` is finite (else the answer holds)."""

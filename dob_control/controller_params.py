@@ -154,6 +154,15 @@ TABLE = ParameterTable('dob_controller', (
               'run does not start before the experiment node publishes)'),
     Parameter('reset_on_fault', 'bool', True,
               'Reset the observer state when the robot reports a fault on /diagnostics'),
+    Parameter('signal_decimation', 'int', 1,
+              'Publish the observer signals ~/command_velocity and ~/disturbance with every '
+              'n-th answer (1: every sample; 0: never); they are not published while nobody '
+              'subscribes. The pose command goes out with every answer',
+              bounds=(0, 1_000_000)),
+    Parameter('rt_priority', 'int', 0,
+              'SCHED_FIFO priority of the hot-path thread (the one that answers the '
+              'measurements; 0: normal scheduling; needs root or CAP_SYS_NICE, otherwise one '
+              'warning and normal scheduling)', bounds=(0, 99), read_only=True),
     Parameter('frame_id', 'string', 'base_link', 'Frame of the pose commands',
               read_only=True),
 ), checks=(check_nyquist, check_models))

@@ -14,20 +14,23 @@ match wins:
    once more than 10) differs from ``1/rate_hz`` by more than 1 %.
 
 Its values, in this order: the model figures, the loop figures of `LoopStatistics` (the
-callback time and the measurement-to-command latency p50/p99/max in us over the last 5000
-answers, from the measurement's DDS source timestamp to the command's publish on the same host
-clock; ``late_commands`` answered more than one period after the measurement was sent; the
-median stamp step), the reference schedule, the last event, every condition, the robot's own
-status, the stalled axes and command lead, then `CommandIntegrator.counts` and, once
-answering, the last ``vr``, ``vi``, ``d_hat``.
+callback time and the measurement-to-command latency p50/p99/p99.9/max in us over the last
+5000 answers (keys ``..._p99_9_us`` for p99.9), from the measurement's DDS source timestamp
+to the command's publish on the same host clock; the deadline of each answer is one period
+after its measurement was sent: ``late_commands`` missed it, ``commands_on_time`` met it
+(whole run; the lateness of an answer is its latency minus the period, so it is not reported
+again); the median stamp step), the reference schedule, the last event, every condition, the
+robot's own status, the stalled axes and command lead, then `CommandIntegrator.counts` and,
+once answering, the last ``vr``, ``vi``, ``d_hat``.
 """
 from __future__ import annotations
 
 from collections import deque
+from dataclasses import dataclass
 
 import numpy as np
 
-from dob_control.loop_health import Window
+from dob_control.loop_health import Window, key_suffix
 from dob_control.plant import AXES
 from dob_control.robot_fault import ERROR, OK, WARN
 
@@ -52,8 +55,17 @@ class LoopStatistics:
         self.m2c_us = Window(window)           # measurement sent -> command sent
         self.steps_ns = Window(steps)
         self.late = 0
+        self.timed = 0                         # answers with a source timestamp
         self._period_us = period_s * 1e6
         self._last_stamp: int | None = None
+
+    def snapshot(self) -> 'LoopStatistics':
+        """Return a copy to summarise outside the hot path's lock (`values` takes ~1 ms)."""
+        s = LoopStatistics.__new__(LoopStatistics)
+        s.__dict__.update(self.__dict__)
+        s.callback_us, s.m2c_us = self.callback_us.copy(), self.m2c_us.copy()
+        s.steps_ns = self.steps_ns.copy()
+        return s
 
     def answered(self, stamp_ns: int, callback_us: float | None = None,
                  m2c_us: float | None = None) -> None:
@@ -67,6 +79,7 @@ class LoopStatistics:
             self.callback_us.add(callback_us)
             if m2c_us is not None:
                 self.m2c_us.add(m2c_us)
+                self.timed += 1
                 if m2c_us > self._period_us:
                     self.late += 1
             if self._last_stamp is not None:
@@ -81,17 +94,15 @@ class LoopStatistics:
     def values(self) -> dict:
         """Return the loop figures of /diagnostics (text with one decimal, us; ms)."""
         cb, m2c = self.callback_us.summary(), self.m2c_us.summary()
-        return {
-            'callback_latency_p50_us': f"{cb['p50']:.1f}",
-            'callback_latency_p99_us': f"{cb['p99']:.1f}",
-            'callback_latency_max_us': f"{cb['max']:.1f}",
-            'measurement_to_command_p50_us': f"{m2c['p50']:.1f}",
-            'measurement_to_command_p99_us': f"{m2c['p99']:.1f}",
-            'measurement_to_command_max_us': f"{m2c['max']:.1f}",
+        kv = {f'callback_latency_{key_suffix(q)}_us': f'{cb[q]:.1f}' for q in cb}
+        kv.update({f'measurement_to_command_{key_suffix(q)}_us': f'{m2c[q]:.1f}' for q in m2c})
+        kv.update({
             'late_commands': self.late,
+            'commands_on_time': self.timed - self.late,
             'latency_window_samples': len(self.m2c_us),
             'measured_period_median_ms': f'{self.median_step_ns() * 1e-6:.4f}',
-        }
+        })
+        return kv
 
 
 class EventLog:
@@ -149,24 +160,74 @@ class ConditionChanges:
         return lines, False
 
 
-def _level_and_message(ig, fault_reason: str, conditions, stats: LoopStatistics):
+def _level_and_message(ig, fault_reason: str, conditions):
     if ig.faulted:
-        level, message = ERROR, f'robot fault: {fault_reason}'
-    elif conditions:
-        level, message = WARN, conditions[0][1]
-    elif ig.last_answer is None:
-        level = WARN
-        message = ('waiting for a first reference' if ig.counts['waiting_reference'] else
-                   'waiting for measurements')
-    else:
-        level, message = OK, 'running'
-    rate = ig.config.values['rate_hz']
-    period_ns = 1e9 / rate
+        return ERROR, f'robot fault: {fault_reason}'
+    if conditions:
+        return WARN, conditions[0][1]
+    if ig.last_answer is None:
+        return WARN, ('waiting for a first reference' if ig.counts['waiting_reference'] else
+                      'waiting for measurements')
+    return OK, 'running'
+
+
+def _period_check(level: int, message: str, rate_hz: float, stats: LoopStatistics):
+    period_ns = 1e9 / rate_hz
     median = stats.median_step_ns()
     if len(stats.steps_ns) > 10 and abs(median - period_ns) > 0.01 * period_ns and level == OK:
-        level = WARN
-        message = f'measurement period {median * 1e-6:.3f} ms does not match rate_hz {rate:g}'
+        return WARN, (f'measurement period {median * 1e-6:.3f} ms does not match rate_hz '
+                      f'{rate_hz:g}')
     return level, message
+
+
+@dataclass(frozen=True)
+class StateReport:
+    """The part of a status read from the integrator (under the node's lock; see `report`)."""
+
+    level: int
+    message: str
+    head: dict           # the model figures
+    tail: dict           # everything after the loop figures
+    rate_hz: float
+
+
+def state_report(ig, fault_reason: str, robot_problem: str, last_event: str) -> StateReport:
+    """
+    Return the integrator's part of `report`: cheap, taken under the hot path's lock.
+
+    The loop figures (`LoopStatistics.values`, about 1 ms of percentiles) are added by
+    `with_loop_figures` from a `LoopStatistics.snapshot`, outside that lock.
+    """
+    conditions = ig.conditions()
+    level, message = _level_and_message(ig, fault_reason, conditions)
+    values = ig.config.values
+    head = {
+        'nominal_model': values['nominal_model'], 'q_cutoff_hz': values['q_cutoff_hz'],
+        'tau_n': values['tau_n'], 'enabled': values['enabled'],
+        'axes': ','.join(a for a, on in zip(AXES, values['axes']) if on),
+    }
+    tail = {
+        'pending_references': ig.references.pending,
+        'references_rejected': ig.references.rejected + ig.references.stale,
+        'last_event': last_event,
+        'conditions': ' | '.join(t for _, t in conditions) or 'none',
+        'robot_status': robot_problem or 'ok',
+        'stalled_axes': ','.join(a for a, s in zip(AXES, ig.guard.stalled) if s),
+        'command_lead_m': np.round(ig.guard.last_lead, 6).tolist(),
+        'reference_timed_out': ig.references.timed_out,
+    }
+    tail.update(ig.counts)
+    if ig.last_answer is not None:
+        a = ig.last_answer
+        tail.update(vr=np.round(a.vr, 6).tolist(), vi=np.round(a.vi, 6).tolist(),
+                    d_hat=np.round(a.d_hat, 6).tolist())
+    return StateReport(level, message, head, tail, values['rate_hz'])
+
+
+def with_loop_figures(state: StateReport, stats: LoopStatistics) -> tuple[int, str, dict]:
+    """Complete `state` with the loop figures of `stats`: the status of `report`."""
+    level, message = _period_check(state.level, state.message, state.rate_hz, stats)
+    return level, message, {**state.head, **stats.values(), **state.tail}
 
 
 def report(ig, fault_reason: str, robot_problem: str, stats: LoopStatistics,
@@ -185,30 +246,14 @@ def report(ig, fault_reason: str, robot_problem: str, stats: LoopStatistics,
     last_event : str
         `EventLog.last`.
 
+    Notes
+    -----
+    The node builds the same in two halves, `state_report` under its lock and
+    `with_loop_figures` outside it.
+
     """
-    conditions = ig.conditions()
-    level, message = _level_and_message(ig, fault_reason, conditions, stats)
-    values = ig.config.values
-    kv = {
-        'nominal_model': values['nominal_model'], 'q_cutoff_hz': values['q_cutoff_hz'],
-        'tau_n': values['tau_n'], 'enabled': values['enabled'],
-        'axes': ','.join(a for a, on in zip(AXES, values['axes']) if on),
-        **stats.values(),
-        'pending_references': ig.references.pending,
-        'references_rejected': ig.references.rejected + ig.references.stale,
-        'last_event': last_event,
-        'conditions': ' | '.join(t for _, t in conditions) or 'none',
-        'robot_status': robot_problem or 'ok',
-        'stalled_axes': ','.join(a for a, s in zip(AXES, ig.guard.stalled) if s),
-        'command_lead_m': np.round(ig.guard.last_lead, 6).tolist(),
-        'reference_timed_out': ig.references.timed_out,
-    }
-    kv.update(ig.counts)
-    if ig.last_answer is not None:
-        a = ig.last_answer
-        kv.update(vr=np.round(a.vr, 6).tolist(), vi=np.round(a.vi, 6).tolist(),
-                  d_hat=np.round(a.d_hat, 6).tolist())
-    return level, message, kv
+    return with_loop_figures(state_report(ig, fault_reason, robot_problem, last_event), stats)
 
 
-__all__ = ['LoopStatistics', 'EventLog', 'ConditionChanges', 'report']
+__all__ = ['LoopStatistics', 'EventLog', 'ConditionChanges', 'StateReport', 'state_report',
+           'with_loop_figures', 'report']

@@ -4,8 +4,9 @@ Loop-health statistics shared by the controller and the emulator, without ROS.
 Two kinds of figure, both in microseconds (docs/reference.md §5.4, §7):
 
 - `Window`: the last ``size`` samples of a time (callback time, measurement-to-command
-  latency, compute time), summarised as p50 / p99 / max by ``numpy.percentile`` (linear
-  interpolation). Appending is O(1) and thread-safe enough for one writer (a ``deque``).
+  latency, compute time), summarised as p50 / p99 / p99.9 / max by ``numpy.percentile``
+  (linear interpolation, one call for the three). Appending is O(1) and thread-safe enough
+  for one writer (a ``deque``).
 - `Histogram`: every sample of a whole run in fixed bins (period lateness of the emulator's
   real-time loop), so that a percentile over hours costs no memory; a percentile is the upper
   edge of the bin where the cumulative count first reaches it, and the exact largest sample
@@ -19,6 +20,15 @@ from __future__ import annotations
 from collections import deque
 
 import numpy as np
+
+
+SUMMARY_PERCENTILES = (50.0, 99.0, 99.9)
+SUMMARY_KEYS = ('p50', 'p99', 'p99.9', 'max')
+
+
+def key_suffix(q: str) -> str:
+    """Return summary key `q` as it goes into a /diagnostics key (``'p99.9'``: ``'p99_9'``)."""
+    return q.replace('.', '_')
 
 
 class Window:
@@ -45,14 +55,15 @@ class Window:
 
     def summary(self, empty: float | None = 0.0) -> dict:
         """
-        ``{'p50', 'p99', 'max'}`` of the window.
+        ``{'p50', 'p99', 'p99.9', 'max'}`` of the window.
 
         An empty window gives `empty` for each (None: an empty dict).
         """
         a = self.values()
         if not a.size:
-            return {} if empty is None else {'p50': empty, 'p99': empty, 'max': empty}
-        return {'p50': float(np.percentile(a, 50)), 'p99': float(np.percentile(a, 99)),
+            return {} if empty is None else dict.fromkeys(SUMMARY_KEYS, empty)
+        p50, p99, p999 = np.percentile(a, SUMMARY_PERCENTILES)
+        return {'p50': float(p50), 'p99': float(p99), 'p99.9': float(p999),
                 'max': float(a.max())}
 
 
@@ -88,4 +99,4 @@ class Histogram:
         return float((np.searchsorted(c, q / 100) + 1) * self.bin_us)
 
 
-__all__ = ['Window', 'Histogram']
+__all__ = ['Window', 'Histogram', 'key_suffix', 'SUMMARY_PERCENTILES', 'SUMMARY_KEYS']

@@ -9,24 +9,72 @@ the percentiles from copies outside it (the real-time thread must not wait for t
 
 Keys: mode, step, sim_time_s, pose, preset, fault, last_rejection, held_at_limit,
 lockstep_timeouts, watchdog, missed_periods, periods, period_lateness_us_max_all,
-dynamics_rebuilds, count_<code>, then compute_us_p50/_p99/_max and
-period_lateness_us_p50/_p99.
+dynamics_rebuilds, command_deadline_met, command_deadline_missed (`CommandDeadlines`),
+count_<code>, then compute_us_p50/_p99/_p99_9/_max, period_lateness_us_p50/_p99/_p99_9 and
+command_round_trip_us_p50/_p99/_p99_9/_max (``_p99_9``: p99.9).
 """
 from __future__ import annotations
 
-from dob_control.loop_health import Histogram, Window
+from dob_control.loop_health import Histogram, Window, key_suffix
 
 LATENESS_BIN_US = 10.0
 LATENESS_BINS = 5001  # 0 .. 50 ms, the last bin collects everything later
 COMPUTE_WINDOW = 5000
 
 
+PUBLISHED_KEPT = 64
+"""Steps whose publish times are kept to time the commands answering them."""
+
+
+class CommandDeadlines:
+    """
+    The robot's side of each period's deadline: whether the command for it arrived in time.
+
+    The command answering step ``k`` (its stamp is ``t_k``) is due before the real-time loop
+    steps from ``k`` to ``k + 1``, one period after the outputs of ``k`` were published. At
+    each period (once commands have started) the deadline counts as ``met`` when a command
+    stamped ``t_k`` was among those received, ``missed`` otherwise (none came, or only older
+    ones: the emulator then steps with the latest valid command it has). Every command
+    stamped with a step published within the last `PUBLISHED_KEPT` steps adds its round trip:
+    from the start of that step's publish to the command's reception (rmw's received
+    timestamp, same host clock), in us.
+    """
+
+    def __init__(self, window: int = COMPUTE_WINDOW):
+        self.met = 0
+        self.missed = 0
+        self.round_trip_us = Window(window)
+        self._published: dict[int, int] = {}
+        self._started = False
+
+    def published(self, stamp_ns: int, wall_ns: int) -> None:
+        """Note that the outputs of the step stamped `stamp_ns` went out at `wall_ns` (ns)."""
+        self._published[stamp_ns] = wall_ns
+        if len(self._published) > PUBLISHED_KEPT:
+            del self._published[next(iter(self._published))]
+
+    def received(self, stamp_ns: int, received_ns: int) -> None:
+        """Time a command stamped `stamp_ns` received at `received_ns` (ns; 0: unknown)."""
+        self._started = True
+        sent = self._published.get(stamp_ns)
+        if sent is not None and received_ns:
+            self.round_trip_us.add((received_ns - sent) * 1e-3)
+
+    def period(self, due_stamp_ns: int, stamps) -> None:
+        """Count one real-time period: met if the command for `due_stamp_ns` is in `stamps`."""
+        if due_stamp_ns in stamps:
+            self.met += 1
+        elif self._started:
+            self.missed += 1
+
+
 class LoopHealth:
-    """Timing of the node's loop: period lateness (whole run) and compute time (recent)."""
+    """The node loop's timing: lateness (whole run), compute time (recent), deadlines."""
 
     def __init__(self):
         self.lateness = Histogram(LATENESS_BIN_US, LATENESS_BINS)
         self.compute = Window(COMPUTE_WINDOW)
+        self.deadlines = CommandDeadlines()
 
 
 def status_values(emu, *, lockstep: bool, watchdog_holding: bool, missed: int,
@@ -49,21 +97,32 @@ def status_values(emu, *, lockstep: bool, watchdog_holding: bool, missed: int,
         'periods': str(health.lateness.total),
         'period_lateness_us_max_all': f'{health.lateness.max_us:.1f}',
         'dynamics_rebuilds': str(st.rebuilds),
+        'command_deadline_met': str(health.deadlines.met),
+        'command_deadline_missed': str(health.deadlines.missed),
     }
     for code, n in sorted(st.counts.items()):
         kv[f'count_{code}'] = str(n)
     return kv
 
 
-def timing_values(compute: Window, lateness: Histogram) -> dict:
-    """Return the compute-time and lateness percentiles (us) of copies taken under the lock."""
+def timing_values(compute: Window, lateness: Histogram,
+                  round_trip: Window | None = None) -> dict:
+    """
+    Return the percentiles (us) of copies taken under the lock.
+
+    Compute time and the commands' round trip p50/p99/p99.9/max (recent), period lateness
+    p50/p99/p99.9 (whole run).
+    """
     kv = {}
     for q, value in compute.summary(empty=None).items():
-        kv[f'compute_us_{q}'] = f'{value:.1f}'
-    for q in (50, 99):
+        kv[f'compute_us_{key_suffix(q)}'] = f'{value:.1f}'
+    for q in (50, 99, 99.9):
         edge = lateness.percentile(q)
         if edge is not None:
-            kv[f'period_lateness_us_p{q}'] = f'{edge:.0f}'
+            kv[f'period_lateness_us_{key_suffix(f"p{q:g}")}'] = f'{edge:.0f}'
+    if round_trip is not None:
+        for q, value in round_trip.summary(empty=None).items():
+            kv[f'command_round_trip_us_{key_suffix(q)}'] = f'{value:.1f}'
     return kv
 
 
@@ -79,5 +138,5 @@ def status_level(fault: str | None, watchdog_holding: bool, last_code: str | Non
     return 'OK', 'running'
 
 
-__all__ = ['LoopHealth', 'status_values', 'timing_values', 'status_level', 'LATENESS_BIN_US',
-           'LATENESS_BINS']
+__all__ = ['CommandDeadlines', 'LoopHealth', 'status_values', 'timing_values', 'status_level',
+           'LATENESS_BIN_US', 'LATENESS_BINS', 'PUBLISHED_KEPT']

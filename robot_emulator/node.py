@@ -103,25 +103,21 @@ from __future__ import annotations
 
 from dob_control.nodes import entry  # noqa: F401 - SIGINT/SIGTERM handled before the heavy imports
 
-import os  # noqa: I100 - entry comes first on purpose (above)
-import sys
-import threading
+import threading  # noqa: I100 - entry comes first on purpose (above)
 import time
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped
-from rclpy.callback_groups import CallbackGroup
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
+from dob_control.nodes.hot_path import Handoff, HotPath
 from dob_control.nodes.ros_parameters import Binding, declare, descriptor
 from dob_control.parameters import ParameterError
 
@@ -146,19 +142,6 @@ lost tens of them. Readers keep their own depth."""
 RESTING_REPUBLISH_S = 0.05
 LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
           'ERROR': DiagnosticStatus.ERROR}
-
-
-class _OwnThread(CallbackGroup):
-    """Entities the executor must leave alone: the lockstep thread waits on them itself."""
-
-    def can_execute(self, entity) -> bool:
-        return False
-
-    def beginning_execution(self, entity) -> bool:
-        return False
-
-    def ending_execution(self, entity) -> None:
-        pass
 
 
 def _stamp(ns: int) -> TimeMsg:
@@ -198,14 +181,15 @@ class RobotEmulatorNode(Node):
         self.pub_js = pub(JointState, 'robot/joint_states')
         self.pub_diag = pub(DiagnosticArray, '/diagnostics')
         self.pub_clock = pub(Clock, '/clock') if self.lockstep else None
-        # The stepping thread takes the commands from the subscription itself (lockstep: it
-        # waits on it; real time: it drains it at each tick). The executor never touches it:
-        # its per-wait bookkeeping would dominate the lockstep round trip, and in real time
-        # it would hold the GIL against the periodic thread at every command.
-        self.cmd_sub = self.create_subscription(
-            PoseStamped, 'robot/pose_command', self._on_command, QOS,
-            callback_group=_OwnThread(),
-            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+        # The stepping thread (the hot path) takes the commands from the subscription itself
+        # (lockstep: it waits on it; real time: it drains it at each tick); the executor
+        # never touches it: its per-wait bookkeeping would dominate the lockstep round trip,
+        # and in real time it would hold the GIL against the periodic thread at every
+        # command. Logging and /diagnostics go to the executor through the hand-off.
+        self.hot = HotPath(self, 'robot_emulator hot path')
+        self.handoff = Handoff(self)
+        self.cmd_sub = self.hot.subscription(PoseStamped, 'robot/pose_command', QOS,
+                                             self._on_command)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.binding = Binding(self, TABLE, self._apply, extra_checks=self._sim_time)
         self._msgs()
@@ -215,15 +199,11 @@ class RobotEmulatorNode(Node):
             f'{self.cfg.rate_hz:g} Hz, delay {self.cfg.delay_s * 1e3:g} ms, '
             f"{'lockstep' if self.lockstep else 'real time'}, effects "
             f'{[e for e in EFFECTS if getattr(self.cfg, e)]}')
-        self._stop = threading.Event()
         if self.lockstep:
             self.last_publish_wall = time.monotonic()
             self._publish_outputs(self.emu.outputs())
-            target = self._lockstep_loop
-        else:
-            target = self._realtime_loop
-        self._thread = threading.Thread(target=target, daemon=True)
-        self._thread.start()
+        self.hot.start(self._lockstep_loop if self.lockstep else self._realtime_loop,
+                       priority=self.cfg.rt_priority, report=self.handoff.log_priority)
 
     # ---- parameters ---------------------------------------------------------------------
     def _declare_parameters(self) -> Config:
@@ -275,8 +255,10 @@ class RobotEmulatorNode(Node):
         self.m_clock = Clock()
 
     def _publish_outputs(self, o) -> None:
+        """Publish the outputs of a step: pose and velocity always, the rest when wanted."""
+        self.health.deadlines.published(o.stamp_ns, time.time_ns())
         st = _stamp(o.stamp_ns)
-        if self.pub_clock is not None:
+        if self.pub_clock is not None and self.pub_clock.get_subscription_count():
             self.m_clock.clock = st
             self.pub_clock.publish(self.m_clock)
         m = self.m_pose
@@ -294,11 +276,13 @@ class RobotEmulatorNode(Node):
         v.twist.linear.x, v.twist.linear.y, v.twist.linear.z = float(vv[0]), float(vv[1]), \
             float(vv[2])
         self.pub_vel.publish(v)
-        js = self.m_js
-        js.header.stamp = st
-        js.position = o.joint_positions.tolist()
-        js.velocity = o.joint_velocities.tolist()
-        self.pub_js.publish(js)
+        n = self.emu.cfg.joint_states_decimation
+        if n and o.step % n == 0 and self.pub_js.get_subscription_count():
+            js = self.m_js
+            js.header.stamp = st
+            js.position = o.joint_positions.tolist()
+            js.velocity = o.joint_velocities.tolist()
+            self.pub_js.publish(js)
 
     @staticmethod
     def _command(msg: PoseStamped) -> Command:
@@ -308,22 +292,24 @@ class RobotEmulatorNode(Node):
                        np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w]))
 
     def _report(self, code: str, message: str) -> None:
+        """From the hot path: log (once a second per code) and report, on the executor."""
         now = time.monotonic()
         if self.logs.allow(code, now):
             n = self.logs.suppressed.pop(code, 0)
             more = f' ({n} more since the last line)' if n else ''
-            self.get_logger().warning(f'[{code}] {message}{more}')
+            self.handoff.post(self.get_logger().warning, f'[{code}] {message}{more}')
         if self.diag_limiter.allow('diag', now):
-            self._publish_diagnostics()
+            self.handoff.post(self._publish_diagnostics)
 
     # ---- lockstep -----------------------------------------------------------------------
-    def _on_command(self, msg: PoseStamped) -> None:
+    def _on_command(self, msg: PoseStamped, info: dict) -> None:
         try:
             cmd = self._command(msg)
         except Exception as exc:  # noqa: BLE001 - a malformed message must not kill us
             self._report('malformed', f'cannot read command: {exc}')
             return
         with self.lock:
+            self.health.deadlines.received(cmd.stamp_ns, info.get('received_timestamp', 0))
             t0 = time.perf_counter()
             v = self.emu.submit(cmd)
             if not v.answers_step:
@@ -339,30 +325,21 @@ class RobotEmulatorNode(Node):
             self._report(v.code, v.message)
 
     def _lockstep_loop(self) -> None:
-        ws = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self.context.handle)
-        handle = self.cmd_sub.handle
-        while not self._stop.is_set() and self.context.ok():
+        hot = self.hot
+        while not hot.stopping:
             if self.started:
                 wait = (self.last_publish_wall + self.emu.cfg.lockstep_timeout_s
                         - time.monotonic())
             else:
                 wait = self.last_publish_wall + RESTING_REPUBLISH_S - time.monotonic()
-            wait = min(max(wait, 0.0), 0.05)
-            ws.clear_entities()
-            ws.add_subscription(handle)
             try:
-                ws.wait(int(wait * 1e9))
-                ready = ws.get_ready_entities('subscription')
-                while ready:
-                    info = handle.take_message(PoseStamped, False)
-                    if info is None:
-                        break
-                    self._on_command(info[0])
+                hot.take_ready(hot.wait(wait))
                 self._lockstep_timer()
             except Exception as exc:  # noqa: BLE001 - shutting down, or a bug: say which
-                if self._stop.is_set() or not self.context.ok():
+                if hot.stopping:
                     return
-                self.get_logger().error(f'lockstep loop: {type(exc).__name__}: {exc}')
+                self.handoff.post(self.get_logger().error,
+                                  f'lockstep loop: {type(exc).__name__}: {exc}')
 
     def _lockstep_timer(self) -> None:
         now = time.monotonic()
@@ -381,16 +358,6 @@ class RobotEmulatorNode(Node):
 
     # ---- real time ----------------------------------------------------------------------
     def _realtime_loop(self) -> None:
-        # the executor thread must hand over the GIL quickly when this thread wakes up
-        sys.setswitchinterval(2e-4)
-        prio = self.cfg.rt_priority
-        if prio > 0:
-            try:
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))  # this thread
-                self.get_logger().info(f'real-time thread at SCHED_FIFO priority {prio}')
-            except (OSError, AttributeError) as exc:
-                self.get_logger().warning(f'rt_priority {prio} not applied ({exc}): normal '
-                                          'scheduling')
         T = self.emu.T
         with self.lock:
             # step 0 is stamped now, when the loop starts, not when the node was built (the
@@ -400,7 +367,7 @@ class RobotEmulatorNode(Node):
             t0 = time.monotonic()
             self._publish_outputs(self.emu.outputs())
         k = 0  # == self.emu.k: step k is due at t0 + k T
-        while not self._stop.is_set() and rclpy.ok(context=self.context):
+        while not self.hot.stopping:
             k += 1
             deadline = t0 + k * T
             delay = deadline - time.monotonic()
@@ -411,35 +378,43 @@ class RobotEmulatorNode(Node):
             try:
                 self._realtime_period(late)
             except Exception as exc:  # noqa: BLE001 - shutting down, or a bug: say which
-                if self._stop.is_set() or not self.context.ok():
+                if self.hot.stopping:
                     return
-                self.get_logger().error(f'real-time loop: {type(exc).__name__}: {exc}')
+                self.handoff.post(self.get_logger().error,
+                                  f'real-time loop: {type(exc).__name__}: {exc}')
             k = self.emu.k
 
     def _realtime_period(self, late: float) -> None:
         tc = time.perf_counter()
+        stamps = []
         with self.lock:
-            r = self.rt.period(late, self._received(), time.monotonic)
+            due = self.emu.stamp_ns       # the step whose command is due now
+            r = self.rt.period(late, self._received(stamps), time.monotonic)
             self.health.compute.add((time.perf_counter() - tc) * 1e6)
             self._publish_outputs(r.outputs)
+            self.health.deadlines.period(due, stamps)
             self.emu.housekeeping()
             if r.watchdog and r.watchdog[0] == 'watchdog':
                 self._report(*r.watchdog)
             elif r.watchdog:
-                self.get_logger().info(r.watchdog[1])
+                self.handoff.post(self.get_logger().info, r.watchdog[1])
         for code, m in r.refused:
             self._report(code, m)
 
-    def _received(self):
-        """Yield the commands received since the last period (`Unreadable` for a bad one)."""
-        while True:
-            info = self.cmd_sub.handle.take_message(PoseStamped, False)
-            if info is None:
-                return
+    def _received(self, stamps: list):
+        """
+        Yield the commands received since the last period (`Unreadable` for a bad one).
+
+        Each command's stamp goes into `stamps`, and its round trip into the deadlines.
+        """
+        for msg, info in self.hot.take(0):
             try:
-                cmd = self._command(info[0])
+                cmd = self._command(msg)
             except Exception as exc:  # noqa: BLE001 - never let a message kill us
                 cmd = Unreadable(str(exc))
+            else:
+                stamps.append(cmd.stamp_ns)
+                self.health.deadlines.received(cmd.stamp_ns, info.get('received_timestamp', 0))
             yield cmd
 
     # ---- service and diagnostics ----------------------------------------------------------
@@ -458,12 +433,13 @@ class RobotEmulatorNode(Node):
             kv = status_values(self.emu, lockstep=self.lockstep, watchdog_holding=holding,
                                missed=self.rt.missed, health=self.health)
             compute, lateness = self.health.compute.copy(), self.health.lateness.copy()
+            round_trip = self.health.deadlines.round_trip_us.copy()
             st = self.emu.status
             level, message = status_level(st.fault, holding, st.last_code,
                                           st.rejection_summary())
             stamp_ns = self.emu.stamp_ns
         # statistics outside the lock (the real-time thread must not wait for them)
-        kv.update(timing_values(compute, lateness))
+        kv.update(timing_values(compute, lateness, round_trip))
         arr = DiagnosticArray()
         arr.header.stamp = _stamp(stamp_ns)
         arr.status = [DiagnosticStatus(level=LEVELS[level], name=self.status_name,
@@ -472,8 +448,7 @@ class RobotEmulatorNode(Node):
         self.pub_diag.publish(arr)
 
     def shutdown(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=1.0)
+        self.hot.stop()
 
     close = shutdown     # what entry.run_node calls on the way out
 

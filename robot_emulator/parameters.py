@@ -162,9 +162,13 @@ ROWS = (
               'steps between pose-tracking rebuilds of the dynamics', bounds=(1, 100000),
               read_only=True),
     Parameter('rt_priority', 'int', 0,
-              'real time: SCHED_FIFO priority of the periodic thread (0: normal scheduling; '
-              'needs CAP_SYS_NICE, otherwise a warning and normal scheduling)',
-              bounds=(0, 99), read_only=True),
+              'SCHED_FIFO priority of the stepping thread (the hot path: real-time periods or '
+              'lockstep steps; 0: normal scheduling; needs root or CAP_SYS_NICE, otherwise one '
+              'warning and normal scheduling)', bounds=(0, 99), read_only=True),
+    Parameter('joint_states_decimation', 'int', 1,
+              'publish robot/joint_states with every n-th step (1: every step; 0: never); not '
+              'published while nobody subscribes (nor /clock in lockstep)',
+              bounds=(0, 1_000_000)),
     Parameter('lockstep_timeout_s', 'double', 1.0,
               'lockstep: wall time to wait for a command before holding', 's',
               bounds=(1e-3, 3600.0)),
@@ -173,7 +177,8 @@ ROWS = (
     *(_linear_model(axis) for axis in 'xyz'),
 )
 
-NODE_POLICY = frozenset({'lockstep_timeout_s', 'command_timeout_s', 'rt_priority'})
+NODE_POLICY = frozenset({'lockstep_timeout_s', 'command_timeout_s', 'rt_priority',
+                         'joint_states_decimation'})
 """Figures of the node's loops, not of the emulated robot: changing one rebuilds nothing."""
 
 

@@ -165,6 +165,20 @@ def test_a_fault_commands_the_measured_position_through_the_loop():
     assert not off.integrator.faulted
 
 
+@pytest.mark.parametrize('n, expected', [(1, [0, 1, 2, 3, 4, 5, 6]), (3, [0, 3, 6]),
+                                         (0, [])])
+def test_signals_go_out_with_every_nth_answer_from_the_first(n, expected):
+    loop = _loop(signal_decimation=n)
+    loop.reference(0, [0.04, 0, 0])
+    due = []
+    for k in range(7):
+        loop.pose(P0, Q0, k * T_NS)
+        assert loop.measurement(k * T_NS, (0.0, 0.0, 0.0), now_s=k * 0.002) is not None
+        if loop.signals_due():
+            due.append(k)
+    assert due == expected
+
+
 def test_apply_names_what_changed():
     loop = _started()
     old = loop.config.values
@@ -224,9 +238,11 @@ def test_diagnostic_values_keep_their_keys_and_order():
     loop = _started()
     level, message, kv = _report(loop, event='set tau_n: 0.01875 -> 0.03')
     keys = ['nominal_model', 'q_cutoff_hz', 'tau_n', 'enabled', 'axes',
-            'callback_latency_p50_us', 'callback_latency_p99_us', 'callback_latency_max_us',
-            'measurement_to_command_p50_us', 'measurement_to_command_p99_us',
-            'measurement_to_command_max_us', 'late_commands', 'latency_window_samples',
+            'callback_latency_p50_us', 'callback_latency_p99_us', 'callback_latency_p99_9_us',
+            'callback_latency_max_us', 'measurement_to_command_p50_us',
+            'measurement_to_command_p99_us', 'measurement_to_command_p99_9_us',
+            'measurement_to_command_max_us', 'late_commands', 'commands_on_time',
+            'latency_window_samples',
             'measured_period_median_ms', 'pending_references', 'references_rejected',
             'last_event', 'conditions', 'robot_status', 'stalled_axes', 'command_lead_m',
             'reference_timed_out', *loop.integrator.counts, 'vr', 'vi', 'd_hat']
@@ -267,7 +283,9 @@ def test_loop_statistics_against_the_statistics_module():
     assert v['measurement_to_command_p50_us'] == f'{statistics.median(last_m2c):.1f}'
     assert v['measurement_to_command_p99_us'] == f'{pct(last_m2c, 99):.1f}'
     assert v['measurement_to_command_max_us'] == f'{max(last_m2c):.1f}'
+    assert v['measurement_to_command_p99_9_us'] == f'{np.percentile(last_m2c, 99.9):.1f}'
     assert v['late_commands'] == sum(1 for x in timed_m2c if x > 2000.0)
+    assert v['commands_on_time'] == sum(1 for x in timed_m2c if x <= 2000.0)
     assert v['latency_window_samples'] == 50
     assert v['measured_period_median_ms'] == f'{statistics.median(steps[-20:]) * 1e-6:.4f}'
 

@@ -100,7 +100,8 @@ def test_status_keys_and_timing_figures(emu):
     assert list(kv) == ['mode', 'step', 'sim_time_s', 'pose', 'preset', 'fault',
                         'last_rejection', 'held_at_limit', 'lockstep_timeouts', 'watchdog',
                         'missed_periods', 'periods', 'period_lateness_us_max_all',
-                        'dynamics_rebuilds', 'count_speed']
+                        'dynamics_rebuilds', 'command_deadline_met', 'command_deadline_missed',
+                        'count_speed']
     assert kv['periods'] == '4' and kv['period_lateness_us_max_all'] == '123.0'
     assert kv['mode'] == 'real time' and kv['pose'] == 'nominal' and kv['missed_periods'] == '2'
     t = ls.timing_values(health.compute.copy(), health.lateness.copy())
@@ -110,6 +111,35 @@ def test_status_keys_and_timing_figures(emu):
     # 10 us bins: half the samples are below 20 us, 99 % below 130 us (upper bin edges)
     assert t['period_lateness_us_p50'] == '20' and t['period_lateness_us_p99'] == '130'
     assert ls.timing_values(Window(), Histogram()) == {}
+    assert t['period_lateness_us_p99_9'] == '130' and 'command_round_trip_us_p50' not in t
+    rt = Window()
+    for us in (300.0, 400.0, 500.0):
+        rt.add(us)
+    t = ls.timing_values(Window(), Histogram(), rt)
+    assert t == {'command_round_trip_us_p50': '400.0', 'command_round_trip_us_p99': '498.0',
+                 'command_round_trip_us_p99_9': '499.8', 'command_round_trip_us_max': '500.0'}
+
+
+def test_command_deadlines_count_each_period_once_commands_have_started():
+    d = ls.CommandDeadlines()
+    d.period(0, [])                        # no stream yet: neither met nor missed
+    assert (d.met, d.missed) == (0, 0)
+    for k in range(3):
+        d.published(k * 2_000_000, 1_000_000_000 + k * 2_000_000)
+    d.received(0, 1_000_450_000)           # 450 us after step 0 went out
+    d.period(0, [0])
+    d.period(2_000_000, [])                # nothing came for step 1: missed
+    d.received(0, 1_002_900_000)           # a late one for step 0: timed, but step 2 missed
+    d.period(4_000_000, [0])
+    assert (d.met, d.missed) == (1, 2)
+    assert d.round_trip_us.values().tolist() == [450.0, 2900.0]
+    d.received(123, 1_003_000_000)          # a stamp never published: not timed
+    d.received(4_000_000, 0)                # no received timestamp: not timed
+    assert len(d.round_trip_us) == 2
+    for k in range(3, 3 + ls.PUBLISHED_KEPT):
+        d.published(k * 2_000_000, 0)
+    d.received(0, 1_000_000_000)            # step 0 is no longer kept
+    assert len(d.round_trip_us) == 2
 
 
 def test_status_level_order():

@@ -15,22 +15,17 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from ros_harness import NodeProcess, executable_path
-from robot_emulator.node import _OwnThread
+from dob_control.nodes.hot_path import HotPath
 from test_axis_dynamics import sampled_tdr
 
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 CONFIG = Path(__file__).resolve().parent.parent / 'config'
 T = 0.002
-
-
-def _noop(msg):
-    pass
 
 
 def ns(stamp):
@@ -41,24 +36,19 @@ class LockstepClient:
     """
     Answers each new step of the emulator with one pose command.
 
-    It waits on a wait set of its own, so the probe's executor never steals the outputs.
+    It waits on the nodes' own hot-path wait set (`HotPath`, used here without its thread),
+    so the probe's executor never steals the outputs.
     """
 
     def __init__(self, probe):
         self.probe = probe
         node = probe.node
         self.pub = node.create_publisher(PoseStamped, '/robot/pose_command', QOS)
-        grp = _OwnThread()
-        self.subs = {
-            'pose': node.create_subscription(PoseStamped, '/robot/pose', _noop, QOS,
-                                             callback_group=grp),
-            'vel': node.create_subscription(TwistStamped, '/robot/velocity', _noop, QOS,
-                                            callback_group=grp),
-            'js': node.create_subscription(JointState, '/robot/joint_states', _noop, QOS,
-                                           callback_group=grp),
-        }
-        self.types = {'pose': PoseStamped, 'vel': TwistStamped, 'js': JointState}
-        self.ws = _rclpy.WaitSet(3, 0, 0, 0, 0, 0, node.context.handle)
+        self.hot = HotPath(node, 'lockstep client')
+        for kind, msg_type, topic in (('pose', PoseStamped, '/robot/pose'),
+                                      ('vel', TwistStamped, '/robot/velocity'),
+                                      ('js', JointState, '/robot/joint_states')):
+            self.hot.subscription(msg_type, topic, QOS, self._keep(kind))
         self.pending = {}  # stamp -> {kind: msg}
         self.last = -1
         self.cmd = PoseStamped()
@@ -82,17 +72,12 @@ class LockstepClient:
             left = deadline - time.monotonic()
             if left <= 0:
                 raise TimeoutError('no new emulator step')
-            self.ws.clear_entities()
-            for sub in self.subs.values():
-                self.ws.add_subscription(sub.handle)
-            self.ws.wait(int(min(left, 0.1) * 1e9))
-            for kind, sub in self.subs.items():
-                while True:
-                    info = sub.handle.take_message(self.types[kind], False)
-                    if info is None:
-                        break
-                    m = info[0]
-                    self.pending.setdefault(ns(m.header.stamp), {})[kind] = m
+            self.hot.take_ready(self.hot.wait(min(left, 0.1)))
+
+    def _keep(self, kind):
+        def keep(m, _info):
+            self.pending.setdefault(ns(m.header.stamp), {})[kind] = m
+        return keep
 
     def send(self, stamp_ns, p, quat=(0.0, 0.7071067811865476, 0.0, 0.7071067811865476),
              frame='base_link'):
@@ -230,7 +215,7 @@ def test_six_poses_agree_below_5hz_and_spread_above_13hz_over_dds(probe, node_lo
             Y = np.fft.fft(vs[:-1][N:, ax])
             H[pose][ax] = Y[lines[ax]] / U[lines[ax]]
         probe.node.destroy_publisher(client.pub)
-        for s in client.subs.values():
+        for s in client.hot.subscriptions:
             probe.node.destroy_subscription(s)
     for pose in range(2, 7):
         lo = max(np.abs(H[pose][ax] / H[1][ax] - 1)[lines[ax] <= 5].max() for ax in range(3))
@@ -253,7 +238,7 @@ def test_two_lockstep_runs_are_identical(probe, node_log_dir):
         proc.stop()
         runs.append((stamps, vs, ps, np.array(jss[1:])))
         probe.node.destroy_publisher(client.pub)
-        for s in client.subs.values():
+        for s in client.hot.subscriptions:
             probe.node.destroy_subscription(s)
     for a, b in zip(*runs):
         assert np.array_equal(a, b)
@@ -505,7 +490,7 @@ def test_stop_at_the_singularity_and_back_out_over_dds(probe, node_log_dir):
         assert proc.alive()
         proc.stop()
         probe.node.destroy_publisher(client.pub)
-        for sub in client.subs.values():
+        for sub in client.hot.subscriptions:
             probe.node.destroy_subscription(sub)
 
 

@@ -77,8 +77,10 @@ def test_window_matches_numpy_on_the_last_samples():
     s = w.summary()
     assert len(w) == 5000
     assert s['p99'] == pytest.approx(np.percentile(x[-5000:], 99))
+    assert s['p99.9'] == pytest.approx(np.percentile(x[-5000:], 99.9))
+    assert s['p50'] == pytest.approx(np.median(x[-5000:]))
     assert s['max'] == x[-5000:].max()
-    assert Window().summary() == {'p50': 0.0, 'p99': 0.0, 'max': 0.0}
+    assert Window().summary() == {'p50': 0.0, 'p99': 0.0, 'p99.9': 0.0, 'max': 0.0}
 
 
 def test_histogram_percentile_is_the_upper_bin_edge():

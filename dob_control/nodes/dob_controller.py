@@ -40,7 +40,8 @@ from __future__ import annotations
 
 from dob_control.nodes import entry  # first: SIGINT/SIGTERM handled before the heavy imports
 
-import time  # noqa: I100 - entry comes first on purpose (above)
+import threading  # noqa: I100 - entry comes first on purpose (above)
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped
@@ -49,7 +50,9 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from dob_control.controller_loop import ControllerLoop, watchdog_period_s
 from dob_control.controller_params import TABLE, validate
-from dob_control.controller_status import ConditionChanges, EventLog, LoopStatistics, report
+from dob_control.controller_status import (ConditionChanges, EventLog, LoopStatistics,
+                                           state_report, with_loop_figures)
+from dob_control.nodes.hot_path import Handoff, HotPath
 from dob_control.nodes.ros_parameters import Binding, declare
 from dob_control.parameters import ParameterError, plain
 from dob_control.robot_fault import ERROR, OK, ROBOT_STATUS, WARN, status_prefix
@@ -82,6 +85,10 @@ class DobController(Node):
         self.stats = LoopStatistics(config.period_s)
         self.events = EventLog()
         self.changes = ConditionChanges()
+        # the hot path (its own thread) and the executor (parameters, timers, /diagnostics)
+        # share the loop's state: each call on it holds this lock, briefly
+        self.lock = threading.Lock()
+        self.handoff = Handoff(self)
         Binding(self, TABLE, apply=self._apply, validate=validate)
 
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -95,10 +102,12 @@ class DobController(Node):
         self.pub_vi = self.create_publisher(TwistStamped, '~/command_velocity', pub_qos)
         self.pub_d = self.create_publisher(Vector3Stamped, '~/disturbance', pub_qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        # the measured pose of every sample: the command is bounded against it
-        self.create_subscription(PoseStamped, 'robot/pose', self._on_pose, qos)
-        self.create_subscription(TwistStamped, 'robot/velocity', self._on_velocity, qos)
-        self.create_subscription(TwistStamped, '~/reference_velocity', self._on_reference, qos)
+        # the inputs of the answers go to the hot path: take -> answer -> publish on a thread
+        # of its own; the measured pose of every sample: the command is bounded against it
+        self.hot = HotPath(self, 'dob_controller hot path')
+        self.hot.subscription(PoseStamped, 'robot/pose', qos, self._on_pose)
+        self.hot.subscription(TwistStamped, 'robot/velocity', qos, self._on_velocity)
+        self.hot.subscription(TwistStamped, '~/reference_velocity', qos, self._on_reference)
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 50)
 
         frame_id = config.values['frame_id']
@@ -114,30 +123,35 @@ class DobController(Node):
         self.get_logger().info(
             f"DOB controller up: model {v['nominal_model']}, fQ {config.q_cutoff_hz:g} Hz, "
             f"{v['rate_hz']:g} Hz, axes {plain(v['axes'])}, enabled {v['enabled']}")
+        self.hot.start(priority=v['rt_priority'], report=self.handoff.log_priority)
 
     # -- parameters ----------------------------------------------------------------------
     def _apply(self, config, changed):
-        text = self.loop.apply(config, changed)
+        with self.lock:
+            text = self.loop.apply(config, changed)
         if text:
             self.get_logger().info(f'parameters changed ({text}); effective at the next '
                                    'sample, bumpless')
             self.events.add(f'set {text}')
 
-    # -- inputs --------------------------------------------------------------------------
-    def _on_velocity(self, msg, info):      # info: rclpy MessageInfo (2-argument callback)
+    # -- inputs: on the hot path -----------------------------------------------------------
+    def _on_velocity(self, msg, info):      # info: rmw's message info (source timestamp)
         t0 = time.perf_counter_ns()
         try:
             lin = msg.twist.linear
             v = (lin.x, lin.y, lin.z)
-            answer = self.loop.measurement(_stamp_ns(msg.header.stamp), v, time.monotonic())
+            with self.lock:
+                answer = self.loop.measurement(_stamp_ns(msg.header.stamp), v, time.monotonic())
+                signals = answer is not None and self.loop.signals_due()
             if answer is None:
                 return
-            t_cmd = self._publish(answer)
+            t_cmd = self._publish(answer, signals)
             callback_us = (time.perf_counter_ns() - t0) * 1e-3
-            src = info.get('source_timestamp') if info else None
+            src = info.get('source_timestamp')
             # src: the robot's publish time (same host, same clock)
-            self.stats.answered(answer.stamp_ns, callback_us, (t_cmd - src) * 1e-3 if src
-                                else None)
+            with self.lock:
+                self.stats.answered(answer.stamp_ns, callback_us,
+                                    (t_cmd - src) * 1e-3 if src else None)
             self._after_answer()
             if not self.loop.is_finite(v):
                 self._log_limited('nonfinite', f'non-finite measured velocity {v}: '
@@ -146,63 +160,83 @@ class DobController(Node):
             if self.context.ok():   # (publishing fails harmlessly during shutdown)
                 self._log_limited('velocity', f'measurement dropped: {err!r}')
 
-    def _answer_later(self, answer):
+    def _answer_later(self, answer, signals):
         """Publish the answer to a pending measurement (its pose or reference came)."""
         if answer is not None:
-            self._publish(answer)
-            self.stats.answered(answer.stamp_ns)
+            self._publish(answer, signals)
+            with self.lock:
+                self.stats.answered(answer.stamp_ns)
             self._after_answer()
 
-    def _on_pose(self, msg):
+    def _on_pose(self, msg, _info):
         try:
             p, q = msg.pose.position, msg.pose.orientation
-            ok, answer = self.loop.pose((p.x, p.y, p.z), (q.x, q.y, q.z, q.w),
-                                        _stamp_ns(msg.header.stamp))
+            with self.lock:
+                ok, answer = self.loop.pose((p.x, p.y, p.z), (q.x, q.y, q.z, q.w),
+                                            _stamp_ns(msg.header.stamp))
+                signals = answer is not None and self.loop.signals_due()
             if not ok:
                 self._log_limited('pose', f'unusable measured pose ({p.x}, {p.y}, {p.z})')
                 return
-            self._answer_later(answer)
+            self._answer_later(answer, signals)
         except Exception as err:
             self._log_limited('pose', f'pose dropped: {err!r}')
 
-    def _on_reference(self, msg):
+    def _on_reference(self, msg, _info):
         try:
             lin = msg.twist.linear
-            ok, answer = self.loop.reference(_stamp_ns(msg.header.stamp), (lin.x, lin.y, lin.z))
+            with self.lock:
+                ok, answer = self.loop.reference(_stamp_ns(msg.header.stamp),
+                                                 (lin.x, lin.y, lin.z))
+                signals = answer is not None and self.loop.signals_due()
+                why = '' if ok else self.loop.integrator.references.last_rejection
             if not ok:
-                self._log_limited('reference', 'reference refused: '
-                                  + self.loop.integrator.references.last_rejection)
+                self._log_limited('reference', 'reference refused: ' + why)
                 return
-            self._answer_later(answer)
+            self._answer_later(answer, signals)
         except Exception as err:
             self._log_limited('reference', f'reference dropped: {err!r}')
 
+    # -- inputs: on the executor -----------------------------------------------------------
     def _on_diagnostics(self, msg):
         try:
             for st in msg.status:
-                change = self.loop.robot_status(st.name, _level(st.level), st.message)
+                with self.lock:
+                    change = self.loop.robot_status(st.name, _level(st.level), st.message)
                 if change is not None:
                     self._log(change.level, change.text)
         except Exception as err:
             self._log_limited('diagnostics', f'diagnostics message dropped: {err!r}')
 
     # -- outputs -------------------------------------------------------------------------
-    def _publish(self, a) -> int:
-        """Publish the answer `a`; return the wall time (ns) of the command's publish."""
-        cmd, vi, d = self._cmd, self._vi, self._d
-        for msg in (cmd, vi, d):
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(a.stamp_ns, 1_000_000_000)
+    def _publish(self, a, signals: bool) -> int:
+        """
+        Publish the answer `a` (and ``Vi``, ``d_hat`` if `signals` and anyone listens).
+
+        Returns the wall time (ns) of the command's publish.
+        """
+        cmd = self._cmd
+        sec, nanosec = divmod(a.stamp_ns, 1_000_000_000)
+        cmd.header.stamp.sec, cmd.header.stamp.nanosec = sec, nanosec
         pos, ori = cmd.pose.position, cmd.pose.orientation
         pos.x, pos.y, pos.z = float(a.position[0]), float(a.position[1]), float(a.position[2])
         ori.x, ori.y, ori.z, ori.w = (float(c) for c in a.orientation)
         self.pub_cmd.publish(cmd)
         t_cmd = time.time_ns()
-        lin = vi.twist.linear
-        lin.x, lin.y, lin.z = float(a.vi[0]), float(a.vi[1]), float(a.vi[2])
-        self.pub_vi.publish(vi)
-        d.vector.x, d.vector.y, d.vector.z = (float(a.d_hat[0]), float(a.d_hat[1]),
-                                              float(a.d_hat[2]))
-        self.pub_d.publish(d)
+        if not signals:
+            return t_cmd
+        if self.pub_vi.get_subscription_count():
+            vi = self._vi
+            vi.header.stamp.sec, vi.header.stamp.nanosec = sec, nanosec
+            lin = vi.twist.linear
+            lin.x, lin.y, lin.z = float(a.vi[0]), float(a.vi[1]), float(a.vi[2])
+            self.pub_vi.publish(vi)
+        if self.pub_d.get_subscription_count():
+            d = self._d
+            d.header.stamp.sec, d.header.stamp.nanosec = sec, nanosec
+            d.vector.x, d.vector.y, d.vector.z = (float(a.d_hat[0]), float(a.d_hat[1]),
+                                                  float(a.d_hat[2]))
+            self.pub_d.publish(d)
         return t_cmd
 
     def _log(self, level, text):
@@ -216,33 +250,49 @@ class DobController(Node):
         self.events.add(text)
 
     def _log_limited(self, key, text):
+        """Log `text` at most once a second per `key`, from the executor's thread."""
         if self.events.due(key, time.monotonic()):
-            self._log(WARN, text)
+            self.handoff.post(self._log, WARN, text)
 
     def _after_answer(self):
         """Log and report (at once, at most 5 times a second) when the conditions change."""
-        lines, now = self.changes.update(self.loop.integrator.conditions(), time.monotonic())
+        with self.lock:
+            conditions = self.loop.integrator.conditions()
+        lines, now = self.changes.update(conditions, time.monotonic())
+        if lines or now:
+            self.handoff.post(self._changed, lines, now)
+
+    def _changed(self, lines, now):
         for level, text in lines:
             self._log(level, text)
         if now:
             self._publish_diagnostics()
 
     def _watchdog(self):
-        text = self.loop.watchdog(time.monotonic())
+        with self.lock:
+            text = self.loop.watchdog(time.monotonic())
         if text is not None:
             self._log(WARN, text)
             self._publish_diagnostics()
 
     def _publish_diagnostics(self):
-        fault = self.loop.fault
-        level, message, kv = report(self.loop.integrator, fault.reason, fault.problem,
-                                    self.stats, self.events.last)
+        with self.lock:
+            fault = self.loop.fault
+            state = state_report(self.loop.integrator, fault.reason, fault.problem,
+                                 self.events.last)
+            stats = self.stats.snapshot()
+        # the percentiles (about 1 ms) outside the lock: the hot path must not wait for them
+        level, message, kv = with_loop_figures(state, stats)
         st = DiagnosticStatus(name=self.diag_name, hardware_id=self.get_fully_qualified_name(),
                               level=bytes([level]), message=message,
                               values=[KeyValue(key=k, value=str(v)) for k, v in kv.items()])
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(arr)
+
+    def close(self):
+        """Stop the hot path (what `entry.run_node` calls on the way out)."""
+        self.hot.stop()
 
 
 def main(argv=None) -> int:

@@ -258,6 +258,27 @@ dob_controller:
     default_value: true
     description: Reset the observer state when the robot reports a fault on /diagnostics
     read_only: false
+  signal_decimation:
+    type: int
+    default_value: 1
+    description: 'Publish the observer signals ~/command_velocity and ~/disturbance with every n-th answer
+      (1: every sample; 0: never); they are not published while nobody subscribes. The pose command goes
+      out with every answer'
+    read_only: false
+    validation:
+      bounds<>:
+      - 0
+      - 1000000
+  rt_priority:
+    type: int
+    default_value: 0
+    description: 'SCHED_FIFO priority of the hot-path thread (the one that answers the measurements;
+      0: normal scheduling; needs root or CAP_SYS_NICE, otherwise one warning and normal scheduling)'
+    read_only: true
+    validation:
+      bounds<>:
+      - 0
+      - 99
   frame_id:
     type: string
     default_value: base_link

@@ -418,13 +418,23 @@ robot_emulator:
   rt_priority:
     type: int
     default_value: 0
-    description: 'real time: SCHED_FIFO priority of the periodic thread (0: normal scheduling; needs
-      CAP_SYS_NICE, otherwise a warning and normal scheduling)'
+    description: 'SCHED_FIFO priority of the stepping thread (the hot path: real-time periods or lockstep
+      steps; 0: normal scheduling; needs root or CAP_SYS_NICE, otherwise one warning and normal scheduling)'
     read_only: true
     validation:
       bounds<>:
       - 0
       - 99
+  joint_states_decimation:
+    type: int
+    default_value: 1
+    description: 'publish robot/joint_states with every n-th step (1: every step; 0: never); not published
+      while nobody subscribes (nor /clock in lockstep)'
+    read_only: false
+    validation:
+      bounds<>:
+      - 0
+      - 1000000
   lockstep_timeout_s:
     type: double
     default_value: 1.0

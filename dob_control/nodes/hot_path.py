@@ -1,0 +1,210 @@
+"""
+The nodes' hot path: one dedicated thread, nothing on it but take -> compute -> publish.
+
+rclpy's ``SingleThreadedExecutor`` rebuilds its wait set in Python at every wake-up (about
+100 us to reach one callback here, against about 20 us for a loop on a fixed wait set), and
+every subscription, timer, service and guard condition of the node adds to that. So both
+nodes run the subscriptions the loop depends on on a `HotPath`: a thread of its own that
+waits on a wait set of those subscriptions only, takes their messages and calls the node's
+handler with ``(message, info)`` (``info``: rmw's message info, with ``source_timestamp``
+and ``received_timestamp`` in ns). The node's executor, on the main thread, keeps
+everything else: parameter services, timers, ``/diagnostics``, logging. What the hot path
+has to hand over to it (a line to log, a status to publish) goes through a `Handoff`: a
+queue and a guard condition that wakes the executor.
+
+``rt_priority`` > 0 puts the hot thread, and only it, under ``SCHED_FIFO`` at that
+priority; a process that may not (no root, no ``CAP_SYS_NICE``, no ``rtprio`` limit) keeps
+normal scheduling and says so in one line. The interpreter's switch interval is shortened
+so that the executor thread hands the GIL over within 0.2 ms when the hot thread wakes.
+
+Private rclpy API
+-----------------
+rclpy has no public wait set: the wait set and the take are the ones its executors use
+(``rclpy.impl.implementation_singleton.rclpy_implementation``: ``WaitSet``,
+``Subscription.take_message``; ``Context.handle``, ``Subscription.handle``). They are used
+here and nowhere else; ``test/test_hot_path.py`` exercises each of them, so an rclpy upgrade
+that changes them fails that test by name rather than a node at run time.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import threading
+from collections import deque
+
+from rclpy.callback_groups import CallbackGroup
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+SWITCH_INTERVAL_S = 2e-4
+"""The GIL's switch interval while a hot path runs (Python's default is 5 ms)."""
+STOP_POLL_S = 0.05
+"""The longest a hot-path wait lasts: how soon the thread sees `HotPath.stop`."""
+
+
+class _NotTheExecutors(CallbackGroup):
+    """Entities the executor must leave alone: the hot-path thread takes them itself."""
+
+    def can_execute(self, entity) -> bool:
+        return False
+
+    def beginning_execution(self, entity) -> bool:
+        return False
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
+def _never_called(_msg) -> None:   # the executor never runs these subscriptions' callbacks
+    raise AssertionError('a hot-path subscription was run by the executor')
+
+
+def apply_priority(priority: int) -> tuple[bool, str]:
+    """
+    Put the calling thread under ``SCHED_FIFO`` at `priority` (0: leave it).
+
+    Returns ``(applied, line)``: the line says what was done, or why not (the process lacks
+    the privilege); ``(True, '')`` for priority 0.
+    """
+    if priority <= 0:
+        return True, ''
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))   # this thread
+    except (OSError, AttributeError) as exc:
+        return False, (f'rt_priority {priority} not applied ({exc}): this process may not use '
+                       'SCHED_FIFO (it needs root, CAP_SYS_NICE or an rtprio limit, e.g. in '
+                       '/etc/security/limits.conf); the hot path runs at normal priority')
+    return True, f'hot path at SCHED_FIFO priority {priority}'
+
+
+class HotPath:
+    """
+    A thread waiting on a fixed set of subscriptions of `node` (see the module docstring).
+
+    Create the subscriptions with `subscription`, then `start` a loop; the loop calls
+    `wait` and `take_ready` (or `take` on one subscription) and checks `stopping`.
+    """
+
+    def __init__(self, node, name: str):
+        self.node = node
+        self.name = name
+        self._subs: list = []        # (handle, message type, handler)
+        self.subscriptions: list = []  # the rclpy Subscription objects, in order
+        self._group = _NotTheExecutors()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._ws = None
+
+    def subscription(self, msg_type, topic: str, qos, handler):
+        """Subscribe `topic` for the hot path: `handler(msg, info)` runs on its thread."""
+        sub = self.node.create_subscription(
+            msg_type, topic, _never_called, qos, callback_group=self._group,
+            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+        self._subs.append((sub.handle, msg_type, handler))
+        self.subscriptions.append(sub)
+        return sub
+
+    def _wait_set(self):
+        return _rclpy.WaitSet(len(self._subs), 0, 0, 0, 0, 0, self.node.context.handle)
+
+    # ---- on the hot thread ---------------------------------------------------------------
+    def wait(self, timeout_s: float) -> list[int]:
+        """Wait up to `timeout_s` (s) for a message; return the indices of the ready ones."""
+        ws = self._ws
+        if ws is None:        # a hot path used without its thread (tests, probes)
+            ws = self._ws = self._wait_set()
+        ws.clear_entities()
+        for handle, _, _ in self._subs:
+            ws.add_subscription(handle)
+        ws.wait(max(int(min(timeout_s, STOP_POLL_S) * 1e9), 0))
+        ready = ws.get_ready_entities('subscription')
+        if not ready:
+            return []
+        return [i for i, (handle, _, _) in enumerate(self._subs) if handle.pointer in ready]
+
+    def take(self, index: int):
+        """Yield ``(msg, info)`` for every message waiting on subscription `index`."""
+        handle, msg_type, _ = self._subs[index]
+        while True:
+            taken = handle.take_message(msg_type, False)
+            if taken is None:
+                return
+            yield taken
+
+    def take_ready(self, ready) -> None:
+        """Take every message of the subscriptions `ready` and call their handlers."""
+        for i in ready:
+            handler = self._subs[i][2]
+            for msg, info in self.take(i):
+                handler(msg, info)
+
+    def spin(self) -> None:
+        """Run the plain hot loop: wait, take, handle, until `stop`."""
+        while not self.stopping:
+            ready = self.wait(STOP_POLL_S)
+            if ready:
+                self.take_ready(ready)
+
+    @property
+    def stopping(self) -> bool:
+        return self._stop.is_set() or not self.node.context.ok()
+
+    # ---- from the node -------------------------------------------------------------------
+    def start(self, loop=None, priority: int = 0, report=None) -> None:
+        """
+        Run `loop()` (default `spin`) on the hot thread, under `priority` (``rt_priority``).
+
+        `report(applied, line)` receives `apply_priority`'s outcome (from the thread, once, at
+        its start; not called for priority 0).
+        """
+        self._ws = self._wait_set()
+        sys.setswitchinterval(SWITCH_INTERVAL_S)
+
+        def run():
+            applied, line = apply_priority(priority)
+            if line and report is not None:
+                report(applied, line)
+            (loop or self.spin)()
+
+        self._thread = threading.Thread(target=run, name=self.name, daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout_s: float = 1.0) -> None:
+        """Ask the loop to end and wait up to `timeout_s` (s) for it."""
+        self._stop.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout_s)
+
+
+class Handoff:
+    """
+    Work the hot path hands to the node's executor.
+
+    `post` queues it, a guard condition wakes the executor, which runs everything queued in
+    order.
+    """
+
+    def __init__(self, node):
+        self._queue: deque = deque()
+        self._logger = node.get_logger()
+        self._guard = node.create_guard_condition(self._run)
+
+    def log_priority(self, applied: bool, line: str) -> None:
+        """`HotPath.start`'s `report`: the priority line, logged by the executor."""
+        self.post(self._logger.info if applied else self._logger.warning, line)
+
+    def post(self, fn, *args) -> None:
+        """Run ``fn(*args)`` on the executor's thread, soon (thread-safe; never blocks)."""
+        self._queue.append((fn, args))
+        self._guard.trigger()
+
+    def _run(self) -> None:
+        while self._queue:
+            fn, args = self._queue.popleft()
+            try:
+                fn(*args)
+            except Exception as exc:  # noqa: BLE001 - the executor must not die of it
+                self._logger.error(f'hot-path hand-off {fn.__name__}: {exc!r}')
+
+
+__all__ = ['HotPath', 'Handoff', 'apply_priority', 'SWITCH_INTERVAL_S', 'STOP_POLL_S']

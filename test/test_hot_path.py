@@ -1,0 +1,143 @@
+"""
+The hot path's private rclpy API, by name: an rclpy upgrade that changes it fails here.
+
+`dob_control.nodes.hot_path` uses what rclpy's own executors use and documents nowhere:
+``rclpy_implementation.WaitSet`` (its constructor, ``clear_entities``, ``add_subscription``,
+``wait``, ``get_ready_entities``), ``Subscription.handle.take_message`` and its message info
+(``source_timestamp``, ``received_timestamp``), ``Context.handle``. These tests run each over
+real DDS, in one process on a private domain.
+"""
+import os
+import threading
+import time
+
+import pytest
+import rclpy
+from geometry_msgs.msg import TwistStamped
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from dob_control.nodes import hot_path
+from dob_control.nodes.hot_path import Handoff, HotPath, apply_priority
+
+QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def test_the_private_names_exist():
+    for name in ('clear_entities', 'add_subscription', 'wait', 'get_ready_entities'):
+        assert hasattr(_rclpy.WaitSet, name), f'rclpy WaitSet lost {name}'
+    assert hasattr(_rclpy.Subscription, 'take_message'), 'rclpy Subscription lost take_message'
+
+
+@pytest.fixture
+def node():
+    """A node of this process (the session's private domain, conftest)."""
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(os.environ['ROS_DOMAIN_ID']))
+    n = rclpy.create_node('hot_path_test', context=ctx)
+    yield n
+    n.destroy_node()
+    rclpy.shutdown(context=ctx)
+
+
+def _wait_matched(pub, timeout_s=30.0):
+    end = time.monotonic() + timeout_s
+    while pub.get_subscription_count() < 1:
+        assert time.monotonic() < end, 'the hot-path subscription never matched'
+        time.sleep(0.01)
+
+
+@pytest.mark.ros
+def test_the_hot_thread_takes_messages_with_their_timestamps(node):
+    got, done = [], threading.Event()
+
+    def handler(msg, info):
+        got.append((msg.twist.linear.x, info, threading.current_thread().name))
+        if len(got) == 5:
+            done.set()
+
+    hot = HotPath(node, 'test hot path')
+    hot.subscription(TwistStamped, 'hot_path_topic', QOS, handler)
+    pub = node.create_publisher(TwistStamped, 'hot_path_topic', QOS)
+    hot.start()
+    try:
+        _wait_matched(pub)
+        for k in range(5):
+            m = TwistStamped()
+            m.twist.linear.x = float(k)
+            pub.publish(m)
+        assert done.wait(30.0), f'the hot path took {len(got)} of 5 messages'
+    finally:
+        hot.stop()
+    assert [x for x, _, _ in got] == [0.0, 1.0, 2.0, 3.0, 4.0]
+    for _, info, thread in got:
+        assert thread == 'test hot path'
+        assert info['source_timestamp'] > 0 and info['received_timestamp'] > 0
+        assert info['received_timestamp'] >= info['source_timestamp']
+    assert hot.stopping
+
+
+@pytest.mark.ros
+def test_the_executor_never_runs_a_hot_path_subscription(node):
+    """The executor spins beside a hot path used without its thread: only `take` sees data."""
+    hot = HotPath(node, 'unthreaded')
+    hot.subscription(TwistStamped, 'hot_path_topic2', QOS, lambda m, i: None)
+    pub = node.create_publisher(TwistStamped, 'hot_path_topic2', QOS)
+    ex = SingleThreadedExecutor(context=node.context)
+    ex.add_node(node)
+    _wait_matched(pub)
+    pub.publish(TwistStamped())
+    ready, end = [], time.monotonic() + 30.0
+    while not ready and time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.01)      # would raise from hot_path._never_called
+        ready = hot.wait(0.01)
+    assert ready == [0]
+    assert len(list(hot.take(0))) == 1 and list(hot.take(0)) == []
+    ex.shutdown()
+
+
+@pytest.mark.ros
+def test_handoff_runs_on_the_executor_thread_in_order(node):
+    ran = []
+    handoff = Handoff(node)
+    ex = SingleThreadedExecutor(context=node.context)
+    ex.add_node(node)
+    t = threading.Thread(target=lambda: [handoff.post(ran.append, k) for k in range(3)])
+    t.start()
+    t.join()
+    handoff.post(lambda: 1 / 0)             # a failing item is logged, the rest still runs
+    handoff.post(ran.append, 'after')
+    end = time.monotonic() + 10.0
+    while len(ran) < 4 and time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.05)
+    ex.shutdown()
+    assert ran == [0, 1, 2, 'after']
+
+
+def test_priority_zero_is_left_alone_and_a_refusal_says_why(monkeypatch):
+    assert apply_priority(0) == (True, '')
+
+    def refuse(*_):
+        raise PermissionError(1, 'Operation not permitted')
+    monkeypatch.setattr(hot_path.os, 'sched_setscheduler', refuse)   # an unprivileged process
+    applied, line = apply_priority(80)
+    assert not applied
+    assert line.startswith('rt_priority 80 not applied ([Errno 1] Operation not permitted)')
+    assert 'CAP_SYS_NICE' in line and 'normal priority' in line
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason='SCHED_FIFO needs root here')
+def test_priority_applies_to_the_calling_thread_only():
+    seen = {}
+
+    def worker():
+        seen['applied'] = apply_priority(10)
+        seen['policy'] = os.sched_getscheduler(0)
+
+    t = threading.Thread(target=worker)
+    t.start()
+    t.join()
+    assert seen['applied'] == (True, 'hot path at SCHED_FIFO priority 10')
+    assert seen['policy'] == os.SCHED_FIFO
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER      # this (main) thread unchanged
