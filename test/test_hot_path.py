@@ -32,7 +32,7 @@ def test_the_private_names_exist():
 
 @pytest.fixture
 def node():
-    """A node of this process (the session's private domain, conftest)."""
+    """Yield a node of this process (on the session's private domain, conftest)."""
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(os.environ['ROS_DOMAIN_ID']))
     n = rclpy.create_node('hot_path_test', context=ctx)
