@@ -16,10 +16,12 @@ match wins:
 Its values, in this order: the model figures, the loop figures of `LoopStatistics` (the
 callback time and the measurement-to-command latency p50/p99/p99.9/max in us over the last
 5000 answers (keys ``..._p99_9_us`` for p99.9), from the measurement's DDS source timestamp
-to the command's publish on the same host clock; the deadline of each answer is one period
-after its measurement was sent: ``late_commands`` missed it, ``commands_on_time`` met it
-(whole run; the lateness of an answer is its latency minus the period, so it is not reported
-again); the median stamp step), the reference schedule, the last event, every condition, the
+to the command's publish on the same host clock;
+``run_measurement_to_command_p50/_p99/_p99_9/_max_us`` the same latency over the whole run
+(5 us bins, upper edges); the deadline of each answer is one period after its measurement
+was sent: ``late_commands`` missed it, ``commands_on_time`` met it (whole run; the lateness
+of an answer is its latency minus the period, so it is not reported again); the median stamp
+step), the reference schedule, the last event, every condition, the
 robot's own status, the stalled axes and command lead, then `CommandIntegrator.counts` and,
 once answering, the last ``vr``, ``vi``, ``d_hat``.
 """
@@ -30,9 +32,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dob_control.loop_health import Window, key_suffix
+from dob_control.loop_health import SUMMARY_PERCENTILES, Histogram, Window, key_suffix
 from dob_control.plant import AXES
 from dob_control.robot_fault import ERROR, OK, WARN
+
+
+RUN_BIN_US = 5.0
+RUN_BINS = 10001
+"""The whole run's latency histogram: 5 us bins up to 50 ms (the last one holds the rest)."""
 
 
 class LoopStatistics:
@@ -53,6 +60,7 @@ class LoopStatistics:
     def __init__(self, period_s: float, window: int = 5000, steps: int = 500):
         self.callback_us = Window(window)      # callback entry -> command sent
         self.m2c_us = Window(window)           # measurement sent -> command sent
+        self.m2c_run = Histogram(RUN_BIN_US, RUN_BINS)   # the same, whole run
         self.steps_ns = Window(steps)
         self.late = 0
         self.timed = 0                         # answers with a source timestamp
@@ -65,6 +73,7 @@ class LoopStatistics:
         s.__dict__.update(self.__dict__)
         s.callback_us, s.m2c_us = self.callback_us.copy(), self.m2c_us.copy()
         s.steps_ns = self.steps_ns.copy()
+        s.m2c_run = self.m2c_run.copy()
         return s
 
     def answered(self, stamp_ns: int, callback_us: float | None = None,
@@ -79,6 +88,7 @@ class LoopStatistics:
             self.callback_us.add(callback_us)
             if m2c_us is not None:
                 self.m2c_us.add(m2c_us)
+                self.m2c_run.add(m2c_us)
                 self.timed += 1
                 if m2c_us > self._period_us:
                     self.late += 1
@@ -96,6 +106,12 @@ class LoopStatistics:
         cb, m2c = self.callback_us.summary(), self.m2c_us.summary()
         kv = {f'callback_latency_{key_suffix(q)}_us': f'{cb[q]:.1f}' for q in cb}
         kv.update({f'measurement_to_command_{key_suffix(q)}_us': f'{m2c[q]:.1f}' for q in m2c})
+        run = self.m2c_run
+        for q in SUMMARY_PERCENTILES:
+            edge = run.percentile(q)
+            kv[f'run_measurement_to_command_{key_suffix(f"p{q:g}")}_us'] = (
+                f'{edge:.0f}' if edge is not None else '0')
+        kv['run_measurement_to_command_max_us'] = f'{run.max_us:.1f}'
         kv.update({
             'late_commands': self.late,
             'commands_on_time': self.timed - self.late,

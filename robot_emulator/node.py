@@ -55,6 +55,13 @@ command with a stamp older than the current step (or not after the last accepted
 rejected and does not answer the step. Same parameters and commands give identical outputs
 bit for bit (``seed`` seeds the noise).
 
+Both loops run on the node's hot path (`dob_control.nodes.hot_path`: a thread of its own
+taking the commands from a fixed wait set, under SCHED_FIFO with ``rt_priority`` > 0); its
+log lines and /diagnostics reports are handed to the executor, which keeps the parameter
+services, ``~/reset`` and the 1 Hz status. ``robot/joint_states`` goes out with every
+``joint_states_decimation``-th step and ``/clock`` with every step, each only while someone
+subscribes; pose and velocity always.
+
 Real time (default): a dedicated thread wakes at absolute deadlines ``t_0 + k T``
 (monotonic clock), takes every command received since the previous period (each is
 validated; the latest valid one is applied; none: hold), advances and publishes; a
@@ -93,11 +100,14 @@ clock), so ``use_sim_time`` true is refused, at start (exit status 2) and at run
 
 /diagnostics keys: mode, step, sim_time_s, pose, preset, fault, last_rejection, held_at_limit
 (the last workspace / joint_limits / singularity refusal, until a command inside every limit is
-accepted), lockstep_timeouts, watchdog, missed_periods, periods, period_lateness_us_p50/_p99
-(whole run, 10 us bins), period_lateness_us_max_all, compute_us_p50/_p99/_max (last 5000
-steps), dynamics_rebuilds, count_<code> per rejection code. The status message names the last
-rejection's code and reason, and the limit the robot is held at when that rejection is another
-(at a limit, a client that moves on is refused for 'speed': a jump from the held command).
+accepted), lockstep_timeouts, watchdog, missed_periods, periods,
+period_lateness_us_p50/_p99/_p99_9 (whole run, 10 us bins), period_lateness_us_max_all,
+compute_us_p50/_p99/_p99_9/_max (last 5000 steps), dynamics_rebuilds,
+command_deadline_met/_missed and command_round_trip_us_p50/_p99/_p99_9/_max
+(``loop_status.CommandDeadlines``), count_<code> per rejection code. The status message names
+the last rejection's code and reason, and the limit the robot is held at when that rejection
+is another (at a limit, a client that moves on is refused for 'speed': a jump from the held
+command).
 """
 from __future__ import annotations
 

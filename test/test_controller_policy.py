@@ -241,7 +241,9 @@ def test_diagnostic_values_keep_their_keys_and_order():
             'callback_latency_p50_us', 'callback_latency_p99_us', 'callback_latency_p99_9_us',
             'callback_latency_max_us', 'measurement_to_command_p50_us',
             'measurement_to_command_p99_us', 'measurement_to_command_p99_9_us',
-            'measurement_to_command_max_us', 'late_commands', 'commands_on_time',
+            'measurement_to_command_max_us', 'run_measurement_to_command_p50_us',
+            'run_measurement_to_command_p99_us', 'run_measurement_to_command_p99_9_us',
+            'run_measurement_to_command_max_us', 'late_commands', 'commands_on_time',
             'latency_window_samples',
             'measured_period_median_ms', 'pending_references', 'references_rejected',
             'last_event', 'conditions', 'robot_status', 'stalled_axes', 'command_lead_m',
@@ -286,6 +288,11 @@ def test_loop_statistics_against_the_statistics_module():
     assert v['measurement_to_command_p99_9_us'] == f'{np.percentile(last_m2c, 99.9):.1f}'
     assert v['late_commands'] == sum(1 for x in timed_m2c if x > 2000.0)
     assert v['commands_on_time'] == sum(1 for x in timed_m2c if x <= 2000.0)
+    # the whole run, in 5 us bins: the upper edge of the bin holding the percentile
+    whole = np.sort(timed_m2c)
+    k50 = int(np.ceil(0.5 * len(whole))) - 1
+    assert v['run_measurement_to_command_p50_us'] == f'{(whole[k50] // 5 + 1) * 5:.0f}'
+    assert v['run_measurement_to_command_max_us'] == f'{whole[-1]:.1f}'
     assert v['latency_window_samples'] == 50
     assert v['measured_period_median_ms'] == f'{statistics.median(steps[-20:]) * 1e-6:.4f}'
 

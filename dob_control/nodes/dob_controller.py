@@ -32,6 +32,14 @@ p50/p99/max over the last 5000 answers, from the measurement's DDS source timest
 command's publish on the same host clock, ``late_commands`` answered more than one period
 after the measurement was sent, and the callback time).
 
+Threads: the three inputs of an answer (pose, velocity, reference) are taken on the node's
+hot path (`dob_control.nodes.hot_path`): a thread of its own waiting on a fixed wait set,
+which answers and publishes the pose command, and ``~/command_velocity``/``~/disturbance``
+with every ``signal_decimation``-th answer while someone subscribes; ``rt_priority`` puts that
+thread alone under SCHED_FIFO. The executor (main thread) keeps the parameter services, the
+robot's /diagnostics, the watchdog, logging and this node's status; both hold ``lock`` for
+each call on the loop's state, and the status's percentiles are computed outside it.
+
 With ``require_reference`` (default true) nothing is commanded before a first reference
 message has arrived: in lockstep the run (sim time) starts only when the experiment node
 publishes its first reference.
