@@ -132,7 +132,7 @@ def test_priority_applies_to_the_calling_thread_only():
     seen = {}
 
     def worker():
-        seen['applied'] = apply_priority(10)
+        seen['applied'] = apply_priority(10, middleware=False)
         seen['policy'] = os.sched_getscheduler(0)
 
     t = threading.Thread(target=worker)
@@ -141,3 +141,24 @@ def test_priority_applies_to_the_calling_thread_only():
     assert seen['applied'] == (True, 'hot path at SCHED_FIFO priority 10')
     assert seen['policy'] == os.SCHED_FIFO
     assert os.sched_getscheduler(0) == os.SCHED_OTHER      # this (main) thread unchanged
+
+
+@pytest.mark.ros
+@pytest.mark.skipif(os.geteuid() != 0, reason='SCHED_FIFO needs root here')
+def test_priority_reaches_the_middleware_threads_not_the_executor(node):
+    """With a node (Fast DDS's threads exist), `apply_priority` names and raises them."""
+    tids = hot_path.middleware_threads()
+    assert tids, 'no dds.* threads: has the middleware renamed its threads?'
+    seen = {}
+    t = threading.Thread(target=lambda: seen.update(applied=apply_priority(10)))
+    t.start()
+    t.join()
+    applied, line = seen['applied']
+    try:
+        assert applied and line == (f'hot path at SCHED_FIFO priority 10 with {len(tids)} '
+                                    'middleware threads (dds.*)')
+        assert all(os.sched_getscheduler(tid) == os.SCHED_FIFO for tid in tids)
+        assert os.sched_getscheduler(0) == os.SCHED_OTHER
+    finally:                  # the rest of the session's participants at normal priority
+        for tid in tids:
+            os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))

@@ -12,10 +12,12 @@ everything else: parameter services, timers, ``/diagnostics``, logging. What the
 has to hand over to it (a line to log, a status to publish) goes through a `Handoff`: a
 queue and a guard condition that wakes the executor.
 
-``rt_priority`` > 0 puts the hot thread, and only it, under ``SCHED_FIFO`` at that
-priority; a process that may not (no root, no ``CAP_SYS_NICE``, no ``rtprio`` limit) keeps
-normal scheduling and says so in one line. The interpreter's switch interval is shortened
-so that the executor thread hands the GIL over within 0.2 ms when the hot thread wakes.
+``rt_priority`` > 0 puts the hot thread under ``SCHED_FIFO`` at that priority, with the
+middleware threads that deliver its messages (Fast DDS's ``dds.*``; `apply_priority` says
+why), never the executor's thread; a process that may not (no root, no ``CAP_SYS_NICE``, no
+``rtprio`` limit) keeps normal scheduling and says so in one line. The interpreter's switch
+interval is shortened so that the executor thread hands the GIL over within 0.2 ms when the
+hot thread wakes.
 
 Private rclpy API
 -----------------
@@ -59,22 +61,60 @@ def _never_called(_msg) -> None:   # the executor never runs these subscriptions
     raise AssertionError('a hot-path subscription was run by the executor')
 
 
-def apply_priority(priority: int) -> tuple[bool, str]:
+MIDDLEWARE_THREAD_PREFIX = 'dds.'
+"""How Fast DDS names its threads (receive ``dds.shm.<port>``/``dds.udp.<port>``, events
+``dds.ev``, ...): the threads that carry the hot path's messages."""
+
+
+def middleware_threads(prefix: str = MIDDLEWARE_THREAD_PREFIX) -> list[int]:
+    """Return the thread ids of this process whose name starts with `prefix` (Linux)."""
+    tids = []
+    try:
+        for task in os.scandir('/proc/self/task'):
+            try:
+                with open(f'{task.path}/comm') as f:
+                    if f.read().startswith(prefix):
+                        tids.append(int(task.name))
+            except OSError:          # a thread that just ended
+                continue
+    except OSError:
+        return []
+    return sorted(tids)
+
+
+def apply_priority(priority: int, middleware: bool = True) -> tuple[bool, str]:
     """
     Put the calling thread under ``SCHED_FIFO`` at `priority` (0: leave it).
+
+    With `middleware`, the middleware's threads too (`middleware_threads`): a message to the
+    hot path goes through them, and at normal priority they were the tail (500 Hz, p99 of
+    the measurement-to-command latency 2.6 ms with the hot threads alone at SCHED_FIFO 80,
+    0.8-1.2 ms with these as well). The executor's thread (parameters, /diagnostics,
+    logging) keeps normal scheduling.
 
     Returns ``(applied, line)``: the line says what was done, or why not (the process lacks
     the privilege); ``(True, '')`` for priority 0.
     """
     if priority <= 0:
         return True, ''
+    param = os.sched_param(priority)
     try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))   # this thread
+        os.sched_setscheduler(0, os.SCHED_FIFO, param)   # 0: this thread
     except (OSError, AttributeError) as exc:
         return False, (f'rt_priority {priority} not applied ({exc}): this process may not use '
                        'SCHED_FIFO (it needs root, CAP_SYS_NICE or an rtprio limit, e.g. in '
                        '/etc/security/limits.conf); the hot path runs at normal priority')
-    return True, f'hot path at SCHED_FIFO priority {priority}'
+    done = 0
+    for tid in middleware_threads() if middleware else ():
+        try:
+            os.sched_setscheduler(tid, os.SCHED_FIFO, param)
+            done += 1
+        except OSError:
+            continue
+    extra = (f' with {done} middleware threads ({MIDDLEWARE_THREAD_PREFIX}*)' if done else
+             ' (no middleware threads named ' + MIDDLEWARE_THREAD_PREFIX + '*: '
+             'only the hot thread)' if middleware else '')
+    return True, f'hot path at SCHED_FIFO priority {priority}{extra}'
 
 
 class HotPath:
@@ -207,4 +247,5 @@ class Handoff:
                 self._logger.error(f'hot-path hand-off {fn.__name__}: {exc!r}')
 
 
-__all__ = ['HotPath', 'Handoff', 'apply_priority', 'SWITCH_INTERVAL_S', 'STOP_POLL_S']
+__all__ = ['HotPath', 'Handoff', 'apply_priority', 'middleware_threads', 'SWITCH_INTERVAL_S',
+           'STOP_POLL_S', 'MIDDLEWARE_THREAD_PREFIX']
