@@ -127,6 +127,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
+from dob_control.nodes import cdr
 from dob_control.nodes.hot_path import Handoff, HotPath
 from dob_control.nodes.ros_parameters import Binding, declare, descriptor
 from dob_control.parameters import ParameterError
@@ -199,7 +200,7 @@ class RobotEmulatorNode(Node):
         self.hot = HotPath(self, 'robot_emulator hot path')
         self.handoff = Handoff(self)
         self.cmd_sub = self.hot.subscription(PoseStamped, 'robot/pose_command', QOS,
-                                             self._on_command)
+                                             self._on_command, raw=True)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.binding = Binding(self, TABLE, self._apply, extra_checks=self._sim_time)
         self._msgs()
@@ -255,10 +256,9 @@ class RobotEmulatorNode(Node):
     # ---- messages -----------------------------------------------------------------------
     def _msgs(self) -> None:
         frame = self.cfg.frame_id
-        self.m_pose = PoseStamped()
-        self.m_pose.header.frame_id = frame
-        self.m_vel = TwistStamped()
-        self.m_vel.header.frame_id = frame
+        # pose and velocity as CDR bytes (`cdr`: 1 us each instead of about 25 us in rclpy)
+        self.m_pose = cdr.StampedLayout(frame, cdr.POSE)
+        self.m_vel = cdr.StampedLayout(frame, cdr.TWIST)
         self.m_js = JointState()
         self.m_js.header.frame_id = frame
         self.m_js.name = list(JOINT_NAMES)
@@ -267,39 +267,25 @@ class RobotEmulatorNode(Node):
     def _publish_outputs(self, o) -> None:
         """Publish the outputs of a step: pose and velocity always, the rest when wanted."""
         self.health.deadlines.published(o.stamp_ns, time.time_ns())
-        st = _stamp(o.stamp_ns)
         if self.pub_clock is not None and self.pub_clock.get_subscription_count():
-            self.m_clock.clock = st
+            self.m_clock.clock = _stamp(o.stamp_ns)
             self.pub_clock.publish(self.m_clock)
-        m = self.m_pose
-        m.header.stamp = st
-        p = o.position
-        m.pose.position.x, m.pose.position.y, m.pose.position.z = float(p[0]), float(p[1]), \
-            float(p[2])
-        q = o.orientation
-        (m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z,
-         m.pose.orientation.w) = float(q[0]), float(q[1]), float(q[2]), float(q[3])
-        self.pub_pose.publish(m)
-        v = self.m_vel
-        v.header.stamp = st
-        vv = o.velocity
-        v.twist.linear.x, v.twist.linear.y, v.twist.linear.z = float(vv[0]), float(vv[1]), \
-            float(vv[2])
-        self.pub_vel.publish(v)
+        self.pub_pose.publish(self.m_pose.encode(o.stamp_ns, (*o.position, *o.orientation)))
+        v = o.velocity
+        self.pub_vel.publish(self.m_vel.encode(o.stamp_ns, (v[0], v[1], v[2], 0.0, 0.0, 0.0)))
         n = self.emu.cfg.joint_states_decimation
         if n and o.step % n == 0 and self.pub_js.get_subscription_count():
             js = self.m_js
-            js.header.stamp = st
+            js.header.stamp = _stamp(o.stamp_ns)
             js.position = o.joint_positions.tolist()
             js.velocity = o.joint_velocities.tolist()
             self.pub_js.publish(js)
 
     @staticmethod
-    def _command(msg: PoseStamped) -> Command:
-        p, q = msg.pose.position, msg.pose.orientation
-        return Command(msg.header.frame_id,
-                       msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
-                       np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w]))
+    def _command(data: bytes) -> Command:
+        """Read a pose command's CDR bytes (ValueError: not a PoseStamped)."""
+        frame, stamp_ns, pose = cdr.decode(data, cdr.POSE)
+        return Command(frame, stamp_ns, np.array(pose[:3]), np.array(pose[3:]))
 
     def _report(self, code: str, message: str) -> None:
         """From the hot path: log (once a second per code) and report, on the executor."""
@@ -312,7 +298,7 @@ class RobotEmulatorNode(Node):
             self.handoff.post(self._publish_diagnostics)
 
     # ---- lockstep -----------------------------------------------------------------------
-    def _on_command(self, msg: PoseStamped, info: dict) -> None:
+    def _on_command(self, msg: bytes, info: dict) -> None:
         try:
             cmd = self._command(msg)
         except Exception as exc:  # noqa: BLE001 - a malformed message must not kill us

@@ -60,6 +60,7 @@ from dob_control.controller_loop import ControllerLoop, watchdog_period_s
 from dob_control.controller_params import TABLE, validate
 from dob_control.controller_status import (ConditionChanges, EventLog, LoopStatistics,
                                            state_report, with_loop_figures)
+from dob_control.nodes import cdr
 from dob_control.nodes.hot_path import Handoff, HotPath
 from dob_control.nodes.ros_parameters import Binding, declare
 from dob_control.parameters import ParameterError, plain
@@ -113,16 +114,17 @@ class DobController(Node):
         # the inputs of the answers go to the hot path: take -> answer -> publish on a thread
         # of its own; the measured pose of every sample: the command is bounded against it
         self.hot = HotPath(self, 'dob_controller hot path')
-        self.hot.subscription(PoseStamped, 'robot/pose', qos, self._on_pose)
-        self.hot.subscription(TwistStamped, 'robot/velocity', qos, self._on_velocity)
+        # pose, velocity and the pose command as CDR bytes (`cdr`: 1 us instead of 25 us)
+        self.hot.subscription(PoseStamped, 'robot/pose', qos, self._on_pose, raw=True)
+        self.hot.subscription(TwistStamped, 'robot/velocity', qos, self._on_velocity, raw=True)
         self.hot.subscription(TwistStamped, '~/reference_velocity', qos, self._on_reference)
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 50)
 
         frame_id = config.values['frame_id']
-        self._cmd = PoseStamped()
+        self._cmd = cdr.StampedLayout(frame_id, cdr.POSE)
         self._vi = TwistStamped()
         self._d = Vector3Stamped()
-        for msg in (self._cmd, self._vi, self._d):
+        for msg in (self._vi, self._d):
             msg.header.frame_id = frame_id
         self.create_timer(watchdog_period_s(config.values['measurement_timeout_s']),
                           self._watchdog)
@@ -143,13 +145,13 @@ class DobController(Node):
             self.events.add(f'set {text}')
 
     # -- inputs: on the hot path -----------------------------------------------------------
-    def _on_velocity(self, msg, info):      # info: rmw's message info (source timestamp)
+    def _on_velocity(self, data, info):     # info: rmw's message info (source timestamp)
         t0 = time.perf_counter_ns()
         try:
-            lin = msg.twist.linear
-            v = (lin.x, lin.y, lin.z)
+            _, stamp_ns, twist = cdr.decode(data, cdr.TWIST)
+            v = twist[:3]
             with self.lock:
-                answer = self.loop.measurement(_stamp_ns(msg.header.stamp), v, time.monotonic())
+                answer = self.loop.measurement(stamp_ns, v, time.monotonic())
                 signals = answer is not None and self.loop.signals_due()
             if answer is None:
                 return
@@ -176,15 +178,14 @@ class DobController(Node):
                 self.stats.answered(answer.stamp_ns)
             self._after_answer()
 
-    def _on_pose(self, msg, _info):
+    def _on_pose(self, data, _info):
         try:
-            p, q = msg.pose.position, msg.pose.orientation
+            _, stamp_ns, pose = cdr.decode(data, cdr.POSE)
             with self.lock:
-                ok, answer = self.loop.pose((p.x, p.y, p.z), (q.x, q.y, q.z, q.w),
-                                            _stamp_ns(msg.header.stamp))
+                ok, answer = self.loop.pose(pose[:3], pose[3:], stamp_ns)
                 signals = answer is not None and self.loop.signals_due()
             if not ok:
-                self._log_limited('pose', f'unusable measured pose ({p.x}, {p.y}, {p.z})')
+                self._log_limited('pose', 'unusable measured pose ({}, {}, {})'.format(*pose))
                 return
             self._answer_later(answer, signals)
         except Exception as err:
@@ -223,16 +224,11 @@ class DobController(Node):
 
         Returns the wall time (ns) of the command's publish.
         """
-        cmd = self._cmd
-        sec, nanosec = divmod(a.stamp_ns, 1_000_000_000)
-        cmd.header.stamp.sec, cmd.header.stamp.nanosec = sec, nanosec
-        pos, ori = cmd.pose.position, cmd.pose.orientation
-        pos.x, pos.y, pos.z = float(a.position[0]), float(a.position[1]), float(a.position[2])
-        ori.x, ori.y, ori.z, ori.w = (float(c) for c in a.orientation)
-        self.pub_cmd.publish(cmd)
+        self.pub_cmd.publish(self._cmd.encode(a.stamp_ns, (*a.position, *a.orientation)))
         t_cmd = time.time_ns()
         if not signals:
             return t_cmd
+        sec, nanosec = divmod(a.stamp_ns, 1_000_000_000)
         if self.pub_vi.get_subscription_count():
             vi = self._vi
             vi.header.stamp.sec, vi.header.stamp.nanosec = sec, nanosec

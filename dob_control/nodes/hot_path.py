@@ -128,19 +128,24 @@ class HotPath:
     def __init__(self, node, name: str):
         self.node = node
         self.name = name
-        self._subs: list = []        # (handle, message type, handler)
+        self._subs: list = []        # (handle, message type, handler, raw)
         self.subscriptions: list = []  # the rclpy Subscription objects, in order
         self._group = _NotTheExecutors()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._ws = None
 
-    def subscription(self, msg_type, topic: str, qos, handler):
-        """Subscribe `topic` for the hot path: `handler(msg, info)` runs on its thread."""
+    def subscription(self, msg_type, topic: str, qos, handler, raw: bool = False):
+        """
+        Subscribe `topic` for the hot path: `handler(msg, info)` runs on its thread.
+
+        With `raw` the handler gets the message's serialized bytes (`dob_control.nodes.cdr`
+        reads the hot path's two layouts in about 1 us, rclpy's conversion takes 25 us).
+        """
         sub = self.node.create_subscription(
             msg_type, topic, _never_called, qos, callback_group=self._group,
             event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
-        self._subs.append((sub.handle, msg_type, handler))
+        self._subs.append((sub.handle, msg_type, handler, raw))
         self.subscriptions.append(sub)
         return sub
 
@@ -154,19 +159,19 @@ class HotPath:
         if ws is None:        # a hot path used without its thread (tests, probes)
             ws = self._ws = self._wait_set()
         ws.clear_entities()
-        for handle, _, _ in self._subs:
+        for handle, *_ in self._subs:
             ws.add_subscription(handle)
         ws.wait(max(int(min(timeout_s, STOP_POLL_S) * 1e9), 0))
         ready = ws.get_ready_entities('subscription')
         if not ready:
             return []
-        return [i for i, (handle, _, _) in enumerate(self._subs) if handle.pointer in ready]
+        return [i for i, (handle, *_) in enumerate(self._subs) if handle.pointer in ready]
 
     def take(self, index: int):
         """Yield ``(msg, info)`` for every message waiting on subscription `index`."""
-        handle, msg_type, _ = self._subs[index]
+        handle, msg_type, _, raw = self._subs[index]
         while True:
-            taken = handle.take_message(msg_type, False)
+            taken = handle.take_message(msg_type, raw)
             if taken is None:
                 return
             yield taken
