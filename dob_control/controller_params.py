@@ -161,8 +161,9 @@ TABLE = ParameterTable('dob_controller', (
               bounds=(0, 1_000_000)),
     Parameter('rt_priority', 'int', 0,
               'SCHED_FIFO priority of the hot-path thread (the one that answers the '
-              'measurements; 0: normal scheduling; needs root or CAP_SYS_NICE, otherwise one '
-              'warning and normal scheduling)', bounds=(0, 99), read_only=True),
+              'measurements) and of the middleware threads that deliver its messages (0: '
+              'normal scheduling; needs root or CAP_SYS_NICE, otherwise one warning and normal '
+              'scheduling)', bounds=(0, 99), read_only=True),
     Parameter('frame_id', 'string', 'base_link', 'Frame of the pose commands',
               read_only=True),
 ), checks=(check_nyquist, check_models))

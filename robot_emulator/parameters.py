@@ -163,8 +163,9 @@ ROWS = (
               read_only=True),
     Parameter('rt_priority', 'int', 0,
               'SCHED_FIFO priority of the stepping thread (the hot path: real-time periods or '
-              'lockstep steps; 0: normal scheduling; needs root or CAP_SYS_NICE, otherwise one '
-              'warning and normal scheduling)', bounds=(0, 99), read_only=True),
+              'lockstep steps) and of the middleware threads that deliver its messages (0: '
+              'normal scheduling; needs root or CAP_SYS_NICE, otherwise one warning and normal '
+              'scheduling)', bounds=(0, 99), read_only=True),
     Parameter('joint_states_decimation', 'int', 1,
               'publish robot/joint_states with every n-th step (1: every step; 0: never); not '
               'published while nobody subscribes (nor /clock in lockstep)',

@@ -14,10 +14,10 @@ queue and a guard condition that wakes the executor.
 
 ``rt_priority`` > 0 puts the hot thread under ``SCHED_FIFO`` at that priority, with the
 middleware threads that deliver its messages (Fast DDS's ``dds.*``; `apply_priority` says
-why), never the executor's thread; a process that may not (no root, no ``CAP_SYS_NICE``, no
-``rtprio`` limit) keeps normal scheduling and says so in one line. The interpreter's switch
-interval is shortened so that the executor thread hands the GIL over within 0.2 ms when the
-hot thread wakes.
+why), never the executor's thread; a process that may not (no ``CAP_SYS_NICE``, which
+root normally has, and no ``rtprio`` limit) keeps normal scheduling and says so in one
+line. The interpreter's switch interval is shortened so that the executor thread hands the
+GIL over within 0.2 ms when the hot thread wakes.
 
 Private rclpy API
 -----------------
@@ -102,8 +102,9 @@ def apply_priority(priority: int, middleware: bool = True) -> tuple[bool, str]:
         os.sched_setscheduler(0, os.SCHED_FIFO, param)   # 0: this thread
     except (OSError, AttributeError) as exc:
         return False, (f'rt_priority {priority} not applied ({exc}): this process may not use '
-                       'SCHED_FIFO (it needs root, CAP_SYS_NICE or an rtprio limit, e.g. in '
-                       '/etc/security/limits.conf); the hot path runs at normal priority')
+                       'SCHED_FIFO (it needs CAP_SYS_NICE, which root normally has, or an '
+                       'rtprio limit, e.g. in /etc/security/limits.conf); the hot path runs at '
+                       'normal priority')
     done = 0
     for tid in middleware_threads() if middleware else ():
         try:

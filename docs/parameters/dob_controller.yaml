@@ -272,8 +272,9 @@ dob_controller:
   rt_priority:
     type: int
     default_value: 0
-    description: 'SCHED_FIFO priority of the hot-path thread (the one that answers the measurements;
-      0: normal scheduling; needs root or CAP_SYS_NICE, otherwise one warning and normal scheduling)'
+    description: 'SCHED_FIFO priority of the hot-path thread (the one that answers the measurements)
+      and of the middleware threads that deliver its messages (0: normal scheduling; needs root or CAP_SYS_NICE,
+      otherwise one warning and normal scheduling)'
     read_only: true
     validation:
       bounds<>:

@@ -419,7 +419,8 @@ robot_emulator:
     type: int
     default_value: 0
     description: 'SCHED_FIFO priority of the stepping thread (the hot path: real-time periods or lockstep
-      steps; 0: normal scheduling; needs root or CAP_SYS_NICE, otherwise one warning and normal scheduling)'
+      steps) and of the middleware threads that deliver its messages (0: normal scheduling; needs root
+      or CAP_SYS_NICE, otherwise one warning and normal scheduling)'
     read_only: true
     validation:
       bounds<>:
