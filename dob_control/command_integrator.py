@@ -119,13 +119,13 @@ class CommandIntegrator:
         """
         p = np.asarray(position, float)
         q = np.asarray(orientation, float)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
+        if p.shape != (3,) or not np.isfinite(p).all():
             self.counts['bad_pose'] += 1
             return False
         self.measured_position = p
         self.pose_stamp_ns = stamp_ns
         if self.position_cmd is None:
-            n = float(np.linalg.norm(q)) if np.all(np.isfinite(q)) else 0.0
+            n = float(np.linalg.norm(q)) if np.isfinite(q).all() else 0.0
             self.orientation = q / n if n > 1e-6 else np.array([0.0, 0.0, 0.0, 1.0])
         return True
 
@@ -219,18 +219,18 @@ class CommandIntegrator:
         if self.faulted:
             self.position_cmd = self.measured_position.copy()
             return Answer(stamp_ns, self.position_cmd.copy(), self.orientation, zero, zero, vr)
-        if v.shape != (3,) or not np.all(np.isfinite(v)):
+        if v.shape != (3,) or not np.isfinite(v).all():
             self.counts['nonfinite'] += 1
             self.reset_observer()
             return Answer(stamp_ns, self.position_cmd.copy(), self.orientation, zero, zero, vr)
         vi, d = self._guarded_update(stamp_ns, v, vr)
-        if not (np.all(np.isfinite(vi)) and np.all(np.isfinite(d))):   # defensive
+        if not (np.isfinite(vi).all() and np.isfinite(d).all()):   # defensive
             self.counts['nonfinite'] += 1
             self.reset_observer()
             vi, d = zero, zero
-        if self.dob.d_limit < np.inf and np.any(np.abs(d) >= self.dob.d_limit):
+        if self.dob.d_limit < np.inf and (np.abs(d) >= self.dob.d_limit).any():
             self.counts['d_clamped'] += 1
-        if self.dob.vi_limit < np.inf and np.any(np.abs(vi) >= self.dob.vi_limit):
+        if self.dob.vi_limit < np.inf and (np.abs(vi) >= self.dob.vi_limit).any():
             self.counts['vi_clamped'] += 1
         self.position_cmd = self.position_cmd + vi * self.period_s
         return Answer(stamp_ns, self.position_cmd, self.orientation, vi, d, vr)

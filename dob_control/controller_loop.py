@@ -25,7 +25,7 @@ comes back; `CommandIntegrator` does the sample itself. The rules (docs/referenc
 """
 from __future__ import annotations
 
-import numpy as np
+import math
 
 from dob_control.command_integrator import Answer, CommandIntegrator
 from dob_control.controller_params import ControllerConfig
@@ -89,7 +89,7 @@ class ControllerLoop:
 
     def is_finite(self, velocity) -> bool:
         """Whether every component of `velocity` is finite (else the answer holds)."""
-        return bool(np.all(np.isfinite(velocity)))
+        return all(math.isfinite(c) for c in velocity)
 
     def _answer_pending(self) -> Answer | None:
         if self.pending is None:

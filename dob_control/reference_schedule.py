@@ -63,7 +63,7 @@ class ReferenceSchedule:
         `last_rejection`.
         """
         value = np.asarray(value, float)
-        if value.shape != (self.n_axes,) or not np.all(np.isfinite(value)):
+        if value.shape != (self.n_axes,) or not np.isfinite(value).all():
             self.rejected += 1
             self.last_rejection = f'non-finite or malformed reference {value.tolist()}'
             return False
