@@ -93,7 +93,7 @@ def echo_main(kind: str, rate_hz: float, settle_s: float, out: Path) -> int:
                      history=HistoryPolicy.KEEP_LAST)
     pub = node.create_publisher(PoseStamped, 'robot/pose_command', QoSProfile(
         depth=5000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST))
-    cmd, poses, lat, first, pending = PoseStamped(), {}, [], [], []
+    cmd, poses, lat, first, pending, answered = PoseStamped(), {}, [], [], [], []
     cmd.header.frame_id = 'base_link'
     period_us = 1e6 / rate_hz
 
@@ -101,6 +101,9 @@ def echo_main(kind: str, rate_hz: float, settle_s: float, out: Path) -> int:
         return msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
 
     def answer(msg, pose, src_ns):
+        if answered and stamp(msg) <= answered[0]:    # each stamp once, the newest only,
+            return                                    # as the controller answers
+        answered[:] = [stamp(msg)]
         cmd.header.stamp = msg.header.stamp
         cmd.pose = pose
         pub.publish(cmd)

@@ -128,7 +128,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from dob_control.nodes import cdr
-from dob_control.nodes.hot_path import Handoff, HotPath
+from dob_control.nodes.hot_path import ERROR, INFO, WARNING, Handoff, HotPath
 from dob_control.nodes.ros_parameters import Binding, declare, descriptor
 from dob_control.parameters import ParameterError
 
@@ -293,7 +293,7 @@ class RobotEmulatorNode(Node):
         if self.logs.allow(code, now):
             n = self.logs.suppressed.pop(code, 0)
             more = f' ({n} more since the last line)' if n else ''
-            self.handoff.post(self.get_logger().warning, f'[{code}] {message}{more}')
+            self.handoff.log(WARNING, f'[{code}] {message}{more}')
         if self.diag_limiter.allow('diag', now):
             self.handoff.post(self._publish_diagnostics)
 
@@ -334,8 +334,7 @@ class RobotEmulatorNode(Node):
             except Exception as exc:  # noqa: BLE001 - shutting down, or a bug: say which
                 if hot.stopping:
                     return
-                self.handoff.post(self.get_logger().error,
-                                  f'lockstep loop: {type(exc).__name__}: {exc}')
+                self.handoff.log(ERROR, f'lockstep loop: {type(exc).__name__}: {exc}')
 
     def _lockstep_timer(self) -> None:
         now = time.monotonic()
@@ -376,8 +375,7 @@ class RobotEmulatorNode(Node):
             except Exception as exc:  # noqa: BLE001 - shutting down, or a bug: say which
                 if self.hot.stopping:
                     return
-                self.handoff.post(self.get_logger().error,
-                                  f'real-time loop: {type(exc).__name__}: {exc}')
+                self.handoff.log(ERROR, f'real-time loop: {type(exc).__name__}: {exc}')
             k = self.emu.k
 
     def _realtime_period(self, late: float) -> None:
@@ -393,7 +391,7 @@ class RobotEmulatorNode(Node):
             if r.watchdog and r.watchdog[0] == 'watchdog':
                 self._report(*r.watchdog)
             elif r.watchdog:
-                self.handoff.post(self.get_logger().info, r.watchdog[1])
+                self.handoff.log(INFO, r.watchdog[1])
         for code, m in r.refused:
             self._report(code, m)
 

@@ -107,12 +107,33 @@ def test_handoff_runs_on_the_executor_thread_in_order(node):
     t.start()
     t.join()
     handoff.post(lambda: 1 / 0)             # a failing item is logged, the rest still runs
+    # severities mixed (rclpy refuses one call site whose severity changes: one site each)
+    for severity in (hot_path.INFO, hot_path.WARNING, hot_path.ERROR, hot_path.INFO):
+        handoff.log(severity, f'a {severity} line')
     handoff.post(ran.append, 'after')
+    failed = []
+    handoff._logger = _Recorder(node.get_logger(), failed)
     end = time.monotonic() + 10.0
     while len(ran) < 4 and time.monotonic() < end:
         ex.spin_once(timeout_sec=0.05)
     ex.shutdown()
     assert ran == [0, 1, 2, 'after']
+    assert failed == ['ZeroDivisionError']        # only the failing item, not the log lines
+
+
+class _Recorder:
+    """The node's logger, noting what `Handoff` reports as failed."""
+
+    def __init__(self, logger, failed):
+        self._logger, self._failed = logger, failed
+
+    def error(self, text):
+        if 'hand-off' in text:
+            self._failed.append(text.split(': ', 1)[1].split('(')[0])
+        self._logger.error(text)
+
+    def __getattr__(self, name):
+        return getattr(self._logger, name)
 
 
 def test_priority_zero_is_left_alone_and_a_refusal_says_why(monkeypatch):
