@@ -183,3 +183,25 @@ def test_priority_reaches_the_middleware_threads_not_the_executor(node):
     finally:                  # the rest of the session's participants at normal priority
         for tid in tids:
             os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+
+
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason='OpenBLAS starts no worker on one core')
+def test_nodes_run_numpy_with_one_blas_thread():
+    """`entry` (imported first by every node) leaves OpenBLAS without its spinning worker."""
+    import subprocess
+    import sys
+    count = ('import os, sys\n'
+             'if sys.argv[1] == "entry":\n'
+             '    import dob_control.nodes.entry\n'
+             'import numpy\n'
+             'numpy.ones((64, 64)) @ numpy.ones((64, 64))\n'
+             'print(os.environ.get("OPENBLAS_NUM_THREADS"), len(os.listdir("/proc/self/task")))')
+    env = {k: v for k, v in os.environ.items() if k != 'OPENBLAS_NUM_THREADS'}
+
+    def run(arg):
+        out = subprocess.run([sys.executable, '-c', count, arg], env=env, check=True,
+                             capture_output=True, text=True).stdout.split()
+        return out[0], int(out[1])
+    (blas_entry, threads_entry), (blas_plain, threads_plain) = run('entry'), run('plain')
+    assert blas_entry == '1' and blas_plain == 'None'
+    assert threads_entry < threads_plain      # no OpenBLAS worker thread

@@ -44,6 +44,12 @@ import time
 
 from dob_control.cli.parser import OneLineParser
 
+# One BLAS thread per node, set before numpy is imported (this module comes first in every
+# node): the nodes multiply matrices of a few rows per step, and OpenBLAS's worker thread,
+# spinning after each call, took 70-80 % of a core in the emulator; with one thread lockstep
+# ran at 3.4x real time instead of 2.3x. A value the user set is kept.
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
+
 EXIT_DONE = 0
 EXIT_FAILURE = 1
 EXIT_USAGE = 2
