@@ -109,8 +109,11 @@ def test_driven_into_the_reach_limit_and_reversed_the_robot_comes_back(probe, no
     # reversed: the robot backs out along the reversed reference
     cell.reference(-0.1)
     probe.spin_until(lambda: cell.x() < x_limit - 0.05, 120, 'the robot to come back 5 cm')
+    # the bound is checked on 1000 commands or more whose sample's pose the probe saw: on a
+    # busy machine the probe, behind the lockstep traffic, misses some, so it waits for them
+    probe.spin_until(lambda: len(cell.leads()) > 1000, 120, '1000 commands with their pose')
     leads = cell.leads()
-    assert len(leads) > 1000 and leads.max() <= LEAD + 1e-9, leads.max()
+    assert leads.max() <= LEAD + 1e-9, leads.max()
 
 
 def test_a_stopped_reference_stream_stops_the_robot(probe, node_log_dir):
@@ -178,6 +181,14 @@ def test_enabled_false_stops_motion_at_once(probe, node_log_dir):
     assert np.all(vx[first_zero:] == 0.0)
     probe.spin_until(lambda: cell.controller_status('enabled: false'), 30,
                      'the controller to report the hold')
-    late = sorted(cell.poses)[-200:]
-    assert abs(cell.poses[late[-1]] - cell.poses[late[0]]) < 1e-5     # the robot stands still
+    # the robot stands still once the inner loop has settled: judged on the poses stamped 1 s
+    # or more after the first Vi = 0 (by stamp, not the last ones received: a probe behind the
+    # lockstep traffic on a busy machine had only poses of the settling, 12 um apart)
+    stop = _ns(cell.vis[first_zero].header.stamp)
+
+    def settled():
+        return sorted(s for s in cell.poses if s > stop + 1_000_000_000)
+    probe.spin_until(lambda: len(settled()) >= 20, 120, '20 poses 1 s or more after the stop')
+    late = settled()
+    assert abs(cell.poses[late[-1]] - cell.poses[late[0]]) < 1e-5
     assert cell.leads().max() <= LEAD + 1e-9
