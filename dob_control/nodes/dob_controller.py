@@ -159,10 +159,8 @@ class DobController(Node):
             callback_us = (time.perf_counter_ns() - t0) * 1e-3
             src = info.get('source_timestamp')
             # src: the robot's publish time (same host, same clock)
-            with self.lock:
-                self.stats.answered(answer.stamp_ns, callback_us,
-                                    (t_cmd - src) * 1e-3 if src else None)
-            self._after_answer()
+            self._after_answer(answer.stamp_ns, callback_us,
+                               (t_cmd - src) * 1e-3 if src else None)
             if not self.loop.is_finite(v):
                 self._log_limited('nonfinite', f'non-finite measured velocity {v}: '
                                   'observer reset, holding position')
@@ -174,9 +172,7 @@ class DobController(Node):
         """Publish the answer to a pending measurement (its pose or reference came)."""
         if answer is not None:
             self._publish(answer, signals)
-            with self.lock:
-                self.stats.answered(answer.stamp_ns)
-            self._after_answer()
+            self._after_answer(answer.stamp_ns)
 
     def _on_pose(self, data, _info):
         try:
@@ -258,9 +254,15 @@ class DobController(Node):
         if self.events.due(key, time.monotonic()):
             self.handoff.post(self._log, WARN, text)
 
-    def _after_answer(self):
-        """Log and report (at once, at most 5 times a second) when the conditions change."""
+    def _after_answer(self, stamp_ns, callback_us=None, m2c_us=None):
+        """
+        Count the answer, then log and report when the conditions change.
+
+        `LoopStatistics.answered` and the conditions under one hold of the lock; the report
+        at once, at most 5 times a second.
+        """
         with self.lock:
+            self.stats.answered(stamp_ns, callback_us, m2c_us)
             conditions = self.loop.integrator.conditions()
         lines, now = self.changes.update(conditions, time.monotonic())
         if lines or now:
