@@ -128,9 +128,10 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from dob_control.nodes import cdr
-from dob_control.nodes.hot_path import ERROR, INFO, WARNING, Handoff, HotPath
+from dob_control.nodes.hot_path import Handoff, HotPath
 from dob_control.nodes.ros_parameters import Binding, declare, descriptor
 from dob_control.parameters import ParameterError
+from dob_control.robot_fault import ERROR, OK, WARN
 
 from .arm_model import JOINT_NAMES
 from .emulator import Emulator
@@ -293,7 +294,7 @@ class RobotEmulatorNode(Node):
         if self.logs.allow(code, now):
             n = self.logs.suppressed.pop(code, 0)
             more = f' ({n} more since the last line)' if n else ''
-            self.handoff.log(WARNING, f'[{code}] {message}{more}')
+            self.handoff.log(WARN, f'[{code}] {message}{more}')
         if self.diag_limiter.allow('diag', now):
             self.handoff.post(self._publish_diagnostics)
 
@@ -391,7 +392,7 @@ class RobotEmulatorNode(Node):
             if r.watchdog and r.watchdog[0] == 'watchdog':
                 self._report(*r.watchdog)
             elif r.watchdog:
-                self.handoff.log(INFO, r.watchdog[1])
+                self.handoff.log(OK, r.watchdog[1])
         for code, m in r.refused:
             self._report(code, m)
 

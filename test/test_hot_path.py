@@ -20,6 +20,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from dob_control.nodes import hot_path
 from dob_control.nodes.hot_path import Handoff, HotPath, apply_priority
+from dob_control.robot_fault import ERROR, OK, WARN
 
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -108,8 +109,8 @@ def test_handoff_runs_on_the_executor_thread_in_order(node):
     t.join()
     handoff.post(lambda: 1 / 0)             # a failing item is logged, the rest still runs
     # severities mixed (rclpy refuses one call site whose severity changes: one site each)
-    for severity in (hot_path.INFO, hot_path.WARNING, hot_path.ERROR, hot_path.INFO):
-        handoff.log(severity, f'a {severity} line')
+    for level in (OK, WARN, ERROR, OK):
+        handoff.log(level, f'a line at level {level}')
     handoff.post(ran.append, 'after')
     failed = []
     handoff._logger = _Recorder(node.get_logger(), failed)

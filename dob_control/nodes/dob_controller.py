@@ -64,7 +64,7 @@ from dob_control.nodes import cdr
 from dob_control.nodes.hot_path import Handoff, HotPath
 from dob_control.nodes.ros_parameters import Binding, declare
 from dob_control.parameters import ParameterError, plain
-from dob_control.robot_fault import ERROR, OK, ROBOT_STATUS, WARN, status_prefix
+from dob_control.robot_fault import ROBOT_STATUS, WARN, status_prefix
 
 NODE_NAME = 'dob_controller'
 
@@ -240,13 +240,7 @@ class DobController(Node):
         return t_cmd
 
     def _log(self, level, text):
-        # one call site per severity: rclpy refuses a site whose severity changes
-        if level >= ERROR:
-            self.get_logger().error(text)
-        elif level == OK:
-            self.get_logger().info(text)
-        else:
-            self.get_logger().warning(text)
+        self.handoff.write(level, text)
         self.events.add(text)
 
     def _log_limited(self, key, text):

@@ -38,8 +38,8 @@ from rclpy.callback_groups import CallbackGroup
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-INFO, WARNING, ERROR = 'info', 'warning', 'error'
-"""The severities of `Handoff.log`."""
+from dob_control.robot_fault import ERROR, OK, WARN
+
 SWITCH_INTERVAL_S = 2e-4
 """The GIL's switch interval while a hot path runs (Python's default is 5 ms)."""
 STOP_POLL_S = 0.05
@@ -239,20 +239,24 @@ class Handoff:
 
     def log_priority(self, applied: bool, line: str) -> None:
         """`HotPath.start`'s `report`: the priority line, logged by the executor."""
-        self.log(INFO if applied else WARNING, line)
+        self.log(OK if applied else WARN, line)
 
-    def log(self, severity: str, text: str) -> None:
-        """Log `text` at `severity` (`INFO`, `WARNING`, `ERROR`) from the executor's thread."""
-        self.post(self._log, severity, text)
+    def log(self, level: int, text: str) -> None:
+        """From any thread: `write` `text` at `level` on the executor's thread, soon."""
+        self.post(self.write, level, text)
 
-    def _log(self, severity: str, text: str) -> None:
-        # one call site per severity: rclpy refuses a site whose severity changes
-        if severity == ERROR:
+    def write(self, level: int, text: str) -> None:
+        """
+        Log `text` now at `level` (`robot_fault`'s ``OK``: info, ``WARN``, ``ERROR`` or worse).
+
+        One call site per severity: rclpy refuses a site whose severity changes.
+        """
+        if level >= ERROR:
             self._logger.error(text)
-        elif severity == WARNING:
-            self._logger.warning(text)
-        else:
+        elif level == OK:
             self._logger.info(text)
+        else:
+            self._logger.warning(text)
 
     def post(self, fn, *args) -> None:
         """Run ``fn(*args)`` on the executor's thread, soon (thread-safe; never blocks)."""
@@ -269,4 +273,4 @@ class Handoff:
 
 
 __all__ = ['HotPath', 'Handoff', 'apply_priority', 'middleware_threads', 'SWITCH_INTERVAL_S',
-           'STOP_POLL_S', 'MIDDLEWARE_THREAD_PREFIX', 'INFO', 'WARNING', 'ERROR']
+           'STOP_POLL_S', 'MIDDLEWARE_THREAD_PREFIX']
