@@ -36,7 +36,8 @@ Threads: the three inputs of an answer (pose, velocity, reference) are taken on 
 hot path (`dob_control.nodes.hot_path`): a thread of its own waiting on a fixed wait set,
 which answers and publishes the pose command, and ``~/command_velocity``/``~/disturbance``
 with every ``signal_decimation``-th answer while someone subscribes; ``rt_priority`` puts that
-thread alone under SCHED_FIFO. The executor (main thread) keeps the parameter services, the
+thread and the middleware threads that deliver its messages under SCHED_FIFO, never the
+executor's. The executor (main thread) keeps the parameter services, the
 robot's /diagnostics, the watchdog, logging and this node's status; both hold ``lock`` for
 each call on the loop's state, and the status's percentiles are computed outside it.
 

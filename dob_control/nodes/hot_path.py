@@ -132,7 +132,7 @@ class HotPath:
         self.node = node
         self.name = name
         self._subs: list = []        # (handle, message type, handler, raw)
-        self.subscriptions: list = []  # the rclpy Subscription objects, in order
+        self.subscriptions: list = []  # the rclpy Subscription objects, in the same order
         self._group = _NotTheExecutors()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
