@@ -22,7 +22,7 @@
 # node fails (the emulator refusing a command that
 # leads too far counts as diverged, and is logged). It first tries 0.9 and 1.1 times the
 # prediction, then bisects the bracket found. Every value is checked before any process
-# starts; every process is stopped by its PID, also on SIGINT / SIGTERM.
+# starts; every process is stopped with its process group, also on SIGINT / SIGTERM.
 # Environment: DOB_DOMAIN_ID, DOB_SEED (see scripts/lib.sh).
 # Exit status: 0 measured (the table in OUTDIR/delay_margin.md), 1 a run could not be judged
 # or no bracket was found, 2 bad usage, 130 / 143 SIGINT / SIGTERM.

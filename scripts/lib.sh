@@ -3,11 +3,17 @@
 #
 # Every node is started on its own, as `ros2 run dob_control <exe>` where the ros2 tool
 # exists, else as the installed executable that `ros2 run` would resolve through the ament
-# index (<prefix of dob_control>/lib/dob_control/<exe>). Each started process is recorded by
-# its PID and stopped by that PID when the script exits, whatever the reason: on EXIT, and on
-# SIGINT / SIGTERM / SIGHUP / SIGPIPE (then the script exits 130 / 143 / 129 / 141: a closed
-# terminal or `script | head` stops the run too). Stopping is SIGINT to every node at once
-# (SIGTERM to a helper script), a bounded wait (DOB_STOP_WAIT_S, default 10 s), then SIGKILL.
+# index (<prefix of dob_control>/lib/dob_control/<exe>). Every started process leads a process
+# group (and session) of its own (setsid): its PID is the group's id, and the group holds what
+# it starts, such as the node under `ros2 run`, whose wrapper passes no signal on (it swallows
+# SIGINT, expecting the terminal to have sent it to the node as well, and dies of SIGTERM
+# alone). Each group is recorded by that PID and stopped as a whole when the script exits,
+# whatever the reason: on EXIT, and on SIGINT / SIGTERM / SIGHUP / SIGPIPE (then the script
+# exits 130 / 143 / 129 / 141: a closed terminal or `script | head` stops the run too).
+# Stopping is SIGINT to every node's group at once (SIGTERM to a helper's), a bounded wait
+# (DOB_STOP_WAIT_S, default 10 s) until no process of those groups runs, then SIGKILL to the
+# groups left, and every started PID is reaped. A Ctrl-C in a terminal reaches the script
+# only: it stops the nodes in its own order.
 # Traffic stays private: its own ROS_DOMAIN_ID (DOB_DOMAIN_ID to choose one) and discovery
 # limited to localhost. Nothing is written or removed outside OUT.
 #
@@ -33,13 +39,17 @@
 #   dob_experiment_end ANALYZE    log "<ok> of <n> runs ok"; if ANALYZE is 1 and no run
 #                                 failed, dob-analyze steps OUT/step_*.mcap into
 #                                 OUT/analysis; status 0 only when nothing failed
-#   dob_start NAME LOG EXE ARGS.. start EXE in the background; its PID in $DOB_LAST_PID
-#   dob_run_child CMD...          run CMD in the background (stopped with SIGTERM on a signal)
-#                                 and wait for it; its status
+#   dob_start NAME LOG EXE ARGS.. start EXE in the background, in a process group of its
+#                                 own; its PID (the group's id) in $DOB_LAST_PID
+#   dob_run_child CMD...          run CMD in the background, in its own process group
+#                                 (stopped with SIGTERM on a signal), and wait for it; its status
 #   dob_alive PID                 true when PID still runs (a zombie does not)
+#   dob_group_running PGID...     true while a process of one of these groups runs (not a
+#                                 zombie), the leader or what it started
 #   dob_reap PID                  wait for a finished PID: status in DOB_STATUS, forgotten
-#   dob_stop PID                  SIGINT, wait up to DOB_STOP_WAIT_S, then SIGKILL (that PID)
-#   dob_stop_all                  stop every process still recorded (the traps)
+#   dob_stop PID                  SIGINT to its group, wait up to DOB_STOP_WAIT_S until none
+#                                 of the group runs, then SIGKILL to the group; reaped
+#   dob_stop_all                  stop every process group still recorded (the traps)
 #   dob_rm_in_out PATH            rm -f PATH, only when PATH is inside OUT
 #   dob_wait_graph T NODE... SRV  wait up to T s (wall) until every NODE is in the graph;
 #                                 gives up when a PID in DOB_WATCH_PIDS has died
@@ -49,7 +59,7 @@
 #                                 "-p name:=value" args; DOB_STEP_TIME_S, default 2)
 #                                 one lockstep step experiment -> OUT/NAME.mcap (see below)
 
-DOB_PIDS=''        # every started process not yet reaped
+DOB_PIDS=''        # every started process not yet reaped (each the leader of its group)
 DOB_TERM_PIDS=''   # the subset stopped with SIGTERM (helper scripts: SIGINT is ignored in
                    # the background jobs of a non-interactive shell and cannot be trapped)
 DOB_LAST_PID=''
@@ -248,14 +258,27 @@ dob_experiment_end() {
   [ "$fail" -eq 0 ]
 }
 
-# dob_exec_int CMD...: exec CMD with SIGINT at its default. A background job of a
-# non-interactive shell starts with SIGINT ignored; a node stopped while still importing
-# (before rclpy installs its handler) would ignore the SIGINT and wait for the SIGKILL.
+# dob_exec_group CMD...: (in a background job) exec CMD as the leader of a new session and
+# process group, so that $! of the job is the group's id. A background job of a
+# non-interactive shell is no group leader, so setsid(1) needs no fork here; without
+# setsid(1), python does the same.
+dob_exec_group() {
+  if command -v setsid >/dev/null 2>&1; then
+    exec setsid "$@"
+  fi
+  exec "$DOB_PY" -c 'import os, sys
+os.setsid(); os.execvp(sys.argv[1], sys.argv[1:])' "$@"
+}
+
+# dob_exec_int CMD...: exec CMD, in a group of its own, with SIGINT at its default. A
+# background job of a non-interactive shell starts with SIGINT ignored; a node stopped while
+# still importing (before rclpy installs its handler) would ignore the SIGINT and wait for the
+# SIGKILL.
 dob_exec_int() {
   if env --default-signal=INT true 2>/dev/null; then
-    exec env --default-signal=INT "$@"
+    dob_exec_group env --default-signal=INT "$@"
   fi
-  exec "$DOB_PY" -c 'import os, signal, sys
+  dob_exec_group "$DOB_PY" -c 'import os, signal, sys
 signal.signal(signal.SIGINT, signal.SIG_DFL); os.execvp(sys.argv[1], sys.argv[1:])' "$@"
 }
 
@@ -275,7 +298,7 @@ dob_start() {
 # dob_run_child CMD...: CMD as a background job, so that a signal to this script is handled
 # at once (a foreground command would delay the trap until it ends).
 dob_run_child() {
-  "$@" </dev/null &
+  dob_exec_group "$@" </dev/null &
   _rc_pid=$!
   DOB_PIDS="$DOB_PIDS $_rc_pid"; DOB_TERM_PIDS="$DOB_TERM_PIDS $_rc_pid"
   dob_reap "$_rc_pid"
@@ -306,21 +329,43 @@ dob_reap() {
 
 dob_signal_for() { case " $DOB_TERM_PIDS " in *" $1 "*) echo TERM ;; *) echo INT ;; esac; }
 
-# dob_stop_pids PID...: the signal to each at once, one bounded wait, SIGKILL what is left.
+# dob_group_running PGID...: whether a process of one of these groups runs (zombies and the
+# exiting do not count: the machine's init may never reap an orphan). Linux /proc; elsewhere
+# a group counts as running while `kill -0` reaches it.
+dob_group_running() {
+  [ $# -gt 0 ] || return 1
+  if [ ! -r /proc/self/stat ]; then
+    for _gr in "$@"; do kill -0 -"$_gr" 2>/dev/null && return 0; done
+    return 1
+  fi
+  _gr_want=" $* "
+  for _gr in /proc/[0-9]*/stat; do
+    read -r _gr_s 2>/dev/null <"$_gr" || continue
+    _gr_s=${_gr_s##*) }            # state ppid pgrp ... (the name may hold ') ')
+    case $_gr_s in Z*|X*) continue ;; esac
+    _gr_s=${_gr_s#* }; _gr_s=${_gr_s#* }; _gr_s=${_gr_s%% *}
+    case $_gr_want in *" $_gr_s "*) return 0 ;; esac
+  done
+  return 1
+}
+
+# dob_signal_group SIG PGID: SIG to the whole group; to the PID alone when the group is not
+# there yet (a job that has not reached its setsid).
+dob_signal_group() { kill -"$1" -"$2" 2>/dev/null || kill -"$1" "$2" 2>/dev/null; }
+
+# dob_stop_pids PID...: the signal to each one's group at once, one bounded wait until no
+# process of them runs, SIGKILL to the groups left, then every PID reaped.
 dob_stop_pids() {
   [ $# -gt 0 ] || return 0
-  for _sp in "$@"; do kill -"$(dob_signal_for "$_sp")" "$_sp" 2>/dev/null; done
+  for _sp in "$@"; do dob_signal_group "$(dob_signal_for "$_sp")" "$_sp"; done
   _sp_i=0; _sp_n=$(( ${DOB_STOP_WAIT_S:-10} * 10 ))
-  while [ $_sp_i -lt $_sp_n ]; do
-    _sp_left=0
-    for _sp in "$@"; do dob_alive "$_sp" && _sp_left=1; done
-    [ $_sp_left -eq 1 ] || break
+  while [ $_sp_i -lt $_sp_n ] && dob_group_running "$@"; do
     sleep 0.1; _sp_i=$((_sp_i + 1))
   done
   for _sp in "$@"; do
-    if dob_alive "$_sp"; then
+    if dob_group_running "$_sp"; then
       dob_log "pid $_sp did not stop on SIG$(dob_signal_for "$_sp"): SIGKILL"
-      kill -KILL "$_sp" 2>/dev/null
+      dob_signal_group KILL "$_sp"
     fi
   done
   for _sp in "$@"; do wait "$_sp" 2>/dev/null; dob_forget "$_sp"; done
@@ -351,7 +396,7 @@ dob_rm_in_out() {
 # background: a signal to the script is handled at once); gives up at once when one of the
 # PIDs in $DOB_WATCH_PIDS has died.
 dob_wait_graph() {
-  DOB_WATCH_PIDS="${DOB_WATCH_PIDS:-}" "$DOB_PY" - "$@" <<'PY' &
+  DOB_WATCH_PIDS="${DOB_WATCH_PIDS:-}" dob_exec_group "$DOB_PY" - "$@" <<'PY' &
 import os, sys, time
 import rclpy
 timeout = float(sys.argv[1]); wanted = sys.argv[2:]

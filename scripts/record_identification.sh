@@ -3,9 +3,9 @@
 #
 # The emulator's `pose` is fixed at its start (read-only) and, with preset:=linear, its
 # dynamics do not follow the TCP; so each pose is one emulator run, with the identification
-# node told the same pose (poses:=[N]). Every process started here is stopped by its PID,
-# also on SIGINT / SIGTERM (exit 130 / 143); a node that dies ends the script at once, named
-# with its log (OUT_DIR/logs/). Every value is checked before any process starts.
+# node told the same pose (poses:=[N]). Every process started here is stopped with its
+# process group, also on SIGINT / SIGTERM (exit 130 / 143); a node that dies ends the script
+# at once, named with its log (OUT_DIR/logs/). Every value is checked before any process starts.
 #
 # Usage: scripts/record_identification.sh [-h] [OUT_DIR] [AXES] [REPS]
 #   OUT_DIR  default bags/identification

@@ -21,9 +21,10 @@
 # (--params-file config/dob_<model>.yaml plus q_cutoff_hz/tau_n), waits until both are in the
 # ROS graph, then starts identification in step mode, which reads the controller's parameters
 # into its metadata, publishes Vr (step along x at 2 s), records OUTDIR/<run>.mcap and exits at
-# the end; every process is stopped by its PID. No DOB does not depend on fQ: it runs once per
-# speed (recorded with the first fQ). Every value is checked before any process starts; a node
-# that dies ends its run at once, named with its log (OUTDIR/logs/<run>.<node>.log).
+# the end; every process is stopped with its process group (the node under `ros2 run` too).
+# No DOB does not depend on fQ: it runs once per speed (recorded with the first fQ). Every
+# value is checked before any process starts; a node that dies ends its run at once, named
+# with its log (OUTDIR/logs/<run>.<node>.log).
 # Environment: DOB_PRESET (emulator preset, default realistic), DOB_SEED, DOB_STEP_TIME_S
 # (default 2), DOB_EMULATOR_ARGS / DOB_CONTROLLER_ARGS (extra "-p name:=value" arguments),
 # DOB_DOMAIN_ID (default: one from the PID).

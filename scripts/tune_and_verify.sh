@@ -22,8 +22,9 @@
 #    OUTDIR/verify.md: rise, overshoot and steady RMS error, predicted (tune.json: the
 #    sampled loop at the reference pose; for RMS also the recordings' disturbances through
 #    the predicted attenuation) against measured (step_recordings.run_metrics).
-# Every value is checked before any process starts; every process is stopped by its PID,
-# also on SIGINT / SIGTERM. Environment: DOB_DOMAIN_ID, DOB_SEED (see scripts/lib.sh).
+# Every value is checked before any process starts; every process is stopped with its
+# process group, also on SIGINT / SIGTERM. Environment: DOB_DOMAIN_ID, DOB_SEED (see
+# scripts/lib.sh).
 # Exit status: 0 done, 1 a stage failed, 2 bad usage, 130 / 143 SIGINT / SIGTERM.
 set -u
 . "$(dirname "$0")/lib.sh"
