@@ -6,6 +6,17 @@ PATH (python3, ros2 and the node executables record that they were called), so "
 started" is checked, not assumed; "nothing written" compares directory listings. The node and
 signal tests start the real nodes over DDS on this session's private domain and stop the
 script as soon as its nodes are up. Waits are bounded; no duration is asserted.
+
+Where the `ros2` tool exists (any ROS 2 machine) the scripts start their nodes through
+`ros2 run`, whose wrapper passes no signal on; so the tests with real nodes run without any
+`ros2` on the PATH and with test/fake_ros2/ros2 first on it: a stand-in that behaves as ros2run
+does (the real tools are on no package registry, so CI cannot install them; its docstring says
+how it follows ros2run). What a run leaves behind is every process that carries the run's own
+marker in its environment (/proc/PID/environ), whatever started it, not only the PIDs the
+script printed. Which cases run in both modes: the cheap ones (a node dying at start, a
+normal end of the shortest run, SIGTERM and SIGINT of the step script); the rest of the
+signal cases run once each, split between the modes; the demo-like run to its end runs with
+the stand-in (the mode that left nodes behind).
 """
 from __future__ import annotations
 
@@ -14,12 +25,15 @@ import re
 import signal
 import subprocess
 import time
+import uuid
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = ROOT / 'scripts'
+FAKE_ROS2 = ROOT / 'test' / 'fake_ros2'
+ROS2_MODES = ('no-ros2', 'ros2-stand-in')
 ALL_SCRIPTS = ['demo.sh', 'run_step_experiments.sh', 'run_tau_sweep.sh',
                'record_identification.sh', 'install_ament_prefix.sh']
 NODES = ('robot_emulator', 'dob_controller', 'identification')
@@ -163,8 +177,56 @@ def test_rm_is_refused_outside_the_output_folder(tmp_path):
 
 # ---- real nodes -----------------------------------------------------------------------------
 
-def _real_env(**extra):
-    return dict(os.environ, DOB_DOMAIN_ID=os.environ['ROS_DOMAIN_ID'], **extra)
+def _real_env(ros2: str, marker: str, **extra):
+    """
+    Return the environment of a run on this session's domain, marked with ``marker``.
+
+    ``ros2`` is 'no-ros2' (every PATH folder with a `ros2` dropped) or 'ros2-stand-in'
+    (test/fake_ros2 first on the PATH as well).
+    """
+    env = dict(os.environ, DOB_DOMAIN_ID=os.environ['ROS_DOMAIN_ID'], DOB_TEST_RUN=marker,
+               **extra)
+    path = []
+    for d in env.get('PATH', '').split(os.pathsep):
+        if d and os.access(os.path.join(d, 'ros2'), os.X_OK):
+            if Path(d).resolve() in (Path('/usr/bin'), Path('/bin')):
+                pytest.skip(f'ros2 is in {d}: the scripts cannot be run without it')
+            continue
+        path.append(d)
+    if ros2 == 'ros2-stand-in':
+        path.insert(0, str(FAKE_ROS2))
+    env['PATH'] = os.pathsep.join(path)
+    return env
+
+
+def _marker() -> str:
+    return f'{os.getpid()}-{uuid.uuid4().hex}'
+
+
+def _processes_of_run(marker: str) -> dict[int, str]:
+    """PID -> command line of every running process (not a zombie) carrying ``marker``."""
+    needle = f'DOB_TEST_RUN={marker}'.encode()
+    found = {}
+    for d in Path('/proc').iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            environ = (d / 'environ').read_bytes().split(b'\0')
+            cmd = (d / 'cmdline').read_bytes().replace(b'\0', b' ').decode(errors='replace')
+        except OSError:
+            continue
+        if needle in environ and _running(int(d.name)):
+            found[int(d.name)] = cmd
+    return found
+
+
+def _kill_run(marker: str) -> None:
+    """SIGKILL what a failed test left of its run (by its marker, so also orphans)."""
+    for pid in _processes_of_run(marker):
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
 
 
 def _started_pids(stderr: str) -> list[int]:
@@ -179,23 +241,63 @@ def _running(pid: int) -> bool:
     return stat.rsplit(')', 1)[1].split()[0] not in 'ZX'
 
 
+@pytest.mark.parametrize('ros2', ROS2_MODES)
 @pytest.mark.parametrize('node,env', [
     ('dob_controller', {'DOB_CONTROLLER_ARGS': '-p nominal_model:=bogus'}),
     ('robot_emulator', {'DOB_EMULATOR_ARGS': '-p rate_hz:=-1.0'}),
 ])
-def test_a_node_dying_at_start_is_named_with_its_log(tmp_path, node, env):
-    out = tmp_path / 'out'
-    proc = subprocess.run(['sh', str(SCRIPTS / 'run_step_experiments.sh'), '-o', str(out),
-                           '-d', '3', '-s', 'slow', '-f', '7.5', '-m', 'proposed'],
-                          cwd=tmp_path, env=_real_env(**env), capture_output=True, text=True,
-                          timeout=120, stdin=subprocess.DEVNULL)
+def test_a_node_dying_at_start_is_named_with_its_log(tmp_path, node, env, ros2):
+    out, marker = tmp_path / 'out', _marker()
+    try:
+        proc = subprocess.run(['sh', str(SCRIPTS / 'run_step_experiments.sh'), '-o', str(out),
+                               '-d', '3', '-s', 'slow', '-f', '7.5', '-m', 'proposed'],
+                              cwd=tmp_path, env=_real_env(ros2, marker, **env),
+                              capture_output=True, text=True, timeout=120,
+                              stdin=subprocess.DEVNULL)
+        left = _processes_of_run(marker)
+    finally:
+        _kill_run(marker)
     assert proc.returncode == 1, proc.stderr
     fail = [ln for ln in proc.stderr.splitlines() if 'FAIL' in ln and node in ln]
     assert fail and 'exited with status 2' in fail[0], proc.stderr
     log = Path(fail[0].rsplit('log: ', 1)[1])
     assert log.is_file() and log.is_relative_to(out)
-    assert not any(_running(p) for p in _started_pids(proc.stderr))
+    assert not left, f'still running after the script ended: {left}\n{proc.stderr[-2000:]}'
     assert not (out / 'step_slow_proposed_tau0.05_fq7.5.mcap').exists()
+
+
+END_RUNS = [
+    ('run_step_experiments.sh', ['-o', '{out}', '-d', '3', '-s', 'slow', '-f', '7.5', '-m',
+                                 'none'], {}, 'no-ros2', ['step_slow_none.mcap']),
+    ('run_step_experiments.sh', ['-o', '{out}', '-d', '3', '-s', 'slow', '-f', '7.5', '-m',
+                                 'none'], {}, 'ros2-stand-in', ['step_slow_none.mcap']),
+    # `make demo` cut short: its three runs (a step at 0.5 s, 1 s each) and the analysis
+    ('demo.sh', ['{out}'], {'DOB_STEP_TIME_S': '0.5', 'DOB_DEMO_DURATION_S': '1'},
+     'ros2-stand-in', ['demo/step_slow_none.mcap', 'demo/step_slow_reduced_fq7.5.mcap',
+                       'demo/step_slow_proposed_tau0.05_fq7.5.mcap',
+                       'demo/analysis/']),
+]
+
+
+@pytest.mark.parametrize('script,args,env,ros2,made', END_RUNS,
+                         ids=[f'{r[0]}-{r[3]}' for r in END_RUNS])
+def test_a_run_to_its_end_leaves_no_process_behind(tmp_path, script, args, env, ros2, made):
+    out, marker = tmp_path / 'out', _marker()
+    try:
+        proc = subprocess.run(['sh', str(SCRIPTS / script), *[a.format(out=out) for a in args]],
+                              cwd=tmp_path, env=_real_env(ros2, marker, **env),
+                              capture_output=True, text=True, timeout=600,
+                              stdin=subprocess.DEVNULL)
+        left = _processes_of_run(marker)
+    finally:
+        _kill_run(marker)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert not left, f'still running after the script ended: {left}\n{proc.stderr[-2000:]}'
+    assert 'did not stop' not in proc.stderr, proc.stderr[-2000:]
+    for name in made:          # a file, or a folder with something in it
+        path = out / name
+        assert path.is_file() or (path.is_dir() and any(path.iterdir())), \
+            f'{name} missing:\n{proc.stderr[-2000:]}'
 
 
 def _descendants(pid: int) -> dict[int, str]:
@@ -220,31 +322,38 @@ def _descendants(pid: int) -> dict[int, str]:
     return found
 
 
+STEP_ARGS = ['-o', '{out}', '-d', '6', '-s', 'slow', '-f', '7.5', '-m', 'none']
+TAU_ARGS = ['-o', '{out}', '-d', '3', '-t', '0.05']
+IDENT = (['{out}', 'x', '1'], {'POSES': '1', 'PRESETS': 'linear'})
+# (script, args, env, signal, exit status, ros2 mode, to the process group as a terminal's
+# Ctrl-C does, or to the script's PID)
 SIGNAL_RUNS = [
-    ('run_step_experiments.sh',
-     ['-o', '{out}', '-d', '6', '-s', 'slow', '-f', '7.5', '-m', 'none'],
-     {}, signal.SIGTERM, 143),
-    ('demo.sh', ['{out}'], {}, signal.SIGTERM, 143),
-    ('run_tau_sweep.sh', ['-o', '{out}', '-d', '3', '-t', '0.05'], {}, signal.SIGTERM, 143),
-    ('record_identification.sh', ['{out}', 'x', '1'], {'POSES': '1', 'PRESETS': 'linear'},
-     signal.SIGTERM, 143),
-    ('run_tau_sweep.sh', ['-o', '{out}', '-d', '3', '-t', '0.05'], {}, signal.SIGINT, 130),
+    ('run_step_experiments.sh', STEP_ARGS, {}, signal.SIGTERM, 143, 'no-ros2', False),
+    ('run_step_experiments.sh', STEP_ARGS, {}, signal.SIGTERM, 143, 'ros2-stand-in', False),
+    ('run_step_experiments.sh', STEP_ARGS, {}, signal.SIGINT, 130, 'no-ros2', False),
+    ('run_step_experiments.sh', STEP_ARGS, {}, signal.SIGINT, 130, 'ros2-stand-in', False),
+    ('demo.sh', ['{out}'], {}, signal.SIGTERM, 143, 'no-ros2', False),
+    ('demo.sh', ['{out}'], {}, signal.SIGINT, 130, 'ros2-stand-in', True),
+    ('run_tau_sweep.sh', TAU_ARGS, {}, signal.SIGTERM, 143, 'ros2-stand-in', False),
+    ('run_tau_sweep.sh', TAU_ARGS, {}, signal.SIGINT, 130, 'no-ros2', True),
+    ('record_identification.sh', *IDENT, signal.SIGTERM, 143, 'no-ros2', False),
+    ('record_identification.sh', *IDENT, signal.SIGTERM, 143, 'ros2-stand-in', False),
     # the reader of its output went away (`script 2>&1 | head`)
-    ('run_step_experiments.sh',
-     ['-o', '{out}', '-d', '6', '-s', 'slow', '-f', '7.5', '-m', 'none'],
-     {}, signal.SIGPIPE, 141),
+    ('run_step_experiments.sh', STEP_ARGS, {}, signal.SIGPIPE, 141, 'ros2-stand-in', False),
 ]
 
 
-@pytest.mark.parametrize('script,args,env,sig,code', SIGNAL_RUNS,
-                         ids=[f'{r[0]}-{r[3].name}' for r in SIGNAL_RUNS])
-def test_a_signal_stops_every_node_the_script_started(tmp_path, script, args, env, sig, code):
-    out = tmp_path / 'out'
+@pytest.mark.parametrize('script,args,env,sig,code,ros2,group', SIGNAL_RUNS,
+                         ids=[f'{r[0]}-{r[3].name}{"-group" if r[6] else ""}-{r[5]}'
+                              for r in SIGNAL_RUNS])
+def test_a_signal_stops_every_node_the_script_started(tmp_path, script, args, env, sig, code,
+                                                      ros2, group):
+    out, marker = tmp_path / 'out', _marker()
     err = open(tmp_path / 'stderr', 'w+')
     proc = subprocess.Popen(['sh', str(SCRIPTS / script),
                              *[a.format(out=out) for a in args]], cwd=tmp_path,
-                            env=_real_env(**env), stdout=subprocess.DEVNULL, stderr=err,
-                            stdin=subprocess.DEVNULL, start_new_session=True)
+                            env=_real_env(ros2, marker, **env), stdout=subprocess.DEVNULL,
+                            stderr=err, stdin=subprocess.DEVNULL, start_new_session=True)
     nodes: dict[int, str] = {}
     try:
         deadline = time.monotonic() + 120
@@ -266,16 +375,20 @@ def test_a_signal_stops_every_node_the_script_started(tmp_path, script, args, en
         so_far = (tmp_path / 'stderr').read_text()[-3000:]
         assert proc.poll() is None, f'the script ended before its nodes were up:\n{so_far}'
         assert len(nodes) >= 2, f'nodes not up: {nodes}\n{so_far}'
-        proc.send_signal(sig)
+        if group:
+            os.killpg(proc.pid, sig)
+        else:
+            proc.send_signal(sig)
         rc = proc.wait(timeout=120)
+        left = _processes_of_run(marker)
     finally:
         if proc.poll() is None:                    # the test failed: do not leave it behind
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(10)
+        _kill_run(marker)
         err.seek(0)
         stderr = err.read()
         err.close()
     assert rc == code, stderr[-2000:]
-    left = {p: c for p, c in nodes.items() if _running(p)}
     assert not left, f'still running after the script ended: {left}\n{stderr[-2000:]}'
     assert f'{sig.name}: stopping' in stderr, stderr[-2000:]
