@@ -156,7 +156,7 @@ def echo_main(kind: str, rate_hz: float, settle_s: float, out: Path) -> int:
 
 
 class Echo:
-    """An echo server process (`echo_main`), stopped by its PID."""
+    """An echo server process (`echo_main`), stopped with its process group."""
 
     def __init__(self, kind, rate_hz, log_dir: Path):
         self.out = log_dir / f'echo_{kind}_{int(rate_hz)}_{os.getpid()}.json'
@@ -173,13 +173,8 @@ class Echo:
         return self.proc.poll() is None
 
     def stop(self) -> dict:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(30)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(10)
+        from ros_harness import stop_group
+        stop_group(self.proc, 30.0, signal.SIGINT)
         self.log.close()
         return json.loads(self.out.read_text()) if self.out.exists() else {}
 

@@ -238,8 +238,10 @@ def bench_lockstep(steps: int) -> None:
         floor = c.run(steps=steps)
         c.close()
     finally:
-        echo.terminate()
-        echo.wait(10)
+        from signal import SIGTERM   # (`signal` here is scipy.signal)
+
+        from ros_harness import stop_group
+        stop_group(echo, 10.0, SIGTERM)
     print(f'   baseline trivial echo server: {floor:7.0f} steps/s = x{floor / 500:.2f} real time')
     for preset in ('linear', 'realistic'):
         proc = start_emulator({'lockstep': True, 'preset': preset})

@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import os
 import random
+import signal
 import subprocess
 import sys
 import tempfile
@@ -153,8 +154,8 @@ def bench_dds(tmp: Path, rates, seconds):
                 except subprocess.TimeoutExpired:
                     code = None      # still draining its queue 30 s on: not sustained
             finally:
-                if proc.poll() is None:
-                    proc.kill()
+                if proc.poll() is None:      # its whole process group (start_new_session)
+                    os.killpg(proc.pid, signal.SIGKILL)
                     proc.wait(10)
             try:
                 got = read_stamped_vectors(out / 'bench.mcap', ['/robot/velocity'])

@@ -9,8 +9,8 @@ namespace with no route covering it (no multicast, no default route) it discover
 not even its ROS_STATIC_PEERS (Fast DDS 2.14 here). ``route='no-multicast'`` blackholes
 multicast instead (sends succeed, nothing crosses) and adds a default route on the veth:
 static peers are then all discovery has. On exit, or on any failure, every process started
-through it is stopped by its PID (SIGINT, then SIGKILL after a bounded wait) and both
-namespaces are deleted (which deletes the veth).
+through it is stopped with its process group (SIGINT, then SIGKILL after a bounded wait) and
+both namespaces are deleted (which deletes the veth).
 
 `unavailable()` says why namespaces cannot be made here (None when they can): tests skip on
 it. Names carry the PID and a per-process counter, the subnet the PID, so two suites side by
@@ -29,6 +29,8 @@ import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from ros_harness import stop_group
 
 _COUNTER = itertools.count()
 
@@ -103,7 +105,7 @@ class HostPair:
         self.close()
 
     def close(self) -> None:
-        """Stop every process started here (by PID), then delete the namespaces."""
+        """Stop every process started here (by process group), then delete the namespaces."""
         while self._procs:
             stop(self._procs.pop())
         while self._made:
@@ -131,18 +133,11 @@ class HostPair:
 
 def stop(proc: subprocess.Popen, timeout: float = 20.0) -> int | None:
     """
-    SIGINT by PID (a clean shutdown, as Ctrl-C), SIGKILL if it has not ended in `timeout` s.
+    SIGINT to its process group (a clean shutdown, as Ctrl-C), SIGKILL after `timeout` s.
 
-    `ip netns exec` execs the command, so the PID is the node's own.
+    `ip netns exec` execs the command, so the group's leader is the node itself.
     """
-    if proc.poll() is None:
-        try:
-            proc.send_signal(signal.SIGINT)
-            proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout)
-    return proc.returncode
+    return stop_group(proc, timeout, signal.SIGINT)
 
 
 def wait_all(procs, timeout: float) -> bool:

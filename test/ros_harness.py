@@ -5,6 +5,11 @@ Every test that starts nodes goes through `NodeProcess` (resolved through the am
 same lookup `ros2 run dob_control <exe>` does) and `GraphProbe` (a real rclpy node on the
 session's private domain). Nothing here sleeps a fixed time to wait for discovery: it polls the
 ROS graph. Time-outs bound the waiting only; no test asserts on wall-clock time.
+
+Every process is started as the leader of a session and process group of its own and stopped
+with its whole group (`stop_group`): what it started dies with it (a node under a wrapper
+such as ``ros2 run``, which passes no signal on, would otherwise live on), and a Ctrl-C of the
+test session does not reach it before its stop does.
 """
 from __future__ import annotations
 
@@ -28,8 +33,65 @@ def executable_path(exe: str) -> Path:
     return path
 
 
+def group_running(pgid: int) -> bool:
+    """
+    Return whether a process of process group ``pgid`` runs (the leader or what it started).
+
+    Zombies do not count (this machine's init never reaps orphans). Linux ``/proc``; where it
+    is missing, whether ``killpg(pgid, 0)`` reaches the group.
+    """
+    proc = Path('/proc')
+    if not (proc / 'self' / 'stat').exists():
+        try:
+            os.killpg(pgid, 0)
+        except OSError:
+            return False
+        return True
+    for d in proc.iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            fields = (d / 'stat').read_text().rsplit(')', 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        if fields[0] not in 'ZX' and int(fields[2]) == pgid:
+            return True
+    return False
+
+
+def _signal_group(pgid: int, sig: int) -> None:
+    try:
+        os.killpg(pgid, sig)
+    except OSError:          # the group is gone
+        pass
+
+
+def stop_group(proc: subprocess.Popen, timeout: float = 30.0,
+               sig: int = signal.SIGINT) -> int | None:
+    """
+    Stop the process group that ``proc`` leads (started with ``start_new_session=True``).
+
+    ``sig`` to the whole group, then a wait of up to ``timeout`` s until the leader has exited
+    and no other process of the group runs; SIGKILL to the group if not, and the leader is
+    reaped. Nothing is sent once the leader is reaped and the group empty (its id could then
+    be another's). Returns the leader's exit status (negative: killed by that signal).
+    """
+    pgid = proc.pid
+    if proc.poll() is not None and not group_running(pgid):
+        return proc.returncode
+    _signal_group(pgid, sig)
+    deadline = time.monotonic() + timeout
+    while proc.poll() is None or group_running(pgid):
+        if time.monotonic() >= deadline:
+            _signal_group(pgid, signal.SIGKILL)
+            proc.wait(timeout)
+            break
+        time.sleep(0.02)
+    return proc.returncode
+
+
 class NodeProcess:
-    """One installed executable started as its own process, stopped by its PID."""
+    """One installed executable started as the leader of its own process group."""
 
     def __init__(self, exe: str, *args: str, params: dict | None = None,
                  log_dir: Path | None = None, ros_args: list[str] | None = None):
@@ -90,26 +152,19 @@ class NodeProcess:
 
     def stop(self, timeout: float = 30.0, sig: int = signal.SIGINT) -> int | None:
         """
-        SIGINT (a clean shutdown, as Ctrl-C; or `sig`), then SIGKILL if not ended in `timeout` s.
+        SIGINT (a clean shutdown, as Ctrl-C; or `sig`) to its group, SIGKILL after `timeout` s.
 
-        The timeout is generous: a loaded machine can take a while to finalise a recording. Returns
-        the exit status (negative: killed by that signal).
+        The timeout is generous: a loaded machine can take a while to finalise a recording
+        (`stop_group`). Returns the exit status (negative: killed by that signal).
         """
-        if self.proc.poll() is None:
-            self.proc.send_signal(sig)
-            try:
-                self.proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(timeout)
+        stop_group(self.proc, timeout, sig)
         if not self._log.closed:
             self._log.close()
         return self.proc.returncode
 
     def kill(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait(10)
+        """SIGKILL to its group at once (a recorder killed mid-run); the process is reaped."""
+        stop_group(self.proc, 10.0, signal.SIGKILL)
 
     def __enter__(self):
         return self
