@@ -3,7 +3,13 @@
 # `colcon build --symlink-install` would: ament index marker, share/dob_control files as links
 # to the tree, and the node executables in lib/dob_control/ (where `ros2 run` looks) as well
 # as in bin/ (on PATH once the venv is active). Also writes PREFIX/setup.sh, the one line a
-# user sources.
+# user sources. The node executables (robot_emulator, dob_controller, identification) get the
+# first line `#!/usr/bin/env -S --block-signal=INT,TERM <python>`: Python starts with SIGINT
+# and SIGTERM blocked until dob_control.nodes.entry has its handlers in, so a Ctrl-C during
+# start-up (the venv's rclpy wheels re-execute Python from a .pth file of its site import)
+# ends the node quietly with 130 instead of "Fatal Python error: init_import_site" (exit 1)
+# or a KeyboardInterrupt traceback. Where env(1) has no --block-signal (coreutils < 8.31) the
+# line is left as pip wrote it, and said so.
 # Usage: install_ament_prefix.sh [-h] PREFIX EXE...
 #   PREFIX  an existing folder (the venv); nothing is written outside it
 #   EXE     node executables to link (robot_emulator dob_controller identification ...)
@@ -27,6 +33,22 @@ mkdir -p "$prefix/share/ament_index/resource_index/packages" "$prefix/share/dob_
 ln -sf "$src/resource/dob_control" "$prefix/share/ament_index/resource_index/packages/dob_control"
 ln -sf "$src/package.xml" "$prefix/share/dob_control/package.xml"
 ln -sfn "$src/config" "$prefix/share/dob_control/config"
+# block_start_signals FILE: FILE's '#!/path/python' line becomes the one above (idempotent).
+block_start_signals() {
+  IFS= read -r _first < "$1" || _first=''
+  case $_first in
+    '#!/usr/bin/env -S --block-signal=INT,TERM '*) return 0 ;;
+    '#!/'*' '*|'#!/'*'	'*|'#!/'*"'"*|'#!/'*'"'*|'#!/'*'\'*|'#!/'*'$'*) ;;   # pip's forms: left
+    '#!/'*)
+      _line="#!/usr/bin/env -S --block-signal=INT,TERM ${_first#??}"
+      if [ ${#_line} -lt 256 ]; then
+        { printf '%s\n' "$_line"; tail -n +2 "$1"; } > "$1.tmp$$" && chmod 755 "$1.tmp$$" &&
+          mv -f "$1.tmp$$" "$1" && return 0
+        rm -f "$1.tmp$$"
+      fi ;;
+  esac
+  echo "install_ament_prefix: $1: first line left as it is (an early Ctrl-C may print a traceback)" >&2
+}
 for exe in "$@"; do
   bin="$prefix/bin/$exe"; lib="$prefix/lib/dob_control/$exe"
   # pip puts console scripts in bin/; a legacy `setup.py develop` honours setup.cfg and puts
@@ -39,6 +61,14 @@ for exe in "$@"; do
     echo "install_ament_prefix: no executable $exe in $prefix/bin or $prefix/lib/dob_control" >&2
     exit 1
   fi
+  case $exe in
+    robot_emulator|dob_controller|identification)   # dob_control.nodes.entry.NODE_EXECUTABLES
+      if env --block-signal=INT true 2>/dev/null; then
+        block_start_signals "$(readlink -f "$lib")"
+      else
+        echo "install_ament_prefix: env has no --block-signal; $exe keeps its first line" >&2
+      fi ;;
+  esac
 done
 cat > "$prefix/setup.sh" <<SH
 # Source this file: activates the venv and puts it on the ament prefix path.

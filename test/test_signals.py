@@ -9,9 +9,11 @@ the graph (no robot, no controller), mid-run in a closed lockstep loop, and whil
 identification node records (multisine and step mode). The moments are random (the seed is
 printed) but nothing is asserted about time: only exit codes, logs and files. The wait
 before a stop starts once the process handles SIGTERM (``/proc`` SigCgt), i.e. once the
-node's signal handling is installed: what happens before that (the Python interpreter
-starting, the executable module's own imports) is the default SIGINT behaviour of Python.
-Processes are started in small parallel batches where they cannot disturb each other.
+node's signal handling is installed; `test_a_signal_during_start_up_ends_the_node_quietly`
+stops them before that (Python starting, its ``site`` import with the venv's re-exec, the
+executable module's imports), where the executables of the venv's ament prefix hold SIGINT
+and SIGTERM blocked (scripts/install_ament_prefix.sh). Processes are started in small
+parallel batches where they cannot disturb each other.
 """
 from __future__ import annotations
 
@@ -207,6 +209,51 @@ def test_identification_while_recording(tmp_path):
         files += _check_recordings(out / 'ms') + _check_recordings(out / 'st')
     assert files == 20
     assert emu.alive()
+
+
+def _handles(proc, sig: int) -> bool:
+    return sig in proc.caught_signals()
+
+
+@pytest.mark.parametrize('exe', ['identification', 'robot_emulator', 'dob_controller'])
+def test_a_signal_during_start_up_ends_the_node_quietly(exe):
+    """
+    SIGINT (and a SIGTERM) at moments from 0 to the installing of the node's handlers.
+
+    Each ends the node with 130 (143) and nothing on its output: no "Fatal Python error:
+    init_import_site" (a Ctrl-C during the site import, where the venv's rclpy wheels
+    re-execute Python, was exit 1), no KeyboardInterrupt traceback from an import. The moments
+    are fractions of how long one start took here (nothing is asserted about time); most of
+    them must fall before the handlers are in, or the test would test nothing. A signal sent
+    the instant the process exists may still find env(1) before it blocks the two (well under
+    a millisecond): killed by SIGINT (a shell's 130), with no output, is accepted there only.
+    """
+    probe = NodeProcess(exe)
+    t0 = time.monotonic()
+    assert probe.wait_until_catching(), probe.log()[-2000:]
+    ready = time.monotonic() - t0
+    assert probe.stop(60.0) == 130, probe.log()[-2000:]
+    moments = [0.0, 0.002] + [ready * f for f in (0.05, 0.15, 0.3, 0.45, 0.6, 0.75, 0.9)]
+    early = 0
+    for i, delay in enumerate(moments):
+        sig = signal.SIGTERM if i == 4 else signal.SIGINT
+        p = NodeProcess(exe)
+        time.sleep(delay)
+        early += not _handles(p, signal.SIGTERM)
+        p.proc.send_signal(sig)
+        try:
+            code = p.proc.wait(60.0)
+        except subprocess.TimeoutExpired:
+            code = p.stop(10.0)
+        log = p.log()
+        TALLY[(f'{exe} at start-up', code)] += 1
+        what = f'{exe}: {sig.name} {delay * 1e3:.0f} ms after its start (of {ready:.2f} s)'
+        if delay == 0.0 and code == -signal.SIGINT:
+            assert log == '', f'{what}: killed by the signal, with output:\n{log[-3000:]}'
+            continue
+        assert code == EXPECTED[sig], f'{what}: exit {code}:\n{log[-3000:]}'
+        assert 'Fatal Python error' not in log and 'Traceback' not in log, f'{what}:\n{log}'
+    assert early >= len(moments) // 2, f'{exe}: only {early} of {len(moments)} moments early'
 
 
 def test_zz_tally():

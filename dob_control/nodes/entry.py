@@ -27,9 +27,15 @@ the spin loop of `run_node` and the waits of a node (`sleep`, `wait_until`,
 ``close()`` runs (recorders finalise their files there), the node is destroyed, rclpy is
 shut down and the process exits with 130 (SIGINT) or 143 (SIGTERM). Further signals while
 stopping and exiting are ignored (the shutdown is bounded; SIGKILL still works and a
-recording keeps every completed chunk). A signal that arrives before this module is imported
-(Python start-up and the imports of the executable's module) ends the process the default
-way, by the signal.
+recording keeps every completed chunk). Once the handlers are installed, SIGINT and SIGTERM
+are unblocked: the node executables of an ament prefix laid out by
+scripts/install_ament_prefix.sh (the venv) start Python with both blocked (``env
+--block-signal``), so that a Ctrl-C during Python's start-up (its ``site`` import, where the
+venv's rclpy wheels re-execute the interpreter) or the executable module's imports stays
+pending until here and then ends the node like any other: quietly, exit status 130 (143).
+Started otherwise (a colcon build's console script), a signal that arrives before this module
+is imported ends the process the default way: by the signal (a shell's 130), with Python's
+``KeyboardInterrupt`` traceback if it came during an import.
 """
 from __future__ import annotations
 
@@ -155,9 +161,10 @@ def _wakeup_reader(fd: int) -> None:
 
 def install_signal_handlers() -> None:
     """
-    Install the recording SIGINT/SIGTERM handlers and the wake-up pipe (idempotent).
+    Install the recording SIGINT/SIGTERM handlers and the wake-up pipe, then unblock both.
 
-    Only from the main thread; elsewhere it does nothing.
+    Idempotent; only from the main thread (elsewhere it does nothing). A signal held blocked
+    since start-up (module docstring) is handled then.
     """
     if _STATE.installed or threading.current_thread() is not threading.main_thread():
         return
@@ -165,14 +172,19 @@ def install_signal_handlers() -> None:
         signal.signal(sig, _on_signal)
     _STATE.installed = True
     try:
-        r, w = os.pipe()
-        os.set_blocking(w, False)
-        signal.set_wakeup_fd(w, warn_on_full_buffer=False)
-    except (OSError, ValueError):
-        return                           # no wake-up: the spin loop polls instead
-    threading.Thread(target=_wakeup_reader, args=(r,), name='signal-wakeup',
-                     daemon=True).start()
-    _STATE.wakeup = True
+        try:
+            r, w = os.pipe()
+            os.set_blocking(w, False)
+            signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+        except (OSError, ValueError):
+            return                       # no wake-up: the spin loop polls instead
+        threading.Thread(target=_wakeup_reader, args=(r,), name='signal-wakeup',
+                         daemon=True).start()
+        _STATE.wakeup = True
+    finally:
+        # blocked by the launcher during start-up (module docstring): what came since is
+        # delivered now, to the handlers above
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, HANDLED_SIGNALS)
 
 
 def _ignore_signals_while_exiting() -> None:
