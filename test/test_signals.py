@@ -22,6 +22,7 @@ import signal
 import subprocess
 import time
 from collections import Counter
+from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
@@ -211,8 +212,15 @@ def test_identification_while_recording(tmp_path):
     assert emu.alive()
 
 
-def _handles(proc, sig: int) -> bool:
-    return sig in proc.caught_signals()
+def _mask(pid: int, field: str) -> int:
+    """Return the signal set ``field`` (SigBlk, SigCgt) of /proc/PID/status (0: gone)."""
+    try:
+        for line in Path(f'/proc/{pid}/status').read_text().splitlines():
+            if line.startswith(field + ':'):
+                return int(line.split()[1], 16)
+    except OSError:
+        pass
+    return 0
 
 
 @pytest.mark.parametrize('exe', ['identification', 'robot_emulator', 'dob_controller'])
@@ -224,9 +232,11 @@ def test_a_signal_during_start_up_ends_the_node_quietly(exe):
     init_import_site" (a Ctrl-C during the site import, where the venv's rclpy wheels
     re-execute Python, was exit 1), no KeyboardInterrupt traceback from an import. The moments
     are fractions of how long one start took here (nothing is asserted about time); most of
-    them must fall before the handlers are in, or the test would test nothing. A signal sent
-    the instant the process exists may still find env(1) before it blocks the two (well under
-    a millisecond): killed by SIGINT (a shell's 130), with no output, is accepted there only.
+    them must fall before the handlers are in, or the test would test nothing. A SIGINT that
+    finds the process with SIGINT neither blocked nor caught (env(1) before it blocks the two,
+    well under a millisecond of its start) ends it by the signal (a shell's 130), with no
+    output: accepted there only. Python's own handler (a caught, unblocked SIGINT before the
+    node's) is where the fatal error and the tracebacks came from.
     """
     probe = NodeProcess(exe)
     t0 = time.monotonic()
@@ -234,12 +244,13 @@ def test_a_signal_during_start_up_ends_the_node_quietly(exe):
     ready = time.monotonic() - t0
     assert probe.stop(60.0) == 130, probe.log()[-2000:]
     moments = [0.0, 0.002] + [ready * f for f in (0.05, 0.15, 0.3, 0.45, 0.6, 0.75, 0.9)]
-    early = 0
+    early, bit = 0, 1 << (signal.SIGINT - 1)
     for i, delay in enumerate(moments):
         sig = signal.SIGTERM if i == 4 else signal.SIGINT
         p = NodeProcess(exe)
         time.sleep(delay)
-        early += not _handles(p, signal.SIGTERM)
+        early += signal.SIGTERM not in p.caught_signals()
+        pre_python = not (_mask(p.pid, 'SigBlk') | _mask(p.pid, 'SigCgt')) & bit
         p.proc.send_signal(sig)
         try:
             code = p.proc.wait(60.0)
@@ -248,7 +259,7 @@ def test_a_signal_during_start_up_ends_the_node_quietly(exe):
         log = p.log()
         TALLY[(f'{exe} at start-up', code)] += 1
         what = f'{exe}: {sig.name} {delay * 1e3:.0f} ms after its start (of {ready:.2f} s)'
-        if delay == 0.0 and code == -signal.SIGINT:
+        if pre_python and code == -signal.SIGINT:
             assert log == '', f'{what}: killed by the signal, with output:\n{log[-3000:]}'
             continue
         assert code == EXPECTED[sig], f'{what}: exit {code}:\n{log[-3000:]}'
