@@ -6,8 +6,9 @@ parameter once: the node declares its descriptors from it (description with the 
 read-only flag), ``--help`` and the README's list come from it, and `validate` checks every
 candidate parameter set with it, at start and in the node's ``on_set`` callback: a set is
 accepted only if every nominal model it describes can be built and gives a realisable,
-stable ``Q Pn^-1`` at the interface rate. A refusal changes nothing and carries a reason that
-names the value and what is allowed.
+stable ``Q Pn^-1`` at the interface rate, and the selected model's sampled loop around the
+nominal robot keeps ``min_gain_margin_db`` (docs/reference.md §2.3). A refusal changes nothing
+and carries a reason that names the value and what is allowed.
 
 Validation order (the reason reports the first failure):
 
@@ -24,20 +25,23 @@ Validation order (the reason reports the first failure):
    stable (`dob.check_observer_stable`: the zeros of ``Pn`` in the open left half-plane;
    `check_models`). Values at the edge of a range reach this check: ``kpn = 0`` is refused
    before, but ``mrn = 0`` (relative degree zero), ``full_ki = 0`` or ``full_b2 = 0`` (zeros
-   of ``Pn`` on the imaginary axis) are refused here.
+   of ``Pn`` on the imaginary axis) are refused here;
+4. the selected model's sampled DOB loop around the nominal robot (`check_loop_margin`):
+   stable, with a gain margin of at least ``min_gain_margin_db``.
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from dob_control.dob import check_observer_stable, continuous_observer
-from dob_control import paper
+from dob_control import paper, sampled_loop
 from dob_control.nominal_models import MODEL_NAMES, QFilter, inverse_split, make_model
 from dob_control.parameters import Parameter, ParameterError, ParameterTable
-from dob_control.plant import AXES, PIController, TwoMass
+from dob_control.plant import AXES, PIController, RobotPlant, TwoMass
 
 ParamError = ParameterError
 """The refusal of a parameter set (the shared model's `ParameterError`, by its old name)."""
@@ -69,6 +73,82 @@ def check_models(v: dict) -> None:
             except ValueError as err:
                 raise ParameterError(f'{name} model: {err}') from None
             check_model(m, q, v)
+
+
+LOOP_VALUES = ('nominal_model', 'tau_n', 'kpn', 'kin', 'mrn', 'brn', 'full_kp', 'full_ki',
+               'full_m1', 'full_b1', 'full_m2', 'full_b2', 'full_k', 'q_cutoff_hz',
+               'rate_hz')
+"""The parameters the loop of `loop_margin` depends on (its result is kept per set of them:
+a change of ``d_limit`` or ``enabled`` does not compute it again)."""
+
+NOMINAL_ROBOT = ('the nominal robot of docs/reference.md §1 (inner PI kp {:g} N s/m, ki {:g} '
+                 'N/m, two-mass Rd, Td {:g} ms)').format(paper.INNER_KP_NS_M,
+                                                         paper.INNER_KI_N_M,
+                                                         paper.DELAY_S * 1e3)
+"""How refusals name the robot the check assumes (the controller does not know the real one)."""
+
+
+@functools.lru_cache(maxsize=8)
+def _nominal_sampled_plant(rate_hz: float):
+    plant = RobotPlant()
+    return sampled_loop.sample_plant(plant.inner_loop(), rate_hz, plant.delay_s)
+
+
+def loop_margin(v: dict) -> sampled_loop.GainMargin:
+    """
+    Gain margin of the selected model's sampled DOB loop around the nominal robot.
+
+    The loop of `dob_control.sampled_loop` (the controller's ZOH observer at ``rate_hz``,
+    held command, the exact delay) around ``R`` of `plant.RobotPlant` (the figures of
+    `paper`, ``Td`` 3 ms): the controller does not know the real robot, so it assumes the
+    figures the project's analysis uses. ``v`` is a checked value set; ``none`` has no
+    feedback around the robot (``+inf``).
+    """
+    return _loop_margin(tuple(v[k] for k in LOOP_VALUES))
+
+
+@functools.lru_cache(maxsize=64)
+def _loop_margin(key: tuple) -> sampled_loop.GainMargin:
+    v = dict(zip(LOOP_VALUES, key))
+    if v['nominal_model'] == 'none':
+        return sampled_loop.GainMargin(float('inf'), '', 0.0)
+    q = QFilter(v['q_cutoff_hz'])
+    with np.errstate(all='ignore'):
+        obs = sampled_loop.sample_observer(build_model(v['nominal_model'], v), q,
+                                           v['rate_hz'])
+    return sampled_loop.gain_margin_db(_nominal_sampled_plant(float(v['rate_hz'])), obs)
+
+
+def check_loop_margin(v: dict) -> None:
+    """
+    Refuse a set whose DOB loop would ring on the nominal robot, or is close to it.
+
+    Refused when the gain margin of `loop_margin` is below ``min_gain_margin_db`` (an
+    unstable loop has a negative margin). The reason names the loop's values, the margin
+    found and the one allowed.
+    """
+    min_db = v['min_gain_margin_db']
+    gm = loop_margin(v)
+    if gm.margin_db >= min_db:
+        return
+    name = v['nominal_model']
+    figures = ', '.join(f'{k}={v[k]:g}' for k in _model_figures(name).split(', '))
+    what = (f"nominal_model '{name}' ({figures}) with q_cutoff_hz = {v['q_cutoff_hz']:g} Hz "
+            f"at rate_hz {v['rate_hz']:g} Hz")
+    way = 'higher' if gm.side == 'up' else 'lower'
+    if gm.spectral_radius >= 1.0 and gm.side:
+        found = (f'is unstable (spectral radius {gm.spectral_radius:.3f}; gain margin '
+                 f"{gm.margin_db:.1f} dB: stable only with the robot's gain "
+                 f'{-gm.margin_db:.1f} dB {way})')
+    elif gm.spectral_radius >= 1.0:
+        found = (f'is unstable (spectral radius {gm.spectral_radius:.3f}) for any gain of '
+                 'the robot')
+    else:
+        found = (f'has a gain margin of only {gm.margin_db:.1f} dB (it rings with the '
+                 f"robot's gain {gm.margin_db:.1f} dB {way})")
+    raise ParameterError(f'{what}: the sampled DOB loop around {NOMINAL_ROBOT} {found}; '
+                         f'allowed: a gain margin of at least min_gain_margin_db = '
+                         f'{min_db:g} dB')
 
 
 TABLE = ParameterTable('dob_controller', (
@@ -110,6 +190,14 @@ TABLE = ParameterTable('dob_controller', (
               bounds=(0.0, 1e7)),
     Parameter('full_k', 'double', _TD.k, 'Full model: joint stiffness k', 'N/m',
               bounds=(0.0, 1e10), gt=0.0),
+    Parameter('min_gain_margin_db', 'double', 6.0,
+              'Smallest gain margin accepted for the DOB loop of the selected model: its '
+              'sampled loop (ZOH observer, held command, exact delay) around the nominal '
+              'robot of docs/reference.md §1 (the controller does not know the real one) must '
+              'stay stable with the robot gain this many dB higher or lower; checked at start '
+              'and on every change of the model, its figures, q_cutoff_hz or this value; '
+              'negative values accept a loop that rings on the nominal robot (experiments '
+              'past the boundary only)', 'dB', bounds=(-40.0, 40.0)),
     Parameter('axes', 'bool_array', [True, True, True],
               'Axes the DOB acts on, one boolean each for x, y, z (e.g. [true, false, false]: '
               'x only); the others pass Vr through (a removed axis fades its estimate out '
@@ -166,7 +254,7 @@ TABLE = ParameterTable('dob_controller', (
               'scheduling)', bounds=(0, 99), read_only=True),
     Parameter('frame_id', 'string', 'base_link', 'Frame of the pose commands',
               read_only=True),
-), checks=(check_nyquist, check_models))
+), checks=(check_nyquist, check_models, check_loop_margin))
 """Every parameter of the node, in declaration (and ``--help``) order, with its rules."""
 
 DEFAULTS = TABLE.defaults()
@@ -245,4 +333,4 @@ def validate(values: dict) -> ControllerConfig:
 
 __all__ = ['TABLE', 'DEFAULTS', 'ParamError', 'ControllerConfig', 'validate',
            'build_model', 'check_model', 'check_models', 'check_nyquist', 'CHECKED_MODELS',
-           'AXES']
+           'check_loop_margin', 'loop_margin', 'LOOP_VALUES', 'NOMINAL_ROBOT', 'AXES']

@@ -259,3 +259,91 @@ def sensitivity(P_sampled, obs: SampledObserver, f_hz, rate_hz: float):
     """
     dv, di = observer_freqresp(obs, f_hz, rate_hz)
     return (1 + di) / (1 + di + dv * P_sampled)
+
+
+GAIN_MARGIN_GRID = 4096
+"""Frequencies (0 .. Nyquist) on which `gain_margin_db` looks for the boundary's crossings."""
+
+
+@dataclass(frozen=True)
+class GainMargin:
+    """
+    Distance of the sampled loop from its stability boundary, in robot gain.
+
+    ``margin_db`` is signed: ``> 0`` the loop is stable and the robot's gain (``k R``
+    instead of ``R``) may rise (``side`` ``'up'``) or fall (``'down'``) by that many dB
+    before a closed-loop pole reaches the unit circle; ``< 0`` it is unstable
+    (``spectral_radius >= 1``) and the gain would have to change by that many dB to make it
+    stable. ``+inf`` (``-inf``, ``side`` ``''``) when no gain ``k > 0`` does that.
+    ``spectral_radius`` is that of the nominal loop (``k = 1``); ``hz`` the frequency of
+    the pole that reaches the unit circle at the boundary.
+    """
+
+    margin_db: float
+    side: str
+    spectral_radius: float
+    hz: float = float('nan')
+
+
+def gain_margin_db(plant: SampledPlant, obs: SampledObserver,
+                   n_grid: int = GAIN_MARGIN_GRID) -> GainMargin:
+    """
+    Signed gain margin of the sampled DOB loop around `plant` (one observer, no batch).
+
+    The robot's gain ``k`` scales the plant's output ``C`` (``k R``: the same poles, the
+    same delay). ``V`` enters the loop through one row, so ``Acl(k) = A0 + k A1`` with
+    ``A1`` of rank one and the characteristic polynomial is affine in ``k``:
+    ``p_k(z) = D(z) - k N(z)``, ``D = det(zI - A0)``, ``N = D - det(zI - Acl(1))``. A pole
+    lies on the unit circle at ``z = exp(j w T)`` for ``k = D / N`` when that is real and
+    positive: the crossings of ``Im(D / N) = 0`` on `n_grid` frequencies from 0 to the
+    Nyquist rate (and the two ends), each refined by the secant rule. The nearest one
+    (in dB from ``k = 1``) beyond which stability changes, checked with the eigenvalues
+    just past it, is the boundary. Two crossings closer than one grid step can be missed.
+    """
+    A_one, *_ = closed_loop_matrix(plant, obs)
+    A_zero, *_ = closed_loop_matrix(
+        SampledPlant(plant.Phi, plant.Gamma0, plant.Gamma1, 0 * plant.C, plant.m,
+                     plant.rate_hz, plant.delay_s), obs)
+    A1 = A_one - A_zero
+    rho0 = float(np.max(np.abs(np.linalg.eigvals(A_one))))
+    stable0 = rho0 < 1.0
+    D = np.poly(A_zero).real
+    N = D - np.poly(A_one).real
+
+    def ratio(w):
+        z = np.exp(1j * np.asarray(w, float))
+        with np.errstate(all='ignore'):
+            return np.polyval(D, z) / np.polyval(N, z)
+
+    w = np.linspace(0.0, np.pi, n_grid)
+    r = ratio(w)
+    im = r.imag
+    cands = [w[0], w[-1]]                   # z = 1 and z = -1: D / N is real there
+    for i in np.flatnonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0):
+        a, b, fa, fb = w[i], w[i + 1], im[i], im[i + 1]
+        for _ in range(4):                  # secant steps inside the bracket
+            with np.errstate(all='ignore'):
+                c = b - fb * (b - a) / (fb - fa)
+            fc = ratio(c).imag
+            if not (np.isfinite(c) and np.isfinite(fc)) or c == b:
+                break
+            a, fa, b, fb = b, fb, c, fc
+        cands.append(b)
+    cands = np.asarray(cands)
+    k = ratio(cands)
+    ok = np.isfinite(k) & (k.real > 0) & (np.abs(k.imag) <= 1e-6 * np.abs(k))
+    k, wk = k.real[ok], cands[ok]
+    db = 20 * np.log10(k)
+    hz = wk * plant.rate_hz / (2 * np.pi)
+
+    def stable(gain_db):
+        g = 10.0 ** (gain_db / 20.0)
+        return float(np.max(np.abs(np.linalg.eigvals(A_zero + g * A1)))) < 1.0
+
+    for i in np.argsort(np.abs(db)):
+        past = db[i] + (1e-3 if db[i] >= 0 else -1e-3)    # just beyond, away from k = 1
+        if stable(past) != stable0:
+            side = 'up' if db[i] >= 0 else 'down'
+            dist = abs(float(db[i]))
+            return GainMargin(dist if stable0 else -dist, side, rho0, float(hz[i]))
+    return GainMargin(float('inf') if stable0 else float('-inf'), '', rho0)

@@ -45,9 +45,10 @@ def test_each_refusal_names_the_value_and_what_is_allowed(change, words):
 
 
 def test_cutoff_limit_follows_the_rate():
-    validate({'rate_hz': 1000.0, 'q_cutoff_hz': 400.0})
-    with pytest.raises(ParamError):
-        validate({'rate_hz': 500.0, 'q_cutoff_hz': 400.0})
+    # without an observer: the loop check (which refuses 400 Hz with a DOB) has no say
+    validate({'rate_hz': 1000.0, 'q_cutoff_hz': 400.0, 'nominal_model': 'none'})
+    with pytest.raises(ParamError, match='Nyquist'):
+        validate({'rate_hz': 500.0, 'q_cutoff_hz': 400.0, 'nominal_model': 'none'})
 
 
 def test_axes_give_the_mask():

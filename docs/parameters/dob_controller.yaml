@@ -148,6 +148,20 @@ dob_controller:
       - 10000000000.0
       gt<>:
       - 0.0
+  min_gain_margin_db:
+    type: double
+    default_value: 6.0
+    description: "Smallest gain margin accepted for the DOB loop of the selected model: its sampled loop\
+      \ (ZOH observer, held command, exact delay) around the nominal robot of docs/reference.md \xA7\
+      1 (the controller does not know the real one) must stay stable with the robot gain this many dB\
+      \ higher or lower; checked at start and on every change of the model, its figures, q_cutoff_hz\
+      \ or this value; negative values accept a loop that rings on the nominal robot (experiments past\
+      \ the boundary only) [dB]"
+    read_only: false
+    validation:
+      bounds<>:
+      - -40.0
+      - 40.0
   axes:
     type: bool_array
     default_value:

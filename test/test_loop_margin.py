@@ -1,0 +1,213 @@
+"""
+The controller refuses a setting whose DOB loop would ring (`controller_params.check_loop_margin`).
+
+ROS-free: the signed gain margin of `sampled_loop.gain_margin_db` against the spectral radius
+of the robot scaled another way (its numerator, through `sample_plant`), the refusal's
+wording, `min_gain_margin_db`, and the shipped settings. Over DDS: a start-up with a refused
+combination exits 2 with one line, and a live ``ros2 param set`` is refused and changes
+nothing.
+"""
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dob_control import sampled_loop as sl
+from dob_control.controller_params import (DEFAULTS, ParamError, build_model, loop_margin,
+                                           validate)
+from dob_control.delay_check import controller_values
+from dob_control.nominal_models import QFilter
+from dob_control.plant import RobotPlant
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = sorted((ROOT / 'config').glob('dob_*.yaml'))
+
+
+def _values(**change) -> dict:
+    v = dict(DEFAULTS, min_gain_margin_db=-40.0)      # past the check: only the margin
+    v.update(change)
+    return validate(v).values
+
+
+def _radius_with_gain(v: dict, gain_db: float) -> float:
+    """Spectral radius of the loop around ``k R``, ``k`` put into R's numerator."""
+    plant = RobotPlant()
+    num, den = plant.inner_loop()
+    k = 10.0 ** (gain_db / 20.0)
+    sp = sl.sample_plant((np.asarray(num) * k, den), v['rate_hz'], plant.delay_s)
+    obs = sl.sample_observer(build_model(v['nominal_model'], v), QFilter(v['q_cutoff_hz']),
+                             v['rate_hz'])
+    return float(sl.spectral_radius(sp, obs))
+
+
+@pytest.mark.parametrize('change', [
+    dict(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=30.0),
+    dict(nominal_model='full', q_cutoff_hz=15.0),
+    dict(nominal_model='reduced', kpn=100.0, kin=400.0, mrn=2.5, brn=20.0, q_cutoff_hz=60.0),
+    dict(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=15.0, rate_hz=250.0),
+])
+def test_a_stable_loop_rings_where_its_margin_says(change):
+    v = _values(**change)
+    gm = loop_margin(v)
+    assert gm.spectral_radius < 1 and 0 < gm.margin_db < 40 and gm.side == 'up'
+    assert _radius_with_gain(v, 0.0) == pytest.approx(gm.spectral_radius, abs=1e-9)
+    assert _radius_with_gain(v, gm.margin_db - 0.05) < 1.0
+    assert _radius_with_gain(v, gm.margin_db + 0.05) > 1.0
+
+
+@pytest.mark.parametrize('fq', [60.0, 249.9])
+def test_an_unstable_loop_has_a_negative_margin_to_stability(fq):
+    v = _values(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=fq)
+    gm = loop_margin(v)
+    assert gm.spectral_radius > 1 and gm.margin_db < 0 and gm.side == 'down'
+    assert _radius_with_gain(v, gm.margin_db - 0.05) < 1.0       # that much lower: stable
+    assert _radius_with_gain(v, gm.margin_db + 0.05) > 1.0
+
+
+def test_without_an_observer_nothing_can_ring():
+    gm = loop_margin(_values(nominal_model='none', q_cutoff_hz=249.9))
+    assert gm.margin_db == float('inf')
+    validate(dict(nominal_model='none', q_cutoff_hz=249.9))
+
+
+def test_the_issue_setting_is_refused_naming_value_margin_and_allowed():
+    """Item 5 of issue 19: q_cutoff_hz 249.9 on dob_proposed.yaml was accepted."""
+    cfg = controller_values(ROOT / 'config' / 'dob_proposed.yaml')
+    cfg['q_cutoff_hz'] = 249.9
+    gm = loop_margin(_values(**cfg))
+    with pytest.raises(ParamError) as err:
+        validate(cfg)
+    text = str(err.value)
+    for words in ("nominal_model 'proposed' (tau_n=0.05)", 'q_cutoff_hz = 249.9 Hz',
+                  'rate_hz 500 Hz', 'nominal robot of docs/reference.md §1', 'Td 3 ms',
+                  'unstable', f'spectral radius {gm.spectral_radius:.3f}',
+                  f'gain margin {gm.margin_db:.1f} dB',
+                  'allowed: a gain margin of at least min_gain_margin_db = 6 dB'):
+        assert words in text, (words, text)
+    assert '\n' not in text
+
+
+def test_min_gain_margin_db_sets_the_boundary():
+    v = _values(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=45.0)
+    margin = loop_margin(v).margin_db
+    assert 0 < margin < DEFAULTS['min_gain_margin_db']
+    with pytest.raises(ParamError, match=f'gain margin of only {margin:.1f} dB'):
+        validate(dict(v, min_gain_margin_db=DEFAULTS['min_gain_margin_db']))
+    validate(dict(v, min_gain_margin_db=margin - 0.1))
+    with pytest.raises(ParamError, match='min_gain_margin_db = '):
+        validate(dict(v, min_gain_margin_db=margin + 0.1))
+    # lowered below zero, a loop that rings on the nominal robot is accepted (experiments)
+    validate(dict(v, q_cutoff_hz=249.9, min_gain_margin_db=-40.0))
+
+
+@pytest.mark.parametrize('change, words', [
+    (dict(q_cutoff_hz=100.0), 'q_cutoff_hz = 100 Hz'),               # tau_n 0.01875: 3.5 dB
+    (dict(q_cutoff_hz=60.0, tau_n=0.05), "'proposed' (tau_n=0.05)"),  # unstable
+    (dict(q_cutoff_hz=60.0, nominal_model='full'), "nominal_model 'full' (full_kp=2000"),
+    (dict(q_cutoff_hz=150.0, nominal_model='reduced'), "nominal_model 'reduced' (kpn=2000"),
+    (dict(q_cutoff_hz=100.0, rate_hz=250.0, tau_n=0.0265), 'rate_hz 250 Hz'),
+])
+def test_every_value_of_the_loop_is_checked(change, words):
+    base = dict(change)
+    base['min_gain_margin_db'] = -40.0
+    validate(base)                                  # only the margin refuses it
+    assert loop_margin(validate(base).values).margin_db < DEFAULTS['min_gain_margin_db']
+    with pytest.raises(ParamError, match=re.escape(words)):
+        validate(change)
+
+
+@pytest.mark.parametrize('path', CONFIGS, ids=lambda p: p.name)
+def test_shipped_configs_keep_the_default_margin(path):
+    cfg = validate(controller_values(path))
+    assert loop_margin(cfg.values).margin_db >= DEFAULTS['min_gain_margin_db']
+
+
+def test_readme_settings_pass_the_check():
+    """The README's ``ros2 param set`` lines in order, on the file its block starts with."""
+    readme = (ROOT / 'README.md').read_text()
+    sets = re.findall(r'^ros2 param set /(?:\w+/)?dob_controller (\w+) (\S+) *(#.*)?$',
+                      readme, re.M)
+    assert len(sets) >= 5
+    v = controller_values(ROOT / 'config' / 'dob_proposed.yaml')
+    for name, text, comment in sets:
+        candidate = dict(v, **{name: _literal(text)})
+        if 'refused' in comment:
+            with pytest.raises(ParamError) as err:
+                validate(candidate)
+            assert ('gain margin' in str(err.value)) == ('ring' in comment), str(err.value)
+        else:
+            validate(candidate)
+            v = candidate
+
+
+def _literal(text: str):
+    if text in ('true', 'false'):
+        return text == 'true'
+    try:
+        return float(text) if '.' in text else int(text)
+    except ValueError:
+        return text
+
+
+# -- over DDS --------------------------------------------------------------------------------
+
+def _run_controller(*ros_args, timeout=180.0):
+    from ros_harness import executable_path
+    proc = subprocess.run([str(executable_path('dob_controller')), '--ros-args', *ros_args],
+                          capture_output=True, text=True, timeout=timeout,
+                          stdin=subprocess.DEVNULL,
+                          env=dict(os.environ, RCUTILS_LOGGING_BUFFERED_STREAM='0'))
+    return proc.returncode, proc.stderr
+
+
+@pytest.mark.ros
+def test_a_refused_combination_at_start_up_is_one_line_and_exit_2():
+    code, err = _run_controller('--params-file', str(ROOT / 'config' / 'dob_proposed.yaml'),
+                                '-p', 'q_cutoff_hz:=249.9')
+    lines = err.splitlines()
+    assert code == 2, (code, err)
+    assert len(lines) == 1, err
+    assert 'q_cutoff_hz = 249.9 Hz' in lines[0] and 'unstable' in lines[0], lines[0]
+    assert 'min_gain_margin_db = 6 dB' in lines[0], lines[0]
+
+
+def test_a_live_change_is_refused_with_its_margin_and_changes_nothing(probe, node_log_dir):
+    from rclpy.parameter import Parameter, parameter_value_to_python
+    from rclpy.parameter_client import AsyncParameterClient
+
+    from ros_harness import NodeProcess
+    ctl = NodeProcess('dob_controller', log_dir=node_log_dir,
+                      ros_args=['--params-file', str(ROOT / 'config' / 'dob_proposed.yaml')])
+    client = AsyncParameterClient(probe.node, 'dob_controller')
+    probe.wait_for_node('/dob_controller')
+    probe.spin_until(lambda: client.wait_for_services(0.01), 30, 'parameter services')
+
+    def set_(**values):
+        fut = client.set_parameters([Parameter(k, value=x) for k, x in values.items()])
+        probe.spin_until(fut.done, 10, 'set_parameters')
+        return fut.result().results[0]
+
+    def get(name):
+        fut = client.get_parameters([name])
+        probe.spin_until(fut.done, 10, 'get_parameters')
+        return parameter_value_to_python(fut.result().values[0])
+
+    r = set_(q_cutoff_hz=249.9)
+    assert not r.successful
+    assert r.reason.startswith('refused: ') and r.reason.endswith('; nothing changed')
+    assert 'q_cutoff_hz = 249.9 Hz' in r.reason and 'gain margin -' in r.reason, r.reason
+    assert get('q_cutoff_hz') == 7.5
+    r = set_(tau_n=0.0265)                          # a good change still goes through
+    assert r.successful, r.reason
+    # lowered, the margin lets an experiment past the boundary; raised again, refused
+    assert set_(min_gain_margin_db=-40.0).successful
+    assert set_(q_cutoff_hz=249.9).successful
+    r = set_(min_gain_margin_db=6.0)
+    assert not r.successful and 'min_gain_margin_db = 6 dB' in r.reason, r.reason
+    assert get('min_gain_margin_db') == -40.0
+    assert ctl.alive()
