@@ -146,7 +146,9 @@ def test_lockstep_answers_and_switching_model_and_tau_n_is_bumpless(probe, node_
         robot.step()
     # the pose of every sample is needed: the command is bounded against it
     assert probe.node.count_subscribers('/robot/pose') == 1
-    switches = [dict(nominal_model='reduced', kpn=100.0, kin=400.0, mrn=2.5, brn=20.0),
+    # the figures before the model: set one by one, each is checked with the others as they
+    # stand, and kpn 100 with the default kin, mrn, brn would ring (reference §2.3)
+    switches = [dict(kpn=100.0, kin=400.0, mrn=2.5, brn=20.0, nominal_model='reduced'),
                 dict(tau_n=0.0265), dict(nominal_model='proposed'), dict(tau_n=0.05),
                 dict(nominal_model='none'), dict(nominal_model='proposed')]
     for change in switches:
