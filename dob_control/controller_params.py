@@ -36,7 +36,7 @@ import numpy as np
 from dob_control.dob import check_observer_stable, continuous_observer
 from dob_control import paper
 from dob_control.nominal_models import MODEL_NAMES, QFilter, inverse_split, make_model
-from dob_control.parameters import Parameter, ParameterError, ParameterTable
+from dob_control.parameters import Parameter, ParameterError, ParameterTable, below_nyquist
 from dob_control.plant import AXES, PIController, TwoMass
 
 ParamError = ParameterError
@@ -46,13 +46,8 @@ _TD = TwoMass()
 _PI = PIController()
 
 
-def check_nyquist(v: dict) -> None:
-    """Refuse a Q-filter cut-off at or above the Nyquist rate of the interface."""
-    nyquist = 0.5 * v['rate_hz']
-    if not v['q_cutoff_hz'] < nyquist:
-        raise ParameterError(f"q_cutoff_hz = {v['q_cutoff_hz']:g} Hz: must be below the "
-                             f"Nyquist rate {nyquist:g} Hz of the {v['rate_hz']:g} Hz "
-                             f'interface (allowed 0 < fQ < {nyquist:g} Hz)')
+check_nyquist = below_nyquist('q_cutoff_hz', '0 <', 'fQ')
+"""Refuse a Q-filter cut-off at or above the Nyquist rate of the interface."""
 
 
 CHECKED_MODELS = ('proposed', 'reduced', 'full')

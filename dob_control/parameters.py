@@ -243,6 +243,50 @@ Check = Callable[[dict], None]
 """A cross-check: reads a complete, individually checked value set and raises
 ParameterError naming the values that do not go together."""
 
+NYQUIST_CONSTRAINT = '< rate_hz/2'
+"""The ``additional_constraints`` text of a frequency checked by `below_nyquist`."""
+
+
+def below_nyquist(name: str, low: str, symbol: str = '', rate: str = 'rate_hz') -> Check:
+    """
+    Return the cross-check that refuses frequency `name` (Hz) at or above ``rate / 2``.
+
+    The refusal names the value, the Nyquist rate and the range, e.g. ``q_cutoff_hz = 250
+    Hz: must be below the Nyquist rate 250 Hz of the 500 Hz interface (allowed 0 < fQ <
+    250 Hz)``; the row says `NYQUIST_CONSTRAINT` in its ``additional_constraints``.
+
+    Parameters
+    ----------
+    name : str
+        The frequency parameter, Hz.
+    low : str
+        The lower end of its range as the refusal writes it (``'0 <'``, ``'0.1 <='``).
+    symbol : str
+        Its name in the refusal's allowed range (default `name`).
+    rate : str
+        The sampling-rate parameter, Hz.
+
+    """
+    def check(v: dict) -> None:
+        nyquist = 0.5 * v[rate]
+        if not v[name] < nyquist:
+            raise ParameterError(f'{name} = {v[name]:g} Hz: must be below the Nyquist rate '
+                                 f'{nyquist:g} Hz of the {v[rate]:g} Hz interface (allowed '
+                                 f'{low} {symbol or name} < {nyquist:g} Hz)')
+    check.__name__ = check.__qualname__ = f'check_{name}_below_nyquist'
+    check.__doc__ = f'Refuse {name} at or above the Nyquist rate {rate} / 2.'
+    return check
+
+
+def change_text(old: dict, changed: dict) -> str:
+    """
+    Return ``'name: old -> new, ...'`` for the values of `changed` that differ from `old`.
+
+    The one line a node logs for a live parameter set ('' when nothing differs).
+    """
+    return ', '.join(f'{k}: {plain(old.get(k))} -> {plain(v)}' for k, v in changed.items()
+                     if old.get(k) != v)
+
 
 class ParameterTable:
     """
@@ -342,4 +386,5 @@ class ParameterTable:
         return {self.node_name: entries}
 
 
-__all__ = ['Parameter', 'ParameterTable', 'ParameterError', 'plain', 'TYPES', 'RCLPY_OWN']
+__all__ = ['Parameter', 'ParameterTable', 'ParameterError', 'plain', 'below_nyquist',
+           'change_text', 'NYQUIST_CONSTRAINT', 'TYPES', 'RCLPY_OWN']

@@ -76,7 +76,10 @@ counted on ``/diagnostics``. Parameters: the rows of ``robot_emulator.parameters
 each declared with a descriptor (description with unit, range, read-only when a restart is
 needed); a set is validated in ``on_set`` (refused with a reason naming the value and the
 allowed range) and applied in ``post_set``: figures changed at run time rebuild the
-discretisation keeping the state. ``linear_model_x/y/z`` are reported, not settable: the
+discretisation keeping the state; each accepted set is logged as one line, ``parameters
+changed (name: old -> new, ...)``. ``velocity_filter_hz`` and ``disturbance_frequency_hz``
+must lie below the Nyquist rate ``rate_hz / 2``, at start and live (the filter is discretised
+and the disturbance sampled at the steps). ``linear_model_x/y/z`` are reported, not settable: the
 node sets them at start to the emulator's two-mass figures there.
 
 The loops' rules (latest valid command of the period, missed-period catch-up, watchdog,
@@ -130,7 +133,7 @@ from std_srvs.srv import Trigger
 from dob_control.nodes import cdr
 from dob_control.nodes.hot_path import Handoff, HotPath
 from dob_control.nodes.ros_parameters import Binding, declare, descriptor
-from dob_control.parameters import ParameterError
+from dob_control.parameters import ParameterError, change_text
 from dob_control.robot_fault import ERROR, OK, WARN
 
 from .arm_model import JOINT_NAMES
@@ -243,16 +246,26 @@ class RobotEmulatorNode(Node):
         return None
 
     def _apply(self, accepted: dict, changed: dict) -> None:
-        """Post-set: apply an accepted set's changed figures to the emulator, under the lock."""
+        """
+        Post-set: apply an accepted set's changed figures to the emulator, under the lock.
+
+        Logs one line per set, ``parameters changed (name: old -> new, ...)``, naming the
+        values that differ (none: no line).
+        """
         changes = {name: tuple(accepted[name]) if isinstance(accepted[name], list)
                    else accepted[name] for name in changed}
         if not changes:
             return
         with self.lock:
+            old = {name: getattr(self.emu.cfg, name) for name in changes}
             try:
                 self.emu.reconfigure(**changes)
             except (ValueError, np.linalg.LinAlgError) as exc:  # validated: should not happen
                 self.get_logger().error(f'parameters {sorted(changes)} not applied: {exc}')
+                return
+        text = change_text(old, changes)
+        if text:
+            self.get_logger().info(f'parameters changed ({text}); effective at the next step')
 
     # ---- messages -----------------------------------------------------------------------
     def _msgs(self) -> None:

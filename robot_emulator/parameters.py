@@ -10,7 +10,10 @@ table's rows (`REPORTED` aside), so a new parameter is one row here and nothing 
 - `PRESETS`: ``preset`` chooses the defaults of the effect switches (`EFFECTS`): override
   dicts on top of the table's defaults (`preset_defaults`).
 - Cross-checks run after the single-value checks: ``workspace_min`` below ``workspace_max``
-  on every axis; ``pose`` a name or number of config/poses.yaml.
+  on every axis; ``pose`` a name or number of config/poses.yaml; ``velocity_filter_hz`` and
+  ``disturbance_frequency_hz`` below the Nyquist rate ``rate_hz / 2`` (`FREQUENCY_CHECKS`,
+  the controller's rule for ``q_cutoff_hz``: the filter is discretised and the disturbance
+  sampled at ``rate_hz``).
 - "Needs a restart" is ``TABLE.read_only_names()`` everywhere (the descriptors,
   ``Emulator.reconfigure``, ``--help``).
 - `REPORTED` (``linear_model_x/y/z``): read-only values the emulator reports at its start,
@@ -26,7 +29,8 @@ from dataclasses import fields, make_dataclass
 import numpy as np
 
 from dob_control import paper
-from dob_control.parameters import Parameter, ParameterError, ParameterTable, plain
+from dob_control.parameters import (NYQUIST_CONSTRAINT, Parameter, ParameterError,
+                                    ParameterTable, below_nyquist, plain)
 
 from . import effects as fx
 
@@ -123,13 +127,15 @@ ROWS = (
     Parameter('disturbance_amplitude_m_s', 'double', fx.DISTURBANCE_AMPLITUDE_M_S,
               'amplitude of the velocity disturbance dV per axis', 'm/s', bounds=(0.0, 1.0)),
     Parameter('disturbance_frequency_hz', 'double', fx.DISTURBANCE_FREQUENCY_HZ,
-              'frequency of dV', 'Hz', bounds=(0.0, 100.0)),
+              'frequency of dV (sampled at the steps)', 'Hz', bounds=(0.0, 100.0),
+              additional_constraints=NYQUIST_CONSTRAINT),
     Parameter('noise_position_m', 'double', fx.NOISE_POSITION_M,
               'std of the position noise per axis', 'm', bounds=(0.0, 1e-2)),
     Parameter('quantisation_m', 'double', fx.QUANTISATION_M, 'position quantum', 'm',
               bounds=(0.0, 1e-2)),
     Parameter('velocity_filter_hz', 'double', fx.VELOCITY_FILTER_HZ,
-              'cut-off of the velocity low-pass', 'Hz', bounds=(0.1, 1000.0)),
+              'cut-off of the velocity low-pass (discretised at rate_hz)', 'Hz',
+              bounds=(0.1, 1000.0), additional_constraints=NYQUIST_CONSTRAINT),
     Parameter('max_speed', 'double', 1.0, 'largest accepted command jump per period / T',
               'm/s', bounds=(1e-4, 10.0)),
     Parameter('workspace_min', 'double_array', (0.45, -0.7, 0.4),
@@ -214,7 +220,11 @@ def check_workspace(v: dict) -> None:
                              f"workspace_max {plain(v['workspace_max'])} on every axis")
 
 
-TABLE = ParameterTable(NODE_NAME, ROWS, checks=(check_workspace, check_pose))
+FREQUENCY_CHECKS = (below_nyquist('velocity_filter_hz', '0.1 <='),
+                    below_nyquist('disturbance_frequency_hz', '0 <='))
+"""The frequencies a step samples or filters at ``rate_hz``: each below ``rate_hz / 2``."""
+
+TABLE = ParameterTable(NODE_NAME, ROWS, checks=(check_workspace, check_pose, *FREQUENCY_CHECKS))
 """Every parameter of the node, in declaration (and ``--help``) order, with its rules."""
 
 FIGURES_TABLE = ParameterTable(NODE_NAME, (p for p in ROWS if p.name not in REPORTED),

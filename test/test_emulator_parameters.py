@@ -98,6 +98,30 @@ def test_refusals_name_the_value_and_what_is_allowed(values, words):
     assert words in str(err.value)
 
 
+@pytest.mark.parametrize('name,low,rate', [('velocity_filter_hz', '0.1 <=', 500.0),
+                                           ('velocity_filter_hz', '0.1 <=', 120.0),
+                                           ('disturbance_frequency_hz', '0 <=', 120.0),
+                                           ('disturbance_frequency_hz', '0 <=', 50.0)])
+def test_a_frequency_at_or_above_the_nyquist_rate_is_refused(name, low, rate):
+    """Every frequency the steps sample or filter at stays below rate_hz / 2."""
+    nyquist = rate / 2
+    fine = {'rate_hz': rate, 'velocity_filter_hz': 10.0, 'disturbance_frequency_hz': 1.0}
+    assert ep.TABLE.validate({**fine, name: nyquist * 0.99})[name] == nyquist * 0.99
+    for value in (nyquist, ep.TABLE[name].bounds[1]):      # 1000 Hz at 500 Hz: issue 19
+        with pytest.raises(ParameterError) as err:
+            ep.TABLE.validate({**fine, name: value})
+        assert str(err.value) == (f'{name} = {value:g} Hz: must be below the Nyquist rate '
+                                  f'{nyquist:g} Hz of the {rate:g} Hz interface (allowed '
+                                  f'{low} {name} < {nyquist:g} Hz)')
+    assert ep.TABLE[name].constraints_text() == '< rate_hz/2'   # --help and the docs say it
+
+
+def test_the_default_velocity_filter_needs_a_rate_above_twice_its_cut_off():
+    with pytest.raises(ParameterError, match='velocity_filter_hz = 150 Hz'):
+        ep.FIGURES_TABLE.validate({'rate_hz': 250.0})
+    assert ep.FIGURES_TABLE.validate({'rate_hz': 250.0, 'velocity_filter_hz': 100.0})
+
+
 def test_pose_by_number_or_name():
     assert ep.TABLE.validate({'pose': 2})['pose'] == '2'     # -p pose:=2 arrives as an integer
     assert ep.TABLE.validate({'pose': 'front_low'})['pose'] == 'front_low'

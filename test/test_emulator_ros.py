@@ -14,7 +14,7 @@ from ament_index_python.packages import get_package_share_directory
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import GetParameters, SetParameters
+from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -402,6 +402,32 @@ def test_params_file_and_run_time_parameters(probe, node_log_dir):
     assert not r.successful and 'below workspace_max' in r.reason
     r = _set(probe, 'cogging_nm', [1.0] * 6, A)
     assert r.successful, r.reason
+    # the Nyquist rate of the 500 Hz interface bounds the frequencies live too (issue 19)
+    r = _set(probe, 'velocity_filter_hz', 1000.0, D)
+    assert not r.successful and r.reason == (
+        'refused: velocity_filter_hz = 1000 Hz: must be below the Nyquist rate 250 Hz of the '
+        '500 Hz interface (allowed 0.1 <= velocity_filter_hz < 250 Hz); nothing changed')
+    r = _set(probe, 'velocity_filter_hz', 249.0, D)
+    assert r.successful, r.reason
+    # each accepted set is one log line naming what changed, old -> new (an atomic set of
+    # two: one line; set_parameters sets each of its parameters as a set of its own)
+    cli = probe.node.create_client(SetParametersAtomically,
+                                   '/robot_emulator/set_parameters_atomically')
+    assert cli.wait_for_service(timeout_sec=10)
+    two = [Parameter(name='ki', value=ParameterValue(type=D, double_value=30000.0)),
+           Parameter(name='max_speed', value=ParameterValue(type=D, double_value=0.5))]
+    fut = cli.call_async(SetParametersAtomically.Request(parameters=two))
+    probe.spin_until(fut.done, 10, 'set ki and max_speed')
+    assert fut.result().result.successful, fut.result().result.reason
+    lines = ['parameters changed (kp: 2000 -> 1500)',
+             'parameters changed (cogging_nm: [1.2, 1.2, 0.8, 0.12, 0.12, 0.05] -> '
+             '[1, 1, 1, 1, 1, 1])',
+             'parameters changed (velocity_filter_hz: 150 -> 249)',
+             'parameters changed (ki: 40000 -> 30000, max_speed: 1 -> 0.5)']
+    probe.spin_until(lambda: lines[-1] in proc.log(), 10, 'the parameter lines in the log')
+    log = proc.log()
+    assert [ln for ln in lines if ln in log] == lines
+    assert log.count('parameters changed') == len(lines)       # none for the refused sets
     assert proc.alive()
 
 

@@ -262,12 +262,13 @@ robot_emulator:
   disturbance_frequency_hz:
     type: double
     default_value: 0.4
-    description: frequency of dV [Hz]
+    description: frequency of dV (sampled at the steps) [Hz]
     read_only: false
     validation:
       bounds<>:
       - 0.0
       - 100.0
+    additional_constraints: < rate_hz/2
   noise_position_m:
     type: double
     default_value: 1.0e-07
@@ -289,12 +290,13 @@ robot_emulator:
   velocity_filter_hz:
     type: double
     default_value: 150.0
-    description: cut-off of the velocity low-pass [Hz]
+    description: cut-off of the velocity low-pass (discretised at rate_hz) [Hz]
     read_only: false
     validation:
       bounds<>:
       - 0.1
       - 1000.0
+    additional_constraints: < rate_hz/2
   max_speed:
     type: double
     default_value: 1.0
