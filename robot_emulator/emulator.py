@@ -75,10 +75,18 @@ class Status:
     limit_code: str | None = None
     limit_message: str = ''
     rebuilds: int = 0
+    # the stamp (ns) of the step at which the latest refusal was noted; None before the
+    # first and after ~/reset (the level on /diagnostics counts only recent ones, loop_status)
+    last_rejection_ns: int | None = None
 
-    def rejection_summary(self) -> str:
-        """One line for the latest refusal, naming the limit the robot is held at, if any."""
-        line = f'rejected commands ({self.last_code}: {self.last_message})'
+    def rejection_summary(self, age_s: float | None = None) -> str:
+        """
+        One line for the latest refusal, naming the limit the robot is held at, if any.
+
+        `age_s`: how long ago (s of robot time) the latest refusal was noted, if given.
+        """
+        when = f', the last {age_s:.2f} s ago' if age_s is not None else ''
+        line = f'rejected commands{when} ({self.last_code}: {self.last_message})'
         if self.limit_code and self.last_code != self.limit_code:
             line += f'; held at a limit since ({self.limit_code}: {self.limit_message})'
         return line
@@ -349,8 +357,11 @@ class Emulator:
         return prev[1]
 
     def note(self, code: str, message: str) -> None:
-        self.status.counts[code] = self.status.counts.get(code, 0) + 1
-        self.status.last_code, self.status.last_message = code, message
+        """Count a refusal or hold `code` at the current step (`Status.last_rejection_ns`)."""
+        st = self.status
+        st.counts[code] = st.counts.get(code, 0) + 1
+        st.last_code, st.last_message = code, message
+        st.last_rejection_ns = self.stamp_ns
 
     @property
     def limits(self) -> Limits:
@@ -391,8 +402,16 @@ class Emulator:
             self._track_pose(p_true)
 
     def reset_fault(self) -> str:
+        """
+        Clear a latched fault (``~/reset``); return what it was.
+
+        The refusals before the reset no longer count as recent (`Status.last_rejection_ns`;
+        their counts and ``last_code`` stay); the next command is differenced against the
+        reported pose.
+        """
         was = self.status.fault
         self.status.fault = None
+        self.status.last_rejection_ns = None
         self.last_stamp_ns = None
         self.p_cmd_prev = self._out.position.copy()
         self._prev_excess = None

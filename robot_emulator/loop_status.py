@@ -5,9 +5,12 @@ What the emulator node reports on ``/diagnostics``, without ROS (docs/reference.
 every real-time period of the run (10 us bins up to 50 ms) and the compute time of the last
 5000 steps. `status_values` gives the keys of the status under the node's lock, `timing_values`
 the percentiles from copies outside it (the real-time thread must not wait for them), and
-`status_level` the level and message.
+`status_level` the level and message: what holds at the status's step (a refusal counts
+toward WARN for `RECENT_REJECTION_S` of robot time, `rejection_recent`; the counts keep the
+whole run).
 
-Keys: mode, step, sim_time_s, pose, preset, fault, last_rejection, held_at_limit,
+Keys: mode, step, sim_time_s, pose, preset, fault, last_rejection,
+last_rejection_sim_time_s, held_at_limit,
 lockstep_timeouts, watchdog, missed_periods, periods, period_lateness_us_max_all,
 dynamics_rebuilds, command_deadline_met, command_deadline_missed (`CommandDeadlines`),
 count_<code>, then compute_us_p50/_p99/_p99_9/_max, period_lateness_us_p50/_p99/_p99_9 and
@@ -21,6 +24,10 @@ LATENESS_BIN_US = 10.0
 LATENESS_BINS = 5001  # 0 .. 50 ms, the last bin collects everything later
 COMPUTE_WINDOW = 5000
 
+
+RECENT_REJECTION_S = 2.0
+"""A refusal (or lockstep hold, watchdog stop) counts toward WARN for this long, in s of robot
+time (the steps' stamps) after the step at which it was noted; ``~/reset`` ends it at once."""
 
 PUBLISHED_KEPT = 64
 """Steps whose publish times are kept to time the commands answering them."""
@@ -88,6 +95,8 @@ def status_values(emu, *, lockstep: bool, watchdog_holding: bool, missed: int,
         'pose': emu.pose.name, 'preset': emu.cfg.preset,
         'fault': st.fault or 'none',
         'last_rejection': f'{st.last_code}: {st.last_message}' if st.last_code else 'none',
+        'last_rejection_sim_time_s': ('none' if st.last_rejection_ns is None
+                                      else f'{st.last_rejection_ns * 1e-9:.6f}'),
         'held_at_limit': (f'{st.limit_code}: {st.limit_message}' if st.limit_code
                           else 'none'),
         # each lockstep hold is noted with the emulator (`loop_policy.hold_step`): its count
@@ -126,17 +135,42 @@ def timing_values(compute: Window, lateness: Histogram,
     return kv
 
 
-def status_level(fault: str | None, watchdog_holding: bool, last_code: str | None,
+def rejection_age_s(status, stamp_ns: int) -> float | None:
+    """
+    Return how long before the step stamped `stamp_ns` the latest refusal was noted (s).
+
+    Robot time: the steps' stamps (`Status.last_rejection_ns`); None when there was none
+    since the start or the last ``~/reset``.
+    """
+    if status.last_rejection_ns is None:
+        return None
+    return (stamp_ns - status.last_rejection_ns) * 1e-9
+
+
+def rejection_recent(status, stamp_ns: int) -> bool:
+    """Whether the latest refusal lies within `RECENT_REJECTION_S` before `stamp_ns` (ns)."""
+    age = rejection_age_s(status, stamp_ns)
+    return age is not None and age <= RECENT_REJECTION_S
+
+
+def status_level(fault: str | None, watchdog_holding: bool, recent_code: str | None,
                  summary: str) -> tuple[str, str]:
-    """Return ``('OK' | 'WARN' | 'ERROR', message)``: a fault, then the watchdog, then refusals."""
+    """
+    Return ``('OK' | 'WARN' | 'ERROR', message)``: what holds at the status's step.
+
+    A latched `fault` is ERROR; the watchdog holding, then a refusal within
+    `RECENT_REJECTION_S` (`recent_code`, its code; None when the latest is older or there
+    was none) are WARN with `summary`; else OK. Older refusals stay in the counts only.
+    """
     if fault:
         return 'ERROR', f'FAULT: {fault}'
     if watchdog_holding:
         return 'WARN', 'command stream stopped: holding'
-    if last_code:
+    if recent_code:
         return 'WARN', summary
     return 'OK', 'running'
 
 
 __all__ = ['CommandDeadlines', 'LoopHealth', 'status_values', 'timing_values', 'status_level',
-           'LATENESS_BIN_US', 'LATENESS_BINS', 'PUBLISHED_KEPT']
+           'rejection_age_s', 'rejection_recent', 'LATENESS_BIN_US', 'LATENESS_BINS',
+           'PUBLISHED_KEPT', 'RECENT_REJECTION_S']

@@ -79,8 +79,8 @@ allowed range) and applied in ``post_set``: figures changed at run time rebuild 
 discretisation keeping the state; each accepted set is logged as one line, ``parameters
 changed (name: old -> new, ...)``. ``velocity_filter_hz`` and ``disturbance_frequency_hz``
 must lie below the Nyquist rate ``rate_hz / 2``, at start and live (the filter is discretised
-and the disturbance sampled at the steps). ``linear_model_x/y/z`` are reported, not settable: the
-node sets them at start to the emulator's two-mass figures there.
+and the disturbance sampled at the steps). ``linear_model_x/y/z`` are reported, not
+settable: the node sets them at start to the emulator's two-mass figures there.
 
 The loops' rules (latest valid command of the period, missed-period catch-up, watchdog,
 lockstep hold) are ``robot_emulator.loop_policy``; the /diagnostics keys and timing
@@ -101,16 +101,25 @@ robot_emulator.kinematic_limits``; table in ``--help``).
 Clock: the emulator owns time (lockstep: it publishes ``/clock``; real time: the wall
 clock), so ``use_sim_time`` true is refused, at start (exit status 2) and at run time.
 
-/diagnostics keys: mode, step, sim_time_s, pose, preset, fault, last_rejection, held_at_limit
+/diagnostics level: ERROR while a fault is latched; WARN while the watchdog holds or when the
+latest refusal (or lockstep hold, or watchdog stop) was noted at most
+``loop_status.RECENT_REJECTION_S`` (2 s) of robot time (the steps' stamps) before the status's
+step; else OK ``running``. When the latest refusal leaves that window a status goes out at
+that step (not only at the next 1 Hz one), and ``~/reset`` ends it at once: refusals before
+the reset no longer count (their counts stay).
+
+/diagnostics keys: mode, step, sim_time_s, pose, preset, fault, last_rejection,
+last_rejection_sim_time_s (the stamp of the step it was noted at; none after ``~/reset``),
+held_at_limit
 (the last workspace / joint_limits / singularity refusal, until a command inside every limit is
 accepted), lockstep_timeouts, watchdog, missed_periods, periods,
 period_lateness_us_p50/_p99/_p99_9 (whole run, 10 us bins), period_lateness_us_max_all,
 compute_us_p50/_p99/_p99_9/_max (last 5000 steps), dynamics_rebuilds,
 command_deadline_met/_missed and command_round_trip_us_p50/_p99/_p99_9/_max
-(``loop_status.CommandDeadlines``), count_<code> per rejection code. The status message names
-the last rejection's code and reason, and the limit the robot is held at when that rejection
-is another (at a limit, a client that moves on is refused for 'speed': a jump from the held
-command).
+(``loop_status.CommandDeadlines``), count_<code> per rejection code (the whole run). A WARN
+status's message names the last rejection's code, reason and age, and the limit the robot is
+held at when that rejection is another (at a limit, a client that moves on is refused for
+'speed': a jump from the held command).
 """
 from __future__ import annotations
 
@@ -140,7 +149,8 @@ from .arm_model import JOINT_NAMES
 from .emulator import Emulator
 from .kinematic_limits import __doc__ as _LIMITS_DOC
 from .loop_policy import RealTimeLoop, Unreadable, hold_step
-from .loop_status import LoopHealth, status_level, status_values, timing_values
+from .loop_status import (LoopHealth, rejection_age_s, rejection_recent, status_level,
+                          status_values, timing_values)
 from .parameters import (EFFECTS, FIGURES_TABLE, TABLE, Config, preset_defaults,
                          reported_linear_model, reported_problem, sim_time_problem)
 from .safety import Command, RateLimiter
@@ -182,6 +192,7 @@ class RobotEmulatorNode(Node):
         self.lock = threading.RLock()
         self.logs = RateLimiter(1.0)
         self.diag_limiter = RateLimiter(0.2)
+        self._warned = False    # the last /diagnostics was WARN for a recent refusal
         self.started = False
         # the /diagnostics status name: 'robot_emulator', in a namespace 'arm1/robot_emulator'
         self.status_name = f'{self.get_namespace().strip("/")}/{self.get_name()}'.lstrip('/')
@@ -294,6 +305,11 @@ class RobotEmulatorNode(Node):
             js.position = o.joint_positions.tolist()
             js.velocity = o.joint_velocities.tolist()
             self.pub_js.publish(js)
+        if self._warned and not rejection_recent(self.emu.status, o.stamp_ns):
+            # the refusal the last status warned of is no longer recent: say OK now, not at
+            # the next 1 Hz status (in robot time, the step at which it ended)
+            self._warned = False
+            self.handoff.post(self._publish_diagnostics)
 
     @staticmethod
     def _command(data: bytes) -> Command:
@@ -443,9 +459,12 @@ class RobotEmulatorNode(Node):
             compute, lateness = self.health.compute.copy(), self.health.lateness.copy()
             round_trip = self.health.deadlines.round_trip_us.copy()
             st = self.emu.status
-            level, message = status_level(st.fault, holding, st.last_code,
-                                          st.rejection_summary())
             stamp_ns = self.emu.stamp_ns
+            age = rejection_age_s(st, stamp_ns)
+            recent = rejection_recent(st, stamp_ns)
+            level, message = status_level(st.fault, holding, st.last_code if recent else None,
+                                          st.rejection_summary(age))
+            self._warned = recent   # the hot path posts again when it is no longer recent
         # statistics outside the lock (the real-time thread must not wait for them)
         kv.update(timing_values(compute, lateness, round_trip))
         arr = DiagnosticArray()

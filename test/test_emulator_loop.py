@@ -98,7 +98,8 @@ def test_status_keys_and_timing_figures(emu):
     emu.note('speed', 'jump')
     kv = ls.status_values(emu, lockstep=False, watchdog_holding=False, missed=2, health=health)
     assert list(kv) == ['mode', 'step', 'sim_time_s', 'pose', 'preset', 'fault',
-                        'last_rejection', 'held_at_limit', 'lockstep_timeouts', 'watchdog',
+                        'last_rejection', 'last_rejection_sim_time_s', 'held_at_limit',
+                        'lockstep_timeouts', 'watchdog',
                         'missed_periods', 'periods', 'period_lateness_us_max_all',
                         'dynamics_rebuilds', 'command_deadline_met', 'command_deadline_missed',
                         'count_speed']
@@ -148,3 +149,47 @@ def test_status_level_order():
                                                          'command stream stopped: holding')
     assert ls.status_level(None, False, 'speed', 's') == ('WARN', 's')
     assert ls.status_level(None, False, None, '') == ('OK', 'running')
+
+
+def test_a_refusal_warns_within_the_recent_window_of_robot_time_only(emu):
+    """WARN while the latest refusal is at most RECENT_REJECTION_S old (stamps), then OK."""
+    st = emu.status
+    assert not ls.rejection_recent(st, emu.stamp_ns) and ls.rejection_age_s(st, 0) is None
+    for _ in range(10):
+        emu.advance(None)
+    emu.note('singularity', 'too close')
+    noted = emu.stamp_ns
+    kv = ls.status_values(emu, lockstep=True, watchdog_holding=False, missed=0,
+                          health=ls.LoopHealth())
+    assert kv['last_rejection_sim_time_s'] == f'{noted * 1e-9:.6f}'
+    window = round(ls.RECENT_REJECTION_S / emu.T)            # steps
+    levels = []
+    for _ in range(window + 2):
+        recent = ls.rejection_recent(st, emu.stamp_ns)
+        levels.append(ls.status_level(None, False, st.last_code if recent else None,
+                                      st.rejection_summary(ls.rejection_age_s(st,
+                                                                              emu.stamp_ns))))
+        emu.advance(None)
+    assert levels[0] == ('WARN', 'rejected commands, the last 0.00 s ago (singularity: too '
+                                 'close)')
+    assert levels[window][0] == 'WARN' and 'the last 2.00 s ago' in levels[window][1]
+    assert levels[window + 1] == ('OK', 'running')
+    assert st.counts == {'singularity': 1}        # the count stays
+    emu.note('speed', 'jump')                     # a new refusal opens the window again
+    assert ls.rejection_recent(st, emu.stamp_ns)
+
+
+def test_reset_ends_the_warning_at_once_and_keeps_the_counts():
+    e = Emulator(Config.from_preset('linear', fault_reaction='fault'))
+    bad = _cmd(e, 0.0)
+    bad.frame_id = 'world'
+    assert not e.submit(bad).ok and e.status.fault
+    e.submit(_cmd(e, 0.0))                         # ignored in the fault state: code 'fault'
+    assert e.status.last_code == 'fault' and ls.rejection_recent(e.status, e.stamp_ns)
+    assert 'frame' in e.reset_fault()
+    assert not ls.rejection_recent(e.status, e.stamp_ns)
+    assert e.status.counts == {'frame': 1, 'fault': 1} and e.status.last_code == 'fault'
+    kv = ls.status_values(e, lockstep=True, watchdog_holding=False, missed=0,
+                          health=ls.LoopHealth())
+    assert kv['last_rejection_sim_time_s'] == 'none' and kv['fault'] == 'none'
+    assert e.submit(_cmd(e, 1e-5)).ok

@@ -19,6 +19,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
+from robot_emulator.loop_status import RECENT_REJECTION_S
 from ros_harness import NodeProcess, executable_path
 from dob_control.nodes.hot_path import HotPath
 from test_axis_dynamics import sampled_tdr
@@ -479,11 +480,16 @@ def test_stop_at_the_singularity_and_back_out_over_dds(probe, node_log_dir):
 
     A ramp into it is stopped with a 'singularity' line on /diagnostics and in the log; a reversed
     ramp from the reported pose is accepted at once and the robot comes back: with fault_reaction
-    reject, and with fault after ~/reset.
+    reject, and with fault after ~/reset. /diagnostics then says what is true now (issue 19):
+    with reject, WARN up to RECENT_REJECTION_S of robot time after the last refused command and
+    OK from the next step on; with fault, OK from the step of the reset on. Steps are judged by
+    their stamps (the client pauses at a step and waits for its status; no wall-clock bound).
     """
+    window_steps = round(RECENT_REJECTION_S / T)
     for reaction in ('reject', 'fault'):
+        # lockstep_timeout_s 60: the pauses below must not be taken for a silent client
         proc = start({'lockstep': True, 'preset': 'linear', 'min_sigma': 0.25,
-                      'fault_reaction': reaction}, probe)
+                      'fault_reaction': reaction, 'lockstep_timeout_s': 60.0}, probe)
         diag = Diagnostics(probe)
         client = LockstepClient(probe)
         client.connect()
@@ -497,6 +503,12 @@ def test_stop_at_the_singularity_and_back_out_over_dds(probe, node_log_dir):
                                    'fault on /diagnostics')
             assert 'singularity' in kv['fault'] and 'min_sigma 0.25' in kv['fault']
             assert _reset(probe).success
+            step = s // 2_000_000                  # the client waits at this step
+            st, kv = diag.wait_for(lambda st, kv: kv['fault'] == 'none', 10, 'reset status')
+            assert (int(kv['step']), st.level, st.message) == (step, DiagnosticStatus.OK,
+                                                               'running')
+            assert kv['last_rejection_sim_time_s'] == 'none' and kv['count_fault'] != '0'
+            after_reset = len(diag.msgs)
         else:
             st, kv = diag.wait_for(lambda st, kv: 'count_singularity' in kv, 10,
                                    'singularity on /diagnostics')
@@ -512,7 +524,23 @@ def test_stop_at_the_singularity_and_back_out_over_dds(probe, node_log_dir):
         assert x_stop - pos(pose)[0] > 0.025         # it came back (3 cm commanded)
         st, kv = diag.wait_for(lambda st, kv: int(kv['step']) * 2_000_000 >= s, 10, 'diag')
         assert {k: v for k, v in kv.items() if k.startswith('count_')} == before
-        assert kv['fault'] == 'none'
+        assert kv['fault'] == 'none' and kv['held_at_limit'] == 'none'
+        if reaction == 'fault':      # nothing refused since the reset: OK at every step
+            seen = [m.status[0] for m in diag.msgs[after_reset:]]
+            assert seen and all(m.level == DiagnosticStatus.OK for m in seen)
+        else:                        # WARN to the end of the window, OK from the next step
+            last_ns = round(float(kv['last_rejection_sim_time_s']) * 1e9)
+            end = last_ns // 2_000_000 + window_steps
+            assert s // 2_000_000 < end        # the back-out took less than the window
+            s, p, pose, _ = _ramp(client, s, p, q, np.zeros(3), end - s // 2_000_000)
+            st, kv = diag.wait_for(lambda st, kv: int(kv['step']) == end, 10, 'window end')
+            assert st.level == DiagnosticStatus.WARN
+            # the ramp went on past the stop: its last commands were refused as jumps
+            assert 'rejected commands, the last 2.00 s ago (speed: jump' in st.message
+            s, p, pose, _ = _ramp(client, s, p, q, np.zeros(3), 1)
+            st, kv = diag.wait_for(lambda st, kv: int(kv['step']) == end + 1, 10, 'after it')
+            assert (st.level, st.message) == (DiagnosticStatus.OK, 'running')
+            assert {k: v for k, v in kv.items() if k.startswith('count_')} == before
         assert proc.alive()
         proc.stop()
         probe.node.destroy_publisher(client.pub)
