@@ -83,13 +83,19 @@ class Status:
         """
         One line for the latest refusal, naming the limit the robot is held at, if any.
 
-        `age_s`: how long ago (s of robot time) the latest refusal was noted, if given.
+        `age_s`: how long ago (s of robot time) the latest refusal was noted, if given. A
+        lockstep hold or a watchdog stop is no refused command and is named as what it is.
         """
+        what = _NOT_REFUSALS.get(self.last_code, 'rejected commands')
         when = f', the last {age_s:.2f} s ago' if age_s is not None else ''
-        line = f'rejected commands{when} ({self.last_code}: {self.last_message})'
+        line = f'{what}{when} ({self.last_code}: {self.last_message})'
         if self.limit_code and self.last_code != self.limit_code:
             line += f'; held at a limit since ({self.limit_code}: {self.limit_message})'
         return line
+
+
+_NOT_REFUSALS = {'lockstep_timeout': 'lockstep holds', 'watchdog': 'command stream stopped'}
+"""What `Status.rejection_summary` calls the noted events that are no refused command."""
 
 
 class Emulator:

@@ -177,6 +177,9 @@ def test_a_refusal_warns_within_the_recent_window_of_robot_time_only(emu):
     assert st.counts == {'singularity': 1}        # the count stays
     emu.note('speed', 'jump')                     # a new refusal opens the window again
     assert ls.rejection_recent(st, emu.stamp_ns)
+    lp.hold_step(emu)                             # so does a lockstep hold, named as one
+    assert st.rejection_summary(0.0).startswith('lockstep holds, the last 0.00 s ago '
+                                                '(lockstep_timeout: no command for step')
 
 
 def test_reset_ends_the_warning_at_once_and_keeps_the_counts():
