@@ -9,10 +9,11 @@ with their own Agg canvas, no pyplot) and saved as PNG:
   and the corresponding cut-off frequencies shaded; the modelled pose variants (below) in grey show
   where the real responses spread.
 - ``step_responses.png``: unit-step responses of the loop, one panel per Q cut-off, four
-  models each, with the 2 % band.
+  models each (No DOB, full, reduced, proposed), with the 2 % band.
 - ``small_gain.png``: ``|Delta^-1|`` of each modelled pose variant against ``|G|`` (the reference
   §2.2 criterion) and ``|T_Delta| = |G Q Pn^-1|`` (the loop the uncertainty actually sees), one
-  panel per DOB model.
+  panel per DOB model, each reading's worst margin marked at its frequency (a failed one in
+  red, also in the panel title).
 - ``summary.md``: settings, the step tables per cut-off, the small-gain margins, links.
 
 The modelled plant for the small-gain picture
@@ -141,12 +142,12 @@ def step_figure(responses: dict, setup: AnalysisSetup, path: Path, t_show: float
             on_grid = {}
             for name, resp in by_model.items():
                 keep = resp.t <= t_show
-                label = ps.tau_label(setup.tau_n) if name == 'proposed' else name
+                label = ps.model_label(name, setup.tau_n)
                 ax.plot(resp.t[keep], resp.v[keep], lw=1.5, label=label, **ps.model_style(name),
                         zorder=3 if name == 'full' else 2)      # full dashed over none
-                on_grid[name] = np.interp(grid, resp.t, resp.v)
-            ps.call_out_overlap(ax, grid, on_grid, tol=0.01, where=(0.3, 0.04))
-            ax.set_title(f'fQ = {fq:g} Hz')
+                on_grid[label] = np.interp(grid, resp.t, resp.v)
+            ps.call_out_overlap(ax, grid, on_grid, tol=0.01, unit='of Vr', where=(0.3, 0.04))
+            ax.set_title(f'fQ = {ps.fq_text(fq)} Hz')
             ax.set_xlabel('time after the step (s)')
             ax.set_ylabel('V / Vr step (-)')
             ax.set_xlim(0, t_show)
@@ -174,31 +175,76 @@ def small_gain_data(setup: AnalysisSetup, fq: float, models=DOB_MODELS, f_hz=SG_
     return delta_inv, gains, margins
 
 
+SG_SPAN_DB = 30.0
+"""How far above the loop gains' highest point `small_gain_figure` shows |Delta^-1| (dB)."""
+
+
+def _mark_margin(ax, f_hz, gain_db, dinv_db, res, text, colour, side):
+    """Draw the gap of a `SmallGainResult` at its worst frequency, `text` on `side` of it."""
+    i = int(np.argmin(np.abs(f_hz - res.worst_hz)))
+    lo, hi = sorted((gain_db[i], dinv_db[i]))
+    ax.annotate('', (f_hz[i], hi), (f_hz[i], lo),
+                arrowprops=dict(arrowstyle='<->', color=colour, lw=1.2, shrinkA=0, shrinkB=0))
+    ax.plot([f_hz[i]], [dinv_db[i]], marker='o', ms=4, color=colour, ls='none', label='_worst')
+    ax.annotate(text, (f_hz[i], (lo + hi) / 2), xytext=(-7 if side == 'left' else 7, 0),
+                textcoords='offset points', fontsize=7, color=colour, va='center',
+                ha='right' if side == 'left' else 'left',
+                bbox=dict(fc='white', ec='none', alpha=0.85, pad=1))
+
+
 def small_gain_figure(setup: AnalysisSetup, fq: float, path: Path, f_hz=SG_FREQ_HZ) -> dict:
-    """Draw the small-gain picture; returns the margins of `small_gain_data`."""
+    """
+    Draw the small-gain picture; returns the margins of `small_gain_data`.
+
+    The y range runs from the loop gains' lowest point to `SG_SPAN_DB` above their highest
+    (|Delta^-1| above that, the low frequencies where the variants agree, is not drawn and
+    the y label says so), so the crossings are readable; each panel marks its worst margin
+    of both readings at its frequency, and says which fail.
+    """
     delta_inv, gains, margins = small_gain_data(setup, fq, f_hz=f_hz)
-    with ps.figure(path, (10, 3.6 * len(gains)), len(gains), 1, sharex=True) as (fig, axes):
+    with ps.figure(path, (10, 3.8 * len(gains)), len(gains), 1, sharex=True) as (fig, axes):
         axes = np.atleast_1d(axes)
+        loop_db = np.concatenate([_db(x) for g in gains.values() for x in g])
+        y_lo = float(np.floor(np.min(loop_db) / 10) * 10) - 5
+        y_hi = float(np.max(loop_db)) + SG_SPAN_DB
         for ax, (name, (g, t)) in zip(axes, gains.items()):
+            shown = {}
             for i, (label, d) in enumerate(delta_inv.items()):
-                ax.semilogx(f_hz, _db(d), lw=1.0, label=f'|Delta^-1| {label}',
-                            **ps.pose_style(i + 1))
+                d_db = _db(d)
+                shown[label] = d_db
+                ax.semilogx(f_hz, np.where(d_db <= y_hi, d_db, np.nan), lw=1.0,
+                            label=f'|Delta^-1| {label}', **ps.pose_style(i + 1))
             colour = ps.MODEL_STYLE[name]['color']
+            model = ps.model_label(name)          # tau_n: in the figure's title
             ax.semilogx(f_hz, _db(g), color=colour, ls='-', lw=2,
-                        label=f'|G| {name} (reference §2.2)')
+                        label=f'|G| {model} (reference §2.2)')
             ax.semilogx(f_hz, _db(t), color=colour, ls=(0, (1, 1)), lw=1.8,
-                        label=f'|T_Delta| = |G Q / Pn| {name}')
-            worst = min(m[0].margin_db for m in margins[name].values())
-            worst_t = min(m[1].margin_db for m in margins[name].values())
-            ax.set_title(f'{name} model, fQ = {fq:g} Hz: worst margin {worst:+.1f} dB (|G|), '
-                         f'{worst_t:+.1f} dB (|T_Delta|)')
-            ax.margins(y=0.05)
+                        label=f'|T_Delta| = |G Q / Pn| {model}')
+            verdicts = []
+            readings = (('|G|', g, 'left'), ('|T_Delta|', t, 'right'))
+            for k, (reading, gain, side) in enumerate(readings):
+                worst_var = min(margins[name], key=lambda v: margins[name][v][k].margin)
+                res = margins[name][worst_var][k]
+                fails = not res.holds
+                verdicts.append(f'{reading} {res.margin_db:+.1f} dB'
+                                + (' FAILS' if fails else ''))
+                _mark_margin(ax, f_hz, _db(gain), shown[worst_var], res,
+                             f'{reading}: {res.margin_db:+.1f} dB at {res.worst_hz:.1f} Hz'
+                             + (', FAILS' if fails else ''),
+                             ps.OKABE_ITO[6] if fails else '0.25', side)
+            failed = any(not margins[name][v][k].holds for v in margins[name] for k in (0, 1))
+            ax.set_title(f'{model} model, fQ = {ps.fq_text(fq)} Hz: worst margin '
+                         + ', '.join(verdicts), color=ps.OKABE_ITO[6] if failed else 'black')
+            ax.set_ylim(y_lo, y_hi)
+            ax.text(0.01, 0.97, f'|Delta^-1| above {y_hi:.0f} dB not drawn; arrows: the worst '
+                    'margin of each reading (its pose variant: dot)', transform=ax.transAxes,
+                    fontsize=7, va='top', ha='left', color='0.25')
             ax.set_ylabel('magnitude (dB)')
             ax.grid(True, which='both', alpha=0.3)
             ps.legend(ax, loc='lower left', ncol=2)
         axes[-1].set_xlabel('frequency (Hz)')
         fig.suptitle('Small gain: loop gains against the inverse multiplicative uncertainty of '
-                     f'modelled pose variants (proposed tau_n = {setup.tau_n:g} s)')
+                     f'modelled pose variants (proposed $\\tau_n$ = {setup.tau_n:g} s)')
     return margins
 
 

@@ -336,7 +336,12 @@ def to_json(res: IdentifyResult, plots: dict | None = None) -> dict:
 
 
 def write_plots(res: IdentifyResult, out_dir: Path) -> dict:
-    """Write ``identify_frf_<axis>.png`` and ``identify_small_gain_<axis>.png``; name -> path."""
+    """
+    Write ``identify_frf_<axis>.png`` and ``identify_small_gain_<axis>.png``; name -> path.
+
+    The small-gain plot circles every measured line where a pose's ``|Delta^-1|`` lies
+    below one of the loop gains (`crossings`) and names the pose, band and gains.
+    """
     from dob_control import plot_style as ps
     from dob_control.robust_stability import uncertainty_loop_gains
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -378,7 +383,8 @@ def write_plots(res: IdentifyResult, out_dir: Path) -> dict:
                         ls='--', lw=1.5)
             r = res.responses[ref]
             ps.call_out_overlap(am, r.f_hz, {f'measured {ref[0]}': db(r.H), 'its fit': db(
-                mf.model_response(fit, r.f_hz, res.sampling))}, tol=0.5, where=(0.55, 0.55))
+                mf.model_response(fit, r.f_hz, res.sampling))}, tol=0.5, unit='dB',
+                where=(0.55, 0.55))
             am.set_ylabel('|V / Vi| (dB)')
             ap.set_ylabel('phase of V / Vi (deg)')
             ap.set_xlabel('frequency (Hz)')
@@ -398,6 +404,7 @@ def write_plots(res: IdentifyResult, out_dir: Path) -> dict:
                             label=f'|Delta^-1| {key[0]}', **ps.pose_style(i))
             fg = np.asarray(res.responses[ref].f_hz)
             plant = RobotPlant(fit.pi, fit.dynamics, fit.delay_s)
+            gains = {}
             for name, model in nominal_models(res, axis).items():
                 if name == 'none':
                     continue
@@ -406,6 +413,8 @@ def write_plots(res: IdentifyResult, out_dir: Path) -> dict:
                 ax.semilogx(fg, db(G), color=colour, ls='-', lw=2, label=f'|G| {name}')
                 ax.semilogx(fg, db(T), color=colour, ls=(0, (1, 1)), lw=1.5,
                             label=f'|G Q/Pn| {name}')
+                gains[name] = (G, T)
+            _mark_crossings(ax, res, others, gains)
             if not others:
                 ax.text(0.5, 0.6, f'only the reference pose ({ref[0]}) was measured:\n'
                         'no |Delta^-1| to check the loop gains against',
@@ -420,6 +429,59 @@ def write_plots(res: IdentifyResult, out_dir: Path) -> dict:
             ps.legend(ax, loc='lower left', ncol=2)
         plots[f'small_gain_{axis}'] = str(path)
     return plots
+
+
+def crossings(res: IdentifyResult, key, gains: dict) -> list[dict]:
+    """
+    Where the measured ``|Delta^-1|`` of `key` lies below a loop gain (the check fails there).
+
+    `gains` maps a model name to ``(G, G Q/Pn)`` on the measured lines of the reference
+    pose (those of `key`). Returns one entry per pose and run of failing lines:
+    ``{'f_lo', 'f_hi'}`` (Hz, first and last failing line), ``'f'`` and ``'db'`` (every
+    failing line and its ``|Delta^-1|`` in dB) and ``'below'`` (the loop gains it is under,
+    e.g. ``['|G Q/Pn| full']``).
+    """
+    f = np.asarray(res.responses[key].f_hz)
+    d = np.abs(res.delta_inv[key])
+    under = {}
+    for name, (G, T) in gains.items():
+        for reading, g in ((f'|G| {name}', G), (f'|G Q/Pn| {name}', T)):
+            if np.shape(g) == f.shape:
+                under[reading] = d < np.abs(g)
+    if not under:
+        return []
+    bad = np.any(list(under.values()), axis=0)
+    out = []
+    for run in np.split(np.flatnonzero(bad), np.flatnonzero(np.diff(np.flatnonzero(bad)) > 1)
+                        + 1):
+        if run.size:
+            out.append({'f_lo': float(f[run[0]]), 'f_hi': float(f[run[-1]]),
+                        'f': f[run], 'db': 20 * np.log10(d[run]),
+                        'below': [r for r, m in under.items() if m[run].any()]})
+    return out
+
+
+def _mark_crossings(ax, res, keys, gains) -> None:
+    """Circle the lines where a pose's ``|Delta^-1|`` dips below a loop gain, and name them."""
+    from dob_control import plot_style as ps
+    notes, first = [], True
+    for key in keys:
+        for c in crossings(res, key, gains):
+            ax.plot(c['f'], c['db'], ls='none', marker='o', ms=7, mfc='none', mew=1.4,
+                    color=ps.OKABE_ITO[6],
+                    label='|Delta^-1| below a loop gain: the check fails' if first else '_')
+            first = False
+            span = (f"{c['f_lo']:.3g} Hz" if c['f_lo'] == c['f_hi']
+                    else f"{c['f_lo']:.3g}-{c['f_hi']:.3g} Hz")
+            notes.append(f"{key[0]} at {span}: below {', '.join(c['below'])}")
+            up = len(notes) % 2 == 0            # alternate above / below: neighbours apart
+            ax.annotate(key[0], (c['f'][0], c['db'][0]), xytext=(-5, 5 if up else -12),
+                        textcoords='offset points', fontsize=7, ha='right',
+                        color=ps.OKABE_ITO[6])
+    if notes:
+        ax.text(0.99, 0.98, '\n'.join(notes), transform=ax.transAxes, fontsize=7, ha='right',
+                va='top', color=ps.OKABE_ITO[6],
+                bbox=dict(boxstyle='round', fc='white', ec=ps.OKABE_ITO[6], alpha=0.9))
 
 
 def _fmt(v, nd=4):

@@ -11,7 +11,11 @@ pyplot and no change to the global ``rcParams`` (font sizes are given per figure
 - the nominal models always look the same (`MODEL_STYLE`); the reference is a thin black
   dashed line; bands are filled with a visible alpha (`BAND_ALPHA`);
 - labels carry symbols with units: ``velocity (mm/s)``, ``proposed, τn = 0.05 s``;
-  a unitless quantity is marked ``(-)``;
+  a unitless quantity is marked ``(-)``; times after a step are in s;
+- one name per controller setting in every figure (`model_label`): ``No DOB``, ``full``,
+  ``reduced``, ``proposed, τn = 0.05 s`` (τn as a subscripted symbol); a Q cut-off is
+  written with three significant digits (`fq_text`: ``fQ = 6.51 Hz``), in titles, legends
+  and file names alike;
 - legends sit inside the axes (``loc='best'``, framed), never outside the canvas.
 
 `capture` lets a test collect every figure a verb saves (test/test_figures.py checks them).
@@ -82,18 +86,43 @@ def tau_label(tau_n: float) -> str:
     return f'proposed, $\\tau_n$ = {tau_n:g} s'
 
 
+MODEL_LABELS = {'none': 'No DOB', 'full': 'full', 'reduced': 'reduced', 'proposed': 'proposed'}
+"""The one name of each nominal model in figures (the parameter's value, but 'No DOB')."""
+
+
+def model_label(name: str, tau_n: float | None = None) -> str:
+    """
+    Name of a controller setting in every figure: 'No DOB', 'full', 'reduced', `tau_label`.
+
+    `tau_n` (s) is used for the proposed model only; an unknown `name` is returned as is.
+    """
+    if name == 'proposed' and tau_n is not None:
+        return tau_label(tau_n)
+    return MODEL_LABELS.get(name, name)
+
+
+def fq_text(fq_hz: float) -> str:
+    """Write a Q cut-off (Hz) with three significant digits, no unit: '7.5', '6.51', '15'."""
+    return f'{fq_hz:.3g}'
+
+
 @contextlib.contextmanager
-def figure(path, figsize, nrows: int = 1, ncols: int = 1, **subplot_kw):
+def figure(path, figsize, nrows: int = 1, ncols: int = 1, mosaic=None, **subplot_kw):
     """
     Yield ``(fig, axes)`` in the project's style; on leaving, save to `path` as PNG.
 
-    ``axes`` is what `Figure.subplots` returns (squeezed). The figure uses the constrained
-    layout, so titles, labels and legends stay on the canvas.
+    ``axes`` is what `Figure.subplots` returns (squeezed), or with a `mosaic` (a layout
+    for `Figure.subplot_mosaic`, which then gets `subplot_kw`) the dict of its axes by
+    name. The figure uses the constrained layout, so titles, labels and legends stay on
+    the canvas.
     """
     with matplotlib.rc_context(_RC):
         fig = Figure(figsize=figsize, layout='constrained')
         FigureCanvasAgg(fig)
-        axes = fig.subplots(nrows, ncols, **subplot_kw)
+        if mosaic is not None:
+            axes = fig.subplot_mosaic(mosaic, **subplot_kw)
+        else:
+            axes = fig.subplots(nrows, ncols, **subplot_kw)
         yield fig, axes
         save(fig, path)
 
@@ -113,12 +142,15 @@ def legend(ax, **kw):
     return ax.legend(**kw)
 
 
-def call_out_overlap(ax, x, series: dict, tol: float, where=(0.02, 0.04)) -> list[str]:
+def call_out_overlap(ax, x, series: dict, tol: float, unit: str,
+                     where=(0.02, 0.04)) -> list[str]:
     """
     Say in `ax` which series lie on top of each other (max ``|a - b|`` below `tol`).
 
-    `series` maps a label to y samples on the common `x`. Returns the notes written, e.g.
-    ``'none and full overlap (max diff 0.004)'``, one line each, in the lower left corner.
+    `series` maps a label to y samples on the common `x`; `unit` is the unit of those
+    samples as written after the number (``'dB'``, ``'mm/s'``, ``'of Vr'``). Returns the
+    notes written, e.g. ``'No DOB and full overlap (max difference 0.004 of Vr)'``, one
+    line each, at `where` (axes fraction of the lower left corner).
     """
     import numpy as np
     names = list(series)
@@ -127,7 +159,7 @@ def call_out_overlap(ax, x, series: dict, tol: float, where=(0.02, 0.04)) -> lis
         for b in names[i + 1:]:
             d = float(np.nanmax(np.abs(np.asarray(series[a]) - np.asarray(series[b]))))
             if d < tol:
-                notes.append(f'{a} and {b} overlap (max difference {d:.2g})')
+                notes.append(f'{a} and {b} overlap (max difference {d:.2g} {unit})')
     if notes:
         ax.text(*where, '\n'.join(notes), transform=ax.transAxes, fontsize=7, va='bottom',
                 ha='left', bbox=dict(boxstyle='round', fc='white', ec=GREY, alpha=0.9))
