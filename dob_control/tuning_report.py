@@ -357,87 +357,195 @@ def summary_markdown(prep, grid, chosen, paper, plots, dist) -> str:
     return '\n'.join(L)
 
 
+def shortfalls(ev: dict, opts: tu.TuneOptions) -> list[str]:
+    """List what keeps an evaluated tuning from being admissible (empty: it is), one each."""
+    out = []
+    if ev['margin'] < opts.margin:
+        out.append(f"margin {ev['margin']:.3g} < {opts.margin:g}")
+    if not ev['stable']:
+        out.append('unstable')
+    elif ev['delay_margin_s'] < opts.min_delay_margin_s:
+        out.append(f"extra delay {ev['delay_margin_s'] * 1e3:.2f} ms < "
+                   f'{opts.min_delay_margin_s * 1e3:g} ms')
+    over = max(e['step']['overshoot_pct'] for e in ev['per_key'].values())
+    if over > opts.max_overshoot_pct:
+        out.append(f'overshoot {over:.2f} % > {opts.max_overshoot_pct:g} %')
+    return out
+
+
+def plot_label(ev: dict, opts: tu.TuneOptions | None = None) -> str:
+    """
+    Legend text of an evaluated tuning: its source, setting and, with `opts`, its shortfalls.
+
+    'chosen: proposed, τn = 0.039 s, fQ = 6.51 Hz'; a tuning that is not admissible under
+    `opts` says why: '..., not admissible: margin 1.35 < 2' (`shortfalls`).
+    """
+    from dob_control import plot_style as ps
+    source = ev['label'].split(' (')[0]
+    text = (f"{source}: {ps.model_label(ev['model'], ev['tau_n'])}, "
+            f"fQ = {ps.fq_text(ev['fq_hz'])} Hz")
+    short = shortfalls(ev, opts) if opts is not None else []
+    if short:
+        text += ', not admissible: ' + ', '.join(short)
+    return text
+
+
+def isolated_dips(m_db: np.ndarray, depth_db: float = 3.0) -> np.ndarray:
+    """
+    Grid points whose margin (dB) lies more than `depth_db` below most of their neighbours.
+
+    On the margin map these are the dark specks: a narrow resonance of the loop (a peak of
+    ``|G|`` a fraction of a hertz wide) that the frequency grid of the check samples at
+    these (tau_n, fQ) only; next to them the same peak falls between grid frequencies and
+    reads higher. "Most": below the median of the (up to eight) neighbours, so two specks
+    side by side are both found. Returns a boolean array of the shape of `m_db`.
+    """
+    m = np.asarray(m_db, float)
+    pad = np.pad(m, 1, mode='constant', constant_values=np.nan)
+    nb = np.stack([pad[1 + di:1 + di + m.shape[0], 1 + dj:1 + dj + m.shape[1]]
+                   for di in (-1, 0, 1) for dj in (-1, 0, 1) if (di, dj) != (0, 0)])
+    with np.errstate(invalid='ignore'):
+        typical = np.nanmedian(np.where(np.isfinite(nb), nb, np.nan), axis=0)
+    return np.isfinite(m) & np.isfinite(typical) & (m < typical - depth_db)
+
+
 def write_plots(prep, grid, chosen, paper, out_dir: Path) -> dict:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    """
+    Write ``tune_margin_map.png``, ``tune_step.png`` and ``tune_attenuation.png``; name -> path.
+
+    Drawn in the project's style (`plot_style`). The margin map shades the admissible
+    points and marks the isolated dips of the margin (`isolated_dips`) with what they are;
+    the step and attenuation plots name each tuning with its setting and say which ones
+    fall short of the required margin; the attenuation plot marks the disturbance lines of
+    the recordings where there are some and says so where there are none.
+    """
+    from dob_control import plot_style as ps
     plots = {}
+    required = prep.opts.margin
+    margin_db = 20 * math.log10(required)
 
-    def save(fig, name):
-        fig.tight_layout()
+    def path(name):
         p = out_dir / f'tune_{name}.png'
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
         plots[name] = str(p)
+        return p
 
-    fig, ax = plt.subplots(figsize=(8, 5.5))
-    m_db = 20 * np.log10(np.maximum(grid.margin, 1e-6))
-    if grid.model == 'proposed':
-        pc = ax.pcolormesh(grid.fq, grid.tau * 1e3, np.clip(m_db, -20, 40), shading='nearest',
-                           cmap='viridis')
-        ax.contour(grid.fq, grid.tau * 1e3, m_db, levels=[20 * math.log10(prep.opts.margin)],
-                   colors='w', linewidths=1.5)
-        ax.contour(grid.fq, grid.tau * 1e3, grid.admissible.astype(float), levels=[0.5],
-                   colors='r', linewidths=1, linestyles='--')
-        fig.colorbar(pc, ax=ax, label='small-gain margin, worst pose and reading [dB]')
-        lo, hi = TAU_N_USABLE_RANGE_S
-        ax.axhspan(lo * 1e3, hi * 1e3, color='w', alpha=0.12)
-        if chosen:
-            ax.plot(chosen['fq_hz'], chosen['tau_n'] * 1e3, 'r*', ms=16, label='chosen')
-        for p, mk in zip(paper, ('ws', 'wD')):
-            ax.plot(p['fq_hz'], p['tau_n'] * 1e3, mk, ms=9, mec='k', label=p['label'])
-        ax.set_xscale('log')
-        ax.set_ylabel('tau_n [ms]')
-        ax.set_title(f'margin over (tau_n, fQ); white: margin {prep.opts.margin:g}, '
-                     'red dashed: admissible; band: usable tau_n (§2)', fontsize=9)
-    else:
-        ax.semilogx(grid.fq, m_db[0], 'k')
-        ax.axhline(20 * math.log10(prep.opts.margin), color='r', ls='--')
-        if chosen:
-            ax.plot(chosen['fq_hz'], 20 * math.log10(chosen['margin']), 'r*', ms=14,
-                    label='chosen')
-        ax.set_ylabel('small-gain margin [dB]')
-    ax.set_xlabel('fQ [Hz]')
-    ax.legend(fontsize=8, loc='lower left')
-    save(fig, 'margin_map')
+    with ps.figure(path('margin_map'), (8.5, 5.8)) as (fig, ax):
+        m_db = 20 * np.log10(np.maximum(grid.margin, 1e-6))
+        if grid.model == 'proposed':
+            tau_ms = grid.tau * 1e3
+            pc = ax.pcolormesh(grid.fq, tau_ms, np.clip(m_db, -20, 40), shading='nearest',
+                               cmap='viridis')
+            fig.colorbar(pc, ax=ax, label='small-gain margin, worst pose and reading (dB)')
+            if grid.admissible.any():
+                ax.contourf(grid.fq, tau_ms, grid.admissible.astype(float), levels=[0.5, 1.5],
+                            colors=[(1, 1, 1, 0.3)], hatches=['//'])
+            ax.fill([], [], facecolor=(1, 1, 1, 0.3), hatch='//', edgecolor='0.2',
+                    label='admissible: every margin, delay margin and overshoot met')
+            ax.contour(grid.fq, tau_ms, m_db, levels=[margin_db], colors='w',
+                       linewidths=1.5)
+            ax.plot([], [], color='w', lw=1.5, label=f'margin {required:g} '
+                    f'({margin_db:.1f} dB)')
+            ax.contour(grid.fq, tau_ms, grid.admissible.astype(float), levels=[0.5],
+                       colors=ps.OKABE_ITO[6], linewidths=1, linestyles='--')
+            ax.plot([], [], color=ps.OKABE_ITO[6], lw=1, ls='--',
+                    label='edge of the admissible region')
+            lo, hi = TAU_N_USABLE_RANGE_S
+            ax.axhspan(lo * 1e3, hi * 1e3, color='w', alpha=0.12, lw=0,
+                       label='usable $\\tau_n$ (reference §2)')
+            dips = isolated_dips(m_db)
+            if dips.any():
+                ii, jj = np.nonzero(dips)
+                ax.plot(grid.fq[jj], tau_ms[ii], ls='none', marker='s', ms=7, mfc='none',
+                        mec=ps.OKABE_ITO[1], mew=1.0,
+                        label=f'{dips.sum()} isolated dips: a narrow loop resonance that the '
+                        'frequency grid of the check hits here only'
+                        + ('' if (grid.admissible & _near(dips)).any()
+                           else ', no dip next to an admissible point'))
+            if chosen:
+                ax.plot(chosen['fq_hz'], chosen['tau_n'] * 1e3, '*', color=ps.OKABE_ITO[6],
+                        mec='k', ms=16, ls='none', label=plot_label(chosen))
+            for p, mk in zip(paper, ('s', 'D')):
+                ax.plot(p['fq_hz'], p['tau_n'] * 1e3, mk, color='w', mec='k', ms=9,
+                        ls='none', label=plot_label(p, prep.opts))
+            ax.set_xscale('log')
+            ax.set_ylabel('$\\tau_n$ (ms)')
+            ax.set_title(f'small-gain margin over ($\\tau_n$, fQ), {grid.admissible.sum()} '
+                         f'of {grid.admissible.size} points admissible')
+            ps.legend(ax, loc='lower left', fontsize=6.5)
+        else:
+            ax.semilogx(grid.fq, m_db[0], color='k', label=f'{grid.model}: margin')
+            ax.axhline(margin_db, color=ps.OKABE_ITO[6], ls='--',
+                       label=f'required margin {required:g}')
+            ok = grid.admissible[0]
+            ax.fill_between(grid.fq, 0, 1, where=ok, transform=ax.get_xaxis_transform(),
+                            color=ps.OKABE_ITO[3], alpha=ps.BAND_ALPHA, lw=0,
+                            label='admissible fQ')
+            if chosen:
+                ax.plot(chosen['fq_hz'], 20 * math.log10(chosen['margin']), '*',
+                        color=ps.OKABE_ITO[6], ms=14, ls='none', label=plot_label(chosen))
+            ax.set_ylabel('small-gain margin (dB)')
+            ax.set_title(f'small-gain margin over fQ, {grid.model} model')
+            ps.legend(ax, loc='lower left')
+        ax.set_xlabel('fQ (Hz)')
 
     if chosen:
         ref = prep.data[prep.keys[0]].ref
-        fig, ax = plt.subplots(figsize=(8, 5))
-        for ev, style in zip([chosen] + paper, ('r', 'k', 'b')):
-            t, v = ev['per_key'][ref]['_step']
-            ax.plot(t * 1e3, v / STEP_VELOCITY, style, lw=1.4, label=ev['label'])
-        none = predicted_step(prep, ref, NoDob(), 1.0)
-        ax.plot(none['t'] * 1e3, none['v'] / STEP_VELOCITY, color='grey', lw=1,
-                label='No DOB')
-        ax.set_xlim(0, 600)
-        ax.set_xlabel('time after the step [ms]')
-        ax.set_ylabel('V / Vr')
-        ax.set_title(f'predicted step, sampled loop at {ref[0]} {ref[1]}')
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-        save(fig, 'step')
+        evs = [chosen] + paper
+        styles = [dict(color=ps.OKABE_ITO[6], ls='-'), dict(color=ps.OKABE_ITO[5], ls='--'),
+                  dict(color=ps.OKABE_ITO[1], ls='-.')]
+        with ps.figure(path('step'), (8, 5)) as (fig, ax):
+            for ev, st in zip(evs, styles):
+                t, v = ev['per_key'][ref]['_step']
+                ax.plot(t, v / STEP_VELOCITY, lw=1.4, label=plot_label(ev, prep.opts), **st)
+            none = predicted_step(prep, ref, NoDob(), 1.0)
+            ax.plot(none['t'], none['v'] / STEP_VELOCITY, lw=1.0, label='No DOB',
+                    **ps.model_style('none'))
+            ax.set_xlim(0, 0.6)
+            ax.set_xlabel('time after the step (s)')
+            ax.set_ylabel('V / Vr (-)')
+            ax.set_title(f'predicted step, sampled loop at {ref[0]} {ref[1]}')
+            ps.legend(ax, loc='lower right')
 
-        fig, ax = plt.subplots(figsize=(8, 5))
-        f = np.geomspace(0.1, 0.99 * prep.rate_hz / 2, 800)
-        d = prep.data[ref]
-        P = mf.discrete_response(d.own_tf, f, prep.rate_hz, d.own_delay_s, 0, 'velocity')
-        for ev, style in zip([chosen] + paper, ('r', 'k', 'b')):
-            model = build_model(prep, ev['model'], ref[1], ev['tau_n'])
-            obs = sl.sample_observer(model, QFilter(ev['fq_hz']), prep.rate_hz)
-            S = sl.sensitivity(P, obs, f, prep.rate_hz)
-            ax.semilogx(f, 20 * np.log10(np.abs(S)), style, lw=1.4, label=ev['label'])
-            for ln in ev['per_key'][ref].get('disturbance_lines', []):
-                ax.plot(ln['f_hz'], ln['atten_db'], style + 'o', ms=4)
-        ax.axvspan(*prep.opts.band_hz, color='g', alpha=0.08, label='objective band')
-        ax.axhline(0, color='grey', lw=0.8)
-        ax.set_xlabel('frequency [Hz]')
-        ax.set_ylabel('|S| = with DOB / without [dB]')
-        ax.set_title('disturbance attenuation (dots: disturbance lines in the recordings)')
-        ax.grid(True, which='both', alpha=0.3)
-        ax.legend(fontsize=8)
-        save(fig, 'attenuation')
+        with ps.figure(path('attenuation'), (8, 5)) as (fig, ax):
+            f = np.geomspace(0.1, 0.99 * prep.rate_hz / 2, 800)
+            d = prep.data[ref]
+            P = mf.discrete_response(d.own_tf, f, prep.rate_hz, d.own_delay_s, 0, 'velocity')
+            n_lines = 0
+            for ev, st in zip(evs, styles):
+                model = build_model(prep, ev['model'], ref[1], ev['tau_n'])
+                obs = sl.sample_observer(model, QFilter(ev['fq_hz']), prep.rate_hz)
+                S = sl.sensitivity(P, obs, f, prep.rate_hz)
+                ax.semilogx(f, 20 * np.log10(np.abs(S)), lw=1.4,
+                            label=plot_label(ev, prep.opts), **st)
+                lines = ev['per_key'][ref].get('disturbance_lines', [])
+                if lines:
+                    ax.plot([ln['f_hz'] for ln in lines], [ln['atten_db'] for ln in lines],
+                            ls='none', marker='o', ms=5, color=st['color'],
+                            label='_lines' if n_lines else
+                            'disturbance lines in the recordings (at their frequency)')
+                    n_lines += len(lines)
+            ax.axvspan(*prep.opts.band_hz, color=ps.OKABE_ITO[3], alpha=0.12, lw=0,
+                       label=f'objective band {prep.opts.band_hz[0]:g}-'
+                       f'{prep.opts.band_hz[1]:g} Hz')
+            ax.axhline(0, color=ps.GREY, lw=0.8)
+            ax.set_xlabel('frequency (Hz)')
+            ax.set_ylabel('|S| = with DOB / without (dB)')
+            better = [ev for ev in paper if ev['worst_atten_db'] < chosen['worst_atten_db']
+                      and shortfalls(ev, prep.opts)]
+            ax.set_title(f'predicted disturbance attenuation at {ref[0]} {ref[1]}'
+                         + ('' if n_lines else '; no disturbance lines in the recordings')
+                         + ('\nthe settings that attenuate more than the chosen one are not '
+                            'admissible (legend: why)' if better else ''))
+            ax.grid(True, which='both', alpha=0.3)
+            ps.legend(ax, loc='lower right')
     return plots
+
+
+def _near(mask: np.ndarray) -> np.ndarray:
+    """`mask` grown by one grid point in every direction."""
+    pad = np.pad(mask, 1)
+    return np.any([pad[1 + di:1 + di + mask.shape[0], 1 + dj:1 + dj + mask.shape[1]]
+                   for di in (-1, 0, 1) for dj in (-1, 0, 1)], axis=0)
 
 
 def run(res, opts: tu.TuneOptions, progress=None) -> dict:

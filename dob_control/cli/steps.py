@@ -26,8 +26,9 @@ class StepsVerb:
 
     The recordings are MCAP files of `identification` in step mode (e.g. from
     scripts/run_step_experiments.sh), read without a ROS graph. Writes a comparison table (stdout
-    and OUT/steps.md), OUT/steps.json, and paper-style plots in OUT (velocity vs time per method,
-    RMS bar chart, tau_n sweep when present).
+    and OUT/steps.md), OUT/steps.json, and paper-style plots in OUT (velocity vs time per method
+    at each fQ, and all runs of a speed side by side when they differ in fQ; RMS bar chart;
+    tau_n sweep when present).
 
     Definitions (along the step axis, times from the step; also under the table in steps.md):
     overshoot at the first peak of the step response (within 0.4 s of the step; later peaks
