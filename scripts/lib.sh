@@ -14,7 +14,8 @@
 # (DOB_STOP_WAIT_S, default 10 s) until no process of those groups runs, then SIGKILL to the
 # groups left, and every started PID is reaped. A Ctrl-C in a terminal reaches the script
 # only: it stops the nodes in its own order.
-# Traffic stays private: its own ROS_DOMAIN_ID (DOB_DOMAIN_ID to choose one) and discovery
+# Traffic stays private: its own ROS_DOMAIN_ID (DOB_DOMAIN_ID to choose one, else a free one
+# held by a lock, dob_free_domain) and discovery
 # limited to localhost. Nothing is written or removed outside OUT.
 #
 # Functions:
@@ -186,6 +187,29 @@ dob_check_domain() {
   [ "${DOB_DOMAIN_ID:-0}" -le 232 ] || dob_usage_error "DOB_DOMAIN_ID $DOB_DOMAIN_ID: out of range 0..232"
 }
 
+# dob_free_domain: sets ROS_DOMAIN_ID to one no other run on this machine holds. Each script
+# (and each test session, test/conftest.py) holds an exclusive flock on /tmp/dob_control-domain-N.lock
+# for its whole life, on file descriptor 9 (the kernel releases it when the script and every
+# process it started have ended), so two runs side by side never share a domain. Not in a
+# subshell: the lock lives with the descriptor. Without flock(1), one from the PID as before.
+dob_free_domain() {
+  if command -v flock >/dev/null 2>&1; then
+    _fd_start=$(( ($$ % 200) + 1 )); _fd_i=0
+    while [ $_fd_i -lt 200 ]; do
+      _fd_n=$(( ((_fd_start + _fd_i - 1) % 200) + 1 ))
+      _fd_f=/tmp/dob_control-domain-$_fd_n.lock
+      # a failed `exec` redirection would end a non-interactive sh: try the file first
+      if (: >>"$_fd_f") 2>/dev/null; then
+        exec 9>>"$_fd_f"
+        if flock -n 9; then ROS_DOMAIN_ID=$_fd_n; return 0; fi
+        exec 9>&-
+      fi
+      _fd_i=$((_fd_i + 1))
+    done
+  fi
+  ROS_DOMAIN_ID=$(( ($$ % 150) + 30 ))
+}
+
 dob_setup_env() {
   DOB_ROOT=$(cd "$(dirname "$0")/.." && pwd)
   DOB_PY=${DOB_PY:-python3}
@@ -194,7 +218,8 @@ dob_setup_env() {
     dob_log "error: $DOB_PY cannot import rclpy; source .venv/setup.sh (make setup) or a ROS install"
     exit 2
   fi
-  export ROS_DOMAIN_ID="${DOB_DOMAIN_ID:-$(( ($$ % 150) + 30 ))}"
+  if [ -n "${DOB_DOMAIN_ID:-}" ]; then ROS_DOMAIN_ID=$DOB_DOMAIN_ID; else dob_free_domain; fi
+  export ROS_DOMAIN_ID
   export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
   unset ROS_STATIC_PEERS
   export RCUTILS_LOGGING_BUFFERED_STREAM=0

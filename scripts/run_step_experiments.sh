@@ -27,7 +27,7 @@
 # with its log (OUTDIR/logs/<run>.<node>.log).
 # Environment: DOB_PRESET (emulator preset, default realistic), DOB_SEED, DOB_STEP_TIME_S
 # (default 2), DOB_EMULATOR_ARGS / DOB_CONTROLLER_ARGS (extra "-p name:=value" arguments),
-# DOB_DOMAIN_ID (default: one from the PID).
+# DOB_DOMAIN_ID (default: one no other run on this machine holds, see lib.sh).
 # Exit status: 0 all runs ok, 1 a run failed, 2 bad usage, 130 / 143 SIGINT / SIGTERM (every
 # node it started is stopped first).
 # The closed-loop tests (test/test_step_experiments.py) run it short: -d 3 or 6 -s slow -f 7.5.
