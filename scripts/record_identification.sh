@@ -16,8 +16,8 @@
 #   config/identification_realistic.yaml: four experiments on a drift that keeps friction
 #   one-signed; AXES applies, REPS does not),
 #   IDENT_EXTRA (extra identification -p args),
-#   DOB_DOMAIN_ID (as the other scripts; default: a random one, so that nothing else on this
-#   machine joins: an exported ROS_DOMAIN_ID, perhaps a live robot's, is not used).
+#   DOB_DOMAIN_ID (as the other scripts; default: one no other run on this machine holds,
+#   so that nothing else joins: an exported ROS_DOMAIN_ID, perhaps a live robot's, is not used).
 # Exit status: 0 done, 1 a recording failed, 2 bad usage, 130 / 143 SIGINT / SIGTERM.
 set -u
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -57,7 +57,6 @@ dob_check_domain
 dob_prepare_out OUT_DIR
 out=$OUT
 [ ! -f "$here/.venv/setup.sh" ] || . "$here/.venv/setup.sh"
-DOB_DOMAIN_ID=${DOB_DOMAIN_ID:-$(( $(od -An -N2 -tu2 /dev/urandom) % 200 + 1 ))}
 dob_setup_env
 logs=$out/logs
 mkdir -p "$logs" || exit 1
