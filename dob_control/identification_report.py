@@ -28,7 +28,7 @@ Steps
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -51,7 +51,8 @@ class IdentifyOptions:
     reduced_band_hz: float = 5.0
     fq_hz: float = paper.SMALL_GAIN_FQ_HZ
     tau_n: float = paper.TAU_N_S
-    reference_pose: str = 'pose1'
+    reference_pose: str | None = None
+    """The pose whose fit is the nominal R; None: pose1 if recorded, else the first recorded."""
 
 
 @dataclass
@@ -99,6 +100,8 @@ def identify(paths, opts: IdentifyOptions = IdentifyOptions(), progress=None) ->
         per.setdefault((e.pose, e.axis), []).append(e.frf())
     keys = sorted(per, key=lambda k: (_pose_sort_key(k[0]), k[1]))
     poses = sorted({k[0] for k in keys}, key=_pose_sort_key)
+    if opts.reference_pose is None:          # follow the recording
+        opts = replace(opts, reference_pose='pose1' if 'pose1' in poses else poses[0])
     if opts.reference_pose not in poses:
         raise ValueError(f'reference pose {opts.reference_pose!r} is not among the recorded '
                          f"poses ({', '.join(poses)}); choose one of them")

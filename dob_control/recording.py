@@ -670,23 +670,55 @@ def output_dir_problem(path) -> str | None:
     Why ``path`` cannot be (made) a writable directory, or None if it can.
 
     Checked before any work starts, so that a long computation or an experiment does not end
-    on an unwritable output. Creates nothing.
+    on an unwritable output. The answer is the file system's own: the missing directories are
+    made, a file is created in the last one, and what was made is removed again (nothing is
+    left behind). Permission bits alone do not tell (root may write everywhere by them, yet
+    ``/proc`` takes no new directory and a read-only mount no file).
     """
     text = str(path)
     if text.strip() == '':
         return 'an empty path; give a directory'
     p = Path(text)
-    if p.exists() and not p.is_dir():
-        return f'{p} exists and is not a directory; give a directory path'
-    probe = p
-    while not probe.exists():
-        if probe.parent == probe:
-            break
-        probe = probe.parent
-    if not probe.is_dir():
-        return f'{probe} is not a directory, so {p} cannot be created; choose another path'
-    if not os.access(probe, os.W_OK | os.X_OK):
-        return f'{probe} is not writable, so {p} cannot be created there; choose another path'
+    try:
+        if p.exists() and not p.is_dir():
+            return f'{p} exists and is not a directory; give a directory path'
+        probe = p
+        while not probe.exists():
+            if probe.parent == probe:
+                break
+            probe = probe.parent
+        if not probe.is_dir():
+            return f'{probe} is not a directory, so {p} cannot be created; choose another path'
+        if not os.access(probe, os.W_OK | os.X_OK):
+            return (f'{probe} is not writable, so {p} cannot be created there; choose another '
+                    'path')
+    except OSError as err:                 # a name too long, a loop of symbolic links
+        return f'{p} cannot be created: {err.strerror}; choose another path'
+    return _try_directory(p)
+
+
+def _try_directory(p: Path) -> str | None:
+    """Make the missing part of `p`, write a file in it, remove what was made; the failure."""
+    import tempfile
+    made, step = [], p
+    try:
+        for step in reversed((p, *p.parents)):
+            if not step.exists():
+                os.mkdir(step)
+                made.append(step)
+        step = p
+        with tempfile.TemporaryFile(dir=p):
+            pass
+    except OSError as err:
+        where = f' (at {step})' if step != p else ''
+        what = 'created' if made or step != p or not p.is_dir() else 'written to'
+        return f'{p} cannot be {what}: {err.strerror}{where}; choose another path'
+    finally:
+        for d in reversed(made):
+            try:
+                os.rmdir(d)
+            except OSError:
+                pass
     return None
 
 

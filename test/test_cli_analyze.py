@@ -236,3 +236,50 @@ def test_step_is_the_hidden_former_name_of_predict(capsys):
     listing = run(capsys, '--help')[1].splitlines()
     verbs = [ln.split()[0] for ln in listing if ln[:4] == '    ' and ln[4:5].strip()]
     assert 'predict' in verbs and 'steps' in verbs and 'step' not in verbs, listing
+
+
+BAGS = __import__('pathlib').Path(__file__).resolve().parents[1] / 'bags' / 'identification'
+NOT_CREATABLE = '/proc/dob_control_nope'
+"""A directory no process may make, root included (os.access alone says /proc is writable)."""
+
+
+@pytest.mark.skipif(not __import__('os').path.isdir('/proc/self'), reason='needs Linux /proc')
+@pytest.mark.parametrize('argv', [
+    ['identify', str(BAGS / 'linear_pose1_x_rep1.mcap')],
+    ['tune', str(BAGS / 'linear_pose1_x_rep1.mcap'), str(BAGS / 'linear_pose2_x_rep1.mcap')],
+    ['report'], ['predict', '--fq', '15'], ['steps', str(BAGS / 'linear_pose1_x_rep1.mcap')],
+])
+def test_every_writing_verb_refuses_an_out_that_cannot_be_made_before_any_work(capsys, argv):
+    status, out, err = run(capsys, *argv, '--out', NOT_CREATABLE)
+    assert status == 2 and out == '', (status, out, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and NOT_CREATABLE in lines[0] and 'Traceback' not in err, err
+    assert 'cannot be created' in lines[0], err      # before any reading: no progress line
+
+
+def test_identify_without_reference_pose_follows_a_recording_without_pose1(tmp_path, capsys):
+    status, out, err = run(capsys, 'identify', str(BAGS / 'linear_pose2_x_rep1.mcap'),
+                           '--out', str(tmp_path / 'o'), '--json', '--quiet')
+    assert status == 0, err
+    assert '--reference-pose' not in err
+    assert json.loads(out)['fit_of'].startswith('pose2'), out[:200]
+
+
+def test_steps_refuses_a_recording_given_twice_by_any_spelling(tmp_path, capsys):
+    bag = tmp_path / 'step_slow_proposed.mcap'
+    _synthetic_step_recording(bag, duration_s=2.0)
+    (tmp_path / 'sub').mkdir()
+    for second in (str(bag), str(tmp_path / 'sub' / '..' / bag.name)):
+        status, out, err = run(capsys, 'steps', str(bag), second, '--out',
+                               str(tmp_path / 'a'), '--no-plots')
+        assert status == 2 and out == '', err
+        assert len(err.strip().splitlines()) == 1 and 'twice' in err and second in err, err
+        assert not (tmp_path / 'a').exists()
+
+
+def test_identify_refuses_a_recording_named_twice_through_its_directory(tmp_path, capsys):
+    status, out, err = run(capsys, 'identify', str(BAGS), str(BAGS / 'linear_pose3_x_rep1.mcap'),
+                           '--out', str(tmp_path / 'o'))
+    assert status == 2 and out == '', err
+    assert len(err.strip().splitlines()) == 1 and 'twice' in err, err
+    assert not (tmp_path / 'o').exists()

@@ -217,3 +217,17 @@ def test_output_dir_problem(tmp_path):
     assert 'cannot be created' in output_dir_problem(tmp_path / 'f' / 'sub')
     assert 'empty' in output_dir_problem('')
     assert not (tmp_path / 'new').exists()
+
+
+@pytest.mark.skipif(not os.path.isdir('/proc/self'), reason='needs Linux /proc')
+def test_output_dir_problem_asks_the_file_system_not_the_permission_bits(tmp_path):
+    """/proc passes os.access for root but takes no directory: the mkdir itself is the probe."""
+    from dob_control.recording import output_dir_problem
+    for path in ('/proc/dob_control_nope', '/proc/dob_control_nope/deeper'):
+        why = output_dir_problem(path)
+        assert why is not None and 'cannot be created' in why and path in why, why
+    assert 'cannot be created' in output_dir_problem(tmp_path / ('a' * 300))
+    before = sorted(tmp_path.iterdir())
+    assert output_dir_problem(tmp_path / 'a' / 'b' / 'c') is None
+    assert output_dir_problem(tmp_path) is None
+    assert sorted(tmp_path.iterdir()) == before      # the probe left nothing behind

@@ -4,10 +4,11 @@
 Reads MCAP recordings of the identification node (no ROS graph needed): frequency responses
 from command velocity to measured velocity over whole periods with their noise, averaged per
 pose and axis; fit of Td R (delay, M1, B1, M2, B2, k with kp, ki given) and of the reduced
-model (Mrn, Brn); tau_n = Brn/kin and its usable range; Delta^-1 per pose against the pose-1
-fit and the small-gain check of §2.2 for each nominal model. Writes PNG plots and
+model (Mrn, Brn); tau_n = Brn/kin and its usable range; Delta^-1 per pose against the fit of
+the reference pose (--reference-pose: pose1, or the first recorded pose when pose1 was not
+recorded) and the small-gain check of §2.2 for each nominal model. Writes PNG plots and
 identify_summary.md (and identify.json) to --out; --json prints one JSON object whose `fit`
-member is the pose-1 x-axis fit.
+member is the reference pose's x-axis fit.
 """
 from __future__ import annotations
 
@@ -61,8 +62,9 @@ class IdentifyVerb:
         parser.add_argument('--tau-n', type=float, default=paper.TAU_N_S, metavar='S',
                             help='tau_n of the proposed model in the check, s (default Brn/kin '
                                  f'= {paper.TAU_N_S:g}, docs/reference.md §2)')
-        parser.add_argument('--reference-pose', default='pose1', metavar='POSE',
-                            help='pose whose fit is the nominal R (default pose1)')
+        parser.add_argument('--reference-pose', default=None, metavar='POSE',
+                            help='pose whose fit is the nominal R (default pose1, or the '
+                                 'first recorded pose when pose1 was not recorded)')
         parser.add_argument('--truth', action='store_true',
                             help='compare the main fit with the figures the emulator really '
                                  "had (its linear model, from the recordings' metadata; B1 "
@@ -93,7 +95,8 @@ class IdentifyVerb:
             if isinstance(design, dict) and design.get('rate_hz'):
                 rates.add(float(design['rate_hz']))
             poses.add(meta.get('pose'))
-        if None not in poses and args.reference_pose not in poses:
+        if (args.reference_pose is not None and None not in poses
+                and args.reference_pose not in poses):
             raise CliError(f'--reference-pose {args.reference_pose}: not among the recorded '
                            f"poses ({', '.join(sorted(poses))}); choose one of them")
         if rates and args.fq >= min(rates) / 2:
@@ -117,7 +120,11 @@ class IdentifyVerb:
             raise CliError(f'--fq {args.fq:g} Hz is at or above the Nyquist frequency of '
                            f'{res.sampling.rate_hz:g} Hz')
         out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as err:           # since the check: another process, a full disk
+            raise CliError(f'--out {out}: cannot create the directory ({err.strerror})'
+                           ) from None
         progress('plots')
         plots = write_plots(res, out)
         truth, no_truth = None, 'the recordings are not from the emulator: no truth to compare'

@@ -32,9 +32,9 @@ def multisine_recordings(bags) -> list:
     """
     Return the MCAP files that ``bags`` name (files, or directories of ``*.mcap``), checked.
 
-    Raises `CliError` for a path that does not exist, an empty directory or a file that is not
-    a readable MCAP recording: before any work, as every verb that reads identification
-    recordings must.
+    Raises `CliError` for a path that does not exist, an empty directory, a file named twice
+    (`refuse_duplicates`) or a file that is not a readable MCAP recording: before any work, as
+    every verb that reads identification recordings must.
     """
     from pathlib import Path
 
@@ -51,11 +51,29 @@ def multisine_recordings(bags) -> list:
             paths.append(p)
         else:
             raise CliError(f'no such recording or directory: {p}')
+    refuse_duplicates(paths)
     for p in paths:
         why = mcap_problem(p)
         if why:
             raise CliError(f'{why}; give multisine recordings of the identification node')
     return paths
+
+
+def refuse_duplicates(paths) -> None:
+    """
+    Raise `CliError` when two of ``paths`` are the same file (by resolved path).
+
+    A recording counted twice would weigh twice in a mean or a comparison without a word;
+    the user decides which spelling (or directory) was meant.
+    """
+    from pathlib import Path
+    seen = {}
+    for p in paths:
+        key = Path(p).resolve()
+        if key in seen:
+            same = '' if str(seen[key]) == str(p) else f' (as {seen[key]} and {p})'
+            raise CliError(f'{p} is given twice{same}; give each recording once')
+        seen[key] = p
 
 
 def _load_verbs():

@@ -7,7 +7,7 @@ import math
 import sys
 from pathlib import Path
 
-from dob_control.cli.main import CliError
+from dob_control.cli.main import CliError, refuse_duplicates
 
 
 def _clean(x):
@@ -27,7 +27,8 @@ class StepsVerb:
     The recordings are MCAP files of `identification` in step mode (e.g. from
     scripts/run_step_experiments.sh), read without a ROS graph. Writes a comparison table (stdout
     and OUT/steps.md), OUT/steps.json, and paper-style plots in OUT (velocity vs time per method,
-    RMS bar chart, tau_n sweep when present).
+    RMS bar chart, tau_n sweep when present). A file given twice (by any spelling) is refused:
+    it would count twice in the comparison.
 
     Definitions (along the step axis, times from the step; also under the table in steps.md):
     overshoot at the first peak of the step response (within 0.4 s of the step; later peaks
@@ -46,7 +47,8 @@ class StepsVerb:
             'recordings')
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
-        parser.add_argument('bags', nargs='+', metavar='BAG', help='step-experiment MCAP files')
+        parser.add_argument('bags', nargs='+', metavar='BAG',
+                            help='step-experiment MCAP files, each once')
         parser.add_argument('--out', required=True, metavar='DIR',
                             help='output directory (table, JSON, plots)')
         parser.add_argument('--json', action='store_true',
@@ -65,6 +67,7 @@ class StepsVerb:
             why = mcap_problem(b)
             if why:
                 raise CliError(f'{why}; give step recordings of the identification node')
+        refuse_duplicates(args.bags)
         runs = []
         for b in args.bags:
             try:
