@@ -461,7 +461,7 @@ def help_description() -> str:
 def main(args=None) -> int:
     from dob_control.nodes.entry import run_node
     return run_node(RobotEmulatorNode, 'robot_emulator', help_description(),
-                    TABLE.help_rows(), args)
+                    TABLE, args)
 
 
 if __name__ == '__main__':

@@ -28,8 +28,11 @@
 #                                 it absolute; a refusal is dob_usage_error (exit 2)
 #   dob_check_domain              DOB_DOMAIN_ID, when set, is 0..232 (else dob_usage_error)
 #   dob_setup_env                 private domain, localhost discovery, python, exe prefix, traps
-#   dob_experiment_begin          dob_check_domain, dob_prepare_out -o, dob_setup_env, CFG=<root>/config, fail=0
-#                                 n=0 (the run counters)
+#   dob_check_node_args VAR MOD   the extra ROS arguments in $VAR checked by node module MOD
+#                                 (--check-args) before anything starts; else dob_usage_error
+#   dob_experiment_begin          dob_check_domain, dob_check_node_args of DOB_EMULATOR_ARGS and
+#                                 DOB_CONTROLLER_ARGS, dob_prepare_out -o, dob_setup_env,
+#                                 CFG=<root>/config, fail=0 n=0 (the run counters)
 #   dob_experiment_end ANALYZE    log "<ok> of <n> runs ok"; if ANALYZE is 1 and no run
 #                                 failed, dob-analyze steps OUT/step_*.mcap into
 #                                 OUT/analysis; status 0 only when nothing failed
@@ -233,11 +236,26 @@ dob_on_signal() {
 # checked: it creates OUT, then starts the environment.
 dob_experiment_begin() {
   dob_check_domain
+  dob_check_node_args DOB_EMULATOR_ARGS robot_emulator.node
+  dob_check_node_args DOB_CONTROLLER_ARGS dob_control.nodes.dob_controller
   dob_prepare_out -o
   dob_setup_env
   # shellcheck disable=SC2034  # read by the calling script
   CFG="$DOB_ROOT/config"
   fail=0; n=0
+}
+
+# dob_check_node_args VAR MODULE: the extra ROS arguments in $VAR (e.g. "-p tau_n:=0.03"),
+# when set, checked by the node's own start-up checks (MODULE's main with --check-args: every
+# -p value as the node would refuse it, with or without a parameter file) before anything
+# starts or is written; a refusal is dob_usage_error with the node's line (exit 2).
+dob_check_node_args() {
+  eval "_na=\${$1:-}"
+  [ -n "$_na" ] || return 0
+  # shellcheck disable=SC2086
+  _na_why=$("${DOB_PY:-python3}" -c 'import importlib, sys
+sys.exit(importlib.import_module(sys.argv.pop(1)).main())' "$2" --check-args --ros-args $_na \
+    2>&1 >/dev/null) || dob_usage_error "$1: $(printf '%s\n' "$_na_why" | tail -n 1 | sed 's/^[a-z_]*: error: //')"
 }
 
 dob_experiment_end() {

@@ -15,7 +15,7 @@
 #   (default "linear realistic"; realistic is recorded at pose 1 only, with
 #   config/identification_realistic.yaml: four experiments on a drift that keeps friction
 #   one-signed; AXES applies, REPS does not),
-#   IDENT_EXTRA (extra identification -p args),
+#   IDENT_EXTRA (extra identification -p args, checked by the node before anything starts),
 #   DOB_DOMAIN_ID (as the other scripts; default: a random one, so that nothing else on this
 #   machine joins: an exported ROS_DOMAIN_ID, perhaps a live robot's, is not used).
 # Exit status: 0 done, 1 a recording failed, 2 bad usage, 130 / 143 SIGINT / SIGTERM.
@@ -54,6 +54,7 @@ case " $presets " in *" linear "*)
   done ;;
 esac
 dob_check_domain
+dob_check_node_args IDENT_EXTRA dob_control.nodes.identification
 dob_prepare_out OUT_DIR
 out=$OUT
 [ ! -f "$here/.venv/setup.sh" ] || . "$here/.venv/setup.sh"

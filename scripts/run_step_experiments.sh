@@ -25,7 +25,8 @@
 # speed (recorded with the first fQ). Every value is checked before any process starts; a node
 # that dies ends its run at once, named with its log (OUTDIR/logs/<run>.<node>.log).
 # Environment: DOB_PRESET (emulator preset, default realistic), DOB_SEED, DOB_STEP_TIME_S
-# (default 2), DOB_EMULATOR_ARGS / DOB_CONTROLLER_ARGS (extra "-p name:=value" arguments),
+# (default 2), DOB_EMULATOR_ARGS / DOB_CONTROLLER_ARGS (extra "-p name:=value" arguments,
+# checked by the node itself before anything starts: a refused value is one line, exit 2),
 # DOB_DOMAIN_ID (default: one from the PID).
 # Exit status: 0 all runs ok, 1 a run failed, 2 bad usage, 130 / 143 SIGINT / SIGTERM (every
 # node it started is stopped first).

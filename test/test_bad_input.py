@@ -91,6 +91,29 @@ NODE_CASES = [
      "error: invalid start-up parameters: nominal_model = 'fourth'"),
     ('robot_emulator', ['--ros-args', '-p', 'pose:=pose9'],
      "error: invalid parameters: unknown pose 'pose9'"),
+    # a -p of another type than the parameter file's value: rcl keeps both and rclpy hands the
+    # node the file's, in either order; refused as without the file
+    *[('dob_controller', args, 'parameter axes: [x] is string_array, axes is bool_array (3 '
+       'booleans for x, y, z, e.g. -p axes:=[true,false,false])')
+      for args in (['--ros-args', '--params-file', str(ROOT / 'config' / 'dob_proposed.yaml'),
+                    '-p', 'axes:=[x]'],
+                   ['--ros-args', '-p', 'axes:=[x]', '--params-file',
+                    str(ROOT / 'config' / 'dob_proposed.yaml')])],
+    ('dob_controller', ['--ros-args', '-p', 'q_cutoff_hz:=abc', '--params-file',
+                        str(ROOT / 'config' / 'dob_proposed.yaml')],
+     'parameter q_cutoff_hz: abc is string, q_cutoff_hz is double'),
+    ('identification', ['--ros-args', '--params-file',
+                        str(ROOT / 'config' / 'identification.yaml'), '-p', 'axes:=[x]'],
+     'parameter axes: [x] is string_array'),
+    ('robot_emulator', ['--ros-args', '--params-file',
+                        str(ROOT / 'config' / 'emulator_realistic.yaml'), '-p', 'rate_hz:=abc'],
+     'parameter rate_hz: abc is string, rate_hz is double'),
+    # the same type as the file's but before it (rcl: the last wins): still checked
+    ('dob_controller', ['--ros-args', '-p', 'tau_n:=5.0', '--params-file',
+                        str(ROOT / 'config' / 'dob_proposed.yaml')],
+     'parameter tau_n: 5.0 is outside the allowed range 0.0 .. 1.0'),
+    ('dob_controller', ['--ros-args', '-p', 'axes:=[x,y]'], 'e.g. -p axes:=[true,false,false]'),
+    ('dob_controller', ['--check-args', '--ros-args', '-p', 'tau_n:=abc'], 'parameter tau_n'),
 ]
 
 

@@ -179,9 +179,36 @@ def _running(pid: int) -> bool:
     return stat.rsplit(')', 1)[1].split()[0] not in 'ZX'
 
 
+@pytest.mark.parametrize('script,args,env,words', [
+    ('run_step_experiments.sh', ['-d', '3', '-s', 'slow', '-f', '7.5', '-m', 'proposed'],
+     {'DOB_CONTROLLER_ARGS': '-p tau_n:=abc'},
+     'DOB_CONTROLLER_ARGS: parameter tau_n: abc is string, tau_n is double'),
+    ('run_step_experiments.sh', ['-d', '3', '-s', 'slow', '-f', '7.5', '-m', 'proposed'],
+     {'DOB_CONTROLLER_ARGS': '-p axes:=[x]'}, 'e.g. -p axes:=[true,false,false]'),
+    ('run_step_experiments.sh', ['-d', '3', '-s', 'slow', '-f', '7.5', '-m', 'none'],
+     {'DOB_EMULATOR_ARGS': '-p delay_s:=1.0'}, 'delay_s: 1.0 is outside the allowed range'),
+    ('record_identification.sh', [], {'IDENT_EXTRA': '-p axes:=[x]'},
+     'IDENT_EXTRA: parameter axes'),
+])
+def test_extra_node_arguments_are_refused_by_the_node_before_anything(tmp_path, script, args,
+                                                                      env, words):
+    """DOB_*_ARGS with a value the node refuses (the scripts pass a parameter file with it)."""
+    out = tmp_path / 'out'
+    argv = ['-o', str(out), *args] if script != 'record_identification.sh' else [str(out)]
+    proc = subprocess.run(['sh', str(SCRIPTS / script), *argv], cwd=tmp_path,
+                          env=_real_env(**env), capture_output=True, text=True, timeout=180,
+                          stdin=subprocess.DEVNULL)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f'{script}: ') and words in lines[0], lines
+    assert not out.exists() and not _started_pids(proc.stderr)
+
+
 @pytest.mark.parametrize('node,env', [
-    ('dob_controller', {'DOB_CONTROLLER_ARGS': '-p nominal_model:=bogus'}),
-    ('robot_emulator', {'DOB_EMULATOR_ARGS': '-p rate_hz:=-1.0'}),
+    # values each alone allowed (the scripts' check passes them) that the node refuses at
+    # start: q_cutoff_hz above the Nyquist rate of the file's rate_hz, a pose it does not have
+    ('dob_controller', {'DOB_CONTROLLER_ARGS': '-p q_cutoff_hz:=300.0'}),
+    ('robot_emulator', {'DOB_EMULATOR_ARGS': '-p pose:=pose9'}),
 ])
 def test_a_node_dying_at_start_is_named_with_its_log(tmp_path, node, env):
     out = tmp_path / 'out'

@@ -299,7 +299,7 @@ class DobController(Node):
 def main(argv=None) -> int:
     """Run the node (``--help`` lists its parameters); return the exit status."""
     return entry.run_node(DobController, NODE_NAME, __doc__.strip().split('\n\n')[0],
-                          TABLE.help_rows(), argv)
+                          TABLE, argv)
 
 
 if __name__ == '__main__':

@@ -4,8 +4,11 @@ The shared `main()` of every node executable: --help, rclpy start-up and clean s
 `ros2 run dob_control <exe> --help` prints what the node does, its parameters and its exit
 codes without starting ROS; everything after ``--ros-args`` goes to rclpy as usual. A bad
 command line (an unknown ROS argument, a ``-p`` value rcl cannot parse, a ``--params-file``
-that is missing or not a ROS 2 parameter file) is one line on stderr and exit status 2,
-before anything starts.
+that is missing or not a ROS 2 parameter file, a ``-p`` of an unknown name or with a value its
+parameter refuses) is one line on stderr and exit status 2, before anything starts. Every
+``-p`` is checked alone, its value as rcl's own parser reads it, whether or not a parameter
+file comes with it: rcl would keep a ``-p`` of another type than the file's value beside it
+and rclpy would start the node on the file's (`dob_control.nodes.rcl_yaml`).
 
 Exit status (every node executable)
     0    done (or stopped by an external ``rclpy`` shutdown)
@@ -352,11 +355,31 @@ def _has_ros_parameters(path) -> bool:
         return True
 
 
-def command_line_parameters(argv) -> list[str]:
-    """Names given with ``-p NAME:=VALUE`` (or ``--param``) in the ROS section of ``argv``."""
-    ros = ros_section(argv)
-    return [ros[i + 1].split(':=', 1)[0] for i, a in enumerate(ros[:-1])
-            if a in ('-p', '--param') and ':=' in ros[i + 1]]
+def parameter_rules(argv) -> list[tuple[str, str, str, int]]:
+    """
+    Return ``(node, name, value, index)`` of every ``-p [NODE:]NAME:=VALUE`` (or ``--param``).
+
+    In the ROS section of ``argv``, in order; ``node`` is '' when the rule names none (it then
+    applies to every node, as rcl's ``/**``), ``index`` the rule's place in `ros_section`.
+    """
+    ros, out = ros_section(argv), []
+    for i, a in enumerate(ros[:-1]):
+        if a in ('-p', '--param') and ':=' in ros[i + 1]:
+            target, _, value = ros[i + 1].partition(':=')
+            node, _, name = target.rpartition(':')
+            out.append((node, name, value, i + 1))
+    return out
+
+
+def rule_applies(node: str, node_name: str) -> bool:
+    """Whether a rule's node part (`parameter_rules`) names a node called ``node_name``."""
+    return node in ('', '/**', node_name, f'/{node_name}', f'/**/{node_name}')
+
+
+def command_line_parameters(argv, node_name: str | None = None) -> list[str]:
+    """Names given with ``-p NAME:=VALUE`` (or ``--param``) for ``node_name`` (None: any)."""
+    return [name for node, name, _, _ in parameter_rules(argv)
+            if node_name is None or rule_applies(node, node_name)]
 
 
 def file_parameters(argv, node_name: str) -> list[str]:
@@ -367,8 +390,15 @@ def file_parameters(argv, node_name: str) -> list[str]:
     ``/**/node_name``, ``/node_name``); nested mappings as dotted names. Unreadable files are
     rcl's to report.
     """
+    ros = ros_section(argv)
+    return [name for i, a in enumerate(ros[:-1]) if a == '--params-file'
+            for name in _names_in_file(ros[i + 1], node_name)]
+
+
+def _names_in_file(path, node_name: str) -> list[str]:
+    """Return the parameter names one parameter file gives ``node_name`` ([]: unreadable)."""
     import yaml
-    ros, names = ros_section(argv), []
+    names = []
     keys = ('/**', node_name, f'/{node_name}', f'/**/{node_name}')
 
     def walk(prefix, tree):
@@ -377,18 +407,15 @@ def file_parameters(argv, node_name: str) -> list[str]:
                 walk(f'{prefix}{k}.', v)
             else:
                 names.append(f'{prefix}{k}')
-    for i, a in enumerate(ros[:-1]):
-        if a != '--params-file':
-            continue
-        try:
-            with open(ros[i + 1], encoding='utf-8') as f:
-                doc = yaml.safe_load(f)
-        except Exception:  # noqa: BLE001 - rcl reports the file
-            continue
-        for key in keys:
-            section = doc.get(key) if isinstance(doc, dict) else None
-            if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
-                walk('', section['ros__parameters'])
+    try:
+        with open(path, encoding='utf-8') as f:
+            doc = yaml.safe_load(f)
+    except Exception:  # noqa: BLE001 - rcl reports the file
+        return names
+    for key in keys:
+        section = doc.get(key) if isinstance(doc, dict) else None
+        if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
+            walk('', section['ros__parameters'])
     return names
 
 
@@ -408,7 +435,7 @@ def unknown_parameter_problem(argv, prog: str, known) -> tuple[str | None, list[
     def hint(name):
         close = difflib.get_close_matches(name, sorted(known), n=1)
         return f' (did you mean {close[0]}?)' if close else ''
-    for name in command_line_parameters(argv):
+    for name in command_line_parameters(argv, prog):
         if name not in known:
             return (f'-p {name}: {prog} has no parameter {name!r}{hint(name)}; '
                     f'`{prog} --help` lists them'), []
@@ -416,6 +443,104 @@ def unknown_parameter_problem(argv, prog: str, known) -> tuple[str | None, list[
                 'ignored' for name in dict.fromkeys(file_parameters(argv, prog))
                 if name not in known]
     return None, warnings
+
+
+_RCLPY_TYPE = {'int': 'integer', 'int_array': 'integer_array'}
+"""Our type names where rclpy's (``Parameter.Type``, lower case) differ."""
+
+
+def _rclpy_type(kind: str) -> str:
+    return _RCLPY_TYPE.get(kind, kind)
+
+
+def _own_parameters() -> dict:
+    """Return the parameters rclpy declares on every node (`RCLPY_OWN`) as rows: booleans."""
+    from dob_control.parameters import Parameter, RCLPY_OWN
+    return {name: Parameter(name, 'bool', False, '') for name in RCLPY_OWN}
+
+
+def _form(p) -> str:
+    """How a value of ``p`` is written on the command line, for a refusal ('' for none)."""
+    if p.type == 'bool_array':
+        n = p.fixed_size or 3
+        example = ','.join(['true'] + ['false'] * (n - 1))
+        return f'{p.range_text() or "booleans"}, e.g. -p {p.name}:=[{example}]'
+    return p.allowed_text()
+
+
+def value_problem(p, text: str, kind: str, value) -> str | None:
+    """
+    One line refusing the value rcl parsed from ``-p NAME:=text`` for row ``p``, or None.
+
+    ``kind``, ``value``: what `rcl_yaml.parse_value` returned. The checks rclpy makes of a
+    start-up value (its type, then the descriptor's range), worded as
+    `parameter_exception_message` words rclpy's refusals, then the row's own `Parameter.check`
+    (choices, sizes, strict bounds), prefixed ``invalid start-up parameters:``.
+    """
+    from dob_control.parameters import ParameterError
+    name = p.name
+    if not p.dynamic_typing and kind != p.type:
+        line = f'parameter {name}: {text} is {_rclpy_type(kind)}, {name} is {_rclpy_type(p.type)}'
+        if kind == 'int' and p.type == 'double':
+            return line + f' (write {float(value)!r})'
+        if kind == 'int_array' and p.type == 'double_array':
+            return line + f" (write [{', '.join(repr(float(v)) for v in value)}])"
+        form = _form(p)
+        return line + (f' ({form})' if form else '')
+    if p.bounds is not None and kind in ('int', 'double'):
+        low, high = (float(b) for b in p.bounds) if kind == 'double' else p.bounds
+        if not low <= value <= high:
+            return f'parameter {name}: {text} is outside the allowed range {low} .. {high}'
+    try:
+        p.check(value)
+    except ParameterError as err:
+        return f'invalid start-up parameters: {err}'
+    return None
+
+
+def parameter_rule_problem(argv, prog: str, table) -> str | None:
+    """
+    One line refusing the first ``-p`` of ``argv`` for ``prog`` whose value is wrong, or None.
+
+    Each rule is checked alone, its value as rcl parses it (`rcl_yaml.parse_value`), against
+    the row of `table` (a `dob_control.parameters.ParameterTable`) or rclpy's own booleans:
+    as rclpy checks it when no parameter file comes with it. rcl would keep a ``-p`` of
+    another type than a file's value beside it and rclpy would read the file's (module
+    `rcl_yaml`), and a ``-p`` before a file that sets the same parameter is replaced by the
+    file's value: neither reaches the node, and both are still refused here when wrong.
+    Unknown names are `unknown_parameter_problem`'s.
+    """
+    from dob_control.nodes.rcl_yaml import parse_value
+    rows = {**_own_parameters(), **{p.name: p for p in table}}
+    for node, name, text, _ in parameter_rules(argv):
+        if not rule_applies(node, prog) or name not in rows:
+            continue
+        parsed = parse_value(text)
+        if parsed is None:                 # rcl refused it (reported before) or no parser
+            continue
+        why = value_problem(rows[name], text, *parsed)
+        if why:
+            return why
+    return None
+
+
+def replaced_rule_warnings(argv, prog: str) -> list[str]:
+    """
+    Warning lines for each ``-p`` that a later ``--params-file`` replaces (rcl: the last wins).
+
+    A ``-p`` of the same type as the file's value is replaced by it (a value of another type
+    is refused by `parameter_rule_problem`); the user may have meant the ``-p`` to win.
+    """
+    ros, out = ros_section(argv), []
+    files = [(i + 1, ros[i + 1]) for i, a in enumerate(ros[:-1]) if a == '--params-file']
+    for node, name, text, at in parameter_rules(argv):
+        if not rule_applies(node, prog):
+            continue
+        later = [path for i, path in files if i > at and name in _names_in_file(path, prog)]
+        if later:
+            out.append(f'warning: -p {name}:={text} comes before --params-file {later[-1]}, '
+                       f"which sets {name} too: rcl applies the last, the file's value")
+    return out
 
 
 _RCL_TAIL = re.compile(r',? at /\S+:\d+.*$', re.S)
@@ -430,8 +555,14 @@ def _clean(text: str) -> str:
     return ' '.join(text.split()).rstrip('.')
 
 
-def ros_args_message(err) -> str:
-    """One line (without the program name) for an rclpy argument-parsing error."""
+def ros_args_message(err, table=None) -> str:
+    """
+    One line (without the program name) for an rclpy argument-parsing error.
+
+    With the node's `table` (a `dob_control.parameters.ParameterTable`), a ``-p`` that mixes
+    booleans and strings is answered with the form the parameter takes: booleans
+    (``-p axes:=[true,false,false]``) or quoted strings.
+    """
     if type(err).__name__ == 'UnknownROSArgsError':
         raw = err.args[0] if err.args else []
         if isinstance(raw, str):          # rclpy passes the list's repr
@@ -452,10 +583,16 @@ def ros_args_message(err) -> str:
                     f"string is -p \"{name}:=''\")")
         hint = ''
         items = [v.strip() for v in value.strip().strip('[]').split(',')]
+        row = table[name] if table is not None and name in table else None
         if any(v.lower() in _BOOL_WORDS for v in items):
             quoted = ','.join(f"'{v}'" for v in items)
             hint = (f'; bare {"/".join(_BOOL_WORDS[:4])}/... are booleans to rcl: quote '
                     f'strings, e.g. -p "{name}:=[{quoted}]"')
+            if row is not None and row.scalar_type == 'bool':
+                hint = f'; {name} is {_form(row)}'
+            elif row is not None and row.scalar_type != 'string':
+                hint = f'; {name} is {_rclpy_type(row.type)}' + (
+                    f' ({row.allowed_text()})' if row.allowed_text() else '')
         return f'parameter {name}: cannot parse -p {rule} ({why}){hint}'
     m = _FILE.search(text)
     if m:
@@ -504,6 +641,9 @@ def run_node(node_factory, prog: str, description: str, parameters=(), argv=None
     """
     Parse --help, start rclpy, spin the node made by ``node_factory()``, shut down cleanly.
 
+    ``parameters`` is the node's `dob_control.parameters.ParameterTable` (or only its
+    --help rows, `parameter_epilog`): with the table every ``-p`` is checked before rclpy
+    starts (`parameter_rule_problem`), whether or not a parameter file comes with it.
     Returns the exit status of the module docstring. ``node_factory`` may raise
     ``SystemExit(code)`` (a string code: printed as ``PROG: error: CODE``, status 2),
     `ParameterException` (2) or `Interrupted` (from `check_stop`); the node's own callbacks
@@ -529,6 +669,11 @@ def _run_node(node_factory, prog, description, parameters, argv) -> int:
     install_signal_handlers()
     argv = list(sys.argv if argv is None else argv)
     from rclpy.utilities import remove_ros_args
+
+    from dob_control.parameters import ParameterTable
+    table = parameters if isinstance(parameters, ParameterTable) else None
+    if table is not None:
+        parameters = table.help_rows()
     parser = OneLineParser(
         prog=prog, description=description, epilog=parameter_epilog(parameters),
         formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -539,16 +684,25 @@ def _run_node(node_factory, prog, description, parameters, argv) -> int:
     try:
         rest = remove_ros_args(argv)
     except Exception as err:  # noqa: BLE001 - RCLInvalidROSArgsError, UnknownROSArgsError
-        print(f'{prog}: error: {ros_args_message(err)}', file=sys.stderr)
+        print(f'{prog}: error: {ros_args_message(err, table)}', file=sys.stderr)
         return EXIT_USAGE
-    parser.parse_args(rest[1:])
+    parser.add_argument('--check-args', action='store_true',
+                        help='check the command line and every -p value as at start, then '
+                             'exit: 0, or 2 with the one line; nothing starts (the rules '
+                             'between parameters are checked by the node at start)')
+    options = parser.parse_args(rest[1:])
     if parameters:
         problem, warnings = unknown_parameter_problem(argv, prog, (p[0] for p in parameters))
+        if problem is None and table is not None:
+            problem = parameter_rule_problem(argv, prog, table)
+            warnings += replaced_rule_warnings(argv, prog)
         if problem:
             print(f'{prog}: error: {problem}', file=sys.stderr)
             return EXIT_USAGE
         for line in warnings:
             print(f'{prog}: {line}', file=sys.stderr)
+    if options.check_args:
+        return EXIT_DONE
     if stop_requested() is not None:
         return exit_code_for(stop_requested())
 
@@ -559,7 +713,7 @@ def _run_node(node_factory, prog, description, parameters, argv) -> int:
     try:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as err:  # noqa: BLE001 - what remove_ros_args let through
-        print(f'{prog}: error: {ros_args_message(err)}', file=sys.stderr)
+        print(f'{prog}: error: {ros_args_message(err, table)}', file=sys.stderr)
         return EXIT_USAGE
     node = None
     code = None                         # None: the run did not end by itself

@@ -554,7 +554,7 @@ class Identification(Node):
 def main(argv=None) -> int:
     """Run the node; the exit status is the module docstring's (0, 1, 2, 130, 143)."""
     return entry.run_node(Identification, 'identification',
-                          __doc__.strip().split('\n\n')[0], TABLE.help_rows(), argv)
+                          __doc__.strip().split('\n\n')[0], TABLE, argv)
 
 
 if __name__ == '__main__':
