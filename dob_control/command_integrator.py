@@ -40,7 +40,9 @@ Reactions (each counted, the node reports them on /diagnostics):
   session starts from the measured position with a fresh observer;
 - robot fault (``set_fault(True)``): the observer is reset and, while the fault lasts, each
   answer commands the measured position (``Vi = 0``); when it clears the integrator restarts
-  from the measured position with a fresh observer.
+  from the measured position with a fresh observer;
+- rate mismatch (`_check_rate`: the median interval of the robot's stamps is not ``1/rate_hz``):
+  the same as a robot fault, until the stamps and ``rate_hz`` agree.
 """
 from __future__ import annotations
 
@@ -95,6 +97,9 @@ class CommandIntegrator:
                            gaps=0, holds=0, resets=0, reanchors=0, restarts=0, bad_pose=0,
                            stalls=0, reference_timeouts=0)
         self.last_answer: Answer | None = None
+        self._intervals_ns: list[int] = []       # between answered stamps (`_check_rate`)
+        self.rate_problem: str | None = None
+        self._rate_said_s = 0.0                  # the interval rate_problem names, s
 
     # -- configuration -------------------------------------------------------------------
     def apply_config(self, config: ControllerConfig) -> None:
@@ -165,6 +170,7 @@ class CommandIntegrator:
         if not self._admit(stamp_ns):
             return None
         v = np.asarray(velocity, float)
+        self._check_rate(stamp_ns)
         self._start_sample(stamp_ns)
         values = self.config.values
         vr = self.references.at(stamp_ns, int(values['reference_timeout_s'] * 1e9),
@@ -194,6 +200,48 @@ class CommandIntegrator:
             return False
         return True
 
+    RATE_WINDOW = 16
+    """Intervals between answered stamps whose median is the robot's measured period."""
+    RATE_TOLERANCE = 0.05
+    """Relative difference of that median from ``1/rate_hz`` taken as a rate mismatch."""
+
+    def _check_rate(self, stamp_ns: int) -> None:
+        """
+        Hold the robot while its stamps say another rate than ``rate_hz`` (`rate_problem`).
+
+        The median interval (ns) between the last `RATE_WINDOW` + 1 answered stamps against
+        ``T = 1/rate_hz``: every command integrates ``Vi T``, so at another rate the robot moves
+        at ``Vi`` times the ratio of the periods (a 1000 Hz controller against a 500 Hz robot:
+        twice the speed). While they differ by more than `RATE_TOLERANCE`, each answer
+        commands the measured position (``Vi = 0``, as for a robot fault) and `conditions`
+        reports an ERROR naming both rates; when they agree again the command restarts from
+        the measured position with a fresh observer. A restart of the robot (stamps going
+        back) starts the window again.
+        """
+        last = self.last_stamp_ns
+        if last is None or stamp_ns <= last:
+            self._intervals_ns.clear()
+            return
+        self._intervals_ns = (self._intervals_ns + [stamp_ns - last])[-self.RATE_WINDOW:]
+        if len(self._intervals_ns) < self.RATE_WINDOW:
+            return
+        measured = float(np.median(self._intervals_ns)) * 1e-9
+        was, said = self.rate_problem, self._rate_said_s
+        if abs(measured - self.period_s) > self.RATE_TOLERANCE * self.period_s:
+            if was is not None and abs(measured - said) <= self.RATE_TOLERANCE * said:
+                return                           # the same mismatch: the same words
+            self._rate_said_s = measured
+            self.rate_problem = (f"rate mismatch: the robot's stamps come every "
+                                 f'{measured * 1e3:.4g} ms ({1 / measured:.4g} Hz), rate_hz is '
+                                 f'{1 / self.period_s:g} Hz: holding the measured position '
+                                 '(Vi = 0) until they agree')
+            if was is None:
+                self.reset_observer()
+        else:
+            self.rate_problem = None
+            if was is not None:
+                self._restart_from_measured = True
+
     def _start_sample(self, stamp_ns: int) -> None:
         """Count a gap, anchor the command (first sample, restart), end a HOLD."""
         if self.last_stamp_ns is not None:
@@ -216,7 +264,7 @@ class CommandIntegrator:
     def _answer(self, stamp_ns: int, v: np.ndarray, vr: np.ndarray) -> Answer:
         """Rules 3 and 4, or the measured position (fault) or the last command (non-finite)."""
         zero = np.zeros(3)
-        if self.faulted:
+        if self.faulted or self.rate_problem:
             self.position_cmd = self.measured_position.copy()
             return Answer(stamp_ns, self.position_cmd.copy(), self.orientation, zero, zero, vr)
         if v.shape != (3,) or not np.isfinite(v).all():
@@ -276,6 +324,8 @@ class CommandIntegrator:
         v = self.config.values
         if self.faulted:
             out.append((2, 'robot fault: commanding the measured position'))
+        if self.rate_problem:
+            out.append((2, self.rate_problem))
         if self.holding:
             out.append((1, 'HOLD: measurements stopped'))
         if not v['enabled']:

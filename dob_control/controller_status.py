@@ -6,8 +6,9 @@ One status ``<namespace>/dob_controller: loop`` (docs/reference.md §5.4), at 1 
 match wins:
 
 1. ERROR ``robot fault: <the robot's status>`` while a robot fault is in force;
-2. WARN, the first of `CommandIntegrator.conditions` (worst first: HOLD, ``enabled: false``,
-   a stalled axis, a reference time-out);
+2. the first of `CommandIntegrator.conditions` at its level (worst first: ERROR ``rate
+   mismatch`` while the robot's stamps say another rate than ``rate_hz``, then WARN: HOLD,
+   ``enabled: false``, a stalled axis, a reference time-out);
 3. WARN ``waiting for a first reference`` / ``waiting for measurements`` before the first
    answer;
 4. OK ``running``, or WARN when the median step between answered stamps (over the last 500,
@@ -180,7 +181,7 @@ def _level_and_message(ig, fault_reason: str, conditions):
     if ig.faulted:
         return ERROR, f'robot fault: {fault_reason}'
     if conditions:
-        return WARN, conditions[0][1]
+        return max(WARN, conditions[0][0]), conditions[0][1]
     if ig.last_answer is None:
         return WARN, ('waiting for a first reference' if ig.counts['waiting_reference'] else
                       'waiting for measurements')

@@ -525,3 +525,44 @@ def test_at_the_emulator_s_reach_limit_the_robot_can_always_be_backed_out():
     assert np.abs(out.position - x_rest).max() < 5e-4
     run(1000, -0.1)                                # and it backs out along the reference
     assert out.position[0] < x_rest[0] - 0.08
+
+
+@pytest.mark.parametrize('robot_hz', [250.0, 1000.0])
+def test_a_robot_at_another_rate_is_held_with_an_error_naming_both_rates(robot_hz):
+    """rate_hz 500 against a robot at robot_hz: each Vi T would move it at the wrong speed."""
+    from dob_control.controller_status import _level_and_message
+    ig = _integrator()
+    step = int(1e9 / robot_hz)
+    ig.add_reference(0, [0.04, 0, 0])
+    p = np.array([0.8, 0, 0.9])
+    levels = []
+    for k in range(40):
+        ig.on_pose(p, [0, 0, 0, 1])
+        a = ig.on_velocity(k * step, [0, 0, 0])
+        levels.append(_level_and_message(ig, '', ig.conditions())[0])
+    assert ig.rate_problem is not None, 'never detected'
+    level, message = _level_and_message(ig, '', ig.conditions())
+    assert level == 2 and f'{robot_hz:g} Hz' in message and 'rate_hz is 500 Hz' in message
+    assert a.vi.tolist() == [0, 0, 0]
+    np.testing.assert_allclose(a.position, p)          # held at the measured position
+    assert 2 not in levels[:16] and levels[16] == 2      # decided on 16 intervals
+    # then the stamps come at the controller's rate: held until the window agrees again
+    last, t0 = [], 40 * step
+    for k in range(1, 41):
+        ig.on_pose(p, [0, 0, 0, 1])
+        last.append(ig.on_velocity(t0 + k * T_NS, [0, 0, 0]))
+    assert last[0].vi.tolist() == [0, 0, 0]
+    assert ig.rate_problem is None
+    assert ig.conditions() == [] and last[-1].vi[0] > 0      # commanding again
+    np.testing.assert_allclose(last[-1].position[1:], p[1:])
+
+
+def test_a_robot_at_the_configured_rate_with_a_missed_sample_is_not_held():
+    ig = _integrator()
+    ig.add_reference(0, [0.04, 0, 0])
+    stamps = [k * T_NS for k in range(60) if k % 7 != 3]     # one sample in 7 lost
+    for s in stamps:
+        ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1])
+        a = ig.on_velocity(s, [0, 0, 0])
+        assert ig.rate_problem is None, s
+    assert a.vi[0] > 0
