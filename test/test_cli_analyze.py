@@ -283,3 +283,12 @@ def test_identify_refuses_a_recording_named_twice_through_its_directory(tmp_path
     assert status == 2 and out == '', err
     assert len(err.strip().splitlines()) == 1 and 'twice' in err, err
     assert not (tmp_path / 'o').exists()
+
+
+def test_python_m_refuses_in_one_line_as_the_installed_command(tmp_path):
+    """``python -m dob_control.cli.main``: the verbs' CliError is not the __main__ module's."""
+    proc = subprocess.run([sys.executable, '-m', 'dob_control.cli.main', 'report', '--out',
+                           str(tmp_path / 'f' / 'x'), '--fq', '0'], capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 2 and 'Traceback' not in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and '--fq' in proc.stderr, proc.stderr

@@ -111,4 +111,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    # the verbs raise dob_control.cli.main.CliError, which is not this __main__ module's
+    from dob_control.cli.main import main as _main
+    sys.exit(_main())
