@@ -14,7 +14,9 @@ Steps
 2. `model_fit.fit_two_mass` per (pose, axis) with ``kp``, ``ki`` given: ``delay_s, M1, B1,
    M2, B2, k``; `model_fit.fit_reduced`: ``Mrn, Brn`` below ``reduced_band_hz``;
    ``tau_n = Brn / ki``.
-3. Robust stability (§2.2) against the pose-1 fit of the same axis as the nominal ``R``:
+3. Robust stability (§2.2) against the fit of the reference pose (``reference_pose``: pose 1,
+   or the first recorded pose without pose 1; "pose-1" below) of the same axis as the nominal
+   ``R``:
    ``Delta^-1 = R1 / (P - R1)`` per pose, computed between the *sampled* responses (the
    measured one and the pose-1 fit sampled the same way), which removes the hold and the delay
    from the comparison; the check itself is `robust_stability.small_gain` for each nominal
