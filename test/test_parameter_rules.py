@@ -134,3 +134,10 @@ def test_a_mixed_boolean_list_is_answered_with_the_parameters_form():
     line = entry.ros_args_message(err.value, CONTROLLER)
     assert 'e.g. -p axes:=[true,false,false]' in line and 'quote' not in line, line
     assert 'quote strings' in entry.ros_args_message(err.value)      # no table: as before
+
+
+def test_a_dynamically_typed_parameter_is_left_to_its_node():
+    """Leave identification's poses to its node: it turns [1,4] into names, refuses [9]."""
+    for rule in ('poses:=[1,4]', 'poses:=[9]', 'poses:=2'):
+        assert entry.parameter_rule_problem(['identification', '--ros-args', '-p', rule],
+                                            'identification', IDENTIFICATION) is None, rule

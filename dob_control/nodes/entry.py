@@ -475,11 +475,15 @@ def value_problem(p, text: str, kind: str, value) -> str | None:
     ``kind``, ``value``: what `rcl_yaml.parse_value` returned. The checks rclpy makes of a
     start-up value (its type, then the descriptor's range), worded as
     `parameter_exception_message` words rclpy's refusals, then the row's own `Parameter.check`
-    (choices, sizes, strict bounds), prefixed ``invalid start-up parameters:``.
+    (choices, sizes, strict bounds), prefixed ``invalid start-up parameters:``. A row of
+    ``dynamic_typing`` takes any type (its node converts the value, e.g. ``poses:=[1,4]``):
+    its check is the node's.
     """
     from dob_control.parameters import ParameterError
     name = p.name
-    if not p.dynamic_typing and kind != p.type:
+    if p.dynamic_typing:
+        return None
+    if kind != p.type:
         line = f'parameter {name}: {text} is {_rclpy_type(kind)}, {name} is {_rclpy_type(p.type)}'
         if kind == 'int' and p.type == 'double':
             return line + f' (write {float(value)!r})'
