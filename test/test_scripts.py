@@ -258,7 +258,8 @@ def test_extra_node_arguments_are_refused_by_the_node_before_anything(tmp_path, 
     out = tmp_path / 'out'
     argv = ['-o', str(out), *args] if script != 'record_identification.sh' else [str(out)]
     proc = subprocess.run(['sh', str(SCRIPTS / script), *argv], cwd=tmp_path,
-                          env=_real_env('no-ros2', _marker(), **env), capture_output=True, text=True, timeout=180,
+                          env=_real_env('no-ros2', _marker(), **env), capture_output=True,
+                          text=True, timeout=180,
                           stdin=subprocess.DEVNULL)
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.splitlines()
