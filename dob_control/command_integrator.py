@@ -5,10 +5,11 @@ The controller's sample loop without ROS: one answer per new measurement stamp.
 converts messages. Per measurement of the TCP velocity ``V`` with stamp ``t_k``:
 
 1. a stamp equal to one already answered (the lockstep emulator republishes its resting state
-   until the first command) or older is ignored: each distinct stamp is answered exactly once;
+   until the first command) is ignored: each distinct stamp is answered exactly once; an
+   older one means the robot restarted (`restart`, below);
 2. no answer before the measured pose of that sample is known (a pose stamped ``t_k`` or
    later; a pose given without a stamp counts for every sample) and, with
-   ``require_reference``, before a first reference has arrived;
+   ``require_reference``, before a first reference of this run of the robot has arrived;
 3. ``Vr`` in effect at ``t_k`` (`ReferenceSchedule`; with ``reference_timeout_s`` a stopped
    reference stream ramps to zero over ``reference_ramp_s``), one `DiscreteDob` update for
    all axes gives ``Vi`` and ``d_hat`` (clamped: ``d_limit``, ``max_command_speed``, and the
@@ -35,12 +36,22 @@ Reactions (each counted, the node reports them on /diagnostics):
   (the robot holds that command: its next command velocity is the difference to it). The
   command is not re-anchored at the measured position then: the two differ legitimately by
   the integral of ``d_hat`` (the DOB moves the command away from the position to cancel the
-  disturbance), and a re-anchor would be a jump. A measurement OLDER than the last answered
-  one while holding means the robot restarted (a lockstep emulator starts again at 0): a new
-  session starts from the measured position with a fresh observer;
+  disturbance), and a re-anchor would be a jump. A HOLD keeps the reference: measurements
+  that stop for a moment (a loaded machine, a network hiccup) are the same run of the same
+  robot, and a lockstep experiment that sent its plan ahead would never send it again;
+- robot restart (`restart`: a measurement OLDER than the last answered one, e.g. a lockstep
+  emulator starting again at 0, or the node's report of a new publisher of the
+  measurements): a new session, as at start-up. It waits for a pose of the new session,
+  starts from the measured position with a fresh observer, and the references of the old
+  run, current and pending, are dropped (`ReferenceSchedule.invalidate`): with
+  ``require_reference`` nothing is answered until a reference arrives after the restart
+  (without it, ``Vr = 0`` until then);
 - robot fault (``set_fault(True)``): the observer is reset and, while the fault lasts, each
-  answer commands the measured position (``Vi = 0``); when it clears the integrator restarts
-  from the measured position with a fresh observer.
+  answer commands the measured position (``Vi = 0``); when it clears (the robot was reset)
+  the integrator restarts from the measured position with a fresh observer and the
+  references are dropped as on a restart: with ``require_reference`` each answer holds
+  (``Vi = 0``, observer restarted) until a reference arrives after the reset, then moves on
+  it (without it, ``Vr = 0`` until then).
 """
 from __future__ import annotations
 
@@ -93,7 +104,8 @@ class CommandIntegrator:
         self.counts = dict(answered=0, repeated=0, older=0, waiting_pose=0,
                            waiting_reference=0, nonfinite=0, d_clamped=0, vi_clamped=0,
                            gaps=0, holds=0, resets=0, reanchors=0, restarts=0, bad_pose=0,
-                           stalls=0, reference_timeouts=0)
+                           stalls=0, reference_timeouts=0, references_dropped=0)
+        self.events: list[str] = []         # restarts and resets, for the node to log
         self.last_answer: Answer | None = None
 
     # -- configuration -------------------------------------------------------------------
@@ -129,13 +141,18 @@ class CommandIntegrator:
             self.orientation = q / n if n > 1e-6 else np.array([0.0, 0.0, 0.0, 1.0])
         return True
 
-    def add_reference(self, stamp_ns: int, value) -> bool:
+    def add_reference(self, stamp_ns: int, value, received_ns: int = 0) -> bool:
+        """
+        Take a reference `value` (m/s) for `stamp_ns` (0: now); False if refused.
+
+        `received_ns`: its DDS receipt time (ns, host clock; 0: unknown), for the time-out.
+        """
         # 'now' for a reference stamped 0: the last answered measurement, or, before the first
         # answer (waiting for this very reference), the newest one seen; with 0 there, a
         # robot whose clock is the wall clock would find the first message 55 years old and
         # time it out at once
         now = self.last_stamp_ns if self.last_stamp_ns is not None else self.seen_stamp_ns
-        return self.references.add(stamp_ns, value, now or 0)
+        return self.references.add(stamp_ns, value, now or 0, received_ns)
 
     def hold(self) -> None:
         """Measurements stopped: the next one restarts the observer (see module docs)."""
@@ -144,23 +161,61 @@ class CommandIntegrator:
             self.counts['holds'] += 1
 
     def set_fault(self, faulted: bool) -> None:
+        """Begin a robot fault or, the robot reset, clear it (see the module docstring)."""
         if faulted and not self.faulted:
             self.reset_observer()
         if not faulted and self.faulted:
             self._restart_from_measured = True
+            self._drop_references('the robot was reset', new_run=False)
         self.faulted = faulted
+
+    def restart(self, why: str) -> None:
+        """
+        Start a new session, as at start-up: the robot restarted (`why`, for the log).
+
+        See the module docstring: the next answer waits for a pose of the new session and,
+        with ``require_reference``, for a reference received after this call.
+        """
+        self.counts['restarts'] += 1
+        self.last_stamp_ns = None
+        self.last_answer = None                 # as at start-up: nothing to HOLD yet
+        self.holding = False
+        self.position_cmd = None                # anchored (and oriented) at the new pose
+        self.measured_position = None           # wait for a pose of the new session
+        self.pose_stamp_ns = None
+        self._restart_from_measured = False
+        self.guard.clear()
+        self.reset_observer()
+        self._drop_references('the robot restarted', why)
+
+    def _drop_references(self, reason: str, why: str = '', new_run: bool = True) -> None:
+        dropped = self.references.invalidate(reason, new_run)
+        self.counts['references_dropped'] += 1
+        self.events.append(
+            f"{reason}{f' ({why})' if why else ''}: its reference and {dropped} pending "
+            'dropped; waiting for a fresh reference, ' +
+            ('holding (Vi = 0) until then' if self.require_reference else 'Vr = 0 until then'))
+
+    def take_events(self) -> list[str]:
+        """Return the restarts and resets since the last call (lines to log), and forget them."""
+        out, self.events = self.events, []
+        return out
 
     def reset_observer(self) -> None:
         self.dob.reset()
         self.counts['resets'] += 1
 
     def is_new(self, stamp_ns: int) -> bool:
-        """Whether `stamp_ns` would be answered (newer, or older while holding: restart)."""
-        return (self.last_stamp_ns is None or stamp_ns > self.last_stamp_ns
-                or (self.holding and stamp_ns < self.last_stamp_ns))
+        """Whether `stamp_ns` is not a repeat (newer, or older: the robot restarted)."""
+        return self.last_stamp_ns is None or stamp_ns != self.last_stamp_ns
 
-    def on_velocity(self, stamp_ns: int, velocity) -> Answer | None:
-        """One measurement; the answer to publish, or None (see the module docstring)."""
+    def on_velocity(self, stamp_ns: int, velocity, received_ns: int = 0) -> Answer | None:
+        """
+        One measurement; the answer to publish, or None (see the module docstring).
+
+        `received_ns`: its DDS receipt time (ns, host clock; 0: unknown), for the reference
+        time-out.
+        """
         self.seen_stamp_ns = stamp_ns
         if not self._admit(stamp_ns):
             return None
@@ -168,7 +223,7 @@ class CommandIntegrator:
         self._start_sample(stamp_ns)
         values = self.config.values
         vr = self.references.at(stamp_ns, int(values['reference_timeout_s'] * 1e9),
-                                int(values['reference_ramp_s'] * 1e9))
+                                int(values['reference_ramp_s'] * 1e9), received_ns)
         self.counts['reference_timeouts'] = self.references.timeouts
         answer = self._answer(stamp_ns, v, vr)
         self.counts['answered'] += 1
@@ -178,13 +233,12 @@ class CommandIntegrator:
     def _admit(self, stamp_ns: int) -> bool:
         """Rules 1 and 2: whether `stamp_ns` is answered now (if not, counted why)."""
         if self.last_stamp_ns is not None and stamp_ns <= self.last_stamp_ns:
-            if not (self.holding and stamp_ns < self.last_stamp_ns):
-                self.counts['repeated' if stamp_ns == self.last_stamp_ns else 'older'] += 1
+            if stamp_ns == self.last_stamp_ns:
+                self.counts['repeated'] += 1
                 return False
-            self.counts['restarts'] += 1            # the robot restarted: new session
-            self.last_stamp_ns = None
-            self._restart_from_measured = True
-            self.measured_position = None           # wait for a pose of the new session
+            self.counts['older'] += 1               # the robot restarted: new session
+            self.restart(f'its stamps went back from {self.last_stamp_ns * 1e-9:.3f} s to '
+                         f'{stamp_ns * 1e-9:.3f} s')
         if self.measured_position is None or (self.pose_stamp_ns is not None
                                               and self.pose_stamp_ns < stamp_ns):
             self.counts['waiting_pose'] += 1
@@ -245,7 +299,8 @@ class CommandIntegrator:
         while the robot stands), so the robot crept on at up to 1.3 mm/s after a timeout.
         """
         values = self.config.values
-        hold = not values['enabled'] or self.references.stopped
+        waiting = self.require_reference and bool(self.references.awaiting)
+        hold = not values['enabled'] or self.references.stopped or waiting
         guard = self.guard
         lo, hi, resumed = guard.bounds(
             stamp_ns, self.position_cmd, self.measured_position, vr,
@@ -278,6 +333,10 @@ class CommandIntegrator:
             out.append((2, 'robot fault: commanding the measured position'))
         if self.holding:
             out.append((1, 'HOLD: measurements stopped'))
+        if self.references.awaiting:
+            out.append((1, f'waiting for a fresh reference: {self.references.awaiting}' +
+                        (' (holding, Vi = 0)' if self.require_reference else
+                         ' (Vr = 0 until then)')))
         if not v['enabled']:
             out.append((1, 'disabled (enabled: false): holding position, Vi = 0'))
         g = self.guard

@@ -4,13 +4,19 @@ The `dob_controller` node's message policy, without ROS: what each input does, a
 The node converts each message and its arrival time into one call here and publishes what
 comes back; `CommandIntegrator` does the sample itself. The rules (docs/reference.md §5.2):
 
-- **Each stamp answered once, when it can be**: a measured velocity with a stamp the
-  integrator would not answer (already answered, or older) is only counted. A new one that
+- **Each stamp answered once, when it can be**: a measured velocity with a stamp already
+  answered is only counted. A new one that
   cannot be answered yet (its pose has not arrived, or no first reference with
   ``require_reference``) is kept as the pending measurement, the newest such; the pose or the
   reference that was missing answers it on arrival (`pose`, `reference`). Pose and velocity
   of one sample come on two topics in either order; the command is bounded against the pose
   of its own sample.
+- **A restarted robot** (`CommandIntegrator.restart`): its measurement stamps go back, or
+  its measurements come from a new publisher (their DDS publication sequence number does
+  not increase: a new publisher counts again from 1; rmw's ``publication_sequence_number``,
+  filled by Fast DDS). A real-time robot's stamps go on forward after a restart, so the
+  sequence is what tells; without it (an rmw that does not fill it) such a restart looks
+  like a HOLD, and the old reference is kept.
 - **Measurement watchdog**: once commanding has started, no new measurement for
   ``measurement_timeout_s`` (the node's monotonic wall clock) is a HOLD
   (`CommandIntegrator.hold`): nothing is sent, and the next measurement restarts the
@@ -54,27 +60,37 @@ class ControllerLoop:
     def __init__(self, config: ControllerConfig, robot_status: str):
         self.integrator = CommandIntegrator(config)
         self.fault = RobotFault(robot_status)
-        self.pending: tuple[int, tuple] | None = None   # (stamp ns, velocity m/s)
+        self.pending: tuple[int, tuple, int] | None = None   # (stamp, velocity, receipt)
         self.last_measurement_s: float | None = None    # arrival of the newest new stamp
+        self.last_sequence: int | None = None   # of the newest measurement's publication
 
     @property
     def config(self) -> ControllerConfig:
         return self.integrator.config
 
     # -- measurements --------------------------------------------------------------------
-    def measurement(self, stamp_ns: int, velocity, now_s: float) -> Answer | None:
+    def measurement(self, stamp_ns: int, velocity, now_s: float, received_ns: int = 0,
+                    sequence: int | None = None) -> Answer | None:
         """
         Take the measured velocity (m/s) of stamp `stamp_ns` arriving at `now_s` (s).
 
-        Returns the answer to publish, or None (a repeated or older stamp; or kept pending).
+        `received_ns` is its DDS receipt time (ns, host clock; 0: unknown), `sequence` its
+        publication sequence number (None: unknown). Returns the answer to publish, or None
+        (a repeated stamp; or kept pending).
         """
         ig = self.integrator
+        if sequence is not None:
+            last, self.last_sequence = self.last_sequence, sequence
+            if last is not None and sequence <= last:
+                ig.restart(f'a new publisher of its measurements: publication sequence '
+                           f'{sequence} after {last}')
+                self.pending = None
         if not ig.is_new(stamp_ns):
-            ig.on_velocity(stamp_ns, None)           # counted as repeated / older
+            ig.on_velocity(stamp_ns, None)           # counted as repeated
             return None
         self.last_measurement_s = now_s
-        answer = ig.on_velocity(stamp_ns, velocity)
-        self.pending = None if answer is not None else (stamp_ns, velocity)
+        answer = ig.on_velocity(stamp_ns, velocity, received_ns)
+        self.pending = None if answer is not None else (stamp_ns, velocity, received_ns)
         return answer
 
     def signals_due(self) -> bool:
@@ -110,14 +126,15 @@ class ControllerLoop:
             return False, None
         return True, self._answer_pending()
 
-    def reference(self, stamp_ns: int, value) -> tuple[bool, Answer | None]:
+    def reference(self, stamp_ns: int, value, received_ns: int = 0) -> tuple[bool, Answer | None]:
         """
         Take a reference velocity `value` (m/s) in effect from `stamp_ns` (0: now).
 
-        Returns ``(accepted, answer)`` as `pose` does; a refusal's reason is
+        `received_ns` is its DDS receipt time (ns, host clock; 0: unknown). Returns
+        ``(accepted, answer)`` as `pose` does; a refusal's reason is
         ``integrator.references.last_rejection``.
         """
-        if not self.integrator.add_reference(stamp_ns, value):
+        if not self.integrator.add_reference(stamp_ns, value, received_ns):
             return False, None
         return True, self._answer_pending()
 

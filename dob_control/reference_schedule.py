@@ -12,13 +12,28 @@ An experiment node that knows its plan publishes every reference ahead of time w
 time it is meant for, so a lockstep run does not depend on when messages arrive: the same
 inputs give the same log, bit for bit.
 
-A stream that stops is a stopped input (`at` with ``timeout_ns > 0``): a message is fresh
-from the robot time it was received (the newest measurement stamp then) or, if later, its own
-stamp; once the newest message is older than ``timeout_ns``, ``Vr`` ramps linearly to zero
-over ``ramp_ns`` and stays there until the next message (which takes effect as usual);
-`stopped` is true once the ramp is over (the controller then holds the robot where it is). All
-times are robot time (measurement stamps), so lockstep runs stay deterministic. Experiments
-that schedule their whole plan ahead run with the timeout off (0).
+A stream that stops is a stopped input (`at` with ``timeout_ns > 0``). A message is fresh
+on two clocks: in robot time from the robot time it was taken (the newest measurement stamp
+then) or, if later, its own stamp; and in receipt time (the DDS ``received_timestamp``, host
+clock) from when it arrived. The stream has stopped once the newest message is older than
+``timeout_ns`` on BOTH: robot time at the measurement answered, and the receipt time of that
+measurement against the newest reference's. A controller that lags (descheduled on a loaded
+machine, then answering a backlog of measurements whose stamps run ahead of the references
+queued behind them) or a robot whose stamps jump ahead (a real-time robot that skipped
+periods) moves robot time past a reference that arrived in time; the receipt clock says it
+did (a reference taken before a backlog of older measurements has a negative age: fresh).
+Without receipt times (none given), or with a receipt clock that stepped back (an age below
+``-timeout_ns``), robot time alone decides. Then ``Vr`` ramps linearly to zero over
+``ramp_ns`` (the ramp runs on the younger of the two ages) and stays there until the next
+message (which takes effect as usual); `stopped` is true once the ramp is over (the
+controller then holds the robot where it is). Robot time alone would keep a lockstep run
+deterministic, the receipt clock does not: experiments that schedule their whole plan ahead
+run with the timeout off (0), and then neither clock is read.
+
+A reference belongs to one run of one robot (`invalidate`): when the robot restarts or is
+reset, pending and current references are dropped (``Vr = 0``) and `awaiting` names why until
+a message arrives after it; after a restart (a new run) `any_received` is false until then, as
+at start-up.
 """
 from __future__ import annotations
 
@@ -38,28 +53,33 @@ class ReferenceSchedule:
         self.current_stamp_ns = -1
         self._pending: list[tuple[int, int, np.ndarray]] = []   # (stamp, seq, value)
         self._seq = 0
-        self.received = 0
+        self.received = 0             # accepted since start-up or the last `invalidate`
         self.fresh_ns = -1            # robot time of the newest message (receipt or stamp)
+        self.fresh_rx_ns = 0          # receipt time of the newest message (0: unknown)
         self.timed_out = False        # the stream stopped: Vr ramped towards zero
         self.stopped = False          # ... and the ramp is over: Vr = 0
         self.timeouts = 0
         self.rejected = 0
         self.stale = 0
         self.last_rejection = ''
+        self.awaiting = ''            # why a fresh reference is needed ('' : none)
+        self.invalidations = 0
 
     @property
     def any_received(self) -> bool:
+        """Whether a message arrived since start-up or the last `invalidate`."""
         return self.received > 0
 
     @property
     def pending(self) -> int:
         return len(self._pending)
 
-    def add(self, stamp_ns: int, value, now_ns: int) -> bool:
+    def add(self, stamp_ns: int, value, now_ns: int, received_ns: int = 0) -> bool:
         """
         Queue `value` (m/s per axis) for `stamp_ns`; False for a bad message.
 
-        `stamp_ns` 0 means now; `now_ns` is the newest measurement stamp seen. A bad message sets
+        `stamp_ns` 0 means now; `now_ns` is the newest measurement stamp seen; `received_ns`
+        the message's receipt time (ns, host clock; 0: unknown). A bad message sets
         `last_rejection`.
         """
         value = np.asarray(value, float)
@@ -85,14 +105,19 @@ class ReferenceSchedule:
         self._seq += 1
         bisect.insort(self._pending, (stamp_ns, self._seq, value))
         self.received += 1
+        self.awaiting = ''
         self.fresh_ns = max(self.fresh_ns, now_ns, stamp_ns)
+        if received_ns > 0:
+            self.fresh_rx_ns = max(self.fresh_rx_ns, received_ns)
         return True
 
-    def at(self, stamp_ns: int, timeout_ns: int = 0, ramp_ns: int = 0) -> np.ndarray:
+    def at(self, stamp_ns: int, timeout_ns: int = 0, ramp_ns: int = 0,
+           received_ns: int = 0) -> np.ndarray:
         """
         Return the reference in effect at measurement stamp `stamp_ns` (applies what is due).
 
-        With ``timeout_ns > 0`` a stopped stream ramps to zero (see the module docstring).
+        With ``timeout_ns > 0`` a stopped stream ramps to zero (see the module docstring);
+        `received_ns` is the measurement's receipt time (ns, host clock; 0: unknown).
         """
         if self._pending and self._pending[0][0] <= stamp_ns:
             i = bisect.bisect_right(self._pending, (stamp_ns, math.inf))
@@ -106,6 +131,9 @@ class ReferenceSchedule:
             self.timed_out = False
             return self.current
         late = stamp_ns - self.fresh_ns - timeout_ns
+        age_rx = received_ns - self.fresh_rx_ns      # < 0: it arrived after the measurement
+        if received_ns > 0 and self.fresh_rx_ns > 0 and age_rx > -timeout_ns:
+            late = min(late, age_rx - timeout_ns)
         if late <= 0:
             self.timed_out = False
             return self.current
@@ -123,3 +151,23 @@ class ReferenceSchedule:
         self.current = np.zeros(self.n_axes)
         self.timed_out = False
         self.stopped = False
+
+    def invalidate(self, reason: str, new_run: bool = True) -> int:
+        """
+        Drop every reference (`clear`): the next one in effect must arrive after this.
+
+        `reason` (e.g. ``'the robot restarted'``) is kept in `awaiting` until then; stamps
+        and freshness start again (a restarted robot's clock may start again at 0). With
+        `new_run`, `any_received` is false until then, as at start-up. Returns the number of
+        pending references dropped.
+        """
+        dropped = len(self._pending)
+        self.clear()
+        self.current_stamp_ns = -1
+        self.fresh_ns = -1
+        self.fresh_rx_ns = 0
+        if new_run:
+            self.received = 0
+        self.awaiting = reason
+        self.invalidations += 1
+        return dropped

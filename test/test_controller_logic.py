@@ -92,7 +92,9 @@ def test_each_stamp_answered_once_and_integration_from_measured_pose():
     assert ig.counts['repeated'] == 1
     b = ig.on_velocity(T_NS, [0.05, 0, 0])
     np.testing.assert_allclose(b.position, p0 + [2 * 0.05 * 0.002, 0, 0])
+    # an older stamp: the robot restarted (a new session, waiting for its pose and reference)
     assert ig.on_velocity(T_NS // 2, [0, 0, 0]) is None and ig.counts['older'] == 1
+    assert ig.counts['restarts'] == 1 and ig.counts['waiting_pose'] == 2
 
 
 def _run(ig, n, plant_state, dist=0.01, start=0, wall=np.inf, max_jump=np.inf, sway=None,
@@ -175,8 +177,11 @@ def test_fault_commands_measured_position_then_restarts_from_it():
     np.testing.assert_allclose(a.position, [0.81, 0, 0.9])
     assert a.d_hat.tolist() == [0, 0, 0]
     ig.set_fault(False)
-    b = ig.on_velocity(51 * T_NS, [0, 0, 0])
-    np.testing.assert_allclose(b.position, [0.81 + 0.04 * 0.002, 0, 0.9])
+    b = ig.on_velocity(51 * T_NS, [0, 0, 0])       # held until a fresh reference
+    np.testing.assert_allclose(b.position, [0.81, 0, 0.9])
+    ig.add_reference(0, [0.04, 0, 0])
+    c = ig.on_velocity(52 * T_NS, [0, 0, 0])
+    np.testing.assert_allclose(c.position, [0.81 + 0.04 * 0.002, 0, 0.9])
 
 
 def test_hold_resets_and_continues_from_the_last_command():
@@ -226,19 +231,78 @@ def test_parameter_files_validate(name):
         assert values['axes'] == [True, True, True]
 
 
-def test_older_stamps_while_holding_start_a_new_session():
+def test_older_stamps_start_a_new_session_that_waits_for_a_fresh_reference():
+    """A robot whose stamps go back restarted: its old reference does not move it."""
+    ig = _integrator()
+    ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1])
+    ig.add_reference(0, [0.04, 0, 0])
+    ig.add_reference(1_000 * T_NS, [0.08, 0, 0])           # scheduled for the old run
+    state = {'v': np.zeros(3)}
+    _run(ig, 50, state)
+    assert ig.on_velocity(0, [0, 0, 0]) is None            # e.g. the emulator was restarted
+    assert ig.counts['restarts'] == 1 and ig.counts['references_dropped'] == 1
+    assert ig.references.pending == 0 and not ig.references.any_received
+    assert ig.conditions()[0][1].startswith('waiting for a fresh reference: the robot '
+                                            'restarted')
+    assert ig.take_events()[0].startswith('the robot restarted (its stamps went back')
+    ig.on_pose([0.7, 0, 0.9], [0, 0, 0, 1], 0)             # the new session's pose
+    assert ig.on_velocity(0, [0, 0, 0]) is None            # nothing commanded: no reference
+    assert ig.counts['waiting_reference'] == 1
+    ig.add_reference(0, [0.03, 0, 0])                      # a fresh one
+    a = ig.on_velocity(0, [0, 0, 0])
+    np.testing.assert_allclose(a.position, [0.7 + 0.03 * 0.002, 0, 0.9])
+    assert a.vr.tolist() == [0.03, 0, 0] and not ig.conditions()
+    # the old run's pending reference is gone: still the fresh one long after its stamp
+    ig.on_pose([0.7, 0, 0.9], [0, 0, 0, 1])
+    assert ig.on_velocity(2_000 * T_NS, [0, 0, 0]).vr.tolist() == [0.03, 0, 0]
+
+
+def test_a_reset_robot_holds_until_a_fresh_reference_then_moves_on_it():
+    ig = _integrator(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=7.5)
+    ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1])
+    ig.add_reference(0, [0.04, 0, 0])
+    state = {'v': np.zeros(3)}
+    _run(ig, 100, state)
+    ig.set_fault(True)
+    _run(ig, 50, state, start=100)
+    ig.add_reference(0, [0.05, 0, 0])                      # during the fault: not fresh
+    ig.set_fault(False)                                     # the robot was reset
+    assert ig.take_events()[0].startswith('the robot was reset: its reference and 1 pending')
+    assert ig.conditions()[0][1] == ('waiting for a fresh reference: the robot was reset '
+                                     '(holding, Vi = 0)')
+    after = _run(ig, 100, state, start=150)
+    assert all(a.vi.tolist() == [0, 0, 0] and a.d_hat.tolist() == [0, 0, 0] for a in after)
+    assert all(a.vr.tolist() == [0, 0, 0] for a in after)
+    assert all(a.position.tolist() == after[0].position.tolist() for a in after)   # holds
+    ig.add_reference(0, [0.03, 0, 0])                      # fresh: moves on it
+    moving = _run(ig, 300, state, start=250)
+    assert moving[0].vr[0] == 0.03 and not ig.conditions()
+    assert abs(state['v'][0] - 0.03) < 0.003
+
+
+def test_without_require_reference_a_reset_drops_the_reference_to_zero():
+    ig = _integrator(nominal_model='none', require_reference=False)
+    ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1])
+    ig.add_reference(0, [0.04, 0, 0])
+    state = {'v': np.zeros(3)}
+    _run(ig, 10, state, dist=0.0)
+    ig.set_fault(True)
+    ig.set_fault(False)
+    a = _run(ig, 1, state, dist=0.0, start=10)[0]
+    assert a.vr.tolist() == [0, 0, 0]
+    assert ig.conditions()[0][1].endswith('(Vr = 0 until then)')
+
+
+def test_a_hold_keeps_the_reference():
+    """Measurements that stop for a moment are the same run: the reference stays."""
     ig = _integrator()
     ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1])
     ig.add_reference(0, [0.04, 0, 0])
     state = {'v': np.zeros(3)}
     _run(ig, 50, state)
-    assert ig.on_velocity(0, [0, 0, 0]) is None        # older, not holding: ignored
     ig.hold()
-    assert ig.on_velocity(0, [0, 0, 0]) is None        # restarted: waits for a fresh pose
-    ig.on_pose([0.7, 0, 0.9], [0, 0, 0, 1])            # e.g. the emulator was restarted
-    a = ig.on_velocity(0, [0, 0, 0])
-    np.testing.assert_allclose(a.position, [0.7 + 0.04 * 0.002, 0, 0.9])
-    assert ig.counts['restarts'] == 1 and not ig.holding
+    a = _run(ig, 1, state, start=100)[0]
+    assert a.vr.tolist() == [0.04, 0, 0] and ig.counts['references_dropped'] == 0
 
 
 # -- staying with the robot (LeadGuard), enabled: false, reference timeout -------------------

@@ -42,7 +42,7 @@ def test_a_velocity_before_its_pose_is_answered_when_the_pose_arrives():
     loop = _loop()
     loop.reference(0, [0.04, 0, 0])
     assert loop.measurement(0, (0.0, 0.0, 0.0), now_s=1.0) is None
-    assert loop.pending == (0, (0.0, 0.0, 0.0))
+    assert loop.pending == (0, (0.0, 0.0, 0.0), 0)
     ok, answer = loop.pose(P0, Q0, 0)
     assert ok and answer is not None and answer.stamp_ns == 0 and loop.pending is None
     np.testing.assert_allclose(answer.position, np.add(P0, [0.04 * 0.002, 0, 0]))
@@ -74,12 +74,12 @@ def test_only_the_newest_unanswered_velocity_is_kept_and_repeats_are_only_counte
     assert loop.last_measurement_s == 0.0           # a repeat is not a new measurement
     loop.measurement(T_NS, (0.1, 0.0, 0.0), now_s=5.0)
     loop.measurement(2 * T_NS, (0.2, 0.0, 0.0), now_s=5.1)
-    assert loop.pending == (2 * T_NS, (0.2, 0.0, 0.0)) and loop.last_measurement_s == 5.1
+    assert loop.pending == (2 * T_NS, (0.2, 0.0, 0.0), 0) and loop.last_measurement_s == 5.1
     _, answer = loop.pose(P0, Q0, 2 * T_NS)
     assert answer.stamp_ns == 2 * T_NS
-    # the skipped stamp T is older than the answered one now: only counted
+    # the skipped stamp T is older than the answered one now: the robot restarted
     assert loop.measurement(T_NS, (0.1, 0.0, 0.0), now_s=5.2) is None
-    assert loop.integrator.counts['older'] == 1
+    assert loop.integrator.counts['older'] == 1 and loop.integrator.counts['restarts'] == 1
 
 
 def test_an_unusable_pose_answers_nothing():
@@ -317,3 +317,85 @@ def test_event_log_limits_each_kind_to_one_line_a_second():
     for text in ('a', 'b', 'c'):
         e.add(text)
     assert e.last == 'c'
+
+
+# -- a reference belongs to one run of one robot; its time-out under the controller's lag ---
+def test_a_new_publisher_of_the_measurements_is_a_restart():
+    """A restarted real-time robot: stamps go on forward, its publication sequence restarts."""
+    loop = _loop()
+    loop.reference(0, [0.04, 0, 0])
+    for k in range(5):                      # sequence numbers with a gap: the same publisher
+        loop.pose(P0, Q0, k * T_NS)
+        assert loop.measurement(k * T_NS, (0.0, 0.0, 0.0), now_s=0.0,
+                                sequence=(10 + k if k < 3 else 20 + k)) is not None
+    ig = loop.integrator
+    assert ig.counts['restarts'] == 0
+    t = 10 ** 9                             # a second later, from a new publisher
+    loop.pose((0.7, 0.0, 0.9), Q0, t)
+    assert loop.measurement(t, (0.0, 0.0, 0.0), now_s=1.0, sequence=3) is None
+    assert ig.counts['restarts'] == 1 and ig.counts['waiting_pose'] == 1
+    assert 'publication sequence 3 after 24' in ig.take_events()[0]
+    loop.pose((0.7, 0.0, 0.9), Q0, t + T_NS)
+    assert loop.measurement(t + T_NS, (0.0, 0.0, 0.0), now_s=1.0, sequence=4) is None
+    assert ig.counts['waiting_reference'] == 2   # on the pose, then its own
+    level, message, _ = _report(loop)
+    assert (level, message) == (WARN, 'waiting for a fresh reference: the robot restarted '
+                                      '(holding, Vi = 0)')
+    ok, answer = loop.reference(0, [0.02, 0, 0])       # fresh: answers the pending sample
+    assert ok and answer.stamp_ns == t + T_NS and answer.vr.tolist() == [0.02, 0, 0]
+    np.testing.assert_allclose(answer.position, [0.7 + 0.02 * 0.002, 0.0, 0.9])
+    assert _report(loop)[:2] == (OK, 'running')
+
+
+def _lagging_run(receipts: bool, stall_s: float = 1.0, stop_stream_s: float | None = None):
+    """
+    Run a real-time robot (stamps = receipt times), a 20 Hz stream and a stalled controller.
+
+    The controller answers every 2 ms sample on time except for one stall of `stall_s` from
+    t = 1 s: then, as the node's hot path does, it takes the references that arrived meanwhile
+    first and then the backlog its reader kept (the last 10 samples). `receipts` False gives no
+    receipt times (robot time alone). The stream stops at `stop_stream_s` (None: never).
+    Returns the answers' ``Vr`` on x and the integrator.
+    """
+    loop = _loop(reference_timeout_s=0.5, reference_ramp_s=0.25)
+    t0 = 1_797_000_000 * 10 ** 9
+    rx = (lambda t: t) if receipts else (lambda t: 0)
+    refs = [k * 50_000_000 for k in range(80) if stop_stream_s is None or k * 0.05 < stop_stream_s]
+    vr, queue, r = [], [], 0
+    stall = (1_000_000_000, 1_000_000_000 + int(stall_s * 1e9))
+    for k in range(2000):                                  # 4 s
+        t = k * T_NS
+        while r < len(refs) and refs[r] <= t:
+            queue.append(('ref', refs[r]))
+            r += 1
+        queue.append(('meas', t))
+        if stall[0] <= t < stall[1]:
+            continue
+        # a round: references first, then the newest 10 measurements (KEEP_LAST 10)
+        meas = [m for m in queue if m[0] == 'meas'][-10:]
+        for _, s in [m for m in queue if m[0] == 'ref'] + meas:
+            if (_, s) in meas:
+                loop.pose(P0, Q0, t0 + s)
+                a = loop.measurement(t0 + s, (0.02, 0.0, 0.0), now_s=s * 1e-9,
+                                     received_ns=rx(t0 + s))
+                vr.append(a.vr[0])
+            else:
+                loop.reference(0, [0.02, 0, 0], received_ns=rx(t0 + s))
+        queue = []
+    return np.array(vr), loop.integrator
+
+
+def test_a_running_stream_is_not_taken_as_stopped_when_the_controller_lags():
+    vr, ig = _lagging_run(receipts=True)
+    assert ig.references.timeouts == 0 and np.all(vr == 0.02)
+    # robot time alone (no receipt times) takes the stream as stopped after the stall
+    vr, ig = _lagging_run(receipts=False)
+    assert ig.references.timeouts >= 1 and vr.min() < 0.02
+
+
+def test_a_stopped_stream_still_times_out_on_both_clocks():
+    vr, ig = _lagging_run(receipts=True, stall_s=0.0, stop_stream_s=2.0)
+    assert ig.references.timeouts == 1 and vr[-1] == 0.0
+    # the ramp starts 0.5 s after the last message (1.95 s), at 2.45 s of the 2 ms samples
+    first = int(np.argmax(vr < 0.02))
+    assert abs(first * 0.002 - 2.45) <= 0.004

@@ -115,10 +115,13 @@ class DobController(Node):
         # the inputs of the answers go to the hot path: take -> answer -> publish on a thread
         # of its own; the measured pose of every sample: the command is bounded against it
         self.hot = HotPath(self, 'dob_controller hot path')
+        # the reference first: each round of the hot path takes the references waiting before
+        # the measurements, so that a controller catching up on a backlog of measurements
+        # judges the reference time-out with the references that arrived meanwhile
+        self.hot.subscription(TwistStamped, '~/reference_velocity', qos, self._on_reference)
         # pose, velocity and the pose command as CDR bytes (`cdr`: 1 us instead of 25 us)
         self.hot.subscription(PoseStamped, 'robot/pose', qos, self._on_pose, raw=True)
         self.hot.subscription(TwistStamped, 'robot/velocity', qos, self._on_velocity, raw=True)
-        self.hot.subscription(TwistStamped, '~/reference_velocity', qos, self._on_reference)
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 50)
 
         frame_id = config.values['frame_id']
@@ -146,14 +149,19 @@ class DobController(Node):
             self.events.add(f'set {text}')
 
     # -- inputs: on the hot path -----------------------------------------------------------
-    def _on_velocity(self, data, info):     # info: rmw's message info (source timestamp)
+    def _on_velocity(self, data, info):     # info: rmw's message info (timestamps, sequence)
         t0 = time.perf_counter_ns()
         try:
             _, stamp_ns, twist = cdr.decode(data, cdr.TWIST)
             v = twist[:3]
             with self.lock:
-                answer = self.loop.measurement(stamp_ns, v, time.monotonic())
+                answer = self.loop.measurement(stamp_ns, v, time.monotonic(),
+                                               info.get('received_timestamp') or 0,
+                                               info.get('publication_sequence_number'))
                 signals = answer is not None and self.loop.signals_due()
+                events = self.loop.integrator.take_events()
+            if events:
+                self.handoff.post(self._session_events, events)
             if answer is None:
                 return
             t_cmd = self._publish(answer, signals)
@@ -188,12 +196,13 @@ class DobController(Node):
         except Exception as err:
             self._log_limited('pose', f'pose dropped: {err!r}')
 
-    def _on_reference(self, msg, _info):
+    def _on_reference(self, msg, info):
         try:
             lin = msg.twist.linear
             with self.lock:
                 ok, answer = self.loop.reference(_stamp_ns(msg.header.stamp),
-                                                 (lin.x, lin.y, lin.z))
+                                                 (lin.x, lin.y, lin.z),
+                                                 info.get('received_timestamp') or 0)
                 signals = answer is not None and self.loop.signals_due()
                 why = '' if ok else self.loop.integrator.references.last_rejection
             if not ok:
@@ -209,8 +218,11 @@ class DobController(Node):
             for st in msg.status:
                 with self.lock:
                     change = self.loop.robot_status(st.name, _level(st.level), st.message)
+                    events = self.loop.integrator.take_events()
                 if change is not None:
                     self._log(change.level, change.text)
+                if events:
+                    self._session_events(events)
         except Exception as err:
             self._log_limited('diagnostics', f'diagnostics message dropped: {err!r}')
 
@@ -262,6 +274,12 @@ class DobController(Node):
         lines, now = self.changes.update(conditions, time.monotonic())
         if lines or now:
             self.handoff.post(self._changed, lines, now)
+
+    def _session_events(self, events):
+        """Log the robot's restarts and resets (its reference dropped) and report at once."""
+        for text in events:
+            self._log(WARN, text)
+        self._publish_diagnostics()
 
     def _changed(self, lines, now):
         for level, text in lines:
