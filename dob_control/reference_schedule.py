@@ -12,23 +12,26 @@ An experiment node that knows its plan publishes every reference ahead of time w
 time it is meant for, so a lockstep run does not depend on when messages arrive: the same
 inputs give the same log, bit for bit.
 
-A stream that stops is a stopped input (`at` with ``timeout_ns > 0``). A message is fresh
-on two clocks: in robot time from the robot time it was taken (the newest measurement stamp
+A stream that stops is a stopped input (`at` with ``timeout_ns > 0``). A message is fresh on
+two clocks: in robot time from the robot time it was taken (the newest measurement stamp
 then) or, if later, its own stamp; and in receipt time (the DDS ``received_timestamp``, host
 clock) from when it arrived. The stream has stopped once the newest message is older than
 ``timeout_ns`` on BOTH: robot time at the measurement answered, and the receipt time of that
-measurement against the newest reference's. A controller that lags (descheduled on a loaded
-machine, then answering a backlog of measurements whose stamps run ahead of the references
-queued behind them) or a robot whose stamps jump ahead (a real-time robot that skipped
-periods) moves robot time past a reference that arrived in time; the receipt clock says it
-did (a reference taken before a backlog of older measurements has a negative age: fresh).
-Without receipt times (none given), or with a receipt clock that stepped back (an age below
-``-timeout_ns``), robot time alone decides. Then ``Vr`` ramps linearly to zero over
-``ramp_ns`` (the ramp runs on the younger of the two ages) and stays there until the next
-message (which takes effect as usual); `stopped` is true once the ramp is over (the
-controller then holds the robot where it is). Robot time alone would keep a lockstep run
-deterministic, the receipt clock does not: experiments that schedule their whole plan ahead
-run with the timeout off (0), and then neither clock is read.
+measurement against the newest reference's. Robot time counts each step between answered
+measurements up to `MAX_STEP_NS` (0.1 s): a longer one is a gap in which the controller
+received nothing, references included, so it is not silence of the stream. A controller that
+lags (descheduled on a loaded machine, then answering a backlog of measurements whose stamps
+run ahead of the references queued behind them) or a robot whose stamps jump ahead (a
+real-time robot that skipped periods) moves robot time past a reference that arrived in
+time; the gap rule and the receipt clock say it did (a reference taken before a backlog of
+older measurements has a negative receipt age: fresh). Without receipt times (none given),
+or with a receipt clock that stepped back (an age below ``-timeout_ns``), robot time alone
+decides. Then ``Vr`` ramps linearly to zero over ``ramp_ns`` (the ramp runs on the younger
+of the two ages) and stays there until the next message (which takes effect as usual);
+`stopped` is true once the ramp is over (the controller then holds the robot where it is).
+Robot time alone would keep a lockstep run deterministic, the receipt clock does not:
+experiments that schedule their whole plan ahead run with the timeout off (0), and then
+neither clock is read.
 
 A reference belongs to one run of one robot (`invalidate`): when the robot restarts or is
 reset, pending and current references are dropped (``Vr = 0``) and `awaiting` names why until
@@ -41,6 +44,12 @@ import bisect
 import math
 
 import numpy as np
+
+MAX_STEP_NS = 100_000_000
+"""The most robot time one step between answered measurements adds to a reference's age
+(ns): 0.1 s, the period of the slowest stream the contract accepts (10 Hz). A longer step is a
+gap in which the controller received nothing (it was descheduled, the robot skipped periods):
+the references sent meanwhile are still on their way, so it does not count as silence."""
 
 
 class ReferenceSchedule:
@@ -56,6 +65,9 @@ class ReferenceSchedule:
         self.received = 0             # accepted since start-up or the last `invalidate`
         self.fresh_ns = -1            # robot time of the newest message (receipt or stamp)
         self.fresh_rx_ns = 0          # receipt time of the newest message (0: unknown)
+        self._skipped_ns = 0          # robot time of the gaps since then, beyond MAX_STEP_NS
+        self._fresh_at_next = False   # taken before any measurement: fresh from the next one
+        self._last_at_ns: int | None = None
         self.timed_out = False        # the stream stopped: Vr ramped towards zero
         self.stopped = False          # ... and the ramp is over: Vr = 0
         self.timeouts = 0
@@ -91,7 +103,8 @@ class ReferenceSchedule:
             self.rejected += 1
             self.last_rejection = f'negative stamp {stamp_ns} ns'
             return False
-        if stamp_ns == 0:
+        now = stamp_ns == 0
+        if now:
             stamp_ns = max(now_ns, self.current_stamp_ns, 0)
         if stamp_ns < self.current_stamp_ns:
             self.stale += 1
@@ -107,6 +120,8 @@ class ReferenceSchedule:
         self.received += 1
         self.awaiting = ''
         self.fresh_ns = max(self.fresh_ns, now_ns, stamp_ns)
+        self._fresh_at_next = now and now_ns <= 0
+        self._skipped_ns = 0
         if received_ns > 0:
             self.fresh_rx_ns = max(self.fresh_rx_ns, received_ns)
         return True
@@ -127,10 +142,15 @@ class ReferenceSchedule:
             self.current = value
             self.current_stamp_ns = stamp
         self.stopped = False
+        if self._fresh_at_next:       # no robot time yet when it came: fresh from now
+            self.fresh_ns, self._fresh_at_next = max(self.fresh_ns, stamp_ns), False
+        last, self._last_at_ns = self._last_at_ns, stamp_ns
+        if last is not None and last >= self.fresh_ns and stamp_ns - last > MAX_STEP_NS:
+            self._skipped_ns += stamp_ns - last - MAX_STEP_NS
         if timeout_ns <= 0 or self.fresh_ns < 0:
             self.timed_out = False
             return self.current
-        late = stamp_ns - self.fresh_ns - timeout_ns
+        late = stamp_ns - self.fresh_ns - self._skipped_ns - timeout_ns
         age_rx = received_ns - self.fresh_rx_ns      # < 0: it arrived after the measurement
         if received_ns > 0 and self.fresh_rx_ns > 0 and age_rx > -timeout_ns:
             late = min(late, age_rx - timeout_ns)
@@ -166,6 +186,8 @@ class ReferenceSchedule:
         self.current_stamp_ns = -1
         self.fresh_ns = -1
         self.fresh_rx_ns = 0
+        self._skipped_ns = 0
+        self._last_at_ns = None
         if new_run:
             self.received = 0
         self.awaiting = reason

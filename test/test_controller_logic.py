@@ -509,6 +509,7 @@ def test_a_future_reference_is_fresh_from_its_stamp():
     s.add(2_000_000_000, [1, 0, 0], now_ns=0)
     timeout = 500_000_000
     assert s.at(2_400_000_000, timeout, 0).tolist() == [1, 0, 0]
+    assert s.at(2_500_000_000, timeout, 0).tolist() == [1, 0, 0]    # steps of 0.1 s at most
     assert s.at(2_600_000_000, timeout, 0).tolist() == [0, 0, 0] and s.timed_out
 
 

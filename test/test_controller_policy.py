@@ -386,11 +386,13 @@ def _lagging_run(receipts: bool, stall_s: float = 1.0, stop_stream_s: float | No
 
 
 def test_a_running_stream_is_not_taken_as_stopped_when_the_controller_lags():
-    vr, ig = _lagging_run(receipts=True)
-    assert ig.references.timeouts == 0 and np.all(vr == 0.02)
-    # robot time alone (no receipt times) takes the stream as stopped after the stall
-    vr, ig = _lagging_run(receipts=False)
-    assert ig.references.timeouts >= 1 and vr.min() < 0.02
+    for receipts in (True, False):      # the gap rule alone holds without receipt times
+        vr, ig = _lagging_run(receipts=receipts)
+        assert ig.references.timeouts == 0 and np.all(vr == 0.02), receipts
+    # the stall's 1 s step counts as 0.1 s: 0.1 s more (0.6 s) and the stream is stopped
+    vr, ig = _lagging_run(receipts=False, stall_s=1.0, stop_stream_s=0.95)
+    first = int(np.argmax(vr < 0.02))
+    assert ig.references.timeouts == 1 and 0 < first < len(vr)
 
 
 def test_a_stopped_stream_still_times_out_on_both_clocks():

@@ -192,3 +192,70 @@ def test_enabled_false_stops_motion_at_once(probe, node_log_dir):
     late = settled()
     assert abs(cell.poses[late[-1]] - cell.poses[late[0]]) < 1e-5
     assert cell.leads().max() <= LEAD + 1e-9
+
+
+def test_a_running_stream_is_not_taken_as_stopped_when_the_controller_lags(probe, node_log_dir):
+    """
+    The controller stopped for 0.8 s (SIGSTOP: a slow moment) while a 20 Hz stream runs.
+
+    On SIGCONT it answers the measurements queued meanwhile, whose stamps run 0.8 s past the
+    reference it took last; the references queued beside them arrived in time. Counted on the
+    controller's own /diagnostics (``reference_timeouts``) 1 s after it resumed, while the
+    stream still runs. A probe that could not keep its own stream at 20 Hz (a gap over 0.3 s
+    on a busy machine) makes the attempt inconclusive: up to three.
+    """
+    import os
+    import signal
+    import time
+    NodeProcess('robot_emulator', params=dict(lockstep=False, preset='linear'),
+                log_dir=node_log_dir)
+    ctl = NodeProcess('dob_controller', params=dict(nominal_model='proposed', tau_n=0.05,
+                                                    q_cutoff_hz=7.5, reference_timeout_s=0.5,
+                                                    reference_ramp_s=0.25),
+                      log_dir=node_log_dir)
+    cell = Cell(probe)
+    cell.wait_connected()
+
+    def timeouts():
+        for arr in reversed(cell.diags):
+            for st in arr.status:
+                if st.name.startswith('dob_controller'):
+                    kv = {k.key: k.value for k in st.values}
+                    if 'reference_timeouts' in kv:
+                        return int(kv['reference_timeouts'])
+        return None
+
+    def stream(seconds, sent):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            if time.monotonic() - sent[-1] >= 0.05:
+                sent.append(time.monotonic())
+                cell.reference(0.02)
+            probe.spin_once(0.005)
+
+    for _attempt in range(3):
+        sent = [time.monotonic()]
+        cell.reference(0.02)
+        stream(1.0, sent)
+        before = timeouts() or 0
+        os.kill(ctl.pid, signal.SIGSTOP)
+        try:
+            end = time.monotonic() + 0.8
+            while time.monotonic() < end:          # the stream goes on: not spun meanwhile
+                if time.monotonic() - sent[-1] >= 0.05:
+                    sent.append(time.monotonic())
+                    cell.reference(0.02)
+                time.sleep(0.005)
+        finally:
+            os.kill(ctl.pid, signal.SIGCONT)
+        n_diag = len(cell.diags)
+        stream(1.0, sent)
+        probe.spin_until(lambda: len(cell.diags) > n_diag and timeouts() is not None, 30,
+                         'a status of the controller after it resumed')
+        stream(0.2, sent)
+        if max(b - a for a, b in zip(sent, sent[1:])) > 0.3:
+            continue                                  # the probe's own stream stopped
+        assert timeouts() == before, ctl.log()[-2000:]
+        assert 'reference stream stopped' not in ctl.log()
+        return
+    raise AssertionError('the probe could not keep a 20 Hz stream in three attempts')
