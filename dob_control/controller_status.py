@@ -6,8 +6,9 @@ One status ``<namespace>/dob_controller: loop`` (docs/reference.md §5.4), at 1 
 match wins:
 
 1. ERROR ``robot fault: <the robot's status>`` while a robot fault is in force;
-2. WARN, the first of `CommandIntegrator.conditions` (worst first: HOLD, ``enabled: false``,
-   a stalled axis, a reference time-out);
+2. WARN, the first of `CommandIntegrator.conditions` (worst first: HOLD, waiting for a
+   fresh reference after a restart or reset, ``enabled: false``, a stalled axis, a reference
+   time-out);
 3. WARN ``waiting for a first reference`` / ``waiting for measurements`` before the first
    answer;
 4. OK ``running``, or WARN when the median step between answered stamps (over the last 500,

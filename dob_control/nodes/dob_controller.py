@@ -24,7 +24,9 @@ answers), ``/dob_controller/command_velocity`` (``Vi``), ``/dob_controller/distu
 (Vector3Stamped ``d_hat``) and ``/diagnostics`` (status ``dob_controller: loop``, in a
 namespace ``arm1/dob_controller: loop``; it reads the robot's status ``robot_emulator`` of
 its own namespace; 1 Hz and within 0.2 s of a change of condition: OK ``running``; WARN
-naming the first of a HOLD, ``enabled: false``, a stalled axis (the robot not following: its
+naming the first of a HOLD, waiting for a fresh reference (the robot restarted: its stamps
+went back or a new publisher sends its measurements; or it was reset after a fault: the
+old reference is dropped), ``enabled: false``, a stalled axis (the robot not following: its
 command would lead the measured position by more than ``max_command_lead_m``), a reference
 timeout; ERROR for a robot fault; values: every condition, the robot's own status, state,
 model, counters of `CommandIntegrator.counts`, the measurement-to-command latency
