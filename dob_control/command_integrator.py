@@ -193,7 +193,7 @@ class CommandIntegrator:
         self.counts['references_dropped'] += 1
         self.events.append(
             f"{reason}{f' ({why})' if why else ''}: its reference and {dropped} pending "
-            'dropped; waiting for a fresh reference, ' +
+            'forgotten; waiting for a fresh reference, ' +
             ('holding (Vi = 0) until then' if self.require_reference else 'Vr = 0 until then'))
 
     def take_events(self) -> list[str]:

@@ -267,7 +267,8 @@ def test_a_reset_robot_holds_until_a_fresh_reference_then_moves_on_it():
     _run(ig, 50, state, start=100)
     ig.add_reference(0, [0.05, 0, 0])                      # during the fault: not fresh
     ig.set_fault(False)                                     # the robot was reset
-    assert ig.take_events()[0].startswith('the robot was reset: its reference and 1 pending')
+    assert ig.take_events()[0].startswith('the robot was reset: its reference and 1 pending '
+                                          'forgotten')
     assert ig.conditions()[0][1] == ('waiting for a fresh reference: the robot was reset '
                                      '(holding, Vi = 0)')
     after = _run(ig, 100, state, start=150)

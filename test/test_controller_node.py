@@ -256,6 +256,12 @@ def test_bad_measurements_hold_fault_and_diagnostics(probe, node_log_dir):
     probe.spin_until(lambda: 'fault cleared' in ctl.log(), 10, 'the fault to clear')
     for _ in range(20):
         robot.step()
+    # the robot was reset: held (Vi = 0) until a fresh reference, then commanding again
+    assert robot.cmds[-1].pose.position.x == robot.cmds[-2].pose.position.x
+    assert 'waiting for a fresh reference, holding' in ctl.log()
+    robot.reference(VR)
+    for _ in range(20):
+        robot.step()
     vi = (robot.cmds[-1].pose.position.x - robot.cmds[-2].pose.position.x) / T
     assert vi > 0.1 * VR          # commanding again (a fresh observer's transient)
     assert ctl.alive()
