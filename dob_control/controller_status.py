@@ -8,7 +8,8 @@ match wins:
 1. ERROR ``robot fault: <the robot's status>`` while a robot fault is in force;
 2. the first of `CommandIntegrator.conditions` at its level (worst first: ERROR ``rate
    mismatch`` while the robot's stamps say another rate than ``rate_hz``, then WARN: HOLD,
-   ``enabled: false``, a stalled axis, a reference time-out);
+   waiting for a fresh reference after a restart or reset, ``enabled: false``, a stalled
+   axis, a reference time-out);
 3. WARN ``waiting for a first reference`` / ``waiting for measurements`` before the first
    answer;
 4. OK ``running``, or WARN when the median step between answered stamps (over the last 500,
