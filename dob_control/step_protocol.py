@@ -15,6 +15,14 @@ References (`StepSequencer.references`, on the node's timer)
     subscriptions get up to `MATCH_WAIT_S` (wall) to match every publisher; a topic nobody
     publishes does not hold the run longer.
 
+The reference after the run (`StepSequencer.end_references`)
+    However the run ends (done, failed, interrupted), the reference it set must not stay in
+    force. Once it has sent any, two zeros go out, in this order: one stamped with the step's
+    stamp (the run's last scheduled reference: published later at the same stamp it replaces
+    a step still pending, and a stamp-0 zero the controller resolved before the step's stamp
+    cannot be overtaken by it), then one stamped 0 ("now": in effect at the next measurement
+    the controller answers). Together: ``Vr = 0`` at once and at every later stamp.
+
 Time (`StepSequencer.measurement`, once per measurement stamp)
     Stamps are the robot's (simulated time in lockstep). A stamp not after the newest is a
     repeat and ignored. The step time counts from the origin: 0 when the first stamp is
@@ -130,6 +138,8 @@ class StepSequencer:
         """The last stamp the recording takes (None until the first measurement)."""
         self.last_stamp_ns = -1
         self.end_ns: int | None = None
+        self.step_sent_ns: int | None = None
+        """The latest stamp a step reference was sent with (None: none sent), ns."""
         self._match_wait_since: float | None = None
 
     # -- references -----------------------------------------------------------------------
@@ -158,9 +168,21 @@ class StepSequencer:
         if not self.zero_sent:
             out.append(Reference(0, 0.0))
             self.zero_sent = True
-        out.append(Reference((self.origin_ns or 0) + self.settings.step_ns,
-                             self.settings.velocity))
+        step = Reference((self.origin_ns or 0) + self.settings.step_ns, self.settings.velocity)
+        out.append(step)
+        self.step_sent_ns = max(self.step_sent_ns or 0, step.stamp_ns)
         return out
+
+    def end_references(self) -> list[Reference]:
+        """
+        Return the zero references that end the run, in publishing order (module docstring).
+
+        None before any reference was sent (the controller never heard of this run).
+        """
+        if not self.zero_sent:
+            return []
+        out = [] if self.step_sent_ns is None else [Reference(self.step_sent_ns, 0.0)]
+        return out + [Reference(0, 0.0)]
 
     # -- time -----------------------------------------------------------------------------
     def measurement(self, stamp_ns: int) -> Measurement:

@@ -104,3 +104,46 @@ def test_the_end_is_clipped_to_the_window_when_measurements_jump():
     seq.measurement(0)
     m = seq.measurement(3 * S)                  # a robot that skipped far ahead
     assert m.end_ns == seq.window_end_ns == S + PERIOD
+
+
+def test_no_end_reference_before_the_run_sent_any():
+    seq = _seq()
+    assert seq.end_references() == []
+    seq.references(0.0, subscribed=False, matched=True)                 # nobody listened
+    assert seq.end_references() == []
+
+
+def test_the_end_references_are_zero_at_the_step_stamp_then_zero_now():
+    seq = _seq()
+    seq.references(0.2, True, True)
+    assert seq.end_references() == [Reference(S // 2, 0.0), Reference(0, 0.0)]
+
+
+def _controller_after_end(seq, now_ns, step_applied):
+    """Return a controller's schedule given the run's references, then its end at `now_ns`."""
+    from dob_control.reference_schedule import ReferenceSchedule
+    sched = ReferenceSchedule(1)
+    for ref in [Reference(0, 0.0), Reference(seq.step_sent_ns, 0.05)]:
+        assert sched.add(ref.stamp_ns, [ref.velocity], 0)
+    if step_applied:
+        assert sched.at(now_ns)[0] == 0.05
+    for ref in seq.end_references():
+        assert sched.add(ref.stamp_ns, [ref.velocity], now_ns), sched.last_rejection
+    return sched
+
+
+def test_the_end_stops_the_reference_at_once_whenever_the_controller_gets_it():
+    """
+    Vr = 0 from the controller's next measurement on, at every later stamp.
+
+    Interrupted before the step (its reference still pending), one sample before it (the step
+    due with the very next measurement), and after it (the step in force).
+    """
+    seq = _seq()
+    seq.references(0.2, True, True)
+    step = seq.step_sent_ns
+    for now_ns, applied in ((100 * PERIOD, False), (step - PERIOD, False), (step, True),
+                            (step + 300 * PERIOD, True)):
+        sched = _controller_after_end(seq, now_ns, applied)
+        later = [sched.at(now_ns + k * PERIOD)[0] for k in range(1, 600)]
+        assert later == [0.0] * len(later), (now_ns, later[:3])

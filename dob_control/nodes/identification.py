@@ -47,6 +47,17 @@ per-step topic (``/diagnostics`` excepted) has delivered that stamp; later stamp
 written. If one has not within ``wait_timeout_s`` (wall), the file is finalised with what
 arrived and the node exits 1 naming the topics and the last stamp each reached.
 
+End of a run: the reference. However the run ends (exit 0, 1, or Ctrl-C / SIGTERM: 130,
+143), the reference it set does not stay in force: a step run that sent references publishes
+a zero stamped with its step's stamp and a zero stamped 0 ("now"), so ``Vr = 0`` from the
+controller's next measurement on (`dob_control.step_protocol`); a multisine run publishes a
+zero stamped 0 when a controller listens on ``dob_controller/reference_velocity`` in its
+namespace. The node then waits, at most 5 s, until every subscriber has acknowledged it
+(DDS reliable delivery: the controller has it; the acknowledgement comes with the writer's
+next heartbeat, within 3 s with Fast DDS's defaults, so the node takes up to 3 s longer to
+exit), and logs ``end of run: reference set to zero ...`` (a warning when it was not
+acknowledged in time).
+
 Every parameter is checked before the node waits for any robot or controller: a bad value is
 one line and exit status 2 at once.
 
@@ -74,6 +85,7 @@ from pathlib import Path
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from rclpy.client import Client
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
@@ -90,8 +102,8 @@ from dob_control.parameters import ParameterError
 from dob_control.recording import message_class
 from dob_control.run_recordings import (Closed, COMMAND_TOPIC, RunComplete, RunRecordings,
                                         TimedOut, TYPES)
-from dob_control.step_protocol import (REFERENCE_TOPIC, StepSequencer, StepSettings,
-                                       TOPICS as TOPICS_STEP)
+from dob_control.step_protocol import (REFERENCE_TOPIC, Reference, StepSequencer,
+                                       StepSettings, TOPICS as TOPICS_STEP)
 
 TOPICS_ROBOT = ('/robot/pose', '/robot/velocity', '/robot/joint_states', '/diagnostics')
 EVENTS_TOPIC = '/identification/events'
@@ -102,6 +114,11 @@ CONTROLLER_SETTINGS = ('nominal_model', 'tau_n', 'q_cutoff_hz', 'kpn', 'kin', 'm
 EMULATOR_SETTINGS = ('preset', 'pose', 'seed', 'lockstep', 'rate_hz', 'delay_s', 'kp', 'ki',
                      'm1', 'b1', 'm2', 'b2', 'k_spring')
 """Emulator parameters also written as ``emulator_<name>`` keys of every recording."""
+END_REFERENCE_ACK_S = 5.0
+"""The longest the node waits at its end for every subscriber (the controller) to acknowledge
+the zero reference, s of wall time. A reliable DDS reader acknowledges on the writer's next
+heartbeat: with Fast DDS's defaults one every 3 s (measured here: 2.1-2.8 s after the
+publish, whether the run ended or was interrupted)."""
 
 
 def _stamp_ns(msg) -> int:
@@ -179,16 +196,68 @@ class Identification(Node):
 
     def close(self):
         """
-        Finalise every open recording at once (Ctrl-C, failure, or the end of the run).
+        End the run: the reference to zero, every open recording finalised at once.
 
-        No waiting here, whatever has arrived is kept.
+        On every way out (done, failure, Ctrl-C / SIGTERM). The zero reference goes first (the
+        robot stops at once); the recordings keep whatever has arrived; then the wait, bounded,
+        for the controller to acknowledge the zero (`_end_reference`).
         """
-        if self.recordings is None:
+        sent = self._end_reference()
+        if self.recordings is not None:
+            for rec in self.recordings.close_all():
+                if not self.done.done():
+                    self.get_logger().warn(f'interrupted: {rec.path} finalised with '
+                                           f'{rec.message_count} messages')
+        if sent:
+            self._end_reference_acknowledged(sent)
+
+    def _end_reference(self) -> list:
+        """
+        Publish the zero references that end the run; return them ([]: none sent).
+
+        Step mode: `StepSequencer.end_references` (none if the run sent no reference).
+        Multisine: a zero stamped 0 when a controller listens in this namespace (the run set
+        no reference, but a controller must not go on with an older one).
+        """
+        pub = getattr(self, 'ref_pub', None)
+        if pub is None:
+            return []
+        step = getattr(self, 'step', None)
+        try:
+            if step is not None:
+                refs = step.end_references()
+            else:
+                refs = [Reference(0, 0.0)] if pub.get_subscription_count() else []
+            for ref in refs:
+                self._publish_reference(ref)
+        except Exception as err:  # noqa: BLE001 - a context already shut down from outside
+            self.get_logger().error(f'the zero reference could not be sent: {err!r}')
+            return []
+        return refs
+
+    def _end_reference_acknowledged(self, refs) -> None:
+        """Wait (at most `END_REFERENCE_ACK_S`) until every subscriber has the zero; log it."""
+        pub = self.ref_pub
+        bound = END_REFERENCE_ACK_S
+        t0 = time.monotonic()
+        stamps = ', '.join('0 (now)' if r.stamp_ns == 0 else f'{r.stamp_ns * 1e-9:.3f} s'
+                           for r in refs)
+        try:
+            n = pub.get_subscription_count()
+            acked = pub.wait_for_all_acked(Duration(seconds=bound))
+        except Exception as err:  # noqa: BLE001 - a context already shut down from outside
+            self.get_logger().error(f'end of run: the zero reference: {err!r}')
             return
-        for rec in self.recordings.close_all():
-            if not self.done.done():
-                self.get_logger().warn(f'interrupted: {rec.path} finalised with '
-                                       f'{rec.message_count} messages')
+        if n and acked:
+            self.get_logger().info(
+                f'end of run: reference set to zero (stamped {stamps}), acknowledged by '
+                f'{n} subscriber(s) of {pub.topic_name} after {time.monotonic() - t0:.1f} s')
+        else:
+            self.get_logger().warn(
+                f'end of run: reference set to zero (stamped {stamps}) but '
+                + (f'not acknowledged within {bound:g} s by the {n} subscriber(s)' if n else
+                   'nobody subscribes') + f' of {pub.topic_name}: the controller may keep '
+                'the reference it had')
 
     # ---- the robot's and the controller's parameters ------------------------------------
     def _read_parameters(self, node_name: str, timeout: float, early: bool = True) -> dict:
@@ -370,6 +439,9 @@ class Identification(Node):
         self.sequencer = ep.Sequencer(self.plan, self.rate_hz)
         self.n_exp = len(self.sequencer.experiments)
         self.cmd_pub = self.create_publisher(PoseStamped, self._ros(COMMAND_TOPIC), self.qos)
+        # only for the end of the run (`close`): a controller listening gets Vr = 0
+        self.ref_pub = self.create_publisher(TwistStamped, self._ros(REFERENCE_TOPIC),
+                                             self.qos)
         self.create_subscription(PoseStamped, self._ros('/robot/pose'),
                                  self._on_pose_multisine, self.qos)
         self._subscribe_raw(TOPICS_ROBOT[1:])   # /robot/pose is recorded from its callback
@@ -522,13 +594,17 @@ class Identification(Node):
                                              if sub.topic_name not in GLOBAL_TOPICS)
         for ref in self.step.references(time.monotonic(),
                                         self.ref_pub.get_subscription_count() > 0, matched):
-            msg = TwistStamped()
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ref.stamp_ns,
-                                                                    1_000_000_000)
-            msg.header.frame_id = self.p['frame_id']
-            setattr(msg.twist.linear, self.p['step_axis'], float(ref.velocity))
-            data = serialize_message(msg)
-            self.ref_pub.publish(data)
+            self._publish_reference(ref)
+
+    def _publish_reference(self, ref: Reference) -> None:
+        """Publish `ref` along the run's axis (x in multisine) and record it if a file is open."""
+        msg = TwistStamped()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ref.stamp_ns, 1_000_000_000)
+        msg.header.frame_id = self.p['frame_id']
+        setattr(msg.twist.linear, self.p['step_axis'], float(ref.velocity))
+        data = serialize_message(msg)
+        self.ref_pub.publish(data)
+        if self.recordings is not None:
             self.recordings.record_own(REFERENCE_TOPIC, TwistStamped, data, ref.stamp_ns)
 
     def _on_pose_step(self, msg):
