@@ -12,10 +12,17 @@ comes back; `CommandIntegrator` does the sample itself. The rules (docs/referenc
   of one sample come on two topics in either order; the command is bounded against the pose
   of its own sample.
 - **Measurement watchdog**: once commanding has started, no new measurement for
-  ``measurement_timeout_s`` (the node's monotonic wall clock) is a HOLD
-  (`CommandIntegrator.hold`): nothing is sent, and the next measurement restarts the
-  observer. Before the first answer there is nothing to hold (a lockstep emulator only
-  repeats its resting stamp meanwhile).
+  ``measurement_timeout_s`` is a HOLD (`CommandIntegrator.hold`): nothing is sent, and the
+  next measurement restarts the observer. Before the first answer there is nothing to hold
+  (a lockstep emulator only repeats its resting stamp meanwhile). The time-out runs on the
+  robot's clock: against a real-time robot that is the node's monotonic wall clock (a silent
+  robot's time is unknown); against a robot in lockstep (its status on ``/diagnostics``
+  says ``mode: lockstep``, `robot_status`) it is the measurements' stamps, since simulated
+  time stands still while no step is answered: a slow moment of the machine is no
+  time-out there, only a new measurement stamped more than ``measurement_timeout_s`` after
+  the last answered one is (the HOLD then comes before it is answered), and an *older*
+  stamp is the robot restarted (HOLD, then the new session), as the wall-clock watchdog
+  would have had it. So a lockstep run does not depend on the machine's load.
 - **Robot faults**: the robot's ``/diagnostics`` statuses go through `robot_fault.RobotFault`;
   a change of the fault state is applied to the integrator.
 - **Observer signals**: ``Vi`` and ``d_hat`` go out with every ``signal_decimation``-th
@@ -56,6 +63,9 @@ class ControllerLoop:
         self.fault = RobotFault(robot_status)
         self.pending: tuple[int, tuple] | None = None   # (stamp ns, velocity m/s)
         self.last_measurement_s: float | None = None    # arrival of the newest new stamp
+        self.lockstep = False
+        """The robot said ``mode: lockstep``: the watchdog runs on its stamps (`watchdog`)."""
+        self._stamp_hold: str | None = None             # a HOLD on the robot's clock, to log
 
     @property
     def config(self) -> ControllerConfig:
@@ -69,6 +79,8 @@ class ControllerLoop:
         Returns the answer to publish, or None (a repeated or older stamp; or kept pending).
         """
         ig = self.integrator
+        if self.lockstep:
+            self._robot_clock_watchdog(stamp_ns)
         if not ig.is_new(stamp_ns):
             ig.on_velocity(stamp_ns, None)           # counted as repeated / older
             return None
@@ -123,8 +135,16 @@ class ControllerLoop:
 
     # -- time and faults -----------------------------------------------------------------
     def watchdog(self, now_s: float) -> str | None:
-        """Check for a measurement time-out at `now_s` (s); the line to report if it HOLDs."""
+        """
+        Check for a measurement time-out at `now_s` (s, wall); the line to report if it HOLDs.
+
+        In lockstep the wall clock does not count: the line is that of a HOLD on the robot's
+        clock since the last call, if any (`measurement`).
+        """
         ig = self.integrator
+        if self.lockstep:
+            text, self._stamp_hold = self._stamp_hold, None
+            return text
         last = self.last_measurement_s
         if last is None or ig.holding or ig.last_answer is None:
             return None
@@ -135,9 +155,36 @@ class ControllerLoop:
         return (f'no measurement for {timeout:g} s: HOLD (no command sent); the next '
                 'measurement resets the observer')
 
-    def robot_status(self, name: str, level: int, message: str) -> FaultChange | None:
-        """Read one ``/diagnostics`` status (any node's); the fault change it made, or None."""
+    def _robot_clock_watchdog(self, stamp_ns: int) -> None:
+        """In lockstep: HOLD before a measurement `stamp_ns` that comes too late or too early."""
         ig = self.integrator
+        last = ig.last_stamp_ns
+        if last is None or ig.holding or ig.last_answer is None or stamp_ns == last:
+            return
+        timeout = ig.config.values['measurement_timeout_s']
+        if stamp_ns < last:
+            why = (f'measurement stamped {stamp_ns * 1e-9:.3f} s, before the last answered '
+                   f'{last * 1e-9:.3f} s: the lockstep robot restarted')
+        elif stamp_ns - last > timeout * 1e9:
+            why = (f'no measurement for {(stamp_ns - last) * 1e-9:.3f} s of robot time '
+                   f'(lockstep; measurement_timeout_s {timeout:g} s)')
+        else:
+            return
+        ig.hold()
+        self._stamp_hold = (f'{why}: HOLD; the observer restarts with this measurement')
+
+    def robot_status(self, name: str, level: int, message: str,
+                     values: dict | None = None) -> FaultChange | None:
+        """
+        Read one ``/diagnostics`` status (any node's); the fault change it made, or None.
+
+        `values` (``{key: value}``; None: not read) of this namespace's robot set `lockstep`
+        from its ``mode`` (``lockstep`` or ``real time``, as robot_emulator reports it; a
+        status without one leaves it as it was).
+        """
+        ig = self.integrator
+        if values and 'mode' in values and self.fault.is_robots(name):
+            self.lockstep = values['mode'] == 'lockstep'
         change = self.fault.update(name, level, message, ig.faulted,
                                    bool(ig.config.values['reset_on_fault']))
         if change is not None:

@@ -146,7 +146,9 @@ TABLE = ParameterTable('dob_controller', (
               'Duration of the ramp of Vr to zero after a reference timeout (0 = at once)',
               's', bounds=(0.0, 10.0)),
     Parameter('measurement_timeout_s', 'double', 0.1,
-              'No new measurement for this long (wall clock) -> HOLD: stop commanding, report; '
+              "No new measurement for this long (the robot's clock: wall time; against a "
+              'robot whose /diagnostics say mode lockstep, the measurement stamps) -> HOLD: '
+              'stop commanding, report; '
               'on resumption the observer is reset and the command restarts from the last one',
               's', bounds=(0.001, 60.0)),
     Parameter('require_reference', 'bool', True,

@@ -49,8 +49,12 @@ Lockstep (``lockstep:=true``): publish ``/clock`` and the outputs of step ``k``,
 one pose command, advance exactly one period, publish step ``k + 1``. Until the first
 command the resting state of step 0 is republished every 50 ms wall with the SAME stamp
 (late joiners see it; a client answers each distinct stamp once). A command answers the step
-whose outputs were published last; if none comes within ``lockstep_timeout_s`` (wall) the
-last command is held (``Vi = 0``), the step advances and ``/diagnostics`` reports it. A
+whose outputs were published last. By default (``lockstep_timeout_s`` 0) the emulator waits
+for it however long it takes: simulated time stands still meanwhile, so a loaded machine
+changes nothing but the pace. With ``lockstep_timeout_s`` > 0, if none comes within that
+much wall time (what has arrived is taken first: the emulator's own slow moment is not a
+missing answer), the last command is held (``Vi = 0``), the step advances, and the hold is
+logged and counted in ``/diagnostics`` (``lockstep_timeouts``, published at once). A
 command with a stamp older than the current step (or not after the last accepted stamp) is
 rejected and does not answer the step. Same parameters and commands give identical outputs
 bit for bit (``seed`` seeds the noise).
@@ -128,7 +132,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from dob_control.nodes import cdr
-from dob_control.nodes.hot_path import Handoff, HotPath
+from dob_control.nodes.hot_path import STOP_POLL_S, Handoff, HotPath
 from dob_control.nodes.ros_parameters import Binding, declare, descriptor
 from dob_control.parameters import ParameterError
 from dob_control.robot_fault import ERROR, OK, WARN
@@ -314,6 +318,8 @@ class RobotEmulatorNode(Node):
                 return
             out = self.emu.advance(cmd.position if v.ok else None, defer_housekeeping=True)
             self.health.compute.add((time.perf_counter() - t0) * 1e6)
+            if not self.started:        # the run starts: say 'mode: lockstep' at once
+                self.handoff.post(self._publish_diagnostics)
             self.started = True
             self._publish_outputs(out)
             self.last_publish_wall = time.monotonic()
@@ -324,11 +330,13 @@ class RobotEmulatorNode(Node):
     def _lockstep_loop(self) -> None:
         hot = self.hot
         while not hot.stopping:
-            if self.started:
-                wait = (self.last_publish_wall + self.emu.cfg.lockstep_timeout_s
-                        - time.monotonic())
-            else:
+            timeout = self.emu.cfg.lockstep_timeout_s
+            if not self.started:
                 wait = self.last_publish_wall + RESTING_REPUBLISH_S - time.monotonic()
+            elif timeout > 0:
+                wait = self.last_publish_wall + timeout - time.monotonic()
+            else:
+                wait = STOP_POLL_S      # no time-out: wait for the answer
             try:
                 hot.take_ready(hot.wait(wait))
                 self._lockstep_timer()
@@ -345,12 +353,22 @@ class RobotEmulatorNode(Node):
                     self._publish_outputs(self.emu.outputs())
                     self.last_publish_wall = now
                 return
-            if now - self.last_publish_wall < self.emu.cfg.lockstep_timeout_s:
+            timeout = self.emu.cfg.lockstep_timeout_s
+            if timeout <= 0 or now - self.last_publish_wall < timeout:
                 return
+            published = self.last_publish_wall
+        # Past the deadline: first take what has arrived. This thread may itself have been
+        # descheduled past it (its wait returned, then it waited for a core or the GIL), the
+        # answer waiting in the subscription: that was a slow emulator, not a missing answer.
+        self.hot.take_ready(self.hot.wait(0))
+        with self.lock:
+            if self.last_publish_wall != published:
+                return                  # answered after all
             out, msg = hold_step(self.emu)
             self._publish_outputs(out)
             self.last_publish_wall = time.monotonic()
         self._report('lockstep_timeout', msg)
+        self.handoff.post(self._publish_diagnostics)   # at once: recorders count the holds
 
     # ---- real time ----------------------------------------------------------------------
     def _realtime_loop(self) -> None:

@@ -170,9 +170,11 @@ ROWS = (
               'publish robot/joint_states with every n-th step (1: every step; 0: never); not '
               'published while nobody subscribes (nor /clock in lockstep)',
               bounds=(0, 1_000_000)),
-    Parameter('lockstep_timeout_s', 'double', 1.0,
-              'lockstep: wall time to wait for a command before holding', 's',
-              bounds=(1e-3, 3600.0)),
+    Parameter('lockstep_timeout_s', 'double', 0.0,
+              'lockstep: wall time to wait for a command before stepping on holding the last '
+              'one (0: wait for the answer however long it takes: deterministic under any '
+              'load; a hold changes the run and is reported)', 's',
+              bounds=(0.0, 3600.0)),
     Parameter('command_timeout_s', 'double', 0.1,
               'real time: watchdog on the command stream', 's', bounds=(1e-3, 3600.0)),
     *(_linear_model(axis) for axis in 'xyz'),

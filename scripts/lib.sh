@@ -411,10 +411,9 @@ dob_tail_logs() {
 # mode (Vr along x at DOB_STEP_TIME_S, default 2 s), which records OUTDIR/NAME.mcap and exits
 # at DURATION_S of simulated time. Returns non-zero if a node failed or died; the emulator and
 # the controller are watched all along (a dead one ends the run at once, named with its log).
-# The controller's measurement_timeout_s is 5 s here: in lockstep simulated time stands still
-# while a process is descheduled, so a wall-clock gap is no hazard, and a HOLD (which resets
-# the observer) on a loaded machine would make the run depend on the machine's load. Its
-# reference_timeout_s is off (0): the experiment schedules its references ahead of time.
+# Timeouts at their defaults: in lockstep neither node goes by the wall clock (reference
+# §5.2, §5.5). The controller's reference_timeout_s is off (0): the experiment schedules its
+# references ahead of time.
 dob_step_run() {
   _out=$1; _name=$2; _vr=$(dob_f "$3"); _dur=$(dob_f "$4"); _cfg=$5; shift 5
   case $_name in ''|*/*) dob_log "error: bad run name '$_name'"; return 1 ;; esac
@@ -427,11 +426,11 @@ dob_step_run() {
   # shellcheck disable=SC2086
   dob_start robot_emulator "$_lg.emulator.log" robot_emulator --ros-args \
     -p lockstep:=true -p "preset:=${DOB_PRESET:-realistic}" -p "seed:=${DOB_SEED:-1}" \
-    -p lockstep_timeout_s:=5.0 ${DOB_EMULATOR_ARGS:-}
+    ${DOB_EMULATOR_ARGS:-}
   _emu=$DOB_LAST_PID
   # shellcheck disable=SC2086
   dob_start dob_controller "$_lg.controller.log" dob_controller --ros-args \
-    --params-file "$_cfg" -p measurement_timeout_s:=5.0 -p reference_timeout_s:=0.0 \
+    --params-file "$_cfg" -p reference_timeout_s:=0.0 \
     $_ctl_args ${DOB_CONTROLLER_ARGS:-}
   _ctl=$DOB_LAST_PID
   if ! DOB_WATCH_PIDS="$_emu $_ctl" dob_wait_graph 60 /robot_emulator /dob_controller \

@@ -106,6 +106,69 @@ def test_watchdog_holds_only_after_commanding_started_and_the_timeout_passed():
     assert not loop.integrator.holding
 
 
+def _lockstep(loop, mode='lockstep', name='robot_emulator'):
+    loop.robot_status(name, OK, 'running', {'mode': mode, 'step': '1'})
+    return loop
+
+
+def test_the_robot_status_mode_says_lockstep_and_only_the_robots_counts():
+    loop = _loop()
+    assert not loop.lockstep
+    _lockstep(loop, name='arm2/robot_emulator')            # another cell's robot
+    _lockstep(loop, name='identification')
+    assert not loop.lockstep
+    assert _lockstep(loop).lockstep
+    loop.robot_status('robot_emulator', OK, 'running', {'step': '1'})   # no mode: unchanged
+    loop.robot_status('robot_emulator', OK, 'running')
+    assert loop.lockstep
+    assert not _lockstep(loop, mode='real time').lockstep
+
+
+def test_in_lockstep_wall_time_without_measurements_is_no_hold():
+    """A machine that stalls for a minute: simulated time stood still, nothing to hold."""
+    loop = _lockstep(_started(measurement_timeout_s=0.1))
+    assert loop.watchdog(60.0) is None and not loop.integrator.holding
+    for k in range(1, 100):
+        loop.pose(P0, Q0, k * T_NS)
+        assert loop.measurement(k * T_NS, (0.0, 0.0, 0.0), now_s=60.0 + k) is not None
+    counts = loop.integrator.counts
+    assert (counts['holds'], counts['resets'], loop.watchdog(1e6)) == (0, 0, None)
+    assert not _lockstep(loop, mode='real time').lockstep
+    assert loop.watchdog(1e6).startswith('no measurement for 0.1 s: HOLD')   # the wall again
+
+
+def test_in_lockstep_a_stamp_gap_longer_than_the_timeout_holds_before_it_is_answered():
+    loop = _lockstep(_started(measurement_timeout_s=0.1))
+    loop.pose(P0, Q0, T_NS)
+    loop.measurement(T_NS, (0.0, 0.0, 0.0), now_s=0.0)
+    late = T_NS + 100_000_000                             # exactly the timeout later: fine
+    loop.pose(P0, Q0, late)
+    assert loop.measurement(late, (0.0, 0.0, 0.0), now_s=0.0) is not None
+    assert loop.integrator.counts['holds'] == 0 and loop.watchdog(9.0) is None
+    later = late + 100_000_000 + T_NS                     # one sample more: a HOLD first
+    loop.pose(P0, Q0, later)
+    resets = loop.integrator.counts['resets']
+    assert loop.measurement(later, (0.0, 0.0, 0.0), now_s=0.0) is not None
+    counts = loop.integrator.counts
+    assert (counts['holds'], counts['resets'], counts['gaps']) == (1, resets + 1, 2)
+    text = loop.watchdog(0.0)
+    assert text.startswith('no measurement for 0.102 s of robot time (lockstep') and 'HOLD' in text
+    assert loop.watchdog(0.0) is None and not loop.integrator.holding     # reported once
+
+
+def test_in_lockstep_an_older_stamp_is_the_robot_restarted():
+    loop = _lockstep(_started())
+    for k in range(1, 50):
+        loop.pose(P0, Q0, k * T_NS)
+        loop.measurement(k * T_NS, (0.0, 0.0, 0.0), now_s=0.0)
+    assert loop.measurement(0, (0.0, 0.0, 0.0), now_s=0.0) is None   # its pose first
+    ok, answer = loop.pose((0.81, 0.0, 0.9), Q0, 0)
+    assert ok and answer is not None and answer.stamp_ns == 0
+    assert loop.integrator.counts['restarts'] == 1
+    np.testing.assert_allclose(answer.position, [0.81 + 0.04 * 0.002, 0.0, 0.9])
+    assert 'the lockstep robot restarted' in loop.watchdog(0.0)
+
+
 @pytest.mark.parametrize('timeout, period', [(0.1, 0.05), (0.001, 0.01), (5.0, 0.1)])
 def test_watchdog_period(timeout, period):
     assert watchdog_period_s(timeout) == pytest.approx(period)

@@ -82,6 +82,7 @@ def test_the_period_notes_the_watchdog_on_the_emulator(emu):
 
 
 def test_lockstep_hold_advances_and_says_why(emu):
+    emu.cfg.lockstep_timeout_s = 1.0        # default 0: no hold at all
     out, why = lp.hold_step(emu)
     assert out.step == 1 and emu.status.counts == {'lockstep_timeout': 1}
     assert why == ('no command for step 0 within lockstep_timeout_s 1 s: holding the last '

@@ -37,7 +37,7 @@ BEFORE = {
     'frame_id': ('string', 'base_link'), 'fault_reaction': ('string', 'reject'),
     'lockstep': ('bool', False), 'seed': ('int', 0), 'kinematics_update_steps': ('int', 10),
     'dynamics_update_steps': ('int', 50), 'rt_priority': ('int', 0),
-    'lockstep_timeout_s': ('double', 1.0), 'command_timeout_s': ('double', 0.1),
+    'lockstep_timeout_s': ('double', 0.0), 'command_timeout_s': ('double', 0.1),
 }
 RESTART = {'rate_hz', 'delay_s', 'substeps', 'pose', 'preset', 'lockstep', 'seed', 'frame_id',
            'kinematics_update_steps', 'dynamics_update_steps', 'rt_priority'}

@@ -207,8 +207,11 @@ class DobController(Node):
     def _on_diagnostics(self, msg):
         try:
             for st in msg.status:
+                values = ({kv.key: kv.value for kv in st.values}
+                          if self.loop.fault.is_robots(st.name) else None)
                 with self.lock:
-                    change = self.loop.robot_status(st.name, _level(st.level), st.message)
+                    change = self.loop.robot_status(st.name, _level(st.level), st.message,
+                                                    values)
                 if change is not None:
                     self._log(change.level, change.text)
         except Exception as err:

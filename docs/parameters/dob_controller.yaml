@@ -240,8 +240,9 @@ dob_controller:
   measurement_timeout_s:
     type: double
     default_value: 0.1
-    description: 'No new measurement for this long (wall clock) -> HOLD: stop commanding, report; on
-      resumption the observer is reset and the command restarts from the last one [s]'
+    description: 'No new measurement for this long (the robot''s clock: wall time; against a robot whose
+      /diagnostics say mode lockstep, the measurement stamps) -> HOLD: stop commanding, report; on resumption
+      the observer is reset and the command restarts from the last one [s]'
     read_only: false
     validation:
       bounds<>:

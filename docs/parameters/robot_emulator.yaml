@@ -438,12 +438,14 @@ robot_emulator:
       - 1000000
   lockstep_timeout_s:
     type: double
-    default_value: 1.0
-    description: 'lockstep: wall time to wait for a command before holding [s]'
+    default_value: 0.0
+    description: 'lockstep: wall time to wait for a command before stepping on holding the last one (0:
+      wait for the answer however long it takes: deterministic under any load; a hold changes the run
+      and is reported) [s]'
     read_only: false
     validation:
       bounds<>:
-      - 0.001
+      - 0.0
       - 3600.0
   command_timeout_s:
     type: double
