@@ -24,6 +24,15 @@ Rules:
 - Samples missing in the robot's outputs (`ROBOT_OUTPUTS`, one period apart) and controller
   outputs lost against the pose commands (`CONTROLLER_OUTPUTS`) are counted per recording and
   reported when it closes.
+- Lockstep time-outs: the node passes the robot's own count of its lockstep holds
+  (`robot_lockstep_timeouts`, the ``lockstep_timeouts`` value of its ``/diagnostics``
+  status, which the emulator publishes at once after each hold). Every recording closes with
+  a `LOCKSTEP_METADATA` metadata record: ``lockstep_timeouts``, the holds between its
+  opening and its closing (a step the robot took without the controller's or this node's
+  answer: the run is not what the same inputs give on a quiet machine), and
+  ``robot_lockstep_timeouts``, the robot's count then; no record when the robot never
+  reported a count (not the emulator, or not in lockstep). `lockstep_timeouts` reads it
+  back (``dob-analyze steps`` and ``identify`` report it).
 """
 from __future__ import annotations
 
@@ -50,6 +59,18 @@ TYPES = {'/robot/pose': 'geometry_msgs/msg/PoseStamped',
 """The type of every recorded topic."""
 RECENT = 256
 """Messages kept while no recording is open (those of the last steps before one opens)."""
+LOCKSTEP_METADATA = 'lockstep'
+"""The metadata record of the lockstep holds during a recording (module docstring)."""
+
+
+def lockstep_timeouts(path) -> int | None:
+    """Return the lockstep holds recorded in the MCAP file `path` (None: not known)."""
+    from dob_control.recording import read_metadata
+    value = read_metadata(path).get(LOCKSTEP_METADATA, {}).get('lockstep_timeouts')
+    try:
+        return None if value is None else int(value)
+    except ValueError:
+        return None
 
 
 def stamp_from_cdr(data: bytes) -> int:
@@ -148,6 +169,23 @@ class RunRecordings:
         self._written: dict = {}                # topic -> newest stamp recorded
         self._gaps: dict = {}                   # topic -> samples missing in between
         self._distinct: dict = {}               # topic -> distinct stamps recorded
+        self.robot_holds: int | None = None
+        """The robot's count of its lockstep holds, as last reported (None: never)."""
+        self._holds_at_open: dict = {}          # id(recorder) -> robot_holds when it opened
+
+    def robot_lockstep_timeouts(self, count: int) -> None:
+        """Note the robot's count of its lockstep holds (its ``/diagnostics`` value)."""
+        self.robot_holds = int(count)
+
+    def _close(self, rec) -> None:
+        """Close `rec` with its `LOCKSTEP_METADATA` record (when the robot reported holds)."""
+        opened = self._holds_at_open.pop(id(rec), None)
+        add = getattr(rec, 'add_metadata', None)
+        if self.robot_holds is not None and add is not None:
+            add(LOCKSTEP_METADATA, {
+                'lockstep_timeouts': self.robot_holds - (opened or 0),
+                'robot_lockstep_timeouts': self.robot_holds})
+        rec.close()
 
     # -- routing --------------------------------------------------------------------------
     def record_raw(self, topic: str, data: bytes, now: float, latest_ns: int = 0) -> list:
@@ -215,6 +253,7 @@ class RunRecordings:
         What already arrived of it is written first.
         """
         self.recorder = self._recorder_class(path, metadata=metadata)
+        self._holds_at_open[id(self.recorder)] = self.robot_holds
         self.window_start_ns = start_ns
         for topic, st, data in self._recent:
             if st >= start_ns:
@@ -261,10 +300,10 @@ class RunRecordings:
         keep = []
         for rec, drain, deadline in self.finishing:
             if drain.complete:
-                rec.close()
+                self._close(rec)
                 out.append(self._closed(rec))
             elif now > deadline:
-                rec.close()
+                self._close(rec)
                 out.append(TimedOut(rec, (
                     f'{rec.path} finalised without the end of the run: '
                     f'{drain.describe_missing()} did not reach {drain.end_ns * 1e-9:.3f} s '
@@ -285,7 +324,7 @@ class RunRecordings:
             recs.append(self.recorder)
             self.recorder = None
         for rec in recs:
-            rec.close()
+            self._close(rec)
         return recs
 
     # -- counting ---------------------------------------------------------------------------

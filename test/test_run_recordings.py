@@ -267,3 +267,25 @@ def test_nothing_is_written_to_a_closed_recording():
     assert rec.closed
     r.record_raw('/robot/pose', cdr(4 * MS), now=0.0)          # a late repeat: kept, not written
     assert rec.stamps() == [4 * MS]
+
+
+def test_each_recording_closes_with_the_robots_lockstep_holds_while_it_was_open(tmp_path):
+    from dob_control.recording import Recorder
+    from dob_control.run_recordings import LOCKSTEP_METADATA, lockstep_timeouts
+    r = RunRecordings(RATE, WAIT, recorder_class=Recorder)
+    r.start(tmp_path / 'none.mcap', {'experiment': 'step'}, start_ns=0)
+    r.close_all()                                      # the robot never reported a count
+    assert lockstep_timeouts(tmp_path / 'none.mcap') is None
+    r.robot_lockstep_timeouts(2)                       # two holds before this recording
+    r.start(tmp_path / 'a.mcap', {'experiment': 'step'}, start_ns=0)
+    r.record_raw('/robot/pose', cdr(2 * MS), now=0.0)
+    r.robot_lockstep_timeouts(3)
+    r.finish(2 * MS, ['/robot/pose'], [], now=0.0)     # closes complete
+    r.start(tmp_path / 'b.mcap', {'experiment': 'step'}, start_ns=4 * MS)
+    r.close_all()                                      # interrupted: closed all the same
+    assert lockstep_timeouts(tmp_path / 'a.mcap') == 1
+    assert lockstep_timeouts(tmp_path / 'b.mcap') == 0
+    with open(tmp_path / 'a.mcap', 'rb') as f:
+        meta = {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
+    assert meta[LOCKSTEP_METADATA] == {'lockstep_timeouts': '1',
+                                       'robot_lockstep_timeouts': '3'}

@@ -7,7 +7,9 @@ pose and axis; fit of Td R (delay, M1, B1, M2, B2, k with kp, ki given) and of t
 model (Mrn, Brn); tau_n = Brn/kin and its usable range; Delta^-1 per pose against the pose-1
 fit and the small-gain check of §2.2 for each nominal model. Writes PNG plots and
 identify_summary.md (and identify.json) to --out; --json prints one JSON object whose `fit`
-member is the pose-1 x-axis fit.
+member is the pose-1 x-axis fit. A recording in which the lockstep robot stepped on without
+the run's command (its 'lockstep' metadata, docs/reference.md §6) is named in a warning line
+on stderr and in the JSON's `lockstep_timeouts` ({file: count}).
 """
 from __future__ import annotations
 
@@ -116,6 +118,12 @@ class IdentifyVerb:
         if args.fq >= res.sampling.rate_hz / 2:
             raise CliError(f'--fq {args.fq:g} Hz is at or above the Nyquist frequency of '
                            f'{res.sampling.rate_hz:g} Hz')
+        from dob_control.run_recordings import lockstep_timeouts
+        holds = {str(p): n for p in paths if (n := lockstep_timeouts(p))}
+        for p, n in holds.items():
+            print(f'identify: warning: {p}: {n} lockstep time-out(s): the robot stepped on '
+                  "without this run's command (its 'lockstep' metadata): not the run a quiet "
+                  'machine gives', file=sys.stderr)
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         progress('plots')
@@ -131,6 +139,7 @@ class IdentifyVerb:
         (out / 'identify_summary.md').write_text(summary_markdown(res, plots, truth),
                                                  encoding='utf-8')
         js = to_json(res, plots)
+        js['lockstep_timeouts'] = holds
         if truth:
             js['truth'] = truth
             js['fit_error'] = {k: js['fit'][k] / v - 1 for k, v in truth.items()}

@@ -34,7 +34,9 @@ class StepsVerb:
     are steady ripple); rise time 10-90 % of Vr; settling into the band the steady ripple does
     not leave (at least +-2 % of Vr); steady ripple max |V - Vr| and steady RMS error
     sqrt(mean((V - Vr)^2)) from 0.4 s after the step to the end; 'RMS / No DOB' relative to
-    the No-DOB run at the same speed.
+    the No-DOB run at the same speed. A run in which the lockstep robot stepped on without an
+    answer (its 'lockstep' metadata, docs/reference.md §6) is named in a warning line, in
+    steps.md and as 'lockstep_timeouts' in steps.json.
 
     For example:
       dob-analyze steps out/steps/step_*.mcap --out out/steps/analysis
@@ -81,8 +83,15 @@ class StepsVerb:
         except OSError as err:
             raise CliError(f'cannot create {out}: {err.strerror}') from None
         ends = {str(run.path): float(run.t[-1]) for run in runs}
+        from dob_control.run_recordings import lockstep_timeouts
+        holds = {str(run.path): lockstep_timeouts(run.path) for run in runs}
         for r in rows:               # one line per run that is not whole
+            r['lockstep_timeouts'] = holds.get(r['file'])
             why = []
+            if r['lockstep_timeouts']:
+                why.append(f"{r['lockstep_timeouts']} lockstep time-out(s): the robot stepped "
+                           "on without the controller's answer (recorded in the file's "
+                           "'lockstep' metadata): not the run a quiet machine gives")
             if r['truncated']:
                 why.append('truncated file (not finalised: its completed chunks are read, up '
                            f"to {ends.get(r['file'], float('nan')):.3f} s)")
@@ -109,6 +118,10 @@ class StepsVerb:
                 f"**{Path(r['file']).name}: the robot stopped following the reference "
                 f"{r['stopped_at']:.3f} s after the step** (a limit); its steady metrics "
                 'describe no step response.\n\n' for r in rows if r['stopped_at'] is not None)
+            + ''.join(f"**{Path(r['file']).name}: {r['lockstep_timeouts']} lockstep "
+                      "time-out(s)**: the robot stepped on without the controller's answer; "
+                      'not the run a quiet machine gives.\n\n'
+                      for r in rows if r['lockstep_timeouts'])
             + 'Columns:\n\n'
             + definitions_markdown() + '\n\n## Steady RMS error by frequency band (mm/s)\n\n'
             + bands + '\n\n' + BANDS_DEFINITION + ' "-": not applicable (no fQ for No DOB).\n'

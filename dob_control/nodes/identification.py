@@ -58,6 +58,12 @@ next heartbeat, within 3 s with Fast DDS's defaults, so the node takes up to 3 s
 exit), and logs ``end of run: reference set to zero ...`` (a warning when it was not
 acknowledged in time).
 
+Lockstep time-outs: the robot's count of its lockstep holds (``lockstep_timeouts`` of its
+``/diagnostics`` status in this namespace) is followed all along; a hold is a warning, and
+every recording closes with a ``lockstep`` metadata record, ``lockstep_timeouts`` the holds
+while it was open (`dob_control.run_recordings`; ``dob-analyze steps`` and ``identify`` say
+so).
+
 Every parameter is checked before the node waits for any robot or controller: a bad value is
 one line and exit status 2 at once.
 
@@ -83,6 +89,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from rclpy.client import Client
 from rclpy.duration import Duration
@@ -90,7 +97,7 @@ from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.task import Future
 from std_msgs.msg import String
 
@@ -100,6 +107,7 @@ from dob_control.identification_params import TABLE
 from dob_control.nodes.ros_parameters import declare
 from dob_control.parameters import ParameterError
 from dob_control.recording import message_class
+from dob_control.robot_fault import ROBOT_STATUS, status_prefix
 from dob_control.run_recordings import (Closed, COMMAND_TOPIC, RunComplete, RunRecordings,
                                         TimedOut, TYPES)
 from dob_control.step_protocol import (REFERENCE_TOPIC, Reference, StepSequencer,
@@ -168,6 +176,7 @@ class Identification(Node):
         self.record_qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE,
                                      history=HistoryPolicy.KEEP_ALL)
         self.out_dir = Path(self.p['output_dir'])
+        self._robot_status = status_prefix(self.get_namespace(), ROBOT_STATUS)
         self._raw_subs = []
         self.events = self.create_publisher(String, self._ros(EVENTS_TOPIC), self.qos)
         self.emulator_params = self._read_parameters(self.p['emulator_node'],
@@ -323,6 +332,27 @@ class Identification(Node):
         """Route a message of a recorded topic (`dob_control.run_recordings`)."""
         self._report(self.recordings.record_raw(topic, data, time.monotonic(),
                                                 self._latest_stamp))
+        if topic == '/diagnostics':
+            self._robot_holds(data)
+
+    def _robot_holds(self, data) -> None:
+        """Note the robot's count of lockstep holds (its status' ``lockstep_timeouts``)."""
+        try:
+            msg = deserialize_message(data, DiagnosticArray)
+            counts = [int(kv.value) for st in msg.status
+                      if st.name.split(':')[0] == self._robot_status
+                      for kv in st.values if kv.key == 'lockstep_timeouts']
+        except Exception:  # noqa: BLE001 - a status we cannot read is not the robot's count
+            return
+        if not counts:
+            return
+        before = self.recordings.robot_holds
+        if before is not None and counts[-1] > before:
+            self.get_logger().warn(
+                f'the robot stepped on {counts[-1] - before} time(s) without an answer '
+                f'(lockstep time-out; {counts[-1]} in all): this run is no longer what the '
+                'same inputs give on a quiet machine; marked in its recording')
+        self.recordings.robot_lockstep_timeouts(counts[-1])
 
     def _finish(self, end_ns, topics):
         """End the run of the open recording at ``end_ns`` once ``topics`` reach it."""
