@@ -6,5 +6,5 @@
     lockstep: true
     preset: linear
     pose: nominal
-    lockstep_timeout_s: 1.0
+    lockstep_timeout_s: 0.0   # s; 0: wait for every answer (a run independent of the load)
     fault_reaction: reject
