@@ -172,13 +172,22 @@ class RunRecordings:
         self.robot_holds: int | None = None
         """The robot's count of its lockstep holds, as last reported (None: never)."""
         self._holds_at_open: dict = {}          # id(recorder) -> robot_holds when it opened
+        self._closed_recs: list = []            # the recordings closed so far
 
     def robot_lockstep_timeouts(self, count: int) -> None:
         """Note the robot's count of its lockstep holds (its ``/diagnostics`` value)."""
         self.robot_holds = int(count)
 
     def _close(self, rec) -> None:
-        """Close `rec` with its `LOCKSTEP_METADATA` record (when the robot reported holds)."""
+        """
+        Close `rec` with its `LOCKSTEP_METADATA` record (when the robot reported holds).
+
+        Once: a recording finalised at its deadline stays among the finishing ones (the run
+        fails), and `close_all` meets it again.
+        """
+        if any(r is rec for r in self._closed_recs):
+            return
+        self._closed_recs.append(rec)
         opened = self._holds_at_open.pop(id(rec), None)
         add = getattr(rec, 'add_metadata', None)
         if self.robot_holds is not None and add is not None:

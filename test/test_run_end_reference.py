@@ -2,7 +2,8 @@
 A step run leaves no reference in force: after it ends (exit 0, 1, 130) the robot comes to rest.
 
 Over DDS, in lockstep, as the README's namespace example runs it: emulator, controller
-(proposed model, reference time-out off) and identification in step mode. The step is a slow
+(proposed model, reference time-out off, every other timeout at its default) and
+identification in step mode. The step is a slow
 one along y (pose 1 has 0.645 m to its +y limit: the robot is still moving freely when the
 run ends, so resting afterwards is the zero reference's doing, not a limit's). A graph probe
 watches ``/robot/velocity`` all along: in the 0.2 s before the run's end (its last stamp, or
@@ -31,11 +32,10 @@ REST_M_S = 1e-3                     # at rest: |v| below 1 mm/s (3 % of the step
 
 def _cell(probe, out, log_dir, controller=None, **experiment):
     """Start the three nodes, identification once the other two are up; return it."""
-    NodeProcess('robot_emulator', params=dict(lockstep=True, preset='realistic', seed=3,
-                                              lockstep_timeout_s=5.0), log_dir=log_dir)
+    NodeProcess('robot_emulator', params=dict(lockstep=True, preset='realistic', seed=3),
+                log_dir=log_dir)
     extra = []
-    for name, value in dict(reference_timeout_s=0.0, measurement_timeout_s=5.0,
-                            **(controller or {})).items():
+    for name, value in dict(reference_timeout_s=0.0, **(controller or {})).items():
         extra += ['-p', f'{name}:={value}']
     NodeProcess('dob_controller', ros_args=['--params-file', str(CONFIG / 'dob_proposed.yaml')]
                 + extra, log_dir=log_dir)

@@ -289,3 +289,19 @@ def test_each_recording_closes_with_the_robots_lockstep_holds_while_it_was_open(
         meta = {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
     assert meta[LOCKSTEP_METADATA] == {'lockstep_timeouts': '1',
                                        'robot_lockstep_timeouts': '3'}
+
+
+def test_a_recording_finalised_at_its_deadline_is_not_closed_again_by_close_all(tmp_path):
+    """The failed run's `close` (close_all) after a `TimedOut`: the file is closed once."""
+    from dob_control.recording import Recorder
+    from dob_control.run_recordings import lockstep_timeouts
+    r = RunRecordings(RATE, WAIT, recorder_class=Recorder)
+    r.robot_lockstep_timeouts(0)
+    r.start(tmp_path / 'a.mcap', {'experiment': 'step'}, start_ns=0)
+    r.record_raw('/robot/pose', cdr(2 * MS), now=0.0)
+    r.end_of_run()
+    assert r.finish(4 * MS, ['/robot/pose'], [], now=0.0) == []
+    out = r.close_drained(now=WAIT + 1.0)
+    assert [type(o) for o in out] == [TimedOut]
+    assert r.close_all() == [out[0].recorder]          # met again: no second close
+    assert lockstep_timeouts(tmp_path / 'a.mcap') == 0
