@@ -357,10 +357,12 @@ class RobotEmulatorNode(Node):
             if timeout <= 0 or now - self.last_publish_wall < timeout:
                 return
             published = self.last_publish_wall
-        # Past the deadline: first take what has arrived. This thread may itself have been
-        # descheduled past it (its wait returned, then it waited for a core or the GIL), the
-        # answer waiting in the subscription: that was a slow emulator, not a missing answer.
-        self.hot.take_ready(self.hot.wait(0))
+        # Past the deadline: first take what has arrived, with up to STOP_POLL_S for the
+        # middleware's threads to deliver it. This process may itself have been descheduled
+        # past the deadline (its wait returned, then it waited for a core or the GIL, its
+        # receive threads as well), the answer already sent: that was a slow emulator, not
+        # a missing answer.
+        self.hot.take_ready(self.hot.wait(STOP_POLL_S))
         with self.lock:
             if self.last_publish_wall != published:
                 return                  # answered after all
