@@ -51,9 +51,11 @@ command the resting state of step 0 is republished every 50 ms wall with the SAM
 (late joiners see it; a client answers each distinct stamp once). A command answers the step
 whose outputs were published last. By default (``lockstep_timeout_s`` 0) the emulator waits
 for it however long it takes: simulated time stands still meanwhile, so a loaded machine
-changes nothing but the pace. With ``lockstep_timeout_s`` > 0, if none comes within that
-much wall time (what has arrived is taken first: the emulator's own slow moment is not a
-missing answer), the last command is held (``Vi = 0``), the step advances, and the hold is
+changes nothing but the pace; after a second of waiting the step's outputs go out again,
+same stamp, once a second (a client started or restarted meanwhile answers them). With
+``lockstep_timeout_s`` > 0, if none comes within that much wall time (what has arrived is
+taken first: the emulator's own slow moment is not a missing answer), the last command is
+held (``Vi = 0``), the step advances, and the hold is
 logged and counted in ``/diagnostics`` (``lockstep_timeouts``, published at once). A
 command with a stamp older than the current step (or not after the last accepted stamp) is
 rejected and does not answer the step. Same parameters and commands give identical outputs
@@ -156,6 +158,9 @@ loop): a reliable reader starved of CPU (a recorder beside the loop on a busy ma
 behind the lockstep traffic) still receives every sample; with depths of 10 and then 500 one
 lost tens of them. Readers keep their own depth."""
 RESTING_REPUBLISH_S = 0.05
+WAITING_REPUBLISH_S = 1.0
+"""Lockstep, waiting for an answer: the current step's outputs are published again this often
+(wall, s), so that a client started (or restarted) meanwhile sees a step to answer."""
 LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
           'ERROR': DiagnosticStatus.ERROR}
 
@@ -217,6 +222,7 @@ class RobotEmulatorNode(Node):
             f'{[e for e in EFFECTS if getattr(self.cfg, e)]}')
         if self.lockstep:
             self.last_publish_wall = time.monotonic()
+            self._republished_wall = self.last_publish_wall
             self._publish_outputs(self.emu.outputs())
         self.hot.start(self._lockstep_loop if self.lockstep else self._realtime_loop,
                        priority=self.cfg.rt_priority, report=self.handoff.log_priority)
@@ -355,6 +361,13 @@ class RobotEmulatorNode(Node):
                 return
             timeout = self.emu.cfg.lockstep_timeout_s
             if timeout <= 0 or now - self.last_publish_wall < timeout:
+                # still waiting: the step's outputs again, same stamp, once a second (a client
+                # that joined or restarted since they went out answers them; one that did
+                # answer ignores a repeated stamp)
+                last = max(self.last_publish_wall, self._republished_wall)
+                if now - last >= WAITING_REPUBLISH_S:
+                    self._publish_outputs(self.emu.outputs())
+                    self._republished_wall = now
                 return
             published = self.last_publish_wall
         # Past the deadline: first take what has arrived, with up to STOP_POLL_S for the
