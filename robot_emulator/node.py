@@ -49,8 +49,14 @@ Lockstep (``lockstep:=true``): publish ``/clock`` and the outputs of step ``k``,
 one pose command, advance exactly one period, publish step ``k + 1``. Until the first
 command the resting state of step 0 is republished every 50 ms wall with the SAME stamp
 (late joiners see it; a client answers each distinct stamp once). A command answers the step
-whose outputs were published last; if none comes within ``lockstep_timeout_s`` (wall) the
-last command is held (``Vi = 0``), the step advances and ``/diagnostics`` reports it. A
+whose outputs were published last. By default (``lockstep_timeout_s`` 0) the emulator waits
+for it however long it takes: simulated time stands still meanwhile, so a loaded machine
+changes nothing but the pace; after a second of waiting the step's outputs go out again,
+same stamp, once a second (a client started or restarted meanwhile answers them). With
+``lockstep_timeout_s`` > 0, if none comes within that much wall time (what has arrived is
+taken first: the emulator's own slow moment is not a missing answer), the last command is
+held (``Vi = 0``), the step advances, and the hold is
+logged and counted in ``/diagnostics`` (``lockstep_timeouts``, published at once). A
 command with a stamp older than the current step (or not after the last accepted stamp) is
 rejected and does not answer the step. Same parameters and commands give identical outputs
 bit for bit (``seed`` seeds the noise).
@@ -140,7 +146,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from dob_control.nodes import cdr
-from dob_control.nodes.hot_path import Handoff, HotPath
+from dob_control.nodes.hot_path import STOP_POLL_S, Handoff, HotPath
 from dob_control.nodes.ros_parameters import Binding, declare, descriptor
 from dob_control.parameters import ParameterError, change_text
 from dob_control.robot_fault import ERROR, OK, WARN
@@ -165,6 +171,9 @@ loop): a reliable reader starved of CPU (a recorder beside the loop on a busy ma
 behind the lockstep traffic) still receives every sample; with depths of 10 and then 500 one
 lost tens of them. Readers keep their own depth."""
 RESTING_REPUBLISH_S = 0.05
+WAITING_REPUBLISH_S = 1.0
+"""Lockstep, waiting for an answer: the current step's outputs are published again this often
+(wall, s), so that a client started (or restarted) meanwhile sees a step to answer."""
 LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
           'ERROR': DiagnosticStatus.ERROR}
 
@@ -227,6 +236,7 @@ class RobotEmulatorNode(Node):
             f'{[e for e in EFFECTS if getattr(self.cfg, e)]}')
         if self.lockstep:
             self.last_publish_wall = time.monotonic()
+            self._republished_wall = self.last_publish_wall
             self._publish_outputs(self.emu.outputs())
         self.hot.start(self._lockstep_loop if self.lockstep else self._realtime_loop,
                        priority=self.cfg.rt_priority, report=self.handoff.log_priority)
@@ -343,6 +353,8 @@ class RobotEmulatorNode(Node):
                 return
             out = self.emu.advance(cmd.position if v.ok else None, defer_housekeeping=True)
             self.health.compute.add((time.perf_counter() - t0) * 1e6)
+            if not self.started:        # the run starts: say 'mode: lockstep' at once
+                self.handoff.post(self._publish_diagnostics)
             self.started = True
             self._publish_outputs(out)
             self.last_publish_wall = time.monotonic()
@@ -353,11 +365,13 @@ class RobotEmulatorNode(Node):
     def _lockstep_loop(self) -> None:
         hot = self.hot
         while not hot.stopping:
-            if self.started:
-                wait = (self.last_publish_wall + self.emu.cfg.lockstep_timeout_s
-                        - time.monotonic())
-            else:
+            timeout = self.emu.cfg.lockstep_timeout_s
+            if not self.started:
                 wait = self.last_publish_wall + RESTING_REPUBLISH_S - time.monotonic()
+            elif timeout > 0:
+                wait = self.last_publish_wall + timeout - time.monotonic()
+            else:
+                wait = STOP_POLL_S      # no time-out: wait for the answer
             try:
                 hot.take_ready(hot.wait(wait))
                 self._lockstep_timer()
@@ -374,12 +388,31 @@ class RobotEmulatorNode(Node):
                     self._publish_outputs(self.emu.outputs())
                     self.last_publish_wall = now
                 return
-            if now - self.last_publish_wall < self.emu.cfg.lockstep_timeout_s:
+            timeout = self.emu.cfg.lockstep_timeout_s
+            if timeout <= 0 or now - self.last_publish_wall < timeout:
+                # still waiting: the step's outputs again, same stamp, once a second (a client
+                # that joined or restarted since they went out answers them; one that did
+                # answer ignores a repeated stamp)
+                last = max(self.last_publish_wall, self._republished_wall)
+                if now - last >= WAITING_REPUBLISH_S:
+                    self._publish_outputs(self.emu.outputs())
+                    self._republished_wall = now
                 return
+            published = self.last_publish_wall
+        # Past the deadline: first take what has arrived, with up to STOP_POLL_S for the
+        # middleware's threads to deliver it. This process may itself have been descheduled
+        # past the deadline (its wait returned, then it waited for a core or the GIL, its
+        # receive threads as well), the answer already sent: that was a slow emulator, not
+        # a missing answer.
+        self.hot.take_ready(self.hot.wait(STOP_POLL_S))
+        with self.lock:
+            if self.last_publish_wall != published:
+                return                  # answered after all
             out, msg = hold_step(self.emu)
             self._publish_outputs(out)
             self.last_publish_wall = time.monotonic()
         self._report('lockstep_timeout', msg)
+        self.handoff.post(self._publish_diagnostics)   # at once: recorders count the holds
 
     # ---- real time ----------------------------------------------------------------------
     def _realtime_loop(self) -> None:
