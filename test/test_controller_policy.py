@@ -163,8 +163,10 @@ def test_in_lockstep_an_older_stamp_is_the_robot_restarted():
         loop.measurement(k * T_NS, (0.0, 0.0, 0.0), now_s=0.0)
     assert loop.measurement(0, (0.0, 0.0, 0.0), now_s=0.0) is None   # its pose first
     ok, answer = loop.pose((0.81, 0.0, 0.9), Q0, 0)
-    assert ok and answer is not None and answer.stamp_ns == 0
     assert loop.integrator.counts['restarts'] == 1
+    assert ok and answer is None              # require_reference: the old run's is gone
+    ok, answer = loop.reference(0, [0.04, 0, 0])
+    assert ok and answer is not None and answer.stamp_ns == 0
     np.testing.assert_allclose(answer.position, [0.81 + 0.04 * 0.002, 0.0, 0.9])
     assert 'the lockstep robot restarted' in loop.watchdog(0.0)
 
