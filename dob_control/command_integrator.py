@@ -52,8 +52,8 @@ Reactions (each counted, the node reports them on /diagnostics):
   references are dropped as on a restart: with ``require_reference`` each answer holds
   (``Vi = 0``, observer restarted) until a reference arrives after the reset, then moves on
   it (without it, ``Vr = 0`` until then);
-- rate mismatch (`_check_rate`: the median interval of the robot's stamps is not ``1/rate_hz``):
-  the same as a robot fault, until the stamps and ``rate_hz`` agree.
+- rate mismatch (`_check_rate`: the robot's stamps come at another period than ``1/rate_hz``):
+  the last command is held (``Vi = 0``, observer restarted) until they agree.
 """
 from __future__ import annotations
 
@@ -254,23 +254,30 @@ class CommandIntegrator:
             return False
         return True
 
-    RATE_WINDOW = 16
-    """Intervals between answered stamps whose median is the robot's measured period."""
-    RATE_TOLERANCE = 0.05
-    """Relative difference of that median from ``1/rate_hz`` taken as a rate mismatch."""
+    RATE_WINDOW = 32
+    """Intervals between answered stamps from which the robot's period is estimated."""
+    RATE_QUANTILE = 0.1
+    """The estimate is this quantile of the window: missed periods only lengthen intervals."""
+    RATE_TOLERANCE = 0.2
+    """Relative difference of the estimate from ``1/rate_hz`` taken as a rate mismatch."""
 
     def _check_rate(self, stamp_ns: int) -> None:
         """
         Hold the robot while its stamps say another rate than ``rate_hz`` (`rate_problem`).
 
-        The median interval (ns) between the last `RATE_WINDOW` + 1 answered stamps against
-        ``T = 1/rate_hz``: every command integrates ``Vi T``, so at another rate the robot moves
-        at ``Vi`` times the ratio of the periods (a 1000 Hz controller against a 500 Hz robot:
-        twice the speed). While they differ by more than `RATE_TOLERANCE`, each answer
-        commands the measured position (``Vi = 0``, as for a robot fault) and `conditions`
-        reports an ERROR naming both rates; when they agree again the command restarts from
-        the measured position with a fresh observer. A restart of the robot (stamps going
-        back) starts the window again.
+        The robot's period is estimated as the `RATE_QUANTILE` quantile of the last
+        `RATE_WINDOW` intervals (ns) between answered stamps: a robot that misses periods on
+        a loaded machine (or whose answers the controller skips) only lengthens some
+        intervals, and stamp jitter of a few percent stays inside `RATE_TOLERANCE`; a wrong
+        ``rate_hz`` (the common rates differ by a factor of 2 or more) is outside it. Every
+        command integrates ``Vi T``, so at another rate the robot moves at ``Vi`` times the
+        ratio of the periods (a 1000 Hz controller against a 500 Hz robot: half the speed).
+        While the estimate differs from ``T = 1/rate_hz`` by more than `RATE_TOLERANCE`, each
+        answer holds the last command (``Vi = 0``; re-anchoring at the measured position would
+        let the robot creep by its following error at every answer) and `conditions` reports
+        an ERROR naming both rates; when they agree again the command continues from the held
+        one with a fresh observer. A restart of the robot (stamps going back) starts the
+        window again.
         """
         last = self.last_stamp_ns
         if last is None or stamp_ns <= last:
@@ -279,7 +286,7 @@ class CommandIntegrator:
         self._intervals_ns = (self._intervals_ns + [stamp_ns - last])[-self.RATE_WINDOW:]
         if len(self._intervals_ns) < self.RATE_WINDOW:
             return
-        measured = float(np.median(self._intervals_ns)) * 1e-9
+        measured = float(np.quantile(self._intervals_ns, self.RATE_QUANTILE)) * 1e-9
         was, said = self.rate_problem, self._rate_said_s
         if abs(measured - self.period_s) > self.RATE_TOLERANCE * self.period_s:
             if was is not None and abs(measured - said) <= self.RATE_TOLERANCE * said:
@@ -287,14 +294,14 @@ class CommandIntegrator:
             self._rate_said_s = measured
             self.rate_problem = (f"rate mismatch: the robot's stamps come every "
                                  f'{measured * 1e3:.4g} ms ({1 / measured:.4g} Hz), rate_hz is '
-                                 f'{1 / self.period_s:g} Hz: holding the measured position '
+                                 f'{1 / self.period_s:g} Hz: holding the last command '
                                  '(Vi = 0) until they agree')
             if was is None:
                 self.reset_observer()
         else:
             self.rate_problem = None
             if was is not None:
-                self._restart_from_measured = True
+                self.reset_observer()
 
     def _start_sample(self, stamp_ns: int) -> None:
         """Count a gap, anchor the command (first sample, restart), end a HOLD."""
@@ -318,8 +325,10 @@ class CommandIntegrator:
     def _answer(self, stamp_ns: int, v: np.ndarray, vr: np.ndarray) -> Answer:
         """Rules 3 and 4, or the measured position (fault) or the last command (non-finite)."""
         zero = np.zeros(3)
-        if self.faulted or self.rate_problem:
+        if self.faulted:
             self.position_cmd = self.measured_position.copy()
+            return Answer(stamp_ns, self.position_cmd.copy(), self.orientation, zero, zero, vr)
+        if self.rate_problem:               # the last command held: the robot settles on it
             return Answer(stamp_ns, self.position_cmd.copy(), self.orientation, zero, zero, vr)
         if v.shape != (3,) or not np.isfinite(v).all():
             self.counts['nonfinite'] += 1

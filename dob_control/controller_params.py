@@ -139,8 +139,11 @@ def check_loop_margin(v: dict) -> None:
         found = (f'is unstable (spectral radius {gm.spectral_radius:.3f}) for any gain of '
                  'the robot')
     else:
-        found = (f'has a gain margin of only {gm.margin_db:.1f} dB (it rings with the '
-                 f"robot's gain {gm.margin_db:.1f} dB {way})")
+        digits = 1                       # enough digits to show it below the bound
+        while digits < 4 and round(gm.margin_db, digits) >= min_db:
+            digits += 1
+        found = (f'has a gain margin of only {gm.margin_db:.{digits}f} dB (it rings with the '
+                 f"robot's gain {gm.margin_db:.{digits}f} dB {way})")
     raise ParameterError(f'{what}: the sampled DOB loop around {NOMINAL_ROBOT} {found}; '
                          f'allowed: a gain margin of at least min_gain_margin_db = '
                          f'{min_db:g} dB')

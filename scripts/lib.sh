@@ -351,7 +351,9 @@ dob_run_child() {
 dob_alive() {
   kill -0 "$1" 2>/dev/null || return 1
   [ -r "/proc/$1/stat" ] || return 0
-  read -r _al_stat < "/proc/$1/stat" 2>/dev/null || return 1
+  # braces: dash opens the `<` before a `2>` on the same command, so a process that just
+  # ended would print "cannot open /proc/N/stat"
+  { read -r _al_stat < "/proc/$1/stat"; } 2>/dev/null || return 1
   _al_stat=${_al_stat##*) }
   case $_al_stat in Z*|X*) return 1 ;; esac
   return 0

@@ -601,27 +601,55 @@ def test_a_robot_at_another_rate_is_held_with_an_error_naming_both_rates(robot_h
     ig = _integrator()
     step = int(1e9 / robot_hz)
     ig.add_reference(0, [0.04, 0, 0])
-    p = np.array([0.8, 0, 0.9])
-    levels = []
-    for k in range(40):
+    p, v = np.array([0.8, 0, 0.9]), np.zeros(3)
+
+    def robot(a, dt):            # follows the command velocity with the nominal 50 ms lag
+        return p + v * dt, v + (a.vi - v) * min(1.0, dt / 0.05)
+    levels, held = [], []
+    for k in range(60):
         ig.on_pose(p, [0, 0, 0, 1])
-        a = ig.on_velocity(k * step, [0, 0, 0])
+        a = ig.on_velocity(k * step, v)
+        p, v = robot(a, step * 1e-9)
         levels.append(_level_and_message(ig, '', ig.conditions())[0])
+        if ig.rate_problem:
+            held.append(a.position.copy())
     assert ig.rate_problem is not None, 'never detected'
     level, message = _level_and_message(ig, '', ig.conditions())
     assert level == 2 and f'{robot_hz:g} Hz' in message and 'rate_hz is 500 Hz' in message
     assert a.vi.tolist() == [0, 0, 0]
-    np.testing.assert_allclose(a.position, p)          # held at the measured position
-    assert 2 not in levels[:16] and levels[16] == 2      # decided on 16 intervals
+    n = ig.RATE_WINDOW
+    assert 2 not in levels[:n] and levels[n] == 2        # decided on a full window
+    assert np.ptp(held, axis=0).max() == 0              # the last command held, not re-anchored
     # then the stamps come at the controller's rate: held until the window agrees again
-    last, t0 = [], 40 * step
-    for k in range(1, 41):
+    last, t0 = [], 60 * step
+    for k in range(1, 61):
         ig.on_pose(p, [0, 0, 0, 1])
-        last.append(ig.on_velocity(t0 + k * T_NS, [0, 0, 0]))
+        last.append(ig.on_velocity(t0 + k * T_NS, v))
+        p, v = robot(last[-1], T_NS * 1e-9)
     assert last[0].vi.tolist() == [0, 0, 0]
+    np.testing.assert_allclose(last[0].position, held[-1])   # continues from the held one
     assert ig.rate_problem is None
     assert ig.conditions() == [] and last[-1].vi[0] > 0      # commanding again
-    np.testing.assert_allclose(last[-1].position[1:], p[1:])
+    np.testing.assert_allclose(last[-1].position[1:], [0, 0.9], atol=1e-4)
+
+
+@pytest.mark.parametrize('seed', range(5))
+def test_a_loaded_robot_missing_most_periods_and_jittering_is_not_held(seed):
+    """
+    Never a rate mismatch for a robot at rate_hz that misses most periods and jitters.
+
+    Up to 80 % of the periods missed (the real-time emulator on a loaded machine) and a jitter
+    of 3 % of T on the stamps (a driver stamping on receipt).
+    """
+    rng = np.random.default_rng(seed)
+    ig = _integrator()
+    ig.add_reference(0, [0.04, 0, 0])
+    k = 0
+    for _ in range(400):
+        k += 1 + int(rng.geometric(0.2 + 0.6 * rng.random()) - 1)   # bursts of missed periods
+        ig.on_pose([0.8, 0, 0.9], [0, 0, 0, 1])
+        ig.on_velocity(int(k * T_NS + rng.normal(0, 0.03 * T_NS)), [0, 0, 0])
+        assert ig.rate_problem is None, k
 
 
 def test_a_robot_at_the_configured_rate_with_a_missed_sample_is_not_held():
