@@ -26,10 +26,13 @@ class Cell:
         self.probe = probe
         node = probe.node
         self.poses, self.cmds, self.vis, self.diags = {}, [], [], []
-        node.create_subscription(
-            PoseStamped, '/robot/pose',
-            lambda m: self.poses.__setitem__(_ns(m.header.stamp), m.pose.position.x), 100)
-        node.create_subscription(PoseStamped, '/robot/pose_command', self.cmds.append, 100)
+        self.latest_stamp = None
+        self.matched = 0        # commands whose sample's pose had arrived before them
+        # callbacks and predicates stay O(1) per message: a probe that rescans everything it
+        # received at every spin falls behind the lockstep traffic on a loaded machine and
+        # its queues drop what the tests count
+        node.create_subscription(PoseStamped, '/robot/pose', self._pose, 100)
+        node.create_subscription(PoseStamped, '/robot/pose_command', self._command, 100)
         node.create_subscription(TwistStamped, '/dob_controller/command_velocity',
                                  self.vis.append, 100)
         node.create_subscription(DiagnosticArray, '/diagnostics', self.diags.append, 100)
@@ -50,8 +53,19 @@ class Cell:
         m.twist.linear.x = float(vx)
         self.pub_ref.publish(m)
 
+    def _pose(self, m):
+        s = _ns(m.header.stamp)
+        self.poses[s] = m.pose.position.x
+        if self.latest_stamp is None or s > self.latest_stamp:
+            self.latest_stamp = s
+
+    def _command(self, m):
+        self.cmds.append(m)
+        if _ns(m.header.stamp) in self.poses:
+            self.matched += 1
+
     def x(self):
-        return self.poses[max(self.poses)] if self.poses else None
+        return None if self.latest_stamp is None else self.poses[self.latest_stamp]
 
     def controller_status(self, words):
         for arr in self.diags:
@@ -111,7 +125,7 @@ def test_driven_into_the_reach_limit_and_reversed_the_robot_comes_back(probe, no
     probe.spin_until(lambda: cell.x() < x_limit - 0.05, 120, 'the robot to come back 5 cm')
     # the bound is checked on 1000 commands or more whose sample's pose the probe saw: on a
     # busy machine the probe, behind the lockstep traffic, misses some, so it waits for them
-    probe.spin_until(lambda: len(cell.leads()) > 1000, 120, '1000 commands with their pose')
+    probe.spin_until(lambda: cell.matched > 1000, 120, '1000 commands with their pose')
     leads = cell.leads()
     assert leads.max() <= LEAD + 1e-9, leads.max()
 

@@ -512,9 +512,12 @@ def test_stop_at_the_singularity_and_back_out_over_dds(probe, node_log_dir):
         else:
             st, kv = diag.wait_for(lambda st, kv: 'count_singularity' in kv, 10,
                                    'singularity on /diagnostics')
-            assert 'singularity' in st.message and 'min_sigma 0.25' in kv['last_rejection']
-            assert 'allowed' in kv['last_rejection']
-        assert '[singularity]' in proc.log()
+            # the ramp goes on past the stop, so by the time a status is sampled the last
+            # refusal may already be a 'speed' jump from the held command: the singularity's
+            # own line is judged in the log, its count on /diagnostics
+            assert 'singularity' in st.message and int(kv['count_singularity']) > 0
+        line = next((ln for ln in proc.log().splitlines() if '[singularity]' in ln), '')
+        assert 'min_sigma 0.25' in line and 'allowed' in line, proc.log()[-2000:]
         # hold on the reported pose, then reverse from it: every command accepted
         p = pos(pose)
         s, p, pose, _ = _ramp(client, s, p, q, np.zeros(3), 20)
