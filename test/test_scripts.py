@@ -229,6 +229,23 @@ def _kill_run(marker: str) -> None:
             pass
 
 
+def _run_to_end(tmp_path, script, args, ros2, env, timeout):
+    """
+    Run `script` with `args` to its end on a marked environment.
+
+    Return ``(completed process, processes of the run still there after it)``; whatever is
+    left is SIGKILLed afterwards, also when the run raised.
+    """
+    marker = _marker()
+    try:
+        proc = subprocess.run(['sh', str(SCRIPTS / script), *args], cwd=tmp_path,
+                              env=_real_env(ros2, marker, **env), capture_output=True,
+                              text=True, timeout=timeout, stdin=subprocess.DEVNULL)
+        return proc, _processes_of_run(marker)
+    finally:
+        _kill_run(marker)
+
+
 def _started_pids(stderr: str) -> list[int]:
     return [int(m) for m in re.findall(r'\(pid (\d+)', stderr)]
 
@@ -275,16 +292,10 @@ def test_extra_node_arguments_are_refused_by_the_node_before_anything(tmp_path, 
     ('robot_emulator', {'DOB_EMULATOR_ARGS': '-p pose:=pose9'}),
 ])
 def test_a_node_dying_at_start_is_named_with_its_log(tmp_path, node, env, ros2):
-    out, marker = tmp_path / 'out', _marker()
-    try:
-        proc = subprocess.run(['sh', str(SCRIPTS / 'run_step_experiments.sh'), '-o', str(out),
-                               '-d', '3', '-s', 'slow', '-f', '7.5', '-m', 'proposed'],
-                              cwd=tmp_path, env=_real_env(ros2, marker, **env),
-                              capture_output=True, text=True, timeout=120,
-                              stdin=subprocess.DEVNULL)
-        left = _processes_of_run(marker)
-    finally:
-        _kill_run(marker)
+    out = tmp_path / 'out'
+    proc, left = _run_to_end(tmp_path, 'run_step_experiments.sh',
+                             ['-o', str(out), '-d', '3', '-s', 'slow', '-f', '7.5', '-m',
+                              'proposed'], ros2, env, 120)
     assert proc.returncode == 1, proc.stderr
     fail = [ln for ln in proc.stderr.splitlines() if 'FAIL' in ln and node in ln]
     assert fail and 'exited with status 2' in fail[0], proc.stderr
@@ -310,15 +321,9 @@ END_RUNS = [
 @pytest.mark.parametrize('script,args,env,ros2,made', END_RUNS,
                          ids=[f'{r[0]}-{r[3]}' for r in END_RUNS])
 def test_a_run_to_its_end_leaves_no_process_behind(tmp_path, script, args, env, ros2, made):
-    out, marker = tmp_path / 'out', _marker()
-    try:
-        proc = subprocess.run(['sh', str(SCRIPTS / script), *[a.format(out=out) for a in args]],
-                              cwd=tmp_path, env=_real_env(ros2, marker, **env),
-                              capture_output=True, text=True, timeout=600,
-                              stdin=subprocess.DEVNULL)
-        left = _processes_of_run(marker)
-    finally:
-        _kill_run(marker)
+    out = tmp_path / 'out'
+    proc, left = _run_to_end(tmp_path, script, [a.format(out=out) for a in args], ros2, env,
+                             600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert not left, f'still running after the script ended: {left}\n{proc.stderr[-2000:]}'
     assert 'did not stop' not in proc.stderr, proc.stderr[-2000:]
