@@ -42,7 +42,7 @@ import math
 
 from dob_control.command_integrator import Answer, CommandIntegrator
 from dob_control.controller_params import ControllerConfig
-from dob_control.parameters import plain
+from dob_control.parameters import change_text
 from dob_control.robot_fault import FaultChange, RobotFault
 
 
@@ -215,10 +215,9 @@ class ControllerLoop:
 
         Returns ``'name: old -> new, ...'`` for the values that differ ('' for none).
         """
-        old = self.integrator.config.values
-        diff = {k: v for k, v in changed.items() if old.get(k) != v}
+        text = change_text(self.integrator.config.values, changed)
         self.integrator.apply_config(config)
-        return ', '.join(f'{k}: {plain(old.get(k))} -> {plain(v)}' for k, v in diff.items())
+        return text
 
 
 __all__ = ['ControllerLoop', 'watchdog_period_s']
