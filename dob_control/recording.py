@@ -697,43 +697,18 @@ def output_dir_problem(path) -> str | None:
     return _try_directory(p)
 
 
-def _try_directory(p: Path, attempts: int = 5) -> str | None:
-    """
-    Make the missing part of `p`, write a file in it, remove what was made; the failure.
-
-    Another process probing or making the same parents at the same moment (two nodes given
-    sibling output folders) can make a directory exist, or vanish, between the look and the
-    ``mkdir``: such a race is tried again, up to `attempts` times, and is no refusal.
-    """
-    for _ in range(attempts - 1):
-        try:
-            return _try_directory_once(p)
-        except (FileExistsError, FileNotFoundError):
-            continue
-    try:
-        return _try_directory_once(p)
-    except (FileExistsError, FileNotFoundError) as err:
-        return f'{p} cannot be created: {err.strerror}; choose another path'
-
-
-def _try_directory_once(p: Path) -> str | None:
+def _try_directory(p: Path) -> str | None:
+    """Make the missing part of `p`, write a file in it, remove what was made; the failure."""
     import tempfile
     made, step = [], p
     try:
         for step in reversed((p, *p.parents)):
             if not step.exists():
-                try:
-                    os.mkdir(step)
-                except FileExistsError:
-                    if step.is_dir():            # made by someone else meanwhile: not ours
-                        continue
-                    raise
+                os.mkdir(step)
                 made.append(step)
         step = p
         with tempfile.TemporaryFile(dir=p):
             pass
-    except (FileExistsError, FileNotFoundError):
-        raise                                    # a race with another process: try again
     except OSError as err:
         where = f' (at {step})' if step != p else ''
         what = 'created' if made or step != p or not p.is_dir() else 'written to'
