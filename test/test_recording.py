@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import pytest
 from mcap.exceptions import EndOfFile
@@ -231,3 +232,21 @@ def test_output_dir_problem_asks_the_file_system_not_the_permission_bits(tmp_pat
     assert output_dir_problem(tmp_path / 'a' / 'b' / 'c') is None
     assert output_dir_problem(tmp_path) is None
     assert sorted(tmp_path.iterdir()) == before      # the probe left nothing behind
+
+
+def _probe_siblings(args):
+    root, i, rounds = args
+    from dob_control.recording import output_dir_problem
+    return [output_dir_problem(Path(root) / f'run{k}' / f'part{k % 3}' / f'node{i}')
+            for k in range(rounds)]
+
+
+def test_output_dir_probes_of_sibling_folders_side_by_side_never_refuse(tmp_path):
+    """Nodes given run<k>/ms and run<k>/st at once: parents made and removed by the others."""
+    import multiprocessing
+    with multiprocessing.get_context('spawn').Pool(4) as pool:
+        results = pool.map(_probe_siblings, [(str(tmp_path), i, 400) for i in range(4)])
+    problems = sorted({r for rs in results for r in rs if r is not None})
+    assert problems == []
+    # no file is left; a parent one probe made while another used it may stay, empty
+    assert [f for f in tmp_path.rglob('*') if not f.is_dir()] == []
