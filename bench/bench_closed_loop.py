@@ -47,7 +47,7 @@ import sys
 import time
 from pathlib import Path
 
-from dob_control import paper
+from dob_control.control import paper
 
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -82,7 +82,7 @@ def echo_main(kind: str, rate_hz: float, settle_s: float, out: Path) -> int:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    from dob_control.nodes.hot_path import HotPath
+    from dob_control.ros.hot_path import HotPath
 
     stop = []
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -340,8 +340,8 @@ def bench_lockstep(seconds, log_dir, answerer='controller'):
 def bench_in_process(steps=3000):
     from robot_emulator.emulator import Config, Emulator
     from robot_emulator.safety import Command
-    from dob_control.command_integrator import CommandIntegrator
-    from dob_control.controller_params import validate
+    from dob_control.controller.core import CommandIntegrator
+    from dob_control.controller.params import validate
     emu = Emulator(Config.from_preset('realistic', seed=1, lockstep=True))
     ig = CommandIntegrator(validate(dict(nominal_model='proposed', tau_n=paper.EXPERIMENT_TAU_N_S,
                                          q_cutoff_hz=paper.TAU_SWEEP_FQ_HZ)))

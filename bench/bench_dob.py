@@ -19,9 +19,9 @@ import time
 import numpy as np
 from scipy import signal
 
-from dob_control import paper
-from dob_control.dob import DiscreteDob
-from dob_control.nominal_models import FullOrder, Proposed, QFilter, Reduced
+from dob_control.control import paper
+from dob_control.control.dob import DiscreteDob
+from dob_control.control.nominal_models import FullOrder, Proposed, QFilter, Reduced
 
 PERIOD = 0.002          # 500 Hz interface
 FQ = 15.0

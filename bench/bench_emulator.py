@@ -68,7 +68,7 @@ while rclpy.ok():
 
 # ---- 1. compute per step ---------------------------------------------------------------
 def bench_compute(steps: int) -> None:
-    from dob_control import paper
+    from dob_control.control import paper
     from robot_emulator.axis_dynamics import continuous_matrices
     from robot_emulator.emulator import Config, Emulator
     from robot_emulator.safety import Command

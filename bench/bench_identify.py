@@ -26,8 +26,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from dob_control import fr_estimation as fre  # noqa: E402
-from dob_control.identification_report import IdentifyOptions, identify  # noqa: E402
+from dob_control.identification import fr_estimation as fre  # noqa: E402
+from dob_control.identification.pipeline import IdentifyOptions, identify  # noqa: E402
 
 TOPICS = ['/robot/pose_command', '/robot/pose', '/identification/events']
 
@@ -61,7 +61,7 @@ def baseline_extract(path):
 
 
 def fre_decode(values):
-    from dob_control.recording import decode_metadata_values
+    from dob_control.recording.reader import decode_metadata_values
     return decode_metadata_values(values)
 
 

@@ -44,7 +44,7 @@ def step_run(out: Path, domain: int) -> subprocess.Popen:
 
 
 def controller_holds(path: Path) -> int | None:
-    from dob_control.recording import read_messages
+    from dob_control.recording.reader import read_messages
     holds = None
     for m in read_messages(path, ['/diagnostics']):
         for st in m.message.status:
@@ -56,7 +56,7 @@ def controller_holds(path: Path) -> int | None:
 
 
 def judge(reference: Path, path: Path) -> dict:
-    from dob_control.run_recordings import lockstep_timeouts
+    from dob_control.experiments.run_recordings import lockstep_timeouts
     from test_two_hosts import assert_same_recording
     try:
         assert_same_recording(reference, path)

@@ -22,7 +22,7 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')     # as the node runs (nodes
 
 import numpy as np  # noqa: E402 - after the thread count, as in the node
 
-from dob_control import controller_params as cp  # noqa: E402
+from dob_control.controller import params as cp  # noqa: E402
 
 TAUS = (0.0163, 0.01875, 0.0225, 0.0265, 0.03, 0.04, 0.05)
 FQS = (1.0, 5.0, 7.5, 15.0, 30.0, 45.0, 60.0, 100.0, 150.0, 249.9)

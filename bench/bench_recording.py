@@ -54,7 +54,9 @@ def _messages(n_steps):
 def bench_library(tmp: Path, n_steps=4000, repeat=5):
     from mcap_ros2.writer import Writer as Ros2Writer
 
-    from dob_control.recording import Recorder, message_definition, type_name
+    from dob_control.recording.definitions import message_definition, type_name
+
+    from dob_control.recording.writer import Recorder
     msgs = _messages(n_steps)
 
     def ours():
@@ -92,7 +94,7 @@ def bench_dds(tmp: Path, rates, seconds):
     from geometry_msgs.msg import PoseStamped, TwistStamped
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    from dob_control.recording import read_stamped_vectors
+    from dob_control.recording.columns import read_stamped_vectors
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(100, 200)))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     exe = ROOT / '.venv' / 'bin' / 'identification'

@@ -19,11 +19,11 @@ import time
 import numpy as np
 from scipy import signal
 
-from dob_control import paper
-from dob_control.closed_loop import _loop_system
-from dob_control.nominal_models import MODEL_NAMES, QFilter
-from dob_control.step_metrics import METRIC_KEYS, step_metrics
-from dob_control.step_prediction import AnalysisSetup, step_table
+from dob_control.control import paper
+from dob_control.control.closed_loop import _loop_system
+from dob_control.control.nominal_models import MODEL_NAMES, QFilter
+from dob_control.control.step_metrics import METRIC_KEYS, step_metrics
+from dob_control.control.step_prediction import AnalysisSetup, step_table
 
 FQ = paper.STEP_TABLE_TABULATED_FQ_HZ
 DT = 2e-5

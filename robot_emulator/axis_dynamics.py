@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dob_control.zero_order_hold import zoh_map
+from dob_control.control.zero_order_hold import zoh_map
 
 NX = 15
 NW = 9

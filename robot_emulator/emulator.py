@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dob_control.experiment_plan import load_poses
+from dob_control.common.poses import load_poses
 
 from . import effects as fx
 from .arm_model import ArmModel, damped_inverse

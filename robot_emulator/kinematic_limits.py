@@ -228,7 +228,7 @@ def format_table(rows: list[dict]) -> str:
 
 
 def main(argv=None) -> int:
-    from dob_control.experiment_plan import load_poses
+    from dob_control.common.poses import load_poses
 
     from .parameters import Config
     c = Config()

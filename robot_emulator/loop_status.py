@@ -1,7 +1,7 @@
 """
 What the emulator node reports on ``/diagnostics``, without ROS (docs/reference.md §5.4).
 
-`LoopHealth` holds the loop's timing statistics (`dob_control.loop_health`): the lateness of
+`LoopHealth` holds the loop's timing statistics (`dob_control.common.loop_health`): the lateness of
 every real-time period of the run (10 us bins up to 50 ms) and the compute time of the last
 5000 steps. `status_values` gives the keys of the status under the node's lock, `timing_values`
 the percentiles from copies outside it (the real-time thread must not wait for them), and
@@ -18,7 +18,7 @@ command_round_trip_us_p50/_p99/_p99_9/_max (``_p99_9``: p99.9).
 """
 from __future__ import annotations
 
-from dob_control.loop_health import Histogram, Window, key_suffix
+from dob_control.common.loop_health import Histogram, Window, key_suffix
 
 LATENESS_BIN_US = 10.0
 LATENESS_BINS = 5001  # 0 .. 50 ms, the last bin collects everything later

@@ -61,7 +61,7 @@ command with a stamp older than the current step (or not after the last accepted
 rejected and does not answer the step. Same parameters and commands give identical outputs
 bit for bit (``seed`` seeds the noise).
 
-Both loops run on the node's hot path (`dob_control.nodes.hot_path`: a thread of its own
+Both loops run on the node's hot path (`dob_control.ros.hot_path`: a thread of its own
 taking the commands from a fixed wait set, under SCHED_FIFO with ``rt_priority`` > 0); its
 log lines and /diagnostics reports are handed to the executor, which keeps the parameter
 services, ``~/reset`` and the 1 Hz status. ``robot/joint_states`` goes out with every
@@ -129,7 +129,7 @@ held at when that rejection is another (at a limit, a client that moves on is re
 """
 from __future__ import annotations
 
-from dob_control.nodes import entry  # noqa: F401 - SIGINT/SIGTERM handled before the heavy imports
+from dob_control.ros import entry  # noqa: F401 - SIGINT/SIGTERM handled before the heavy imports
 
 import threading  # noqa: I100 - entry comes first on purpose (above)
 import time
@@ -145,11 +145,11 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from dob_control.nodes import cdr
-from dob_control.nodes.hot_path import STOP_POLL_S, Handoff, HotPath
-from dob_control.nodes.ros_parameters import Binding, declare, descriptor
-from dob_control.parameters import ParameterError, change_text
-from dob_control.robot_fault import ERROR, OK, WARN
+from dob_control.ros import cdr
+from dob_control.ros.hot_path import STOP_POLL_S, Handoff, HotPath
+from dob_control.ros.parameters import Binding, declare, descriptor
+from dob_control.common.parameter_table import ParameterError, change_text
+from dob_control.common.robot_fault import ERROR, OK, WARN
 
 from .arm_model import JOINT_NAMES
 from .emulator import Emulator
@@ -524,7 +524,7 @@ def help_description() -> str:
 
 
 def main(args=None) -> int:
-    from dob_control.nodes.entry import run_node
+    from dob_control.ros.entry import run_node
     return run_node(RobotEmulatorNode, 'robot_emulator', help_description(),
                     TABLE, args)
 

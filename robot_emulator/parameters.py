@@ -3,7 +3,7 @@ The robot_emulator's parameters, written once, without ROS (docs/reference.md §
 
 `TABLE` lists every parameter of the node: type, default, unit, description, range or
 choices and whether it needs a restart (``read_only``). From it come the node's ROS
-descriptors (`dob_control.nodes.ros_parameters.declare`), its ``--help`` rows, the README's
+descriptors (`dob_control.ros.parameters.declare`), its ``--help`` rows, the README's
 parameter list and `Config`, the emulator's figures: `Config`'s fields and defaults are the
 table's rows (`REPORTED` aside), so a new parameter is one row here and nothing beside it.
 
@@ -28,9 +28,9 @@ from dataclasses import fields, make_dataclass
 
 import numpy as np
 
-from dob_control import paper
-from dob_control.parameters import (NYQUIST_CONSTRAINT, Parameter, ParameterError,
-                                    ParameterTable, below_nyquist, plain)
+from dob_control.control import paper
+from dob_control.common.parameter_table import (NYQUIST_CONSTRAINT, Parameter, ParameterError,
+                                                ParameterTable, below_nyquist, plain)
 
 from . import effects as fx
 
@@ -193,7 +193,7 @@ NODE_POLICY = frozenset({'lockstep_timeout_s', 'command_timeout_s', 'rt_priority
 
 @functools.lru_cache(maxsize=1)
 def _poses() -> tuple:
-    from dob_control.experiment_plan import load_poses
+    from dob_control.common.poses import load_poses
     return tuple(load_poses())
 
 

@@ -13,7 +13,7 @@
 #
 # The prediction is the extra delay at which the sampled loop (the controller's ZOH observer
 # at 500 Hz, reference §1's plant at pose 1, held command, sampled velocity) first has a
-# pole on the unit circle (`python -m dob_control.delay_check predict`; with a tune output
+# pole on the unit circle (`python -m dob_control.tuning.delay_check predict`; with a tune output
 # also tune's prediction from its fitted model). The measurement runs robot_emulator with
 # delay_s = 3 ms + extra, the controller with YAML and a small step along x (5 mm/s: the
 # loop stays linear, away from the controller's clamps); a
@@ -48,10 +48,10 @@ ROOT=$(cd "$(dirname "$0")/.." && pwd)
 [ -f "$YAML" ] || dob_usage_error "-y $YAML: parameter file not found"
 case $YAML in /*) ;; *) YAML=$(pwd)/$YAML ;; esac
 dob_setup_env
-_why=$("$DOB_PY" -m dob_control.delay_check check "$YAML" 2>&1) || dob_usage_error "-y: $_why"
+_why=$("$DOB_PY" -m dob_control.tuning.delay_check check "$YAML" 2>&1) || dob_usage_error "-y: $_why"
 dob_experiment_begin
 export DOB_PRESET=$PRESET DOB_STEP_TIME_S=0.5
-pred_json=$("$DOB_PY" -m dob_control.delay_check predict "$YAML") || { dob_log "error: cannot predict for $YAML"; exit 1; }
+pred_json=$("$DOB_PY" -m dob_control.tuning.delay_check predict "$YAML") || { dob_log "error: cannot predict for $YAML"; exit 1; }
 pred=$(printf '%s' "$pred_json" | "$DOB_PY" -c 'import json,sys; print(json.load(sys.stdin)["nominal_plant_s"])')
 dob_log "predicted extra delay: $pred s ($pred_json)"
 case $pred in inf|0|0.0) dob_log "error: predicted margin $pred: nothing to bisect"; exit 1 ;; esac
@@ -63,7 +63,7 @@ judge() {
   _name=dm_$(printf '%s' "$_d" | tr . p)
   n=$((n + 1))
   if DOB_EMULATOR_ARGS="-p delay_s:=$_d" dob_step_run "$OUT" "$_name" 0.005 "$DUR" "$YAML"; then
-    _g=$("$DOB_PY" -m dob_control.delay_check growth "$OUT/$_name.mcap") || { fail=$((fail + 1)); exit 1; }
+    _g=$("$DOB_PY" -m dob_control.tuning.delay_check growth "$OUT/$_name.mcap") || { fail=$((fail + 1)); exit 1; }
     verdict=${_g#* }
     dob_log "delay_s $_d (extra $_x s): pole radius ${_g% *}: $verdict"
   else

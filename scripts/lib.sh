@@ -244,13 +244,13 @@ dob_setup_env() {
   trap 'dob_on_signal 141 SIGPIPE' PIPE
 }
 
-# dob_paper_figures: the paper's figures the scripts use, read once from dob_control/paper.py
+# dob_paper_figures: the paper's figures the scripts use, read once from dob_control/control/paper.py
 # (docs/reference.md §1 and §4) instead of written again here: DOB_VR_SLOW, DOB_VR_FAST (the
 # step speeds, m/s) and DOB_DELAY_S (the plant's delay Td, s).
 dob_paper_figures() {
-  _pf=$("$DOB_PY" -c 'from dob_control import paper as p
+  _pf=$("$DOB_PY" -c 'from dob_control.control import paper as p
 print(f"DOB_VR_SLOW={p.STEP_SLOW_M_S!r} DOB_VR_FAST={p.STEP_FAST_M_S!r} DOB_DELAY_S={p.DELAY_S!r}")') || {
-    dob_log "error: $DOB_PY cannot import dob_control.paper; run make setup"; exit 2; }
+    dob_log "error: $DOB_PY cannot import dob_control.control.paper; run make setup"; exit 2; }
   eval "$_pf"
 }
 

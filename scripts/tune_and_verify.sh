@@ -80,7 +80,7 @@ dob_run_child dob-analyze steps "$OUT"/step_slow_none.mcap "$OUT"/step_slow_pape
 "$DOB_PY" - "$OUT" "$PRESET" <<'PY' > "$OUT/verify.md" || { dob_log "FAIL table"; exit 1; }
 import json, sys
 from pathlib import Path
-from dob_control.step_recordings import load_run, run_metrics
+from dob_control.reports.step_results import load_run, run_metrics
 out, preset = Path(sys.argv[1]), sys.argv[2]
 tj = json.loads((out / 'tune' / 'tune.json').read_text())
 def ref_entry(ev):

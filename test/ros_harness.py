@@ -140,7 +140,7 @@ class NodeProcess:
         """
         Poll until the process handles `sig`; False if it exited or `timeout` s passed.
 
-        Handling `sig` means the nodes' own SIGINT/SIGTERM handling of dob_control.nodes.entry is
+        Handling `sig` means the nodes' own SIGINT/SIGTERM handling of dob_control.ros.entry is
         installed.
         """
         deadline = time.monotonic() + timeout

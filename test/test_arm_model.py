@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from dob_control.experiment_plan import default_poses_file, load_poses
+from dob_control.common.poses import default_poses_file, load_poses
 from robot_emulator.arm_model import JOINT_NAMES, ArmModel
 
 

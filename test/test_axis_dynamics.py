@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from dob_control.plant import NOMINAL_DELAY_S, TwoMass, inner_loop_tf
+from dob_control.control.plant import NOMINAL_DELAY_S, TwoMass, inner_loop_tf
 from robot_emulator.axis_dynamics import LoopDynamics, LoopFigures, split_delay
 from robot_emulator.emulator import Config, Emulator
 

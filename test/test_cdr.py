@@ -1,5 +1,5 @@
 """
-The hot path's hand-written CDR (`dob_control.nodes.cdr`) against rclpy's own serialization.
+The hot path's hand-written CDR (`dob_control.ros.cdr`) against rclpy's own serialization.
 
 rclpy's ``serialize_message`` / ``deserialize_message`` (the middleware's type support) are
 the independent reference: every frame id length (each alignment of the doubles), stamps
@@ -14,7 +14,7 @@ import pytest
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from rclpy.serialization import deserialize_message, serialize_message
 
-from dob_control.nodes import cdr
+from dob_control.ros import cdr
 
 RNG = np.random.default_rng(7)
 

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from dob_control.cli.main import main
-from dob_control.closed_loop import step_response
-from dob_control.nominal_models import MODEL_NAMES, QFilter
-from dob_control.plant import RobotPlant
-from dob_control.step_metrics import METRIC_KEYS, step_metrics
-from dob_control.step_prediction import PAPER_FQ_HZ
+from dob_control.control.closed_loop import step_response
+from dob_control.control.nominal_models import MODEL_NAMES, QFilter
+from dob_control.control.plant import RobotPlant
+from dob_control.control.step_metrics import METRIC_KEYS, step_metrics
+from dob_control.control.step_prediction import PAPER_FQ_HZ
 
 
 def run(capsys, *argv):
@@ -49,7 +49,7 @@ def test_step_json_is_one_object_with_the_contract_keys(table_15):
 def test_step_json_matches_a_direct_computation(table_15):
     """The verb prints what the simulation and the metrics give for a long fixed horizon."""
     table = json.loads(table_15)
-    from dob_control.step_prediction import AnalysisSetup
+    from dob_control.control.step_prediction import AnalysisSetup
     setup = AnalysisSetup(tau_n=0.0265)
     for name in MODEL_NAMES:
         resp = step_response(RobotPlant(), setup.model(name), QFilter(15.0), t_end=3.0)
@@ -189,7 +189,7 @@ def _synthetic_step_recording(path, duration_s=4.0, step_time_s=1.0, vr=0.0393, 
     """
     from geometry_msgs.msg import TwistStamped
 
-    from dob_control.recording import Recorder
+    from dob_control.recording.writer import Recorder
     meta = dict(experiment='step', step_axis='x', step_velocity=vr, step_time_s=step_time_s,
                 duration_s=duration_s, controller_parameters=dict(nominal_model='proposed',
                                                                   tau_n=0.05, q_cutoff_hz=7.5))

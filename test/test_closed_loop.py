@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from dob_control.closed_loop import closed_loop_freqresp, step_response
-from dob_control.nominal_models import FullOrder, NoDob, Proposed, QFilter, Reduced
-from dob_control.plant import PIController, RobotPlant, SingleMass, TwoMass
-from dob_control.step_metrics import step_metrics
+from dob_control.control.closed_loop import closed_loop_freqresp, step_response
+from dob_control.control.nominal_models import FullOrder, NoDob, Proposed, QFilter, Reduced
+from dob_control.control.plant import PIController, RobotPlant, SingleMass, TwoMass
+from dob_control.control.step_metrics import step_metrics
 
 PLANT = RobotPlant()
 MODELS = [FullOrder(), Reduced(), Proposed(0.0265)]

@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from dob_control.command_integrator import CommandIntegrator
-from dob_control.controller_params import DEFAULTS, ParamError, TABLE, validate
-from dob_control.nominal_models import Proposed, Reduced
-from dob_control.reference_schedule import ReferenceSchedule
+from dob_control.controller.core import CommandIntegrator
+from dob_control.controller.params import DEFAULTS, ParamError, TABLE, validate
+from dob_control.control.nominal_models import Proposed, Reduced
+from dob_control.controller.references import ReferenceSchedule
 
 T_NS = 2_000_000
 
@@ -526,7 +526,7 @@ def test_a_measurement_waits_for_the_pose_of_its_stamp():
 
 
 def test_lead_guard_bounds_against_a_direct_computation():
-    from dob_control.command_guard import SETTLE_SAMPLES, LeadGuard
+    from dob_control.controller.lead_guard import SETTLE_SAMPLES, LeadGuard
     g = LeadGuard(3)
     cmd, meas = np.array([1.0, 2.0, 3.0]), np.array([0.9802, 2.0, 3.001])
     lo, hi, resumed = g.bounds(0, cmd, meas, [0, 0, 0], period_s=0.002, max_lead=0.02,
@@ -597,7 +597,7 @@ def test_at_the_emulator_s_reach_limit_the_robot_can_always_be_backed_out():
 @pytest.mark.parametrize('robot_hz', [250.0, 1000.0])
 def test_a_robot_at_another_rate_is_held_with_an_error_naming_both_rates(robot_hz):
     """rate_hz 500 against a robot at robot_hz: each Vi T would move it at the wrong speed."""
-    from dob_control.controller_status import _level_and_message
+    from dob_control.controller.status import _level_and_message
     ig = _integrator()
     step = int(1e9 / robot_hz)
     ig.add_reference(0, [0.04, 0, 0])

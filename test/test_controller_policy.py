@@ -3,19 +3,19 @@ ROS-free tests of the controller node's policy and its /diagnostics status.
 
 Pending measurement, watchdog, robot faults, the status (level order, message, values) and
 its loop statistics. The node only converts messages and time into these calls
-(`dob_control.controller_loop`, `dob_control.robot_fault`, `dob_control.controller_status`);
-each rule is checked here against the rule as the modules' docstrings write it, the
-statistics against Python's `statistics` module.
+(`dob_control.controller.input_policy`, `dob_control.common.robot_fault`,
+`dob_control.controller.status`); each rule is checked here against the rule as the modules'
+docstrings write it, the statistics against Python's `statistics` module.
 """
 import statistics
 
 import numpy as np
 import pytest
 
-from dob_control.controller_loop import ControllerLoop, watchdog_period_s
-from dob_control.controller_params import DEFAULTS, validate
-from dob_control.controller_status import ConditionChanges, EventLog, LoopStatistics, report
-from dob_control.robot_fault import ERROR, OK, STALE, WARN, RobotFault, status_prefix
+from dob_control.controller.input_policy import ControllerLoop, watchdog_period_s
+from dob_control.controller.params import DEFAULTS, validate
+from dob_control.controller.status import ConditionChanges, EventLog, LoopStatistics, report
+from dob_control.common.robot_fault import ERROR, OK, STALE, WARN, RobotFault, status_prefix
 
 T_NS = 2_000_000
 P0 = (0.8, 0.0, 0.9)

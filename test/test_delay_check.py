@@ -1,7 +1,7 @@
-"""`python -m dob_control.delay_check check FILE`: what scripts/delay_margin.sh -y accepts."""
+"""`python -m dob_control.tuning.delay_check check FILE`: what delay_margin.sh -y accepts."""
 import pytest
 
-from dob_control import delay_check
+from dob_control.tuning import delay_check
 
 
 def test_a_ros2_param_dump_is_accepted(tmp_path):

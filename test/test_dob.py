@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 from scipy import linalg, signal
 
-from dob_control.closed_loop import step_response
-from dob_control.dob import DiscreteDob, _Discrete, check_observer_stable, continuous_observer
-from dob_control.nominal_models import FullOrder, NoDob, Proposed, QFilter, Reduced
-from dob_control.plant import RobotPlant
+from dob_control.control.closed_loop import step_response
+from dob_control.control.dob import (DiscreteDob, _Discrete, check_observer_stable,
+                                     continuous_observer)
+from dob_control.control.nominal_models import FullOrder, NoDob, Proposed, QFilter, Reduced
+from dob_control.control.plant import RobotPlant
 
 MODELS = [FullOrder(), Reduced(), Proposed(0.0265), Reduced(100.0, 400.0, 2.5, 20.0)]
 IDS = ['full', 'reduced', 'proposed', 'reduced-experiment']

@@ -3,8 +3,8 @@ import numpy as np
 from scipy.linalg import sqrtm
 import pytest
 
-from dob_control.experiment_plan import load_poses
-from dob_control.plant import PIController, TwoMass, freqresp, inner_loop_tf
+from dob_control.common.poses import load_poses
+from dob_control.control.plant import PIController, TwoMass, freqresp, inner_loop_tf
 from robot_emulator import effects as fx
 from robot_emulator.emulator import Config, Emulator
 from robot_emulator.safety import Command

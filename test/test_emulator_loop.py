@@ -6,7 +6,7 @@ A fake clock and an `Emulator` stand in for the node's thread and messages.
 import numpy as np
 import pytest
 
-from dob_control.loop_health import Histogram, Window
+from dob_control.common.loop_health import Histogram, Window
 from robot_emulator import loop_policy as lp
 from robot_emulator import loop_status as ls
 from robot_emulator.emulator import Config, Emulator

@@ -8,7 +8,7 @@ from dataclasses import fields
 
 import pytest
 
-from dob_control.parameters import ParameterError
+from dob_control.common.parameter_table import ParameterError
 from robot_emulator import parameters as ep
 from robot_emulator.emulator import Config, Emulator
 

@@ -21,7 +21,7 @@ from std_srvs.srv import Trigger
 
 from robot_emulator.loop_status import RECENT_REJECTION_S
 from ros_harness import NodeProcess, executable_path
-from dob_control.nodes.hot_path import HotPath
+from dob_control.ros.hot_path import HotPath
 from test_axis_dynamics import sampled_tdr
 
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_rgba
 
-from dob_control import plot_style
+from dob_control.reports import plot_style
 from dob_control.cli.main import main
 
 BAGS = Path(__file__).resolve().parents[1] / 'bags' / 'identification'
@@ -43,7 +43,7 @@ TUNE_BAGS = [str(BAGS / f'linear_pose{p}_x_rep1.mcap') for p in (1, 4)]
 def _record(path, model, tau_n, v_of_t, duration=3.0, step_time=1.0, fq=7.5):
     from geometry_msgs.msg import TwistStamped, Vector3Stamped
 
-    from dob_control.recording import Recorder
+    from dob_control.recording.writer import Recorder
     params = dict(nominal_model=model, tau_n=tau_n, q_cutoff_hz=fq, kpn=100.0, kin=400.0,
                   mrn=2.5, brn=20.0, enabled=True)
     meta = dict(experiment='step', step_axis='x', step_velocity=VR, step_time_s=step_time,
@@ -300,9 +300,9 @@ def test_rms_bars_sit_on_their_labels(figures):
 def test_small_gain_marks_each_readings_worst_margin(figures):
     from dataclasses import replace
 
-    from dob_control import paper
-    from dob_control.analysis_report import small_gain_data
-    from dob_control.step_prediction import AnalysisSetup
+    from dob_control.control import paper
+    from dob_control.reports.analysis import small_gain_data
+    from dob_control.control.step_prediction import AnalysisSetup
     setup = replace(AnalysisSetup(), tau_n=paper.TAU_N_S)
     _, gains, margins = small_gain_data(setup, paper.SMALL_GAIN_FQ_HZ)
     fig = _by_name(figures, 'report', 'small_gain.png')
@@ -378,7 +378,7 @@ def test_tune_plots_say_what_is_admissible_and_why_not(figures):
 
 
 def test_isolated_dips_are_single_points_not_slopes():
-    from dob_control.tuning_report import isolated_dips
+    from dob_control.tuning.report import isolated_dips
     ramp = np.add.outer(np.linspace(0, 30, 12), np.linspace(-20, 10, 15))
     assert not isolated_dips(ramp).any()
     specks = ramp.copy()

@@ -1,7 +1,7 @@
 """
 The hot path's private rclpy API, by name: an rclpy upgrade that changes it fails here.
 
-`dob_control.nodes.hot_path` uses what rclpy's own executors use and documents nowhere:
+`dob_control.ros.hot_path` uses what rclpy's own executors use and documents nowhere:
 ``rclpy_implementation.WaitSet`` (its constructor, ``clear_entities``, ``add_subscription``,
 ``wait``, ``get_ready_entities``), ``Subscription.handle.take_message`` and its message info
 (``source_timestamp``, ``received_timestamp``), ``Context.handle``. These tests run each over
@@ -18,9 +18,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from dob_control.nodes import hot_path
-from dob_control.nodes.hot_path import Handoff, HotPath, apply_priority
-from dob_control.robot_fault import ERROR, OK, WARN
+from dob_control.ros import hot_path
+from dob_control.ros.hot_path import Handoff, HotPath, apply_priority
+from dob_control.common.robot_fault import ERROR, OK, WARN
 
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -193,7 +193,7 @@ def test_nodes_run_numpy_with_one_blas_thread():
     import sys
     count = ('import os, sys\n'
              'if sys.argv[1] == "entry":\n'
-             '    import dob_control.nodes.entry\n'
+             '    import dob_control.ros.entry\n'
              'import numpy\n'
              'numpy.ones((64, 64)) @ numpy.ones((64, 64))\n'
              'print(os.environ.get("OPENBLAS_NUM_THREADS"), len(os.listdir("/proc/self/task")))')

@@ -29,7 +29,7 @@ def _truth(js, stderr, bag, axis='x'):
     recorded parameters (a test may import it; dob_control may not).
     """
     assert 'truth' in js, stderr[-2000:]
-    from dob_control.recording import read_experiment
+    from dob_control.recording.reader import read_experiment
     from robot_emulator.emulator import Config, Emulator
     params = read_experiment(bag)['emulator_parameters']
     rebuilt = Emulator(Config.from_parameters(params)).linear_axis_figures()[axis]
@@ -158,7 +158,7 @@ def test_realistic_pose1_fit_within_10_percent_of_the_emulator_figures(tmp_path)
 
 def test_truth_is_read_from_the_recorded_metadata_not_rebuilt():
     """`recorded_truth` on synthetic metadata: the emulator's linear model, or one clear reason."""
-    from dob_control.identification_report import NoRecordedTruth, recorded_truth
+    from dob_control.identification.pipeline import NoRecordedTruth, recorded_truth
     params = {'delay_s': 0.003, 'linear_model_x': [88.9, 300.4, 22.2, 722.5, 2.2e5],
               'linear_model_y': [1.0, 2.0, 3.0, 4.0, 5.0]}
     assert recorded_truth({'emulator_parameters': params}, 'x') == {

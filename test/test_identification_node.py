@@ -14,8 +14,8 @@ from mcap_ros2.decoder import DecoderFactory
 
 from ros_harness import NodeProcess
 
-from dob_control.identification_report import IdentifyOptions, identify
-from dob_control.recording import read_experiment, read_messages
+from dob_control.identification.pipeline import IdentifyOptions, identify
+from dob_control.recording.reader import read_experiment, read_messages
 
 SMALL = dict(poses=['1'], axes=[True, False, False], repetitions=1, period_samples=500,
              f_min_hz=1.0, f_max_hz=50.0, n_periods=2, settle_s=0.2)

@@ -7,9 +7,12 @@ multisine, files named after pose/axis/repetition.
 import numpy as np
 import pytest
 
-from dob_control.experiment_plan import (PlanLimits, PlanSettings, Sequencer, check_plan,
-                                         load_poses, select_poses)
-from dob_control.multisine import MultisineDesign, generate
+from dob_control.common.poses import load_poses, select_poses
+
+from dob_control.experiments.multisine_plan import PlanLimits, PlanSettings, check_plan
+
+from dob_control.experiments.multisine_protocol import Sequencer
+from dob_control.identification.multisine import MultisineDesign, generate
 
 DESIGN = MultisineDesign(period_samples=250, f_min_hz=2.0, f_max_hz=40.0, amplitude=0.02,
                          n_periods=2)
@@ -146,7 +149,7 @@ def test_a_drift_that_the_multisine_still_reverses_is_refused():
 
 
 def test_reference_timeout_problem():
-    from dob_control.experiment_plan import reference_timeout_problem
+    from dob_control.experiments.multisine_plan import reference_timeout_problem
     assert reference_timeout_problem(None, 6.0) is None        # not declared
     assert reference_timeout_problem(0.0, 6.0) is None         # off
     assert reference_timeout_problem(10.0, 6.0) is None        # longer than the run
@@ -155,7 +158,7 @@ def test_reference_timeout_problem():
 
 
 def test_check_axes():
-    from dob_control.experiment_plan import check_axes
+    from dob_control.common.poses import check_axes
     assert check_axes(['x', 'z']) == ('x', 'z')
     for bad in ([], ['q'], ['x', 'x'], ['True']):
         with pytest.raises(ValueError, match='axes'):

@@ -6,10 +6,10 @@ The simulation is sampled-data; the emulator-based acceptance is in test_identif
 import numpy as np
 import pytest
 
-from dob_control.model_fit import (SamplingModel, discrete_response, fit_reduced,
-                                   fit_two_mass, relative_errors)
-from dob_control.multisine import MultisineDesign
-from dob_control.plant import PIController, TwoMass, inner_loop_tf
+from dob_control.identification.model_fit import (SamplingModel, discrete_response, fit_reduced,
+                                                  fit_two_mass, relative_errors)
+from dob_control.identification.multisine import MultisineDesign
+from dob_control.control.plant import PIController, TwoMass, inner_loop_tf
 from test_fr_estimation import measured
 
 POSE = SamplingModel(500.0, 0, 'pose')
@@ -76,7 +76,7 @@ def test_standard_errors_match_the_scatter_of_independent_fits():
 
 def test_standard_error_of_an_undetermined_parameter_is_infinite():
     """Two parameters that only enter as their sum: neither is determined, the sum is."""
-    from dob_control.model_fit import standard_errors
+    from dob_control.identification.model_fit import standard_errors
     J = np.array([[1.0, 1.0, 0.0], [2.0, 2.0, 1.0], [3.0, 3.0, -1.0], [1.0, 1.0, 2.0]])
     r = np.array([0.1, -0.1, 0.05, 0.0])
     se = standard_errors(J, r)

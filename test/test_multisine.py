@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from dob_control.multisine import MultisineDesign, generate, line_spectrum, schroeder_phases
+from dob_control.identification.multisine import (MultisineDesign, generate, line_spectrum,
+                                                  schroeder_phases)
 
 
 def test_flat_spectrum_on_the_band_and_nothing_elsewhere():

@@ -54,7 +54,7 @@ def _messages(path):
     In the order recorded (the interleaving of topics is arrival order), an exact repeat of one
     already seen on its topic counted once.
     """
-    from dob_control.recording import read_messages
+    from dob_control.recording.reader import read_messages
     seen, out = set(), []
     for m in read_messages(path, PER_STEP):
         key = (m.topic, m.log_time_ns, repr(m.message))

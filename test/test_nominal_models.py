@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from dob_control.nominal_models import (MODEL_NAMES, TAU_N_USABLE_RANGE_S, FullOrder, NoDob,
-                                        Proposed, QFilter, Reduced, inverse_split, make_model,
-                                        tau_n_from_reduced, tau_n_range_hz)
-from dob_control.plant import PIController, TwoMass, freqresp, inner_loop_tf
+from dob_control.control.nominal_models import (MODEL_NAMES, TAU_N_USABLE_RANGE_S, FullOrder,
+                                                NoDob, Proposed, QFilter, Reduced, inverse_split,
+                                                make_model, tau_n_from_reduced, tau_n_range_hz)
+from dob_control.control.plant import PIController, TwoMass, freqresp, inner_loop_tf
 
 S = np.array([0.2j, 2j * np.pi * 4, 2j * np.pi * 15, 2j * np.pi * 90, -5 + 30j])
 

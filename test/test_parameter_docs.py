@@ -1,8 +1,8 @@
 """
 docs/parameters.md and docs/parameters/*.yaml are the nodes' parameter tables, up to date.
 
-Each node's `TABLE` (a `dob_control.parameters.ParameterTable`) is the one source of its
-descriptors, ``--help`` and these documents. Regenerate them after changing a table with
+Each node's `TABLE` (a `dob_control.common.parameter_table.ParameterTable`) is the one source of
+its descriptors, ``--help`` and these documents. Regenerate them after changing a table with
 ``.venv/bin/python test/test_parameter_docs.py`` (this file as a script writes them).
 """
 import sys
@@ -17,8 +17,8 @@ YAML_DIR = ROOT / 'docs' / 'parameters'
 INTRO = """\
 # Parameters of the three nodes
 
-Generated from each node's `TABLE` (`dob_control/controller_params.py`,
-`robot_emulator/parameters.py`, `dob_control/identification_params.py`) by
+Generated from each node's `TABLE` (`dob_control/controller/params.py`,
+`robot_emulator/parameters.py`, `dob_control/experiments/identification_params.py`) by
 `test/test_parameter_docs.py`, which fails when this file is out of date; `<exe> --help` and
 the ROS descriptors (`ros2 param describe`) come from the same tables. Types are ROS parameter
 types (`-p tau_n:=1` is an integer and refused for a double: write `1.0`); read-only parameters
@@ -28,8 +28,8 @@ are set at start only. The same tables in the YAML schema of generate_parameter_
 
 
 def _tables():
-    from dob_control.controller_params import TABLE as controller
-    from dob_control.identification_params import TABLE as identification
+    from dob_control.controller.params import TABLE as controller
+    from dob_control.experiments.identification_params import TABLE as identification
     from robot_emulator.parameters import TABLE as emulator, preset_defaults
     return [('dob_controller', controller, None, ''),
             ('robot_emulator', emulator, preset_defaults('realistic'),

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from dob_control.controller_params import TABLE as CONTROLLER
-from dob_control.identification_params import TABLE as IDENTIFICATION
-from dob_control.nodes import entry
-from dob_control.nodes.rcl_yaml import parse_value
+from dob_control.controller.params import TABLE as CONTROLLER
+from dob_control.experiments.identification_params import TABLE as IDENTIFICATION
+from dob_control.ros import entry
+from dob_control.ros.rcl_yaml import parse_value
 
 CONFIG = str(Path(__file__).resolve().parents[1] / 'config' / 'dob_proposed.yaml')
 VALUES = ['[x]', 'abc', '10', '-1', '10.0', '1e6', "'10'", '"x"', 'true', 'y', 'Off',

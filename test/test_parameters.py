@@ -14,7 +14,7 @@ import yaml
 
 from ros_harness import NodeProcess
 
-from dob_control.parameters import RCLPY_OWN
+from dob_control.common.parameter_table import RCLPY_OWN
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 PARAM_FILES = sorted(p for p in CONFIG.glob('*.yaml') if p.name != 'poses.yaml')

@@ -1,10 +1,10 @@
-"""The declarative parameter model (`dob_control.parameters`) and loop-health statistics."""
+"""The declarative parameter model (`dob_control.common.parameter_table`), loop health."""
 import numpy as np
 import pytest
 import yaml
 
-from dob_control.loop_health import Histogram, Window
-from dob_control.parameters import Parameter, ParameterError, ParameterTable
+from dob_control.common.loop_health import Histogram, Window
+from dob_control.common.parameter_table import Parameter, ParameterError, ParameterTable
 
 
 def _table():

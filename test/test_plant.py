@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from dob_control.plant import (NOMINAL_DELAY_S, PIController, RobotPlant, SingleMass, TwoMass,
-                               freqresp, inner_loop_tf)
+from dob_control.control.plant import (NOMINAL_DELAY_S, PIController, RobotPlant, SingleMass,
+                                       TwoMass, freqresp, inner_loop_tf)
 
 # Reference §1: the identified polynomial at the nominal pose and its stated decomposition.
 REF_NUM = [0.01125, 0.3656, 112.5]

@@ -16,8 +16,11 @@ from mcap.exceptions import EndOfFile
 from mcap.reader import NonSeekingReader, make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from dob_control.recording import (Recorder, _ReadState, message_definition, read_experiment,
-                                   read_messages, topic_types)
+from dob_control.recording.definitions import message_definition
+
+from dob_control.recording.reader import ReadState, read_experiment, read_messages, topic_types
+
+from dob_control.recording.writer import Recorder
 
 
 def _sample_messages():
@@ -122,7 +125,7 @@ def test_schema_is_the_full_concatenated_definition():
 RECORDER_SCRIPT = textwrap.dedent("""
     import sys, time
     from geometry_msgs.msg import TwistStamped
-    from dob_control.recording import Recorder
+    from dob_control.recording.writer import Recorder
     rec = Recorder(sys.argv[1], chunk_size=16 * 1024, flush_interval_s=0.2,
                    metadata={'experiment': 'kill-test'})
     on_disk = 0
@@ -180,7 +183,7 @@ def test_sigkilled_recorder_leaves_every_completed_chunk_readable(tmp_path):
             pass
     assert len(values) >= on_disk
     assert values == [float(k) for k in range(len(values))]  # in order, nothing missing
-    state = _ReadState()
+    state = ReadState()
     state_msgs = list(read_messages(path, state=state))  # and ours reads the same prefix
     assert len(state_msgs) == len(values)
     assert state.truncated  # it really was killed before finalising
@@ -197,7 +200,7 @@ def test_closed_recorder_refuses_writes(tmp_path):
 
 
 def test_stamp_drain_waits_for_every_topic_to_reach_the_end():
-    from dob_control.recording import StampDrain
+    from dob_control.experiments.stamp_drain import StampDrain
     d = StampDrain(1_000, ['/a', '/b'], {'/a': 400})
     assert d.missing() == ['/a', '/b'] and not d.complete
     d.note('/b', 1_200)                 # later than the end counts
@@ -210,7 +213,7 @@ def test_stamp_drain_waits_for_every_topic_to_reach_the_end():
 
 
 def test_output_dir_problem(tmp_path):
-    from dob_control.recording import output_dir_problem
+    from dob_control.recording.output_dir import output_dir_problem
     (tmp_path / 'f').write_text('x')
     assert output_dir_problem(tmp_path / 'new' / 'deeper') is None
     assert output_dir_problem(tmp_path) is None
@@ -223,7 +226,7 @@ def test_output_dir_problem(tmp_path):
 @pytest.mark.skipif(not os.path.isdir('/proc/self'), reason='needs Linux /proc')
 def test_output_dir_problem_asks_the_file_system_not_the_permission_bits(tmp_path):
     """/proc passes os.access for root but takes no directory: the mkdir itself is the probe."""
-    from dob_control.recording import output_dir_problem
+    from dob_control.recording.output_dir import output_dir_problem
     for path in ('/proc/dob_control_nope', '/proc/dob_control_nope/deeper'):
         why = output_dir_problem(path)
         assert why is not None and 'cannot be created' in why and path in why, why
@@ -236,7 +239,7 @@ def test_output_dir_problem_asks_the_file_system_not_the_permission_bits(tmp_pat
 
 def _probe_siblings(args):
     root, i, rounds = args
-    from dob_control.recording import output_dir_problem
+    from dob_control.recording.output_dir import output_dir_problem
     return [output_dir_problem(Path(root) / f'run{k}' / f'part{k % 3}' / f'node{i}')
             for k in range(rounds)]
 

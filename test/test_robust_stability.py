@@ -4,12 +4,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from dob_control.closed_loop import closed_loop_freqresp
-from dob_control.nominal_models import FullOrder, NoDob, Proposed, QFilter, Reduced
-from dob_control.plant import RobotPlant, TwoMass, freqresp, inner_loop_tf
-from dob_control.robust_stability import (inverse_multiplicative_uncertainty, small_gain,
-                                          small_gain_margin, uncertainty_loop_gains)
-from dob_control.step_prediction import loop_is_stable
+from dob_control.control.closed_loop import closed_loop_freqresp
+from dob_control.control.nominal_models import FullOrder, NoDob, Proposed, QFilter, Reduced
+from dob_control.control.plant import RobotPlant, TwoMass, freqresp, inner_loop_tf
+from dob_control.control.robust_stability import (inverse_multiplicative_uncertainty, small_gain,
+                                                  small_gain_margin, uncertainty_loop_gains)
+from dob_control.control.step_prediction import loop_is_stable
 
 PLANT = RobotPlant()
 F = np.logspace(-1, np.log10(250.0), 800)

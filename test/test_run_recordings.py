@@ -1,5 +1,5 @@
 """
-The identification run's recording bookkeeping (`dob_control.run_recordings`), without DDS.
+The identification run's recording bookkeeping (`experiments.run_recordings`), without DDS.
 
 Most tests inject `FakeRecorder` (it keeps what is written in a list instead of writing MCAP),
 so that where each message went can be compared with the rule of the module docstring written
@@ -11,8 +11,8 @@ import struct
 
 from mcap.reader import make_reader
 
-from dob_control.run_recordings import (Closed, RunComplete, RunRecordings, stamp_from_cdr,
-                                        TimedOut, TYPES)
+from dob_control.experiments.run_recordings import (Closed, RunComplete, RunRecordings,
+                                                    stamp_from_cdr, TimedOut, TYPES)
 
 MS = 1_000_000
 RATE = 500.0              # Hz: the robot's stamps are 2 ms apart
@@ -230,7 +230,7 @@ def test_own_messages_go_into_the_open_recording_only_and_close_all_finalises_ev
 
 
 def test_a_real_recorder_holds_what_the_rules_route_into_it(tmp_path):
-    from dob_control.recording import Recorder
+    from dob_control.recording.writer import Recorder
     from geometry_msgs.msg import PoseStamped
     from rclpy.serialization import serialize_message
 
@@ -270,8 +270,8 @@ def test_nothing_is_written_to_a_closed_recording():
 
 
 def test_each_recording_closes_with_the_robots_lockstep_holds_while_it_was_open(tmp_path):
-    from dob_control.recording import Recorder
-    from dob_control.run_recordings import LOCKSTEP_METADATA, lockstep_timeouts
+    from dob_control.recording.writer import Recorder
+    from dob_control.experiments.run_recordings import LOCKSTEP_METADATA, lockstep_timeouts
     r = RunRecordings(RATE, WAIT, recorder_class=Recorder)
     r.start(tmp_path / 'none.mcap', {'experiment': 'step'}, start_ns=0)
     r.close_all()                                      # the robot never reported a count
@@ -293,8 +293,8 @@ def test_each_recording_closes_with_the_robots_lockstep_holds_while_it_was_open(
 
 def test_a_recording_finalised_at_its_deadline_is_not_closed_again_by_close_all(tmp_path):
     """The failed run's `close` (close_all) after a `TimedOut`: the file is closed once."""
-    from dob_control.recording import Recorder
-    from dob_control.run_recordings import lockstep_timeouts
+    from dob_control.recording.writer import Recorder
+    from dob_control.experiments.run_recordings import lockstep_timeouts
     r = RunRecordings(RATE, WAIT, recorder_class=Recorder)
     r.robot_lockstep_timeouts(0)
     r.start(tmp_path / 'a.mcap', {'experiment': 'step'}, start_ns=0)

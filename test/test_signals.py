@@ -2,7 +2,7 @@
 Ctrl-C (SIGINT) and SIGTERM at random moments.
 
 Every node exits with its documented code and every recording it had open is finalised
-(dob_control.nodes.entry).
+(dob_control.ros.entry).
 
 Each executable is stopped many times (over 50 stops in all): at start-up, while it waits for
 the graph (no robot, no controller), mid-run in a closed lockstep loop, and while the

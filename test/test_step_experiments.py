@@ -3,7 +3,7 @@ Closed-loop step experiments over real DDS, run by the same script CI and users 
 
 `scripts/run_step_experiments.sh` starts robot_emulator (lockstep), dob_controller and
 identification (step mode) as separate processes and records MCAP; these tests read the
-recordings with `dob_control.step_recordings` (short runs: 3 and 6 s of simulated time).
+recordings with `dob_control.reports.step_results` (short runs: 3 and 6 s of simulated time).
 """
 import os
 import subprocess
@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dob_control.parameters import RCLPY_OWN
-from dob_control.step_recordings import load_run, summarise
+from dob_control.common.parameter_table import RCLPY_OWN
+from dob_control.reports.step_results import load_run, summarise
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / 'scripts' / 'run_step_experiments.sh'
@@ -35,9 +35,9 @@ def test_linear_emulator_and_controller_reproduce_the_exact_delay_theory(tmp_pat
     On the linear preset the recorded step response is the docs/reference.md §2.1 loop G with the
     exact 3 ms delay.
     """
-    from dob_control.closed_loop import step_response
-    from dob_control.nominal_models import Proposed, QFilter
-    from dob_control.plant import RobotPlant
+    from dob_control.control.closed_loop import step_response
+    from dob_control.control.nominal_models import Proposed, QFilter
+    from dob_control.control.plant import RobotPlant
     _run_script(tmp_path, '-d', '3', '-s', 'slow', '-f', '7.5', '-m', 'proposed',
                 DOB_PRESET='linear')
     run = load_run(tmp_path / 'step_slow_proposed_tau0.05_fq7.5.mcap')
@@ -86,8 +86,8 @@ def test_realistic_step_comparison(tmp_path):
 def _compare_in_process(run):
     from robot_emulator.emulator import Config, Emulator
     from robot_emulator.safety import Command
-    from dob_control.command_integrator import CommandIntegrator
-    from dob_control.controller_params import validate
+    from dob_control.controller.core import CommandIntegrator
+    from dob_control.controller.params import validate
     params = {k: v for k, v in run.params.items()
               if k not in RCLPY_OWN}
     ig = CommandIntegrator(validate(params))

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from dob_control.step_metrics import first_peak, METRIC_KEYS, step_metrics
+from dob_control.control.step_metrics import first_peak, METRIC_KEYS, step_metrics
 
 
 def test_first_order_exponential():

@@ -1,13 +1,14 @@
 """
-The step experiment's protocol without DDS (`dob_control.step_protocol`).
+The step experiment's protocol without DDS (`dob_control.experiments.step_protocol`).
 
 Each test drives `StepSequencer` with measurement stamps and timer ticks and checks one rule of
 the module docstring against numbers written out by hand: the zero reference stamped 0 once,
 the step stamped ``origin + step_time_s`` sent ahead and repeated until due, the origin, the
 failure when the step falls due unannounced, the run's end and its window (the drain of the
-recording at the end is `dob_control.run_recordings`, tested there).
+recording at the end is `dob_control.experiments.run_recordings`, tested there).
 """
-from dob_control.step_protocol import MATCH_WAIT_S, Reference, StepSequencer, StepSettings
+from dob_control.experiments.step_protocol import (MATCH_WAIT_S, Reference, StepSequencer,
+                                                   StepSettings)
 
 MS = 1_000_000
 S = 1_000_000_000
@@ -121,7 +122,7 @@ def test_the_end_references_are_zero_at_the_step_stamp_then_zero_now():
 
 def _controller_after_end(seq, now_ns, step_applied):
     """Return a controller's schedule given the run's references, then its end at `now_ns`."""
-    from dob_control.reference_schedule import ReferenceSchedule
+    from dob_control.controller.references import ReferenceSchedule
     sched = ReferenceSchedule(1)
     for ref in [Reference(0, 0.0), Reference(seq.step_sent_ns, 0.05)]:
         assert sched.add(ref.stamp_ns, [ref.velocity], 0)

@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from dob_control.recording import Recorder
-from dob_control.step_recordings import RunError, load_run, markdown_table, run_metrics, summarise
+from dob_control.recording.writer import Recorder
+from dob_control.reports.step_results import (RunError, load_run, markdown_table, run_metrics,
+                                              summarise)
 
 T = 0.002
 VR = 0.0393

@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 import yaml
 
-from dob_control import model_fit as mf
-from dob_control import sampled_loop as sl
-from dob_control import tuning as tu
-from dob_control.closed_loop import step_response as continuous_step
-from dob_control.nominal_models import NoDob, Proposed, QFilter
-from dob_control.plant import RobotPlant
+from dob_control.identification import model_fit as mf
+from dob_control.control import sampled_loop as sl
+from dob_control.tuning import search as tu
+from dob_control.control.closed_loop import step_response as continuous_step
+from dob_control.control.nominal_models import NoDob, Proposed, QFilter
+from dob_control.control.plant import RobotPlant
 
 ROOT = Path(__file__).resolve().parents[1]
 BAGS = ROOT / 'bags' / 'identification'
@@ -30,7 +30,7 @@ DOB_ANALYZE = str(Path(sys.executable).with_name('dob-analyze'))
 
 @pytest.fixture(scope='module')
 def res():
-    from dob_control.identification_report import IdentifyOptions, identify
+    from dob_control.identification.pipeline import IdentifyOptions, identify
     return identify(TWO, IdentifyOptions(output='velocity'))
 
 
@@ -140,7 +140,7 @@ def test_chosen_point_keeps_the_margin_at_fine_resolution(res, coarse):
     spec, loop = _fine_margins(res, tau, fq)
     assert min(spec, loop) >= 0.99 * prep.opts.margin
     # and on the measured lines, with identify's own Delta^-1 and the library's check
-    from dob_control.identification_report import IdentifyOptions, identify
+    from dob_control.identification.pipeline import IdentifyOptions, identify
     again = identify(TWO, IdentifyOptions(output='velocity', fq_hz=float(fq), tau_n=float(tau)))
     for key in again.small_gain:
         r = again.small_gain[key]['proposed']
@@ -175,7 +175,7 @@ def test_cli_writes_a_parameter_file_rcl_and_the_controller_accept(cli_out):
     data = yaml.safe_load(f.read_text())
     assert list(data) == ['/**']
     values = data['/**']['ros__parameters']
-    from dob_control.controller_params import validate
+    from dob_control.controller.params import validate
     cfg = validate(values)
     c = js['chosen']
     assert cfg.model.name == 'proposed' and math.isclose(cfg.model.tau_n, c['tau_n'])
@@ -202,7 +202,7 @@ def test_one_pose_says_what_it_does_not_cover(tmp_path):
 def _step_recording(path):
     from geometry_msgs.msg import TwistStamped
 
-    from dob_control.recording import Recorder
+    from dob_control.recording.writer import Recorder
     rec = Recorder(path, metadata=dict(experiment='step', step_axis='x', step_velocity=0.0393,
                                        step_time_s=0.1, duration_s=0.2))
     for k in range(100):

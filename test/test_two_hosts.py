@@ -17,7 +17,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 import netns
-from dob_control.recording import read_experiment
+from dob_control.recording.reader import read_experiment
 
 PLACE_ONE = {'robot_emulator': 'a', 'dob_controller': 'a', 'identification': 'a'}
 PLACE_TWO = {'robot_emulator': 'a', 'dob_controller': 'b', 'identification': 'b'}

@@ -19,7 +19,7 @@ import json
 import sys
 from pathlib import Path
 
-from dob_control import paper
+from dob_control.control import paper
 from dob_control.cli.main import CliError, multisine_recordings
 
 _LATENCY_HELP = ('whole samples of latency between a command and the measurement, on top of '
@@ -74,9 +74,10 @@ class IdentifyVerb:
         parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
 
     def main(self, args) -> int:
-        from dob_control.identification_report import (IdentifyOptions, identify,
-                                                       summary_markdown, to_json, write_plots)
-        from dob_control.recording import output_dir_problem, read_experiment
+        from dob_control.identification.pipeline import (IdentifyOptions, identify,
+                                                         summary_markdown, to_json, write_plots)
+        from dob_control.recording.output_dir import output_dir_problem
+        from dob_control.recording.reader import read_experiment
         why = output_dir_problem(args.out)
         if why:
             raise CliError(f'--out {args.out}: {why}')
@@ -121,7 +122,7 @@ class IdentifyVerb:
         if args.fq >= res.sampling.rate_hz / 2:
             raise CliError(f'--fq {args.fq:g} Hz is at or above the Nyquist frequency of '
                            f'{res.sampling.rate_hz:g} Hz')
-        from dob_control.run_recordings import lockstep_timeouts
+        from dob_control.experiments.run_recordings import lockstep_timeouts
         holds = {str(p): n for p in paths if (n := lockstep_timeouts(p))}
         for p, n in holds.items():
             print(f'identify: warning: {p}: {n} lockstep time-out(s): the robot stepped on '
@@ -137,7 +138,7 @@ class IdentifyVerb:
         plots = write_plots(res, out)
         truth, no_truth = None, 'the recordings are not from the emulator: no truth to compare'
         if args.truth:
-            from dob_control.identification_report import NoRecordedTruth, main_truth
+            from dob_control.identification.pipeline import NoRecordedTruth, main_truth
             try:
                 truth = main_truth(res)
             except NoRecordedTruth as err:

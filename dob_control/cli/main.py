@@ -12,7 +12,7 @@ import argparse
 import importlib
 import sys
 
-from dob_control.cli.parser import OneLineParser
+from dob_control.common.arg_parser import OneLineParser
 
 # (module, class) of every verb, in the order --help lists them.
 VERBS = [
@@ -38,7 +38,7 @@ def multisine_recordings(bags) -> list:
     """
     from pathlib import Path
 
-    from dob_control.recording import mcap_problem
+    from dob_control.recording.reader import mcap_problem
     paths = []
     for b in bags:
         p = Path(b)

@@ -10,11 +10,11 @@ import inspect
 import json
 from pathlib import Path
 
-from dob_control import paper
+from dob_control.control import paper
 from dob_control.cli.main import CliError
-from dob_control.nominal_models import MODEL_NAMES
-from dob_control.step_prediction import (DEFAULT_RATE_HZ, PAPER_TAU_N_S, AnalysisSetup,
-                                         check_setup, format_table, step_table)
+from dob_control.control.nominal_models import MODEL_NAMES
+from dob_control.control.step_prediction import (DEFAULT_RATE_HZ, PAPER_TAU_N_S, AnalysisSetup,
+                                                 check_setup, format_table, step_table)
 
 
 def add_setup_arguments(parser: argparse.ArgumentParser, tau_n_default=PAPER_TAU_N_S) -> None:
@@ -100,7 +100,7 @@ class PredictVerb:
         except ValueError as err:
             raise CliError(str(err)) from None
         if args.out is not None:
-            from dob_control.recording import output_dir_problem
+            from dob_control.recording.output_dir import output_dir_problem
             why = output_dir_problem(args.out)
             if why:
                 raise CliError(f'--out {args.out}: {why}')
@@ -122,8 +122,8 @@ class PredictVerb:
 
 def _write_out(out: Path, fq, setup, models, table, title) -> None:
     """Write step_responses.png and step.md (table and definitions) into `out`."""
-    from dob_control.analysis_report import STEP_TABLE_DEFINITIONS, md_step_table, step_figure
-    from dob_control.step_prediction import step_responses
+    from dob_control.reports.analysis import STEP_TABLE_DEFINITIONS, md_step_table, step_figure
+    from dob_control.control.step_prediction import step_responses
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:

@@ -8,10 +8,10 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from dob_control import paper
+from dob_control.control import paper
 from dob_control.cli.main import CliError
 from dob_control.cli.predict import add_setup_arguments, setup_from_args
-from dob_control.step_prediction import PAPER_FQ_HZ, check_setup
+from dob_control.control.step_prediction import PAPER_FQ_HZ, check_setup
 
 
 class ReportVerb:
@@ -67,7 +67,7 @@ class ReportVerb:
             raise CliError(f'--out {args.out}: cannot create the directory ({err.strerror}); '
                            'choose another path') from None
 
-        from dob_control.analysis_report import write_report
+        from dob_control.reports.analysis import write_report
 
         def progress(msg):
             print(f'report: {msg}', file=sys.stderr, flush=True)
@@ -80,7 +80,7 @@ class ReportVerb:
 
 def _check_writable(out: Path) -> None:
     """Refuse an output path that cannot become a writable directory (before writing)."""
-    from dob_control.recording import output_dir_problem
+    from dob_control.recording.output_dir import output_dir_problem
     why = output_dir_problem(out)
     if why:
         raise CliError(f'--out {out}: {why}')

@@ -59,10 +59,12 @@ class StepsVerb:
         parser.add_argument('--no-plots', action='store_true', help='skip the plots')
 
     def main(self, args) -> int:
-        from dob_control.step_recordings import (BANDS_DEFINITION, RunError, TABLE_DEFINITIONS,
-                                                 bands_table, definitions_markdown, load_run,
-                                                 markdown_table, summarise)
-        from dob_control.recording import mcap_problem, output_dir_problem
+        from dob_control.reports.step_results import (BANDS_DEFINITION, RunError,
+                                                      TABLE_DEFINITIONS, bands_table,
+                                                      definitions_markdown, load_run,
+                                                      markdown_table, summarise)
+        from dob_control.recording.output_dir import output_dir_problem
+        from dob_control.recording.reader import mcap_problem
         why = output_dir_problem(args.out)
         if why:
             raise CliError(f'--out {args.out}: {why}')
@@ -87,7 +89,7 @@ class StepsVerb:
         except OSError as err:
             raise CliError(f'cannot create {out}: {err.strerror}') from None
         ends = {str(run.path): float(run.t[-1]) for run in runs}
-        from dob_control.run_recordings import lockstep_timeouts
+        from dob_control.experiments.run_recordings import lockstep_timeouts
         holds = {str(run.path): lockstep_timeouts(run.path) for run in runs}
         for r in rows:               # one line per run that is not whole
             r['lockstep_timeouts'] = holds.get(r['file'])
@@ -112,7 +114,7 @@ class StepsVerb:
         bands = bands_table(rows)
         plots = []
         if not args.no_plots:
-            from dob_control.step_recording_plots import write_plots
+            from dob_control.reports.step_plots import write_plots
             plots = [str(p) for p in write_plots(runs, rows, out)]
         doc = {'runs': _clean(rows), 'plots': plots, 'table_markdown': table,
                'bands_markdown': bands,

@@ -27,7 +27,7 @@ import math
 import sys
 from pathlib import Path
 
-from dob_control import paper
+from dob_control.control import paper
 from dob_control.cli.main import CliError, multisine_recordings
 
 
@@ -66,7 +66,7 @@ class TuneVerb:
         parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
 
     def main(self, args) -> int:
-        from dob_control.recording import output_dir_problem
+        from dob_control.recording.output_dir import output_dir_problem
         if not (math.isfinite(args.margin) and args.margin > 0):
             raise CliError(f'--margin {args.margin:g}: must be a ratio > 0 (e.g. 2 for 6 dB)')
         if not (math.isfinite(args.min_delay_margin) and 0 <= args.min_delay_margin <= 0.05):
@@ -92,9 +92,9 @@ class TuneVerb:
 
         from mcap.exceptions import McapError
 
-        from dob_control.identification_report import IdentifyOptions, identify
-        from dob_control.tuning import TuneOptions
-        from dob_control.tuning_report import run, write_outputs
+        from dob_control.identification.pipeline import IdentifyOptions, identify
+        from dob_control.tuning.search import TuneOptions
+        from dob_control.tuning.report import run, write_outputs
         try:
             res = identify(paths, IdentifyOptions(output='velocity'), progress)
             if band[1] >= res.sampling.rate_hz / 2:

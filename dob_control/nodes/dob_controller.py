@@ -1,12 +1,12 @@
 """
 `dob_controller`: the DOB of docs/reference.md §2 around the robot's Cartesian position interface.
 
-A thin rclpy shell: the parameters and their validation live in `dob_control.controller_params`
-(``TABLE``, declared through `dob_control.nodes.ros_parameters`: validated in ``on_set``,
+A thin rclpy shell: the parameters and their validation live in `dob_control.controller.params`
+(``TABLE``, declared through `dob_control.ros.parameters`: validated in ``on_set``,
 applied in ``post_set``), the message policy (pending measurement, watchdog, robot faults) in
-`dob_control.controller_loop`, the per-sample logic (stamps, references, DOB, pose-command
-integration, hold, fault) in `dob_control.command_integrator`, the /diagnostics status and
-figures in `dob_control.controller_status`. See those modules for the behaviour; this one
+`dob_control.controller.input_policy`, the per-sample logic (stamps, references, DOB, pose-command
+integration, hold, fault) in `dob_control.controller.core`, the /diagnostics status and
+figures in `dob_control.controller.status`. See those modules for the behaviour; this one
 converts messages and time.
 
 Topics
@@ -35,7 +35,7 @@ command's publish on the same host clock, ``late_commands`` answered more than o
 after the measurement was sent, and the callback time).
 
 Threads: the three inputs of an answer (pose, velocity, reference) are taken on the node's
-hot path (`dob_control.nodes.hot_path`): a thread of its own waiting on a fixed wait set,
+hot path (`dob_control.ros.hot_path`): a thread of its own waiting on a fixed wait set,
 which answers and publishes the pose command, and ``~/command_velocity``/``~/disturbance``
 with every ``signal_decimation``-th answer while someone subscribes; ``rt_priority`` puts that
 thread and the middleware threads that deliver its messages under SCHED_FIFO, never the
@@ -49,7 +49,7 @@ publishes its first reference.
 """
 from __future__ import annotations
 
-from dob_control.nodes import entry  # first: SIGINT/SIGTERM handled before the heavy imports
+from dob_control.ros import entry  # first: SIGINT/SIGTERM handled before the heavy imports
 
 import threading  # noqa: I100 - entry comes first on purpose (above)
 import time
@@ -59,15 +59,15 @@ from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from dob_control.controller_loop import ControllerLoop, watchdog_period_s
-from dob_control.controller_params import TABLE, validate
-from dob_control.controller_status import (ConditionChanges, EventLog, LoopStatistics,
+from dob_control.controller.input_policy import ControllerLoop, watchdog_period_s
+from dob_control.controller.params import TABLE, validate
+from dob_control.controller.status import (ConditionChanges, EventLog, LoopStatistics,
                                            state_report, with_loop_figures)
-from dob_control.nodes import cdr
-from dob_control.nodes.hot_path import Handoff, HotPath
-from dob_control.nodes.ros_parameters import Binding, declare
-from dob_control.parameters import ParameterError, plain
-from dob_control.robot_fault import ROBOT_STATUS, WARN, status_prefix
+from dob_control.ros import cdr
+from dob_control.ros.hot_path import Handoff, HotPath
+from dob_control.ros.parameters import Binding, declare
+from dob_control.common.parameter_table import ParameterError, plain
+from dob_control.common.robot_fault import ROBOT_STATUS, WARN, status_prefix
 
 NODE_NAME = 'dob_controller'
 

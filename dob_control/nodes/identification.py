@@ -2,10 +2,10 @@
 `/identification`: multisine identification and step experiments, recorded to MCAP.
 
 A thin rclpy shell over ROS-free modules: the parameters and their checks are
-`dob_control.identification_params`, the multisine protocol `dob_control.experiment_plan`
-(with the excitation of `dob_control.multisine`), the step protocol
-`dob_control.step_protocol`, which recording each message goes into and when one closes
-`dob_control.run_recordings`, the files `dob_control.recording`.
+`dob_control.experiments.identification_params`, the multisine protocol
+`dob_control.experiment_plan` (with the excitation of `dob_control.identification.multisine`), the
+step protocol `dob_control.experiments.step_protocol`, which recording each message goes into and
+when one closes `dob_control.experiments.run_recordings`, the files `dob_control.recording`.
 
 ``experiment:=multisine`` (default)
     Commands the robot on ``/robot/pose_command``. For each pose of ``poses`` (numbers or names
@@ -50,9 +50,9 @@ arrived and the node exits 1 naming the topics and the last stamp each reached.
 End of a run: the reference. However the run ends (exit 0, 1, or Ctrl-C / SIGTERM: 130,
 143), the reference it set does not stay in force: a step run that sent references publishes
 a zero stamped with its step's stamp and a zero stamped 0 ("now"), so ``Vr = 0`` from the
-controller's next measurement on (`dob_control.step_protocol`); a multisine run publishes a
-zero stamped 0 when a controller listens on ``dob_controller/reference_velocity`` in its
-namespace. The node then waits, at most 5 s, until every subscriber has acknowledged it
+controller's next measurement on (`dob_control.experiments.step_protocol`); a multisine run
+publishes a zero stamped 0 when a controller listens on ``dob_controller/reference_velocity`` in
+its namespace. The node then waits, at most 5 s, until every subscriber has acknowledged it
 (DDS reliable delivery: the controller has it; the acknowledgement comes with the writer's
 next heartbeat, within 3 s with Fast DDS's defaults, so the node takes up to 3 s longer to
 exit), and logs ``end of run: reference set to zero ...`` (a warning when it was not
@@ -61,8 +61,8 @@ acknowledged in time).
 Lockstep time-outs: the robot's count of its lockstep holds (``lockstep_timeouts`` of its
 ``/diagnostics`` status in this namespace) is followed all along; a hold is a warning, and
 every recording closes with a ``lockstep`` metadata record, ``lockstep_timeouts`` the holds
-while it was open (`dob_control.run_recordings`; ``dob-analyze steps`` and ``identify`` say
-so).
+while it was open (`dob_control.experiments.run_recordings`; ``dob-analyze steps`` and
+``identify`` say so).
 
 Every parameter is checked before the node waits for any robot or controller: a bad value is
 one line and exit status 2 at once.
@@ -77,11 +77,11 @@ commands or, in step mode, once its references are ready: a lockstep robot that 
 answers; a recorded topic that does not reach the run's end; robot
 faults); 2 refused plan or bad parameters; 130 interrupted by SIGINT (Ctrl-C), 143 by
 SIGTERM, at any moment (start-up, waiting for the robot, mid-run): the open recordings are
-finalised (see `dob_control.nodes.entry`).
+finalised (see `dob_control.ros.entry`).
 """
 from __future__ import annotations
 
-from dob_control.nodes import entry  # first: SIGINT/SIGTERM handled before the heavy imports
+from dob_control.ros import entry  # first: SIGINT/SIGTERM handled before the heavy imports
 
 import json  # noqa: I100 - entry comes first on purpose (above)
 import sys
@@ -101,17 +101,19 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.task import Future
 from std_msgs.msg import String
 
-from dob_control import experiment_plan as ep
-from dob_control import identification_params
-from dob_control.identification_params import TABLE
-from dob_control.nodes.ros_parameters import declare
-from dob_control.parameters import ParameterError
-from dob_control.recording import message_class
-from dob_control.robot_fault import ROBOT_STATUS, status_prefix
-from dob_control.run_recordings import (Closed, COMMAND_TOPIC, RunComplete, RunRecordings,
-                                        TimedOut, TYPES)
-from dob_control.step_protocol import (REFERENCE_TOPIC, Reference, StepSequencer,
-                                       StepSettings, TOPICS as TOPICS_STEP)
+from dob_control.common.poses import check_axes, load_poses, select_poses
+from dob_control.experiments import multisine_plan as plan
+from dob_control.experiments import multisine_protocol as protocol
+from dob_control.experiments import identification_params
+from dob_control.experiments.identification_params import TABLE
+from dob_control.ros.parameters import declare
+from dob_control.common.parameter_table import ParameterError
+from dob_control.recording.definitions import message_class
+from dob_control.common.robot_fault import ROBOT_STATUS, status_prefix
+from dob_control.experiments.run_recordings import (Closed, COMMAND_TOPIC, RunComplete,
+                                                    RunRecordings, TimedOut, TYPES)
+from dob_control.experiments.step_protocol import (REFERENCE_TOPIC, Reference, StepSequencer,
+                                                   StepSettings, TOPICS as TOPICS_STEP)
 
 TOPICS_ROBOT = ('/robot/pose', '/robot/velocity', '/robot/joint_states', '/diagnostics')
 EVENTS_TOPIC = '/identification/events'
@@ -145,7 +147,7 @@ class Identification(Node):
     The ``/identification`` node of the module docstring.
 
     The run ends by completing `done` with the exit status (or, for a refusal, its line: exit
-    status 2); `dob_control.nodes.entry.run_node` spins until then.
+    status 2); `dob_control.ros.entry.run_node` spins until then.
     """
 
     def __init__(self):
@@ -329,7 +331,7 @@ class Identification(Node):
 
     # ---- recordings -------------------------------------------------------------------
     def _record_raw(self, topic, data):
-        """Route a message of a recorded topic (`dob_control.run_recordings`)."""
+        """Route a message of a recorded topic (`dob_control.experiments.run_recordings`)."""
         self._report(self.recordings.record_raw(topic, data, time.monotonic(),
                                                 self._latest_stamp))
         if topic == '/diagnostics':
@@ -433,26 +435,26 @@ class Identification(Node):
                              f'answers: check {who}')
 
     # ---- multisine ----------------------------------------------------------------
-    def _limits(self) -> ep.PlanLimits:
+    def _limits(self) -> plan.PlanLimits:
         e = self.emulator_params
-        return ep.PlanLimits(float(e.get('max_speed', self.p['max_speed'])),
-                             tuple(e.get('workspace_min', self.p['workspace_min'])),
-                             tuple(e.get('workspace_max', self.p['workspace_max'])))
+        return plan.PlanLimits(float(e.get('max_speed', self.p['max_speed'])),
+                               tuple(e.get('workspace_min', self.p['workspace_min'])),
+                               tuple(e.get('workspace_max', self.p['workspace_max'])))
 
     def _setup_multisine(self):
         p = self.p
         try:
             design = identification_params.design(p, self.rate_hz)
-            poses = ep.select_poses(ep.load_poses(), list(p['poses']))
+            poses = select_poses(load_poses(), list(p['poses']))
         except ValueError as err:
             raise SystemExit(f'bad identification parameters: {err}') from None
-        self.plan = ep.PlanSettings(
-            poses=poses, axes=ep.check_axes(p['axes']), repetitions=int(p['repetitions']),
+        self.plan = plan.PlanSettings(
+            poses=poses, axes=check_axes(p['axes']), repetitions=int(p['repetitions']),
             design=design, alternate_drift=bool(p['drift_alternate']),
             move_speed=float(p['move_speed']), move_rot_speed=float(p['move_rot_speed']),
             settle_s=float(p['settle_s']), prefix=p['file_prefix'] or 'ident')
         self.limits = self._limits()
-        problems = ep.check_plan(self.plan, self.limits)
+        problems = plan.check_plan(self.plan, self.limits)
         if problems:
             for why in problems:
                 self.get_logger().error(f'refused: {why}')
@@ -466,7 +468,7 @@ class Identification(Node):
             self.get_logger().warn(
                 f'the emulator runs pose {emu_pose!r} but the plan is for '
                 f'{poses[0].label} ({poses[0].name}): the files are named after the plan')
-        self.sequencer = ep.Sequencer(self.plan, self.rate_hz)
+        self.sequencer = protocol.Sequencer(self.plan, self.rate_hz)
         self.n_exp = len(self.sequencer.experiments)
         self.cmd_pub = self.create_publisher(PoseStamped, self._ros(COMMAND_TOPIC), self.qos)
         # only for the end of the run (`close`): a controller listening gets Vr = 0
@@ -489,7 +491,7 @@ class Identification(Node):
         if n_pub > 1:
             return 1, (f'{n_pub} publishers on /robot/pose: more than one robot on this ROS '
                        'domain; refusing to command')
-        why = ep.check_plan(self.plan, self.limits, start_position=position)
+        why = plan.check_plan(self.plan, self.limits, start_position=position)
         if why:
             for w in why:
                 self.get_logger().error(f'refused: {w}')
@@ -529,7 +531,7 @@ class Identification(Node):
             elif kind == 'done':
                 self._done()
 
-    def _publish_command(self, stamp, cmd: ep.PlannedCommand):
+    def _publish_command(self, stamp, cmd: protocol.PlannedCommand):
         out = PoseStamped()
         out.header.stamp.sec, out.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
         out.header.frame_id = self.p['frame_id']
@@ -588,7 +590,7 @@ class Identification(Node):
             self.get_logger().warn(f"{p['controller_node']} did not answer within "
                                    f"{p['wait_timeout_s']:g} s: its settings are not "
                                    'recorded')
-        why = ep.reference_timeout_problem(
+        why = plan.reference_timeout_problem(
             self.controller_params.get('reference_timeout_s'), float(p['duration_s']),
             p['controller_node'])
         if why:

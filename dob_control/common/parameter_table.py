@@ -1,0 +1,390 @@
+"""
+Declarative node parameters, without ROS (docs/reference.md §5.3).
+
+Each node describes its parameters once, as a `ParameterTable` of `Parameter` rows: name,
+type, default, unit, description, read-only flag and validation, plus the table's
+cross-checks (rules between parameters). From that one table come the ROS descriptors
+(`dob_control.ros.parameters`), the ``--help`` rows, the README's parameter tables and
+the checks that the node and the tests run alike (`ParameterTable.validate`).
+
+The fields follow the schema of generate_parameter_library's YAML, so that a ROS install
+could later generate the same parameters from `ParameterTable.gpl_yaml`:
+
+=====================  =====================================================================
+``type``               ``bool``, ``int``, ``double``, ``string``, ``bool_array``,
+                       ``int_array``, ``double_array``, ``string_array``
+``default_value``      the default (before a preset overrides it)
+``description``        what it does; the unit is appended as ``[unit]``
+``read_only``          set at start only (a restart is needed to change it)
+``bounds<>``           inclusive ``[low, high]`` (each element for arrays:
+                       ``element_bounds<>``)
+``gt<>``               strict lower bound (``tau_n > 0`` inside the descriptor's ``0 .. 1``)
+``one_of<>``           the allowed strings
+``fixed_size<>``       the length of an array
+=====================  =====================================================================
+
+Refusals name the parameter, the value as a user writes it and what is allowed, e.g.
+``tau_n = -1 s: out of range; allowed 0 .. 1 s``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable
+
+RCLPY_OWN = frozenset({'use_sim_time', 'start_type_description_service'})
+"""The parameters rclpy declares on every node (in every ``ros2 param dump``), not in a table."""
+
+TYPES = ('bool', 'int', 'double', 'string', 'bool_array', 'int_array', 'double_array',
+         'string_array')
+
+
+class ParameterError(ValueError):
+    """A refused value or parameter set; ``str(err)`` is the one-line reason."""
+
+
+def plain(value) -> str:
+    """Format a value as a user typed it: lists as [a, b], booleans lower case, no Python reprs."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, str):
+        return f"'{value}'"
+    if isinstance(value, float):
+        return f'{value:g}'
+    if hasattr(value, '__iter__'):       # list, tuple, array('d'), numpy array
+        return '[' + ', '.join(plain(v) for v in value) + ']'
+    return str(value)
+
+
+def _num(v) -> str:
+    return str(v) if isinstance(v, int) and not isinstance(v, bool) else f'{v:g}'
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """
+    One parameter of a node (the fields of a generate_parameter_library entry).
+
+    ``element_names`` names the elements of a fixed-size array (``('x', 'y', 'z')``) in
+    refusals and ``--help``; ``dynamic_typing`` lets a ``string`` parameter also be given as
+    an integer (``-p pose:=2``), which `check` turns into its text.
+    """
+
+    name: str
+    type: str  # noqa: A003 - the field of generate_parameter_library's schema
+    default_value: Any
+    description: str
+    unit: str = ''
+    read_only: bool = False
+    bounds: tuple | None = None
+    gt: float | None = None
+    one_of: tuple[str, ...] = ()
+    fixed_size: int | None = None
+    element_names: tuple[str, ...] = ()
+    additional_constraints: str = ''
+    dynamic_typing: bool = False
+
+    def __post_init__(self):
+        if self.type not in TYPES:
+            raise ValueError(f'{self.name}: unknown type {self.type!r}')
+        if self.element_names and self.fixed_size is None:
+            object.__setattr__(self, 'fixed_size', len(self.element_names))
+
+    # -- text ---------------------------------------------------------------------------
+    @property
+    def is_array(self) -> bool:
+        return self.type.endswith('_array')
+
+    @property
+    def scalar_type(self) -> str:
+        return self.type[:-len('_array')] if self.is_array else self.type
+
+    def full_description(self) -> str:
+        """Return the description with its unit, as the ROS descriptor carries it."""
+        unit = f' [{self.unit}]' if self.unit else ''
+        return f'{self.description}{unit}'
+
+    def range_text(self) -> str:
+        """Return what is allowed, as refusals and ``--help`` write it ('' for anything)."""
+        if self.type == 'bool_array' and self.fixed_size:
+            names = ', '.join(self.element_names) if self.element_names else ''
+            return f'{self.fixed_size} booleans' + (f' for {names}' if names else '')
+        if self.one_of:
+            return 'one of ' + ', '.join(self.one_of)
+        if self.bounds is not None:
+            text = f'{_num(self.bounds[0])} .. {_num(self.bounds[1])} {self.unit}'.rstrip()
+            if self.is_array:
+                size = f'{self.fixed_size} values, ' if self.fixed_size else ''
+                return f'{size}each {text}'
+            return text
+        if self.is_array and self.fixed_size:
+            return f'{self.fixed_size} values'
+        return ''
+
+    def allowed_text(self) -> str:
+        """Return the range and the rules it does not show (``0 .. 1 s, > 0``): --help, docs."""
+        if self.gt is not None or self.additional_constraints:
+            return f'{self.range_text()}, {self.constraints_text()}'.lstrip(', ')
+        return self.range_text()
+
+    def constraints_text(self) -> str:
+        """Return the descriptor's ``additional_constraints``: rules its range does not show."""
+        if self.additional_constraints:
+            return self.additional_constraints
+        if self.gt is not None:
+            return f'> {_num(self.gt)}'
+        if self.one_of or self.is_array:
+            return self.range_text()
+        return ''
+
+    def validation(self) -> dict:
+        """Return the ``validation`` block of generate_parameter_library's YAML."""
+        out = {}
+        if self.bounds is not None:
+            key = 'element_bounds<>' if self.is_array else 'bounds<>'
+            out[key] = [self.bounds[0], self.bounds[1]]
+        if self.gt is not None:
+            out['gt<>'] = [self.gt]
+        if self.one_of:
+            out['one_of<>'] = [list(self.one_of)]
+        if self.fixed_size is not None:
+            out['fixed_size<>'] = [self.fixed_size]
+        return out
+
+    # -- checking -----------------------------------------------------------------------
+    def check(self, value) -> Any:
+        """Return `value` in its canonical Python type, or raise ParameterError."""
+        if self.is_array:
+            return self._check_array(value)
+        return self._check_scalar(value)
+
+    def _check_scalar(self, value):
+        kind = self.type
+        if kind == 'double':
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(f'{self.name} = {value!r}: must be a floating-point '
+                                     f'number ({self.range_text()})'.replace(' ()', ''))
+            value = float(value)
+            self._check_number(value)
+            return value
+        if kind == 'int':
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ParameterError(f'{self.name} = {value!r}: must be an integer '
+                                     f'({self.range_text()})'.replace(' ()', ''))
+            self._check_number(value)
+            return int(value)
+        if kind == 'bool':
+            if not isinstance(value, bool):
+                raise ParameterError(f'{self.name} = {value!r}: must be true or false')
+            return value
+        if self.dynamic_typing and isinstance(value, int) and not isinstance(value, bool):
+            value = str(value)
+        if not isinstance(value, str):
+            raise ParameterError(f'{self.name} = {value!r}: must be a string')
+        if self.one_of and value not in self.one_of:
+            raise ParameterError(f"{self.name} = '{value}': unknown; allowed "
+                                 f'{self.range_text()}')
+        return value
+
+    def _check_number(self, value) -> None:
+        unit = f' {self.unit}' if self.unit else ''
+        if not math.isfinite(value) or (self.bounds is not None and
+                                        not self.bounds[0] <= value <= self.bounds[1]):
+            raise ParameterError(f'{self.name} = {_num(value)}{unit}: out of range; allowed '
+                                 f'{self.range_text()}')
+        if self.gt is not None and not value > self.gt:
+            raise ParameterError(f'{self.name} = {_num(value)}{unit}: must be > '
+                                 f'{_num(self.gt)} (allowed {self.range_text()}, '
+                                 f'{_num(self.gt)} excluded)')
+
+    def _element(self, i: int) -> str:
+        name = self.element_names[i] if i < len(self.element_names) else (
+            'extra' if self.element_names else '')
+        return f'element {i}' + (f' ({name})' if name else '')
+
+    def _check_array(self, value):
+        if isinstance(value, (str, bytes)):
+            raise ParameterError(f'{self.name} = {value!r}: must be a list '
+                                 f'({self.range_text() or self.scalar_type + " values"})')
+        try:
+            items = list(value)
+        except TypeError:
+            raise ParameterError(f'{self.name} = {value!r}: must be a list '
+                                 f'({self.range_text() or self.scalar_type + " values"})'
+                                 ) from None
+        if self.type == 'bool_array':
+            bad = [f'{self._element(i)} = {v!r}' for i, v in enumerate(items)
+                   if not isinstance(v, bool)]
+            if bad or (self.fixed_size is not None and len(items) != self.fixed_size):
+                what = bad[0] + ' is not true or false' if bad else f'{len(items)} values given'
+                example = ', '.join(['true', 'false', 'true', 'false'][:self.fixed_size or 2])
+                raise ParameterError(f'{self.name} = {plain(items)}: {what}; must be '
+                                     f'{self.range_text()}, e.g. [{example}]')
+            return items
+        if self.fixed_size is not None and len(items) != self.fixed_size:
+            raise ParameterError(f'{self.name} = {plain(items)}: needs {self.fixed_size} '
+                                 f'values, got {len(items)}')
+        element = Parameter(self.name, self.scalar_type, None, '', self.unit,
+                            bounds=self.bounds, gt=self.gt, one_of=self.one_of)
+        out = []
+        for i, v in enumerate(items):
+            if self.type == 'double_array' and isinstance(v, int) and not isinstance(v, bool):
+                v = float(v)
+            try:
+                out.append(element.check(v))
+            except ParameterError as err:
+                why = str(err).split(': ', 1)[1]
+                raise ParameterError(f'{self.name} = {plain(items)}: {self._element(i)} = '
+                                     f'{plain(v)}: {why}') from None
+        return out
+
+
+Check = Callable[[dict], None]
+"""A cross-check: reads a complete, individually checked value set and raises
+ParameterError naming the values that do not go together."""
+
+NYQUIST_CONSTRAINT = '< rate_hz/2'
+"""The ``additional_constraints`` text of a frequency checked by `below_nyquist`."""
+
+
+def below_nyquist(name: str, low: str, symbol: str = '', rate: str = 'rate_hz') -> Check:
+    """
+    Return the cross-check that refuses frequency `name` (Hz) at or above ``rate / 2``.
+
+    The refusal names the value, the Nyquist rate and the range, e.g. ``q_cutoff_hz = 250
+    Hz: must be below the Nyquist rate 250 Hz of the 500 Hz interface (allowed 0 < fQ <
+    250 Hz)``; the row says `NYQUIST_CONSTRAINT` in its ``additional_constraints``.
+
+    Parameters
+    ----------
+    name : str
+        The frequency parameter, Hz.
+    low : str
+        The lower end of its range as the refusal writes it (``'0 <'``, ``'0.1 <='``).
+    symbol : str
+        Its name in the refusal's allowed range (default `name`).
+    rate : str
+        The sampling-rate parameter, Hz.
+
+    """
+    def check(v: dict) -> None:
+        nyquist = 0.5 * v[rate]
+        if not v[name] < nyquist:
+            raise ParameterError(f'{name} = {v[name]:g} Hz: must be below the Nyquist rate '
+                                 f'{nyquist:g} Hz of the {v[rate]:g} Hz interface (allowed '
+                                 f'{low} {symbol or name} < {nyquist:g} Hz)')
+    check.__name__ = check.__qualname__ = f'check_{name}_below_nyquist'
+    check.__doc__ = f'Refuse {name} at or above the Nyquist rate {rate} / 2.'
+    return check
+
+
+def change_text(old: dict, changed: dict) -> str:
+    """
+    Return ``'name: old -> new, ...'`` for the values of `changed` that differ from `old`.
+
+    The one line a node logs for a live parameter set ('' when nothing differs).
+    """
+    return ', '.join(f'{k}: {plain(old.get(k))} -> {plain(v)}' for k, v in changed.items()
+                     if old.get(k) != v)
+
+
+class ParameterTable:
+    """
+    The parameters of one node, in declaration order, and the rules between them.
+
+    Parameters
+    ----------
+    node_name : str
+        The node's default name (the key of generate_parameter_library's YAML).
+    parameters : iterable of Parameter
+    checks : iterable of callables
+        Cross-checks run in order by `validate` after the single-value checks.
+
+    """
+
+    def __init__(self, node_name: str, parameters: Iterable[Parameter],
+                 checks: Iterable[Check] = ()):
+        self.node_name = node_name
+        self.parameters = tuple(parameters)
+        self.by_name = {p.name: p for p in self.parameters}
+        if len(self.by_name) != len(self.parameters):
+            raise ValueError(f'{node_name}: a parameter is listed twice')
+        self.checks = tuple(checks)
+
+    def __iter__(self):
+        return iter(self.parameters)
+
+    def __contains__(self, name) -> bool:
+        return name in self.by_name
+
+    def __getitem__(self, name) -> Parameter:
+        return self.by_name[name]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(self.by_name)
+
+    def read_only_names(self) -> frozenset[str]:
+        """Return the parameters that need a restart to change."""
+        return frozenset(p.name for p in self.parameters if p.read_only)
+
+    def defaults(self, overrides: dict | None = None) -> dict:
+        """Return every default, with `overrides` (a preset's) on top."""
+        out = {p.name: p.default_value for p in self.parameters}
+        out.update(overrides or {})
+        return out
+
+    def validate(self, values: dict, defaults: dict | None = None) -> dict:
+        """
+        Check a candidate set: every value alone, then the cross-checks.
+
+        Parameters missing from `values` take `defaults` (the table's by default). Returns
+        the complete set in canonical types; raises ParameterError with the first reason.
+        """
+        unknown = sorted(set(values) - set(self.by_name))
+        if unknown:
+            raise ParameterError(f'unknown parameter(s): {", ".join(unknown)}')
+        out = dict(self.defaults() if defaults is None else defaults)
+        out.update(values)
+        for name, p in self.by_name.items():
+            out[name] = p.check(out[name])
+        for check in self.checks:
+            check(out)
+        return out
+
+    # -- documents ------------------------------------------------------------------------
+    def help_rows(self, defaults: dict | None = None) -> list[tuple]:
+        """Return rows ``(name, default, unit, description, allowed, read_only)`` for --help."""
+        d = self.defaults() if defaults is None else defaults
+        return [(p.name, d[p.name], p.unit, p.description, p.allowed_text(), p.read_only)
+                for p in self.parameters]
+
+    def markdown(self, defaults: dict | None = None) -> str:
+        """Return the parameter table in Markdown (the README's)."""
+        d = self.defaults() if defaults is None else defaults
+        rows = ['| parameter | type | default | unit | allowed | description |',
+                '|---|---|---|---|---|---|']
+        for p in self.parameters:
+            ro = ' (read-only)' if p.read_only else ''
+            allowed = p.allowed_text()
+            text = p.description.replace('|', '\\|')        # |d_hat| inside a table cell
+            rows.append(f'| `{p.name}` | {p.type}{ro} | `{plain(d[p.name])}` | {p.unit} | '
+                        f'{allowed} | {text} |')
+        return '\n'.join(rows)
+
+    def gpl_yaml(self) -> dict:
+        """Return the table as generate_parameter_library's YAML (a dict for PyYAML)."""
+        entries = {}
+        for p in self.parameters:
+            e = {'type': p.type, 'default_value': p.default_value,
+                 'description': p.full_description(), 'read_only': p.read_only}
+            if p.validation():
+                e['validation'] = p.validation()
+            if p.additional_constraints:
+                e['additional_constraints'] = p.additional_constraints
+            entries[p.name] = e
+        return {self.node_name: entries}
+
+
+__all__ = ['Parameter', 'ParameterTable', 'ParameterError', 'plain', 'below_nyquist',
+           'change_text', 'NYQUIST_CONSTRAINT', 'TYPES', 'RCLPY_OWN']

@@ -1,0 +1,422 @@
+"""
+The controller's sample loop without ROS: one answer per new measurement stamp.
+
+`CommandIntegrator` is everything the `dob_controller` node does per sample; the node only
+converts messages. Per measurement of the TCP velocity ``V`` with stamp ``t_k``:
+
+1. a stamp equal to one already answered (the lockstep emulator republishes its resting state
+   until the first command) is ignored: each distinct stamp is answered exactly once; an
+   older one means the robot restarted (`restart`, below);
+2. no answer before the measured pose of that sample is known (a pose stamped ``t_k`` or
+   later; a pose given without a stamp counts for every sample) and, with
+   ``require_reference``, before a first reference of this run of the robot has arrived;
+3. ``Vr`` in effect at ``t_k`` (`ReferenceSchedule`; with ``reference_timeout_s`` a stopped
+   reference stream ramps to zero over ``reference_ramp_s``), one `DiscreteDob` update for
+   all axes gives ``Vi`` and ``d_hat`` (clamped: ``d_limit``, ``max_command_speed``, and the
+   lead bound of `LeadGuard`: the command never leads the measured position by more than
+   ``max_command_lead_m``; an axis that would is stalled, re-anchored and its observer
+   restarted until the reference leads away or, not zero, ``stall_retry_s`` passes);
+4. the position command for ``[t_k, t_{k+1})`` is ``p_cmd += Vi T`` (``T = 1/rate_hz``); the
+   robot interface turns successive commands back into ``Vi`` by finite difference, so the
+   command velocity it sees is exactly the ``Vi`` computed here. The orientation is held at
+   the first measured orientation. The answer carries ``t_k`` as its stamp.
+
+``enabled: false`` stops commanding motion at once: ``Vi = 0`` on every axis (the robot comes
+to rest at the last command, within ``max_command_lead_m`` of its measured position),
+observers restarted; ``enabled: true`` resumes from there with fresh observers. A stopped
+reference stream (``reference_timeout_s``) is held the same way once ``Vr`` has ramped to
+zero, until the next reference arrives.
+
+Reactions (each counted, the node reports them on /diagnostics):
+
+- non-finite velocity: the observer is reset and the answer holds the position (``Vi = 0``);
+- HOLD (``hold()``, called by the node's watchdog when measurements stop for
+  ``measurement_timeout_s`` wall time): nothing is sent (there is nothing to answer); the
+  first newer measurement after it resets the observer and continues from the last command
+  (the robot holds that command: its next command velocity is the difference to it). The
+  command is not re-anchored at the measured position then: the two differ legitimately by
+  the integral of ``d_hat`` (the DOB moves the command away from the position to cancel the
+  disturbance), and a re-anchor would be a jump. A HOLD keeps the reference: measurements
+  that stop for a moment (a loaded machine, a network hiccup) are the same run of the same
+  robot, and a lockstep experiment that sent its plan ahead would never send it again;
+- robot restart (`restart`: a measurement OLDER than the last answered one, e.g. a lockstep
+  emulator starting again at 0, or the node's report of a new publisher of the
+  measurements): a new session, as at start-up. It waits for a pose of the new session,
+  starts from the measured position with a fresh observer, and the references of the old
+  run, current and pending, are dropped (`ReferenceSchedule.invalidate`): with
+  ``require_reference`` nothing is answered until a reference arrives after the restart
+  (without it, ``Vr = 0`` until then);
+- robot fault (``set_fault(True)``): the observer is reset and, while the fault lasts, each
+  answer commands the measured position (``Vi = 0``); when it clears (the robot was reset)
+  the integrator restarts from the measured position with a fresh observer and the
+  references are dropped as on a restart: with ``require_reference`` each answer holds
+  (``Vi = 0``, observer restarted) until a reference arrives after the reset, then moves on
+  it (without it, ``Vr = 0`` until then);
+- rate mismatch (`_check_rate`: the robot's stamps come at another period than ``1/rate_hz``):
+  the last command is held (``Vi = 0``, observer restarted) until they agree.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dob_control.controller.lead_guard import LeadGuard
+from dob_control.controller.params import ControllerConfig
+from dob_control.control.dob import DiscreteDob
+from dob_control.common.poses import AXES
+from dob_control.controller.references import ReferenceSchedule
+
+
+@dataclass
+class Answer:
+    """What to publish for one measurement."""
+
+    stamp_ns: int
+    position: np.ndarray       # (3,) pose command, m
+    orientation: np.ndarray    # (4,) x, y, z, w
+    vi: np.ndarray             # (3,) command velocity, m/s
+    d_hat: np.ndarray          # (3,) disturbance estimate, m/s
+    vr: np.ndarray             # (3,) reference in effect, m/s
+
+
+class CommandIntegrator:
+    """See the module docstring. ``config`` is a validated `ControllerConfig`."""
+
+    def __init__(self, config: ControllerConfig):
+        v = config.values
+        self.period_s = config.period_s
+        self.require_reference = bool(v['require_reference'])
+        self.dob = DiscreteDob(config.model, config.q_cutoff_hz, config.period_s, n_axes=3,
+                               d_limit=v['d_limit'], vi_limit=v['max_command_speed'])
+        self.dob.set_enabled(config.axes_mask)
+        self.config = config
+        self.references = ReferenceSchedule(3)
+        self.guard = LeadGuard(3)
+        self.position_cmd: np.ndarray | None = None
+        self.orientation = np.array([0.0, 0.0, 0.0, 1.0])
+        self.measured_position: np.ndarray | None = None
+        self.pose_stamp_ns: int | None = None
+        self._was_disabled = False
+        self.last_stamp_ns: int | None = None
+        self.seen_stamp_ns: int | None = None     # newest measurement, answered or not
+        self.holding = False
+        self.faulted = False
+        self._restart_from_measured = False
+        self.counts = dict(answered=0, repeated=0, older=0, waiting_pose=0,
+                           waiting_reference=0, nonfinite=0, d_clamped=0, vi_clamped=0,
+                           gaps=0, holds=0, resets=0, reanchors=0, restarts=0, bad_pose=0,
+                           stalls=0, reference_timeouts=0, references_dropped=0)
+        self.events: list[str] = []         # restarts and resets, for the node to log
+        self.last_answer: Answer | None = None
+        self._intervals_ns: list[int] = []       # between answered stamps (`_check_rate`)
+        self.rate_problem: str | None = None
+        self._rate_said_s = 0.0                  # the interval rate_problem names, s
+
+    # -- configuration -------------------------------------------------------------------
+    def apply_config(self, config: ControllerConfig) -> None:
+        """Take a validated new parameter set; effective at the next sample, bumpless."""
+        old = self.config
+        if (config.model != old.model or config.q_cutoff_hz != old.q_cutoff_hz):
+            self.dob.configure(config.model, config.q_cutoff_hz)
+        if not np.array_equal(config.axes_mask, old.axes_mask):
+            self.dob.set_enabled(config.axes_mask)
+        self.dob.d_limit = float(config.values['d_limit'])
+        self.dob.vi_limit = float(config.values['max_command_speed'])
+        self.require_reference = bool(config.values['require_reference'])
+        self.config = config
+
+    # -- inputs --------------------------------------------------------------------------
+    def on_pose(self, position, orientation, stamp_ns: int | None = None) -> bool:
+        """
+        Latest measured TCP pose and its stamp; False if unusable.
+
+        Position in m, orientation a quaternion (x, y, z, w); the stamp in ns (None: valid for
+        every sample).
+        """
+        p = np.asarray(position, float)
+        q = np.asarray(orientation, float)
+        if p.shape != (3,) or not np.isfinite(p).all():
+            self.counts['bad_pose'] += 1
+            return False
+        self.measured_position = p
+        self.pose_stamp_ns = stamp_ns
+        if self.position_cmd is None:
+            n = float(np.linalg.norm(q)) if np.isfinite(q).all() else 0.0
+            self.orientation = q / n if n > 1e-6 else np.array([0.0, 0.0, 0.0, 1.0])
+        return True
+
+    def add_reference(self, stamp_ns: int, value, received_ns: int = 0) -> bool:
+        """
+        Take a reference `value` (m/s) for `stamp_ns` (0: now); False if refused.
+
+        `received_ns`: its DDS receipt time (ns, host clock; 0: unknown), for the time-out.
+        """
+        # 'now' for a reference stamped 0: the last answered measurement, or, before the first
+        # answer (waiting for this very reference), the newest one seen; with 0 there, a
+        # robot whose clock is the wall clock would find the first message 55 years old and
+        # time it out at once
+        now = self.last_stamp_ns if self.last_stamp_ns is not None else self.seen_stamp_ns
+        return self.references.add(stamp_ns, value, now or 0, received_ns)
+
+    def hold(self) -> None:
+        """Measurements stopped: the next one restarts the observer (see module docs)."""
+        if not self.holding:
+            self.holding = True
+            self.counts['holds'] += 1
+
+    def set_fault(self, faulted: bool) -> None:
+        """Begin a robot fault or, the robot reset, clear it (see the module docstring)."""
+        if faulted and not self.faulted:
+            self.reset_observer()
+        if not faulted and self.faulted:
+            self._restart_from_measured = True
+            self._drop_references('the robot was reset', new_run=False)
+        self.faulted = faulted
+
+    def restart(self, why: str) -> None:
+        """
+        Start a new session, as at start-up: the robot restarted (`why`, for the log).
+
+        See the module docstring: the next answer waits for a pose of the new session and,
+        with ``require_reference``, for a reference received after this call.
+        """
+        self.counts['restarts'] += 1
+        self.last_stamp_ns = None
+        self.last_answer = None                 # as at start-up: nothing to HOLD yet
+        self.holding = False
+        self.position_cmd = None                # anchored (and oriented) at the new pose
+        self.measured_position = None           # wait for a pose of the new session
+        self.pose_stamp_ns = None
+        self._restart_from_measured = False
+        self.guard.clear()
+        self.reset_observer()
+        self._drop_references('the robot restarted', why)
+
+    def _drop_references(self, reason: str, why: str = '', new_run: bool = True) -> None:
+        dropped = self.references.invalidate(reason, new_run)
+        self.counts['references_dropped'] += 1
+        self.events.append(
+            f"{reason}{f' ({why})' if why else ''}: its reference and {dropped} pending "
+            'forgotten; waiting for a fresh reference, ' +
+            ('holding (Vi = 0) until then' if self.require_reference else 'Vr = 0 until then'))
+
+    def take_events(self) -> list[str]:
+        """Return the restarts and resets since the last call (lines to log), and forget them."""
+        out, self.events = self.events, []
+        return out
+
+    def reset_observer(self) -> None:
+        self.dob.reset()
+        self.counts['resets'] += 1
+
+    def is_new(self, stamp_ns: int) -> bool:
+        """Whether `stamp_ns` is not a repeat (newer, or older: the robot restarted)."""
+        return self.last_stamp_ns is None or stamp_ns != self.last_stamp_ns
+
+    def on_velocity(self, stamp_ns: int, velocity, received_ns: int = 0) -> Answer | None:
+        """
+        One measurement; the answer to publish, or None (see the module docstring).
+
+        `received_ns`: its DDS receipt time (ns, host clock; 0: unknown), for the reference
+        time-out.
+        """
+        self.seen_stamp_ns = stamp_ns
+        if not self._admit(stamp_ns):
+            return None
+        v = np.asarray(velocity, float)
+        self._check_rate(stamp_ns)
+        self._start_sample(stamp_ns)
+        values = self.config.values
+        vr = self.references.at(stamp_ns, int(values['reference_timeout_s'] * 1e9),
+                                int(values['reference_ramp_s'] * 1e9), received_ns)
+        self.counts['reference_timeouts'] = self.references.timeouts
+        answer = self._answer(stamp_ns, v, vr)
+        self.counts['answered'] += 1
+        self.last_answer = answer
+        return answer
+
+    def _admit(self, stamp_ns: int) -> bool:
+        """Rules 1 and 2: whether `stamp_ns` is answered now (if not, counted why)."""
+        if self.last_stamp_ns is not None and stamp_ns <= self.last_stamp_ns:
+            if stamp_ns == self.last_stamp_ns:
+                self.counts['repeated'] += 1
+                return False
+            self.counts['older'] += 1               # the robot restarted: new session
+            self.restart(f'its stamps went back from {self.last_stamp_ns * 1e-9:.3f} s to '
+                         f'{stamp_ns * 1e-9:.3f} s')
+        if self.measured_position is None or (self.pose_stamp_ns is not None
+                                              and self.pose_stamp_ns < stamp_ns):
+            self.counts['waiting_pose'] += 1
+            return False
+        if self.require_reference and not self.references.any_received:
+            self.counts['waiting_reference'] += 1
+            return False
+        return True
+
+    RATE_WINDOW = 32
+    """Intervals between answered stamps from which the robot's period is estimated."""
+    RATE_QUANTILE = 0.1
+    """The estimate is this quantile of the window: missed periods only lengthen intervals."""
+    RATE_TOLERANCE = 0.2
+    """Relative difference of the estimate from ``1/rate_hz`` taken as a rate mismatch."""
+
+    def _check_rate(self, stamp_ns: int) -> None:
+        """
+        Hold the robot while its stamps say another rate than ``rate_hz`` (`rate_problem`).
+
+        The robot's period is estimated as the `RATE_QUANTILE` quantile of the last
+        `RATE_WINDOW` intervals (ns) between answered stamps: a robot that misses periods on
+        a loaded machine (or whose answers the controller skips) only lengthens some
+        intervals, and stamp jitter of a few percent stays inside `RATE_TOLERANCE`; a wrong
+        ``rate_hz`` (the common rates differ by a factor of 2 or more) is outside it. Every
+        command integrates ``Vi T``, so at another rate the robot moves at ``Vi`` times the
+        ratio of the periods (a 1000 Hz controller against a 500 Hz robot: half the speed).
+        While the estimate differs from ``T = 1/rate_hz`` by more than `RATE_TOLERANCE`, each
+        answer holds the last command (``Vi = 0``; re-anchoring at the measured position would
+        let the robot creep by its following error at every answer) and `conditions` reports
+        an ERROR naming both rates; when they agree again the command continues from the held
+        one with a fresh observer. A restart of the robot (stamps going back) starts the
+        window again.
+        """
+        last = self.last_stamp_ns
+        if last is None or stamp_ns <= last:
+            self._intervals_ns.clear()
+            return
+        self._intervals_ns = (self._intervals_ns + [stamp_ns - last])[-self.RATE_WINDOW:]
+        if len(self._intervals_ns) < self.RATE_WINDOW:
+            return
+        measured = float(np.quantile(self._intervals_ns, self.RATE_QUANTILE)) * 1e-9
+        was, said = self.rate_problem, self._rate_said_s
+        if abs(measured - self.period_s) > self.RATE_TOLERANCE * self.period_s:
+            if was is not None and abs(measured - said) <= self.RATE_TOLERANCE * said:
+                return                           # the same mismatch: the same words
+            self._rate_said_s = measured
+            self.rate_problem = (f"rate mismatch: the robot's stamps come every "
+                                 f'{measured * 1e3:.4g} ms ({1 / measured:.4g} Hz), rate_hz is '
+                                 f'{1 / self.period_s:g} Hz: holding the last command '
+                                 '(Vi = 0) until they agree')
+            if was is None:
+                self.reset_observer()
+        else:
+            self.rate_problem = None
+            if was is not None:
+                self.reset_observer()
+
+    def _start_sample(self, stamp_ns: int) -> None:
+        """Count a gap, anchor the command (first sample, restart), end a HOLD."""
+        if self.last_stamp_ns is not None:
+            dt = (stamp_ns - self.last_stamp_ns) * 1e-9
+            if dt > 1.5 * self.period_s:
+                self.counts['gaps'] += 1
+        first = self.position_cmd is None
+        if first or self._restart_from_measured:
+            self.position_cmd = self.measured_position.copy()
+            self.guard.clear()
+            if not first:
+                self.counts['reanchors'] += 1
+                self.reset_observer()
+            self._restart_from_measured = False
+        if self.holding:
+            self.holding = False
+            self.reset_observer()
+        self.last_stamp_ns = stamp_ns
+
+    def _answer(self, stamp_ns: int, v: np.ndarray, vr: np.ndarray) -> Answer:
+        """Rules 3 and 4, or the measured position (fault) or the last command (non-finite)."""
+        zero = np.zeros(3)
+        if self.faulted:
+            self.position_cmd = self.measured_position.copy()
+            return Answer(stamp_ns, self.position_cmd.copy(), self.orientation, zero, zero, vr)
+        if self.rate_problem:               # the last command held: the robot settles on it
+            return Answer(stamp_ns, self.position_cmd.copy(), self.orientation, zero, zero, vr)
+        if v.shape != (3,) or not np.isfinite(v).all():
+            self.counts['nonfinite'] += 1
+            self.reset_observer()
+            return Answer(stamp_ns, self.position_cmd.copy(), self.orientation, zero, zero, vr)
+        vi, d = self._guarded_update(stamp_ns, v, vr)
+        if not (np.isfinite(vi).all() and np.isfinite(d).all()):   # defensive
+            self.counts['nonfinite'] += 1
+            self.reset_observer()
+            vi, d = zero, zero
+        if self.dob.d_limit < np.inf and (np.abs(d) >= self.dob.d_limit).any():
+            self.counts['d_clamped'] += 1
+        if self.dob.vi_limit < np.inf and (np.abs(vi) >= self.dob.vi_limit).any():
+            self.counts['vi_clamped'] += 1
+        self.position_cmd = self.position_cmd + vi * self.period_s
+        return Answer(stamp_ns, self.position_cmd, self.orientation, vi, d, vr)
+
+    def _guarded_update(self, stamp_ns: int, v, vr):
+        """
+        Run the DOB update with the lead bound and the holds.
+
+        Held (``Vi = 0``, observer restarted) with ``enabled: false`` and once a stopped
+        reference stream has ramped to zero: with ``Vr = 0`` the observer would otherwise keep
+        whatever it last estimated (its Q-filtered integral has no reason to return to zero
+        while the robot stands), so the robot crept on at up to 1.3 mm/s after a timeout.
+        """
+        values = self.config.values
+        waiting = self.require_reference and bool(self.references.awaiting)
+        hold = not values['enabled'] or self.references.stopped or waiting
+        guard = self.guard
+        lo, hi, resumed = guard.bounds(
+            stamp_ns, self.position_cmd, self.measured_position, vr,
+            period_s=self.period_s, max_lead=values['max_command_lead_m'],
+            max_speed=values['max_command_speed'], retry_s=values['stall_retry_s'],
+            hold=hold, velocity=v)
+        restart = resumed | guard.stalled
+        if hold or self._was_disabled:
+            restart[:] = True
+            guard.clear()
+        self._was_disabled = hold
+        if restart.any():
+            self.dob.reset_axes(restart)
+        vi, d = self.dob.update(v, vr, lo, hi)
+        guard.after(stamp_ns, self.dob.last_vi_request, lo, hi,
+                    self.position_cmd + vi * self.period_s, self.measured_position, hold, vr)
+        self.counts['stalls'] = guard.stalls
+        return vi, d
+
+    def conditions(self) -> list[tuple[int, str]]:
+        """
+        Return what is wrong now, worst first: ``(level, text)`` with level 1 WARN, 2 ERROR.
+
+        The node reports the first on /diagnostics (level and message) and all of them in its
+        values; an empty list is OK.
+        """
+        out = []
+        v = self.config.values
+        if self.faulted:
+            out.append((2, 'robot fault: commanding the measured position'))
+        if self.rate_problem:
+            out.append((2, self.rate_problem))
+        if self.holding:
+            out.append((1, 'HOLD: measurements stopped'))
+        if self.references.awaiting:
+            out.append((1, f'waiting for a fresh reference: {self.references.awaiting}' +
+                        (' (holding, Vi = 0)' if self.require_reference else
+                         ' (Vr = 0 until then)')))
+        if not v['enabled']:
+            out.append((1, 'disabled (enabled: false): holding position, Vi = 0'))
+        g = self.guard
+        if g.stalled.any():              # companions are stalled axes too: else nothing to say
+            own = g.stalled & ~g.companion
+            held = ', '.join(a for a, on in zip(AXES, g.companion) if on)
+            if own.any():
+                axes = ', '.join(f"{a} ({'+' if g.direction[i] > 0 else '-'})"
+                                 for i, a in enumerate(AXES) if own[i])
+                out.append((1, f'robot not following on {axes}: the command would lead the '
+                            'measured position by more than max_command_lead_m '
+                            f"{v['max_command_lead_m']:g} m; re-anchored, observer restarted, "
+                            'holding until the reference leads away (or, not zero, for '
+                            f"stall_retry_s {v['stall_retry_s']:g} s)"
+                            + (f'; {held} (Vr = 0) held with it' if held else '')))
+            elif held:
+                out.append((1, f'{held} (Vr = 0) held after a stall: resuming once no axis '
+                            f"has stalled for stall_retry_s {v['stall_retry_s']:g} s (or with "
+                            'a reference)'))
+        if self.references.timed_out:
+            out.append((1, 'reference stream stopped (nothing for reference_timeout_s '
+                        f"{v['reference_timeout_s']:g} s): Vr ramped to zero" +
+                        (', holding position (Vi = 0)' if self.references.stopped else '')))
+        return out

@@ -1,0 +1,165 @@
+"""
+Sequencing of the multisine identification protocol (docs/reference.md §3), ROS-free.
+
+The identification node is a thin shell around `Sequencer`: for every measurement step of the
+robot (a distinct stamp) it calls `Sequencer.step` with the measured pose and publishes the
+one command it returns. The protocol, for each pose of the list:
+
+1. **move** from where the robot is to the pose's TCP position and orientation along a
+   minimum-jerk path (position) with a matching spherical interpolation (orientation), at a
+   peak speed of ``move_speed`` (m/s; rotation at ``move_rot_speed`` rad/s);
+2. for each axis and each repetition:
+   a. **settle**: hold the pose for ``settle_s``;
+   b. **excite**: play the multisine of `dob_control.identification.multisine` along the axis as
+      the desired position around the pose (faded in, whole periods, faded out). With a
+      ``drift_velocity`` the run moves at that speed underneath, so that the joints keep
+      sliding and Coulomb friction is a constant force instead of a nonlinearity; the run is
+      centred on the pose and, with ``alternate_drift``, even repetitions go the other way.
+
+Each (pose, axis, repetition) is one *experiment* and one recording (``begin``/``end``
+actions tell the node when to open and close it). Moving with commands, rather than asking an
+emulator to jump, is what a real robot allows, keeps the arm's configuration continuous for
+the emulator's inverse kinematics, and is checked like any other command against the limits.
+
+`multisine_plan.check_plan` refuses, before anything moves, a plan whose excitation or moves
+would exceed the speed limit or leave the workspace box.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dob_control.common.poses import AXIS_INDEX
+from dob_control.experiments.multisine_plan import MultisineRun, PlanSettings, experiments
+from dob_control.experiments.trajectories import MovePath, normalise
+from dob_control.identification.multisine import Multisine, generate
+
+
+@dataclass
+class PlannedCommand:
+    """What to do for one measurement step: the pose command, and actions for the node."""
+
+    position: np.ndarray
+    orientation: np.ndarray
+    actions: list = field(default_factory=list)   # ('begin', MultisineRun) / ('end', ...) /
+    #                                                ('event', dict) / ('done', None)
+
+
+class Sequencer:
+    """
+    Turns measurement steps into pose commands for the whole protocol (module docstring).
+
+    Call `step` once per distinct measurement stamp; ``None`` after the protocol is done.
+    """
+
+    def __init__(self, settings: PlanSettings, rate_hz: float):
+        self.settings = settings
+        self.rate_hz = float(rate_hz)
+        self.design = settings.design
+        if abs(self.design.rate_hz - self.rate_hz) > 1e-9:
+            raise ValueError(f'multisine designed for {self.design.rate_hz} Hz but the robot '
+                             f'runs at {self.rate_hz} Hz')
+        self.multisine: Multisine = generate(self.design)
+        self._multisines = {self.design: self.multisine}
+        self.experiments = experiments(settings)
+        self._settle_steps = int(round(settings.settle_s * self.rate_hz))
+        self._gen = None
+        self.current: MultisineRun | None = None
+        self.done = False
+
+    def multisine_for(self, exp: MultisineRun) -> Multisine:
+        """Return the generated multisine of one experiment (cached per design)."""
+        d = self.settings.design_for(exp)
+        if d not in self._multisines:
+            self._multisines[d] = generate(d)
+        return self._multisines[d]
+
+    def total_steps(self, first_move_steps: int = 0) -> int:
+        """Count the steps of the protocol from now (moves estimated from the pose distances)."""
+        per = self._settle_steps + len(self.multisine.velocity) + 2 * int(
+            1.875 * abs(self.multisine.centre_offset()) / self.settings.move_speed
+            * self.rate_hz)
+        moves = first_move_steps
+        poses = self.settings.poses
+        for a, b in zip(poses, poses[1:]):
+            moves += MovePath.plan(a.position, a.orientation, b.position, b.orientation,
+                                   self.rate_hz, self.settings.move_speed,
+                                   self.settings.move_rot_speed).n_steps
+        return per * len(self.experiments) + moves
+
+    def step(self, stamp_ns: int, position, orientation) -> PlannedCommand | None:
+        if self.done:
+            return None
+        if self._gen is None:
+            self._gen = self._run(np.asarray(position, float), np.asarray(orientation, float))
+            next(self._gen)
+        try:
+            return self._gen.send(stamp_ns)
+        except StopIteration:
+            self.done = True
+            return None
+
+    def _run(self, position, orientation):
+        """Generate the commands: receive each step's stamp, yield its `PlannedCommand`."""
+        stamp = yield
+        pos, quat = position, orientation
+        s = self.settings
+        for pose in s.poses:
+            goal, q_goal = np.asarray(pose.position, float), normalise(pose.orientation)
+            path = MovePath.plan(pos, quat, goal, q_goal, self.rate_hz, s.move_speed,
+                                 s.move_rot_speed)
+            for i in range(path.n_steps):
+                p, q = path.at(i)
+                acts = [('event', dict(event='move', pose=pose.label, steps=path.n_steps,
+                                       stamp_ns=stamp))] if i == 0 else []
+                stamp = yield PlannedCommand(p, q, acts)
+            pos, quat = goal, q_goal
+            for exp in (e for e in self.experiments if e.pose == pose):
+                self.current = exp
+                axis = AXIS_INDEX[exp.axis]
+                ms = self.multisine_for(exp)
+                d = ms.design
+                base = goal.copy()
+                base[axis] += ms.centre_offset()   # centre a drifting run
+                acts = [('begin', exp)]
+                to_base = MovePath.plan(goal, q_goal, base, q_goal, self.rate_hz,
+                                        s.move_speed, s.move_rot_speed)
+                if np.any(base != goal):
+                    for i in range(to_base.n_steps):
+                        p, q = to_base.at(i)
+                        stamp = yield PlannedCommand(p, q, acts)
+                        acts = []
+                for i in range(self._settle_steps):
+                    stamp = yield PlannedCommand(base, q_goal, acts)
+                    acts = []
+                start = dict(event='excitation_start', stamp_ns=stamp, pose=pose.label,
+                             pose_name=pose.name, axis=exp.axis, repetition=exp.repetition,
+                             index=exp.index, rate_hz=d.rate_hz,
+                             period_samples=d.period_samples, n_periods=d.n_periods,
+                             transient_periods=d.transient_periods,
+                             fadeout_periods=d.fadeout_periods,
+                             drift_velocity=d.drift_velocity,
+                             lines=d.lines().tolist(),
+                             line_amplitude=ms.line_amplitude,
+                             base_position=base.tolist())
+                acts = [('event', start)]
+                for offset in ms.position:
+                    p = base.copy()
+                    p[axis] += offset
+                    stamp = yield PlannedCommand(p, q_goal, acts)
+                    acts = []
+                # back to the pose (a drifting run ends away from it)
+                last = base.copy()
+                last[axis] += ms.position[-1]
+                back = MovePath.plan(last, q_goal, goal, q_goal, self.rate_hz, s.move_speed,
+                                     s.move_rot_speed)
+                acts = [('event', dict(event='excitation_end', stamp_ns=stamp,
+                                       index=exp.index))]
+                for i in range(back.n_steps):
+                    p, q = back.at(i)
+                    stamp = yield PlannedCommand(p, q, acts)
+                    acts = []
+                stamp = yield PlannedCommand(goal, q_goal, [('end', exp)])
+                self.current = None
+        yield PlannedCommand(pos, quat, [('done', None)])

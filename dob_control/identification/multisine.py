@@ -1,0 +1,217 @@
+"""
+Schroeder multisine excitation for frequency-response identification (docs/reference.md §3).
+
+The identification measures the response from the *command velocity* (the finite difference of
+the position commands, reference §1.1) to the measured velocity. So the multisine is designed in
+velocity: a sum of cosines on the harmonics ``f_k = k * fs / N`` of one period of ``N``
+samples, all with the same amplitude (flat spectrum) and Schroeder's phases
+
+    phi_k = -pi * k (k - 1) / K          (k = 1 .. K, K lines)
+
+which keep the crest factor low (about 1.4 to 1.8 for a flat band, against sqrt(2 K) for
+zero phases). The position command is the running sum of that velocity times the period, so
+the finite difference of the commands reproduces the designed velocity *exactly*, sample for
+sample. The velocity has no DC line, so the position is periodic too.
+
+A run is ``transient_periods`` periods faded in with a raised cosine (discarded by the
+analysis, they take the robot from rest into the periodic steady state), ``n_periods`` whole
+periods for measurement, and ``fadeout_periods`` faded out, so the robot ends at rest.
+
+Everything here is pure numpy; nothing depends on ROS.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dob_control.control import paper
+
+
+@dataclass(frozen=True)
+class MultisineDesign:
+    """
+    What a multisine is asked to be.
+
+    Parameters
+    ----------
+    rate_hz : float
+        Sample (interface) rate, Hz.
+    period_samples : int
+        Samples per period ``N``; the frequency resolution is ``rate_hz / N``.
+    f_min_hz, f_max_hz : float
+        Excited band, Hz (inclusive; lines are the harmonics of ``rate_hz / N`` inside it).
+    amplitude : float
+        Peak value of the signal chosen by ``amplitude_kind``.
+    amplitude_kind : str
+        ``'velocity'``: peak command velocity in m/s; ``'position'``: peak position excursion
+        from the start point in m; ``'line'``: amplitude of each velocity cosine in m/s.
+    n_periods : int
+        Whole steady-state periods to measure.
+    transient_periods : int
+        Faded-in periods before them (for the transient to die out).
+    fadeout_periods : int
+        Faded-out periods after them (the robot comes back to rest).
+    drift_velocity : float
+        A constant velocity (m/s) added under the multisine, with the same fade in and out.
+        Larger than the multisine's peak, it keeps the motion in one direction, so Coulomb
+        and static friction act as a constant force (rejected by the robot's PI loop) instead
+        of a relay that the linear fit would read as extra damping. 0: none (default).
+
+    """
+
+    rate_hz: float = paper.RATE_HZ
+    period_samples: int = 1000
+    f_min_hz: float = 0.5
+    f_max_hz: float = 50.0
+    amplitude: float = 0.02
+    amplitude_kind: str = 'velocity'
+    n_periods: int = 3
+    transient_periods: int = 1
+    fadeout_periods: int = 1
+    drift_velocity: float = 0.0
+
+    def __post_init__(self):
+        if not self.rate_hz > 0:
+            raise ValueError(f'rate_hz must be positive, got {self.rate_hz}')
+        if int(self.period_samples) != self.period_samples or self.period_samples < 4:
+            raise ValueError(f'period_samples must be an integer >= 4, got {self.period_samples}')
+        if not 0 < self.f_min_hz <= self.f_max_hz < self.rate_hz / 2:
+            raise ValueError('need 0 < f_min_hz <= f_max_hz < rate_hz/2; got '
+                             f'{self.f_min_hz}, {self.f_max_hz} at {self.rate_hz} Hz')
+        if self.amplitude_kind not in ('velocity', 'position', 'line'):
+            raise ValueError(f"amplitude_kind must be 'velocity', 'position' or 'line', got "
+                             f'{self.amplitude_kind!r}')
+        if not self.amplitude > 0:
+            raise ValueError(f'amplitude must be positive, got {self.amplitude}')
+        if self.n_periods < 1 or self.transient_periods < 0 or self.fadeout_periods < 0:
+            raise ValueError('need n_periods >= 1 and non-negative transient/fade-out periods')
+        if not np.isfinite(self.drift_velocity):
+            raise ValueError(f'drift_velocity must be finite, got {self.drift_velocity}')
+        if self.lines().size == 0:
+            raise ValueError(f'no harmonic of {self.resolution_hz:g} Hz lies in '
+                             f'[{self.f_min_hz}, {self.f_max_hz}] Hz')
+
+    @property
+    def resolution_hz(self) -> float:
+        return self.rate_hz / self.period_samples
+
+    @property
+    def period_s(self) -> float:
+        return self.period_samples / self.rate_hz
+
+    def lines(self) -> np.ndarray:
+        """Harmonic indices ``k`` (DFT bins of one period) that are excited."""
+        k_lo = int(np.ceil(self.f_min_hz / self.resolution_hz - 1e-9))
+        k_hi = int(np.floor(self.f_max_hz / self.resolution_hz + 1e-9))
+        return np.arange(max(k_lo, 1), k_hi + 1)
+
+    def frequencies_hz(self) -> np.ndarray:
+        return self.lines() * self.resolution_hz
+
+    @property
+    def total_periods(self) -> int:
+        return self.transient_periods + self.n_periods + self.fadeout_periods
+
+    def duration_s(self) -> float:
+        return self.total_periods * self.period_s
+
+
+@dataclass
+class Multisine:
+    """
+    A generated multisine: one period, and the whole run as command velocity and position.
+
+    ``velocity[n]`` is the command velocity over ``[t_n, t_n+1)``; ``position[n]`` is the
+    position command *reached* at the end of that interval relative to the start point, i.e.
+    ``position[n] - position[n-1] == velocity[n] / rate_hz`` with ``position[-1] = 0``.
+    """
+
+    design: MultisineDesign
+    line_amplitude: float
+    phases: np.ndarray
+    period_velocity: np.ndarray
+    velocity: np.ndarray = field(repr=False)
+    position: np.ndarray = field(repr=False)
+
+    @property
+    def measure_slice(self) -> slice:
+        """Return the samples of the whole measured periods within the run."""
+        n = self.design.period_samples
+        start = self.design.transient_periods * n
+        return slice(start, start + self.design.n_periods * n)
+
+    def peak_velocity(self) -> float:
+        return float(np.max(np.abs(self.velocity)))
+
+    def position_range(self) -> tuple[float, float]:
+        """Lowest and highest position excursion from the start point over the run."""
+        p = np.concatenate([[0.0], self.position])
+        return float(p.min()), float(p.max())
+
+    def centre_offset(self) -> float:
+        """Start offset that centres the run's position excursion on the start point."""
+        lo, hi = self.position_range()
+        return -0.5 * (lo + hi)
+
+    def crest_factor(self) -> float:
+        v = self.period_velocity
+        return float(np.max(np.abs(v)) / np.sqrt(np.mean(v ** 2)))
+
+
+def schroeder_phases(n_lines: int) -> np.ndarray:
+    """Schroeder's phases for ``n_lines`` equal-amplitude lines: ``-pi k (k-1) / K``."""
+    k = np.arange(1, n_lines + 1)
+    return -np.pi * k * (k - 1) / n_lines
+
+
+def _unit_period(design: MultisineDesign) -> np.ndarray:
+    lines = design.lines()
+    phases = schroeder_phases(lines.size)
+    n = np.arange(design.period_samples)
+    arg = 2 * np.pi * np.outer(n, lines) / design.period_samples + phases
+    return np.cos(arg).sum(axis=1), phases
+
+
+def _envelope(design: MultisineDesign) -> np.ndarray:
+    n = design.period_samples
+    parts = []
+    if design.transient_periods:
+        m = design.transient_periods * n
+        parts.append(0.5 - 0.5 * np.cos(np.pi * np.arange(m) / m))
+    parts.append(np.ones(design.n_periods * n))
+    if design.fadeout_periods:
+        m = design.fadeout_periods * n
+        parts.append(0.5 + 0.5 * np.cos(np.pi * (np.arange(m) + 1) / m))
+    return np.concatenate(parts)
+
+
+def generate(design: MultisineDesign) -> Multisine:
+    """Build the multisine run of ``design`` (see the module docstring)."""
+    unit, phases = _unit_period(design)
+    periodic = np.tile(unit, design.total_periods)
+    env = _envelope(design)
+    unit_vel = periodic * env
+    unit_pos = np.cumsum(unit_vel) / design.rate_hz
+    if design.amplitude_kind == 'line':
+        a = design.amplitude
+    elif design.amplitude_kind == 'velocity':
+        a = design.amplitude / np.max(np.abs(unit_vel))
+    else:
+        a = design.amplitude / np.max(np.abs(unit_pos))
+    velocity = a * unit_vel + design.drift_velocity * env
+    return Multisine(design=design, line_amplitude=float(a), phases=phases,
+                     period_velocity=a * unit, velocity=velocity,
+                     position=np.cumsum(velocity) / design.rate_hz)
+
+
+def line_spectrum(signal: np.ndarray, period_samples: int) -> np.ndarray:
+    """
+    DFT of each whole period of ``signal`` (rows: periods; columns: bins 0..N/2).
+
+    Scaled so that a cosine of amplitude A on bin k gives magnitude A.
+    """
+    n = period_samples
+    m = len(signal) // n
+    x = np.asarray(signal[:m * n], float).reshape(m, n)
+    return np.fft.rfft(x, axis=1) * (2.0 / n)

@@ -1,0 +1,219 @@
+"""
+Reading MCAP recordings, finalised or truncated (docs/reference.md §6).
+
+`read_messages`, `read_metadata` and `read_experiment` yield typed rclpy message objects
+(deserialised with ``rclpy.serialization``) from finalised and truncated files alike. Only
+``rclpy.serialization`` and message classes are used: no context, node or graph.
+"""
+from __future__ import annotations
+
+import io
+import json
+import struct
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Iterator
+
+from mcap.exceptions import EndOfFile, McapError
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.records import Channel, Chunk, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from mcap.writer import MCAP0_MAGIC
+
+from dob_control.recording.definitions import EXPERIMENT_METADATA, MESSAGE_ENCODING, message_class
+
+
+_TRUNCATED = (EndOfFile, struct.error)
+"""What the mcap stream reader raises where a file ends inside a record (a killed recorder):
+EndOfFile, or struct.error when the cut falls inside a record's fixed-size fields."""
+
+
+@dataclass(frozen=True)
+class RecordedMessage:
+    topic: str
+    log_time_ns: int
+    message: Any
+    publish_time_ns: int = 0
+
+    def __iter__(self):  # unpack as (topic, log_time_ns, message)
+        return iter((self.topic, self.log_time_ns, self.message))
+
+
+@dataclass
+class ReadState:
+    truncated: bool = False
+
+
+def _decompress(chunk: Chunk) -> bytes:
+    # the chunk's compression names ('', 'zstd', 'lz4') are the MCAP specification's; the
+    # mcap package writes them as literals too (mcap.writer), it has no constants for them
+    if chunk.compression == '':
+        data = chunk.data
+    elif chunk.compression == 'zstd':
+        import zstandard
+        data = zstandard.ZstdDecompressor().decompress(
+            chunk.data, max_output_size=chunk.uncompressed_size)
+    elif chunk.compression == 'lz4':
+        import lz4.frame
+        data = lz4.frame.decompress(chunk.data)
+    else:
+        raise McapError(f'unsupported chunk compression {chunk.compression!r}')
+    if len(data) != chunk.uncompressed_size:
+        raise McapError('chunk decompressed to the wrong size')
+    return data
+
+
+def _read_inner(cls, data: bytes, start: int, end: int):
+    return cls.read(ReadDataStream(io.BytesIO(data[start:end])))
+
+
+def iter_raw(path, topics: Iterable[str] | None = None,
+             state: ReadState | None = None) -> Iterator[tuple[Channel, Schema, Message]]:
+    """
+    Every message record of ``path`` in file order as ``(channel, schema, message)``, undecoded.
+
+    A truncated file (no footer, e.g. a killed recorder) yields what its complete chunks hold and
+    sets ``state.truncated``.
+
+    Chunks are decompressed whole and walked with ``struct`` (records of unwanted topics are
+    skipped without building objects), several times faster than the generic record parser.
+    """
+    wanted = set(topics) if topics is not None else None
+    op_message, op_schema, op_channel = (int(Opcode.MESSAGE), int(Opcode.SCHEMA),
+                                         int(Opcode.CHANNEL))
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    wanted_ids: set[int] = set()
+    unpack = struct.unpack_from
+
+    def add_channel(ch: Channel):
+        channels[ch.id] = ch
+        if wanted is None or ch.topic in wanted:
+            wanted_ids.add(ch.id)
+
+    with open(path, 'rb') as f:
+        reader = StreamReader(f, emit_chunks=True, record_size_limit=None)
+        try:
+            for rec in reader.records:
+                if isinstance(rec, Chunk):
+                    try:
+                        data = _decompress(rec)
+                    except Exception:  # noqa: BLE001 - a torn last chunk
+                        if state is not None:
+                            state.truncated = True
+                        return
+                    pos, n = 0, len(data)
+                    while pos + 9 <= n:
+                        op = data[pos]
+                        (length,) = unpack('<Q', data, pos + 1)
+                        body, end = pos + 9, pos + 9 + length
+                        if op == op_message:
+                            cid, seq, lt, pt = unpack('<HIQQ', data, body)
+                            if cid in wanted_ids:
+                                ch = channels[cid]
+                                yield ch, schemas.get(ch.schema_id), Message(
+                                    channel_id=cid, sequence=seq, log_time=lt,
+                                    publish_time=pt, data=data[body + 22:end])
+                        elif op == op_schema:
+                            sc = _read_inner(Schema, data, body, end)
+                            schemas[sc.id] = sc
+                        elif op == op_channel:
+                            add_channel(_read_inner(Channel, data, body, end))
+                        pos = end
+                elif isinstance(rec, Message):
+                    if rec.channel_id in wanted_ids:
+                        ch = channels[rec.channel_id]
+                        yield ch, schemas.get(ch.schema_id), rec
+                elif isinstance(rec, Schema):
+                    schemas[rec.id] = rec
+                elif isinstance(rec, Channel):
+                    add_channel(rec)
+        except _TRUNCATED:  # no footer: the file ends inside (or right after) a record
+            if state is not None:
+                state.truncated = True
+
+
+def read_messages(path, topics: Iterable[str] | None = None,
+                  state: ReadState | None = None) -> Iterator[RecordedMessage]:
+    """
+    Typed messages of ``path`` (optionally only ``topics``), in file order.
+
+    For files this module writes, file order is log time order.
+    """
+    from rclpy.serialization import deserialize_message
+    classes: dict[int, Any] = {}
+    for ch, schema, rec in iter_raw(path, topics, state):
+        cls = classes.get(ch.id)
+        if cls is None:
+            if ch.message_encoding != MESSAGE_ENCODING or schema is None:
+                raise McapError(f'{path}: channel {ch.topic} is not CDR with a schema')
+            cls = classes[ch.id] = message_class(schema.name)
+        yield RecordedMessage(ch.topic, rec.log_time, deserialize_message(rec.data, cls),
+                              rec.publish_time)
+
+
+def read_metadata(path) -> dict[str, dict[str, str]]:
+    """All metadata records of ``path``, by name (raw string values)."""
+    out: dict[str, dict[str, str]] = {}
+    with open(path, 'rb') as f:
+        try:
+            for rec in StreamReader(f, emit_chunks=True, record_size_limit=None).records:
+                if isinstance(rec, Metadata):
+                    out.setdefault(rec.name, {}).update(rec.metadata)
+        except _TRUNCATED:
+            pass
+    return out
+
+
+def decode_metadata_values(values: dict[str, str]) -> dict[str, Any]:
+    """JSON-decode metadata values where they are JSON, keep the others as strings."""
+    out = {}
+    for k, v in values.items():
+        try:
+            out[k] = json.loads(v)
+        except (ValueError, TypeError):
+            out[k] = v
+    return out
+
+
+def read_experiment(path) -> dict[str, Any]:
+    """Return the ``experiment`` metadata of ``path``, values JSON-decoded ({} if absent)."""
+    return decode_metadata_values(read_metadata(path).get(EXPERIMENT_METADATA, {}))
+
+
+def topic_types(path) -> dict[str, str]:
+    """``{topic: 'pkg/msg/Type'}`` of the channels in ``path``."""
+    schemas: dict[int, str] = {}
+    out: dict[str, str] = {}
+    with open(path, 'rb') as f:
+        try:
+            for rec in StreamReader(f, record_size_limit=None).records:
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = rec.name
+                elif isinstance(rec, Channel):
+                    out[rec.topic] = schemas.get(rec.schema_id, '')
+        except _TRUNCATED:
+            pass
+    return out
+
+
+MCAP_MAGIC = MCAP0_MAGIC
+"""The 8 bytes every MCAP file starts with."""
+
+
+def mcap_problem(path) -> str | None:
+    """Why ``path`` is not an MCAP recording one can read (one line), or None."""
+    p = Path(path)
+    if not p.exists():
+        return f'{p}: no such file'
+    if not p.is_file():
+        return f'{p}: not a regular file'
+    try:
+        with open(p, 'rb') as f:
+            head = f.read(len(MCAP_MAGIC))
+    except OSError as err:
+        return f'{p}: cannot read ({err.strerror})'
+    if head != MCAP_MAGIC:
+        return f'{p}: not an MCAP file (it does not start with the MCAP magic bytes)'
+    return None
