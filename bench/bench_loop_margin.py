@@ -22,6 +22,7 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')     # as the node runs (nodes
 
 import numpy as np  # noqa: E402 - after the thread count, as in the node
 
+from dob_control.common.parameter_table import ParameterError  # noqa: E402
 from dob_control.controller import params as cp  # noqa: E402
 
 TAUS = (0.0163, 0.01875, 0.0225, 0.0265, 0.03, 0.04, 0.05)
@@ -50,7 +51,7 @@ def main() -> int:
         t0 = time.perf_counter()
         try:
             cp.validate(v)
-        except cp.ParamError:
+        except ParameterError:
             refused += 1
         t1 = time.perf_counter()
         cp._loop_margin.cache_clear()

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from dob_control.controller.core import CommandIntegrator
-from dob_control.controller.params import DEFAULTS, ParamError, TABLE, validate
+from dob_control.common.parameter_table import ParameterError
+from dob_control.controller.params import DEFAULTS, TABLE, validate
 from dob_control.control.nominal_models import Proposed, Reduced
 from dob_control.controller.references import ReferenceSchedule
 
@@ -38,7 +39,7 @@ def test_defaults_validate_and_every_parameter_is_documented():
     ({'rate_hz': 0.5}, ['rate_hz', 'out of range']),
 ])
 def test_each_refusal_names_the_value_and_what_is_allowed(change, words):
-    with pytest.raises(ParamError) as err:
+    with pytest.raises(ParameterError) as err:
         validate(change)
     for w in words:
         assert w in str(err.value), (w, str(err.value))
@@ -47,7 +48,7 @@ def test_each_refusal_names_the_value_and_what_is_allowed(change, words):
 def test_cutoff_limit_follows_the_rate():
     # without an observer: the loop check (which refuses 400 Hz with a DOB) has no say
     validate({'rate_hz': 1000.0, 'q_cutoff_hz': 400.0, 'nominal_model': 'none'})
-    with pytest.raises(ParamError, match='Nyquist'):
+    with pytest.raises(ParameterError, match='Nyquist'):
         validate({'rate_hz': 500.0, 'q_cutoff_hz': 400.0, 'nominal_model': 'none'})
 
 

@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from dob_control.control import sampled_loop as sl
-from dob_control.controller.params import DEFAULTS, ParamError, build_model, loop_margin, validate
+from dob_control.common.parameter_table import ParameterError
+from dob_control.controller.params import DEFAULTS, build_model, loop_margin, validate
 from dob_control.tuning.delay_check import controller_values
 from dob_control.control.nominal_models import QFilter
 from dob_control.control.plant import RobotPlant
@@ -79,7 +80,7 @@ def test_the_issue_setting_is_refused_naming_value_margin_and_allowed():
     cfg = controller_values(ROOT / 'config' / 'dob_proposed.yaml')
     cfg['q_cutoff_hz'] = 249.9
     gm = loop_margin(_values(**cfg))
-    with pytest.raises(ParamError) as err:
+    with pytest.raises(ParameterError) as err:
         validate(cfg)
     text = str(err.value)
     for words in ("nominal_model 'proposed' (tau_n=0.05)", 'q_cutoff_hz = 249.9 Hz',
@@ -95,10 +96,10 @@ def test_min_gain_margin_db_sets_the_boundary():
     v = _values(nominal_model='proposed', tau_n=0.05, q_cutoff_hz=45.0)
     margin = loop_margin(v).margin_db
     assert 0 < margin < DEFAULTS['min_gain_margin_db']
-    with pytest.raises(ParamError, match=f'gain margin of only {margin:.1f} dB'):
+    with pytest.raises(ParameterError, match=f'gain margin of only {margin:.1f} dB'):
         validate(dict(v, min_gain_margin_db=DEFAULTS['min_gain_margin_db']))
     validate(dict(v, min_gain_margin_db=margin - 0.1))
-    with pytest.raises(ParamError, match='min_gain_margin_db = '):
+    with pytest.raises(ParameterError, match='min_gain_margin_db = '):
         validate(dict(v, min_gain_margin_db=margin + 0.1))
     # lowered below zero, a loop that rings on the nominal robot is accepted (experiments)
     validate(dict(v, q_cutoff_hz=249.9, min_gain_margin_db=-40.0))
@@ -116,7 +117,7 @@ def test_every_value_of_the_loop_is_checked(change, words):
     base['min_gain_margin_db'] = -40.0
     validate(base)                                  # only the margin refuses it
     assert loop_margin(validate(base).values).margin_db < DEFAULTS['min_gain_margin_db']
-    with pytest.raises(ParamError, match=re.escape(words)):
+    with pytest.raises(ParameterError, match=re.escape(words)):
         validate(change)
 
 
@@ -136,7 +137,7 @@ def test_readme_settings_pass_the_check():
     for name, text, comment in sets:
         candidate = dict(v, **{name: _literal(text)})
         if 'refused' in comment:
-            with pytest.raises(ParamError) as err:
+            with pytest.raises(ParameterError) as err:
                 validate(candidate)
             assert ('gain margin' in str(err.value)) == ('ring' in comment), str(err.value)
         else:

@@ -46,9 +46,6 @@ from dob_control.common.parameter_table import (Parameter, ParameterError, Param
 from dob_control.common.poses import AXES
 from dob_control.control.plant import PIController, RobotPlant, TwoMass
 
-ParamError = ParameterError
-"""The refusal of a parameter set (the shared model's `ParameterError`, by its old name)."""
-
 _TD = TwoMass()
 _PI = PIController()
 
@@ -321,7 +318,7 @@ def validate(values: dict) -> ControllerConfig:
     """
     Check a candidate parameter set (missing values take their defaults).
 
-    Returns the validated `ControllerConfig`; raises ParameterError (alias `ParamError`)
+    Returns the validated `ControllerConfig`; raises ParameterError
     with the first reason of the module docstring's order.
     """
     v = TABLE.validate(values)
@@ -334,6 +331,6 @@ def validate(values: dict) -> ControllerConfig:
                             axes_mask=mask, models=models)
 
 
-__all__ = ['TABLE', 'DEFAULTS', 'ParamError', 'ControllerConfig', 'validate',
+__all__ = ['TABLE', 'DEFAULTS', 'ControllerConfig', 'validate',
            'build_model', 'check_model', 'check_models', 'check_nyquist', 'CHECKED_MODELS',
            'check_loop_margin', 'loop_margin', 'LOOP_VALUES', 'NOMINAL_ROBOT', 'AXES']

@@ -98,10 +98,11 @@ def main(argv=None) -> int:
               'growth BAG', file=sys.stderr)
         return 2
     if argv[0] == 'check':           # the parameter file, before anything starts: 0 or 2
-        from dob_control.controller.params import ParamError, validate
+        from dob_control.common.parameter_table import ParameterError
+        from dob_control.controller.params import validate
         try:
             validate(controller_values(argv[1]))
-        except (ValueError, ParamError) as err:
+        except (ValueError, ParameterError) as err:
             print(err, file=sys.stderr)
             return 2
         return 0
