@@ -31,9 +31,9 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'robot_emulator = robot_emulator.node:main',
-            'dob_controller = dob_control.nodes.dob_controller:main',
-            'identification = dob_control.nodes.identification:main',
+            'robot_emulator = dob_control.ros.launcher:robot_emulator',
+            'dob_controller = dob_control.ros.launcher:dob_controller',
+            'identification = dob_control.ros.launcher:identification',
             'dob-analyze = dob_control.cli.main:main',
         ],
     },

@@ -338,10 +338,10 @@ def bench_lockstep(seconds, log_dir, answerer='controller'):
 
 
 def bench_in_process(steps=3000):
-    from robot_emulator.emulator import Config, Emulator
-    from robot_emulator.safety import Command
     from dob_control.controller.core import CommandIntegrator
     from dob_control.controller.params import validate
+    from robot_emulator.emulator import Config, Emulator
+    from robot_emulator.safety import Command
     emu = Emulator(Config.from_preset('realistic', seed=1, lockstep=True))
     ig = CommandIntegrator(validate(dict(nominal_model='proposed', tau_n=paper.EXPERIMENT_TAU_N_S,
                                          q_cutoff_hz=paper.TAU_SWEEP_FQ_HZ)))

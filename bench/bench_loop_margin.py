@@ -18,7 +18,7 @@ import os
 import sys
 import time
 
-os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')     # as the node runs (nodes/entry.py)
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')     # as the node runs (ros/launcher.py)
 
 import numpy as np  # noqa: E402 - after the thread count, as in the node
 

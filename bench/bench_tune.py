@@ -26,8 +26,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from dob_control.tuning import search as tu  # noqa: E402
 from dob_control.identification.pipeline import IdentifyOptions, identify  # noqa: E402
+from dob_control.tuning import search as tu  # noqa: E402
 
 
 def _best(fn, repeat):

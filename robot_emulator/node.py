@@ -129,9 +129,7 @@ held at when that rejection is another (at a limit, a client that moves on is re
 """
 from __future__ import annotations
 
-from dob_control.ros import entry  # noqa: F401 - SIGINT/SIGTERM handled before the heavy imports
-
-import threading  # noqa: I100 - entry comes first on purpose (above)
+import threading
 import time
 
 import numpy as np
@@ -145,11 +143,11 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
+from dob_control.common.parameter_table import ParameterError, change_text
+from dob_control.common.robot_fault import ERROR, OK, WARN
 from dob_control.ros import cdr
 from dob_control.ros.hot_path import STOP_POLL_S, Handoff, HotPath
 from dob_control.ros.parameters import Binding, declare, descriptor
-from dob_control.common.parameter_table import ParameterError, change_text
-from dob_control.common.robot_fault import ERROR, OK, WARN
 
 from .arm_model import JOINT_NAMES
 from .emulator import Emulator

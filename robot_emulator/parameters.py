@@ -28,9 +28,9 @@ from dataclasses import fields, make_dataclass
 
 import numpy as np
 
-from dob_control.control import paper
 from dob_control.common.parameter_table import (NYQUIST_CONSTRAINT, Parameter, ParameterError,
                                                 ParameterTable, below_nyquist, plain)
+from dob_control.control import paper
 
 from . import effects as fx
 

@@ -5,7 +5,7 @@
 # as in bin/ (on PATH once the venv is active). Also writes PREFIX/setup.sh, the one line a
 # user sources. The node executables (robot_emulator, dob_controller, identification) get the
 # first line `#!/usr/bin/env -S --block-signal=INT,TERM <python>`: Python starts with SIGINT
-# and SIGTERM blocked until dob_control.ros.entry has its handlers in, so a Ctrl-C during
+# and SIGTERM blocked until dob_control.ros.launcher has put its handlers in, so a Ctrl-C during
 # start-up (the venv's rclpy wheels re-execute Python from a .pth file of its site import)
 # ends the node quietly with 130 instead of "Fatal Python error: init_import_site" (exit 1)
 # or a KeyboardInterrupt traceback. Where env(1) has no --block-signal (coreutils < 8.31) the
@@ -62,7 +62,7 @@ for exe in "$@"; do
     exit 1
   fi
   case $exe in
-    robot_emulator|dob_controller|identification)   # dob_control.ros.entry.NODE_EXECUTABLES
+    robot_emulator|dob_controller|identification)   # dob_control.ros.launcher.NODE_MODULES
       if env --block-signal=INT true 2>/dev/null; then
         block_start_signals "$(readlink -f "$lib")"
       else

@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from dob_control.controller.core import CommandIntegrator
 from dob_control.common.parameter_table import ParameterError
-from dob_control.controller.params import DEFAULTS, TABLE, validate
 from dob_control.control.nominal_models import Proposed, Reduced
+from dob_control.controller.core import CommandIntegrator
+from dob_control.controller.params import DEFAULTS, TABLE, validate
 from dob_control.controller.references import ReferenceSchedule
 
 T_NS = 2_000_000

@@ -12,10 +12,10 @@ import statistics
 import numpy as np
 import pytest
 
+from dob_control.common.robot_fault import ERROR, OK, STALE, WARN, RobotFault, status_prefix
 from dob_control.controller.input_policy import ControllerLoop, watchdog_period_s
 from dob_control.controller.params import DEFAULTS, validate
 from dob_control.controller.status import ConditionChanges, EventLog, LoopStatistics, report
-from dob_control.common.robot_fault import ERROR, OK, STALE, WARN, RobotFault, status_prefix
 
 T_NS = 2_000_000
 P0 = (0.8, 0.0, 0.9)

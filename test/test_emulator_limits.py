@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from dob_control.common.poses import load_poses
 from dob_control.control.plant import PIController, TwoMass, inner_loop_tf
 from robot_emulator import kinematic_limits as kl
-from dob_control.common.poses import load_poses
 from robot_emulator.emulator import Config, Emulator
 from robot_emulator.safety import Command, box_excess
 

@@ -29,8 +29,8 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_rgba
 
-from dob_control.reports import plot_style
 from dob_control.cli.main import main
+from dob_control.reports import plot_style
 
 BAGS = Path(__file__).resolve().parents[1] / 'bags' / 'identification'
 UNIT = re.compile(r'\([^()]+\)')
@@ -301,8 +301,8 @@ def test_small_gain_marks_each_readings_worst_margin(figures):
     from dataclasses import replace
 
     from dob_control.control import paper
-    from dob_control.reports.analysis import small_gain_data
     from dob_control.control.step_prediction import AnalysisSetup
+    from dob_control.reports.analysis import small_gain_data
     setup = replace(AnalysisSetup(), tau_n=paper.TAU_N_S)
     _, gains, margins = small_gain_data(setup, paper.SMALL_GAIN_FQ_HZ)
     fig = _by_name(figures, 'report', 'small_gain.png')

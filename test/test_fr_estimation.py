@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from dob_control.control.plant import PIController, TwoMass, freqresp, inner_loop_tf
 from dob_control.identification.fr_estimation import FrequencyResponse, average, estimate_frf
 from dob_control.identification.model_fit import discrete_response
 from dob_control.identification.multisine import MultisineDesign, generate
-from dob_control.control.plant import PIController, TwoMass, freqresp, inner_loop_tf
 
 
 def simulate_sampled(u, rate_hz, dyn=TwoMass(), pi=PIController(), delay_s=0.003, sub=12,

@@ -18,9 +18,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from dob_control.common.robot_fault import ERROR, OK, WARN
 from dob_control.ros import hot_path
 from dob_control.ros.hot_path import Handoff, HotPath, apply_priority
-from dob_control.common.robot_fault import ERROR, OK, WARN
 
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -188,15 +188,18 @@ def test_priority_reaches_the_middleware_threads_not_the_executor(node):
 
 @pytest.mark.skipif((os.cpu_count() or 1) < 2, reason='OpenBLAS starts no worker on one core')
 def test_nodes_run_numpy_with_one_blas_thread():
-    """`entry` (imported first by every node) leaves OpenBLAS without its spinning worker."""
+    """The executables' launcher, before the node imports numpy, leaves OpenBLAS one thread."""
     import subprocess
     import sys
     count = ('import os, sys\n'
              'if sys.argv[1] == "entry":\n'
-             '    import dob_control.ros.entry\n'
+             '    from dob_control.ros.launcher import prepare_process\n'
+             '    prepare_process()\n'
              'import numpy\n'
              'numpy.ones((64, 64)) @ numpy.ones((64, 64))\n'
-             'print(os.environ.get("OPENBLAS_NUM_THREADS"), len(os.listdir("/proc/self/task")))')
+             'import threading\n'      # native threads that are not Python's (the wake-up one)
+             'print(os.environ.get("OPENBLAS_NUM_THREADS"),\n'
+             '      len(os.listdir("/proc/self/task")) - threading.active_count())')
     env = {k: v for k, v in os.environ.items() if k != 'OPENBLAS_NUM_THREADS'}
 
     def run(arg):

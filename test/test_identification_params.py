@@ -7,8 +7,8 @@ with the value in the reason.
 """
 import pytest
 
-from dob_control.experiments.identification_params import TABLE, design, validate
 from dob_control.common.parameter_table import ParameterError
+from dob_control.experiments.identification_params import TABLE, design, validate
 
 
 def test_rows_defaults_units_and_ranges():

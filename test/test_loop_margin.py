@@ -17,12 +17,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dob_control.control import sampled_loop as sl
 from dob_control.common.parameter_table import ParameterError
-from dob_control.controller.params import DEFAULTS, build_model, loop_margin, validate
-from dob_control.tuning.delay_check import controller_values
+from dob_control.control import sampled_loop as sl
 from dob_control.control.nominal_models import QFilter
 from dob_control.control.plant import RobotPlant
+from dob_control.controller.params import DEFAULTS, build_model, loop_margin, validate
+from dob_control.tuning.delay_check import controller_values
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = sorted((ROOT / 'config').glob('dob_*.yaml'))

@@ -6,10 +6,10 @@ The simulation is sampled-data; the emulator-based acceptance is in test_identif
 import numpy as np
 import pytest
 
+from dob_control.control.plant import PIController, TwoMass, inner_loop_tf
 from dob_control.identification.model_fit import (SamplingModel, discrete_response, fit_reduced,
                                                   fit_two_mass, relative_errors)
 from dob_control.identification.multisine import MultisineDesign
-from dob_control.control.plant import PIController, TwoMass, inner_loop_tf
 from test_fr_estimation import measured
 
 POSE = SamplingModel(500.0, 0, 'pose')

@@ -270,8 +270,8 @@ def test_nothing_is_written_to_a_closed_recording():
 
 
 def test_each_recording_closes_with_the_robots_lockstep_holds_while_it_was_open(tmp_path):
-    from dob_control.recording.writer import Recorder
     from dob_control.experiments.run_recordings import LOCKSTEP_METADATA, lockstep_timeouts
+    from dob_control.recording.writer import Recorder
     r = RunRecordings(RATE, WAIT, recorder_class=Recorder)
     r.start(tmp_path / 'none.mcap', {'experiment': 'step'}, start_ns=0)
     r.close_all()                                      # the robot never reported a count
@@ -293,8 +293,8 @@ def test_each_recording_closes_with_the_robots_lockstep_holds_while_it_was_open(
 
 def test_a_recording_finalised_at_its_deadline_is_not_closed_again_by_close_all(tmp_path):
     """The failed run's `close` (close_all) after a `TimedOut`: the file is closed once."""
-    from dob_control.recording.writer import Recorder
     from dob_control.experiments.run_recordings import lockstep_timeouts
+    from dob_control.recording.writer import Recorder
     r = RunRecordings(RATE, WAIT, recorder_class=Recorder)
     r.robot_lockstep_timeouts(0)
     r.start(tmp_path / 'a.mcap', {'experiment': 'step'}, start_ns=0)

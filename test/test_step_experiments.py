@@ -84,10 +84,10 @@ def test_realistic_step_comparison(tmp_path):
 
 
 def _compare_in_process(run):
-    from robot_emulator.emulator import Config, Emulator
-    from robot_emulator.safety import Command
     from dob_control.controller.core import CommandIntegrator
     from dob_control.controller.params import validate
+    from robot_emulator.emulator import Config, Emulator
+    from robot_emulator.safety import Command
     params = {k: v for k, v in run.params.items()
               if k not in RCLPY_OWN}
     ig = CommandIntegrator(validate(params))

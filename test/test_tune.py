@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 import yaml
 
-from dob_control.identification import model_fit as mf
 from dob_control.control import sampled_loop as sl
-from dob_control.tuning import search as tu
 from dob_control.control.closed_loop import step_response as continuous_step
 from dob_control.control.nominal_models import NoDob, Proposed, QFilter
 from dob_control.control.plant import RobotPlant
+from dob_control.identification import model_fit as mf
+from dob_control.tuning import search as tu
 
 ROOT = Path(__file__).resolve().parents[1]
 BAGS = ROOT / 'bags' / 'identification'

@@ -19,8 +19,8 @@ import json
 import sys
 from pathlib import Path
 
-from dob_control.control import paper
 from dob_control.cli.main import CliError, multisine_recordings
+from dob_control.control import paper
 
 _LATENCY_HELP = ('whole samples of latency between a command and the measurement, on top of '
                  'the delay (default 0: the robot_emulator answers a command stamped t_k over '

@@ -10,8 +10,8 @@ import inspect
 import json
 from pathlib import Path
 
-from dob_control.control import paper
 from dob_control.cli.main import CliError
+from dob_control.control import paper
 from dob_control.control.nominal_models import MODEL_NAMES
 from dob_control.control.step_prediction import (DEFAULT_RATE_HZ, PAPER_TAU_N_S, AnalysisSetup,
                                                  check_setup, format_table, step_table)
@@ -122,8 +122,8 @@ class PredictVerb:
 
 def _write_out(out: Path, fq, setup, models, table, title) -> None:
     """Write step_responses.png and step.md (table and definitions) into `out`."""
-    from dob_control.reports.analysis import STEP_TABLE_DEFINITIONS, md_step_table, step_figure
     from dob_control.control.step_prediction import step_responses
+    from dob_control.reports.analysis import STEP_TABLE_DEFINITIONS, md_step_table, step_figure
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:

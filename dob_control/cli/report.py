@@ -8,9 +8,9 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from dob_control.control import paper
 from dob_control.cli.main import CliError
 from dob_control.cli.predict import add_setup_arguments, setup_from_args
+from dob_control.control import paper
 from dob_control.control.step_prediction import PAPER_FQ_HZ, check_setup
 
 

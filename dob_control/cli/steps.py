@@ -59,12 +59,12 @@ class StepsVerb:
         parser.add_argument('--no-plots', action='store_true', help='skip the plots')
 
     def main(self, args) -> int:
+        from dob_control.recording.output_dir import output_dir_problem
+        from dob_control.recording.reader import mcap_problem
         from dob_control.reports.step_results import (BANDS_DEFINITION, RunError,
                                                       TABLE_DEFINITIONS, bands_table,
                                                       definitions_markdown, load_run,
                                                       markdown_table, summarise)
-        from dob_control.recording.output_dir import output_dir_problem
-        from dob_control.recording.reader import mcap_problem
         why = output_dir_problem(args.out)
         if why:
             raise CliError(f'--out {args.out}: {why}')

@@ -27,8 +27,8 @@ import math
 import sys
 from pathlib import Path
 
-from dob_control.control import paper
 from dob_control.cli.main import CliError, multisine_recordings
+from dob_control.control import paper
 
 
 class TuneVerb:
@@ -93,8 +93,8 @@ class TuneVerb:
         from mcap.exceptions import McapError
 
         from dob_control.identification.pipeline import IdentifyOptions, identify
-        from dob_control.tuning.search import TuneOptions
         from dob_control.tuning.report import run, write_outputs
+        from dob_control.tuning.search import TuneOptions
         try:
             res = identify(paths, IdentifyOptions(output='velocity'), progress)
             if band[1] >= res.sampling.rate_hz / 2:

@@ -61,10 +61,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dob_control.common.poses import AXES
+from dob_control.control.dob import DiscreteDob
 from dob_control.controller.lead_guard import LeadGuard
 from dob_control.controller.params import ControllerConfig
-from dob_control.control.dob import DiscreteDob
-from dob_control.common.poses import AXES
 from dob_control.controller.references import ReferenceSchedule
 
 

@@ -40,10 +40,10 @@ from __future__ import annotations
 
 import math
 
-from dob_control.controller.core import Answer, CommandIntegrator
-from dob_control.controller.params import ControllerConfig
 from dob_control.common.parameter_table import change_text
 from dob_control.common.robot_fault import FaultChange, RobotFault
+from dob_control.controller.core import Answer, CommandIntegrator
+from dob_control.controller.params import ControllerConfig
 
 
 def watchdog_period_s(timeout_s: float) -> float:

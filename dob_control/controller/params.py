@@ -37,13 +37,13 @@ from typing import Any
 
 import numpy as np
 
-from dob_control.control.dob import check_observer_stable, continuous_observer
-from dob_control.control import paper
-from dob_control.control import sampled_loop
-from dob_control.control.nominal_models import MODEL_NAMES, QFilter, inverse_split, make_model
 from dob_control.common.parameter_table import (Parameter, ParameterError, ParameterTable,
                                                 below_nyquist)
 from dob_control.common.poses import AXES
+from dob_control.control import paper
+from dob_control.control import sampled_loop
+from dob_control.control.dob import check_observer_stable, continuous_observer
+from dob_control.control.nominal_models import MODEL_NAMES, QFilter, inverse_split, make_model
 from dob_control.control.plant import PIController, RobotPlant, TwoMass
 
 _TD = TwoMass()

@@ -13,11 +13,11 @@ and ``step_axis`` the axis of ``step_direction``.
 """
 from __future__ import annotations
 
+from dob_control.common.parameter_table import Parameter, ParameterError, ParameterTable
 from dob_control.common.poses import axes_from_mask, axis_of_direction, load_poses, select_poses
+from dob_control.common.poses import AXES
 from dob_control.control import paper
 from dob_control.identification.multisine import MultisineDesign
-from dob_control.common.parameter_table import Parameter, ParameterError, ParameterTable
-from dob_control.common.poses import AXES
 from dob_control.recording.output_dir import output_dir_problem
 
 

@@ -12,8 +12,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from dob_control.common.poses import AXIS_INDEX, PoseTarget
-from dob_control.identification.multisine import Multisine, MultisineDesign, generate
 from dob_control.common.poses import AXES
+from dob_control.identification.multisine import Multisine, MultisineDesign, generate
 
 
 def reference_timeout_problem(reference_timeout_s, run_s: float,

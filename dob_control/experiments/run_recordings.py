@@ -42,8 +42,8 @@ from dataclasses import dataclass, field
 
 from dob_control.experiments.stamp_drain import StampDrain
 
-from dob_control.recording.writer import Recorder
 from dob_control.experiments.step_protocol import UNSTEPPED
+from dob_control.recording.writer import Recorder
 
 COMMAND_TOPIC = '/robot/pose_command'
 ROBOT_OUTPUTS = ('/robot/pose', '/robot/velocity', '/robot/joint_states')

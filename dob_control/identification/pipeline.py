@@ -35,13 +35,13 @@ from pathlib import Path
 
 import numpy as np
 
-from dob_control.identification import fr_estimation as fre
-from dob_control.identification import model_fit as mf
 from dob_control.control import paper
 from dob_control.control.nominal_models import (TAU_N_USABLE_RANGE_S, FullOrder, NoDob, Proposed,
                                                 QFilter, Reduced)
 from dob_control.control.plant import RobotPlant, freqresp
 from dob_control.control.robust_stability import inverse_multiplicative_uncertainty, small_gain
+from dob_control.identification import fr_estimation as fre
+from dob_control.identification import model_fit as mf
 
 
 @dataclass
@@ -347,8 +347,8 @@ def write_plots(res: IdentifyResult, out_dir: Path) -> dict:
     The small-gain plot circles every measured line where a pose's ``|Delta^-1|`` lies
     below one of the loop gains (`crossings`) and names the pose, band and gains.
     """
-    from dob_control.reports import plot_style as ps
     from dob_control.control.robust_stability import uncertainty_loop_gains
+    from dob_control.reports import plot_style as ps
     out_dir.mkdir(parents=True, exist_ok=True)
     plots = {}
 

@@ -49,9 +49,7 @@ publishes its first reference.
 """
 from __future__ import annotations
 
-from dob_control.ros import entry  # first: SIGINT/SIGTERM handled before the heavy imports
-
-import threading  # noqa: I100 - entry comes first on purpose (above)
+import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -59,15 +57,16 @@ from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from dob_control.common.parameter_table import ParameterError, plain
+from dob_control.common.robot_fault import ROBOT_STATUS, WARN, status_prefix
 from dob_control.controller.input_policy import ControllerLoop, watchdog_period_s
 from dob_control.controller.params import TABLE, validate
 from dob_control.controller.status import (ConditionChanges, EventLog, LoopStatistics,
                                            state_report, with_loop_figures)
+from dob_control.ros import entry
 from dob_control.ros import cdr
 from dob_control.ros.hot_path import Handoff, HotPath
 from dob_control.ros.parameters import Binding, declare
-from dob_control.common.parameter_table import ParameterError, plain
-from dob_control.common.robot_fault import ROBOT_STATUS, WARN, status_prefix
 
 NODE_NAME = 'dob_controller'
 

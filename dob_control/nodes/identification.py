@@ -81,9 +81,7 @@ finalised (see `dob_control.ros.entry`).
 """
 from __future__ import annotations
 
-from dob_control.ros import entry  # first: SIGINT/SIGTERM handled before the heavy imports
-
-import json  # noqa: I100 - entry comes first on purpose (above)
+import json
 import sys
 import time
 from pathlib import Path
@@ -101,19 +99,20 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.task import Future
 from std_msgs.msg import String
 
+from dob_control.common.parameter_table import ParameterError
 from dob_control.common.poses import check_axes, load_poses, select_poses
+from dob_control.common.robot_fault import ROBOT_STATUS, status_prefix
 from dob_control.experiments import multisine_plan as plan
 from dob_control.experiments import multisine_protocol as protocol
 from dob_control.experiments import identification_params
 from dob_control.experiments.identification_params import TABLE
-from dob_control.ros.parameters import declare
-from dob_control.common.parameter_table import ParameterError
-from dob_control.recording.definitions import message_class
-from dob_control.common.robot_fault import ROBOT_STATUS, status_prefix
 from dob_control.experiments.run_recordings import (Closed, COMMAND_TOPIC, RunComplete,
                                                     RunRecordings, TimedOut, TYPES)
 from dob_control.experiments.step_protocol import (REFERENCE_TOPIC, Reference, StepSequencer,
                                                    StepSettings, TOPICS as TOPICS_STEP)
+from dob_control.recording.definitions import message_class
+from dob_control.ros import entry
+from dob_control.ros.parameters import declare
 
 TOPICS_ROBOT = ('/robot/pose', '/robot/velocity', '/robot/joint_states', '/diagnostics')
 EVENTS_TOPIC = '/identification/events'

@@ -33,13 +33,13 @@ from pathlib import Path
 import numpy as np
 
 from dob_control.control import paper
-from dob_control.reports import plot_style as ps
 from dob_control.control.nominal_models import (MODEL_NAMES, TAU_N_USABLE_RANGE_S, Proposed,
                                                 QFilter, tau_n_range_hz)
 from dob_control.control.plant import TwoMass, freqresp, inner_loop_tf
 from dob_control.control.robust_stability import (inverse_multiplicative_uncertainty,
                                                   small_gain_margin, uncertainty_loop_gains)
 from dob_control.control.step_prediction import AnalysisSetup, step_characteristics, step_responses
+from dob_control.reports import plot_style as ps
 
 POSE_VARIANTS = (
     # (label, factor on the link-side mass M2, factor on the stiffness k)

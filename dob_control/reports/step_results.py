@@ -48,9 +48,9 @@ import numpy as np
 
 from dob_control.control import paper
 from dob_control.control.nominal_models import MODEL_NAMES
+from dob_control.control.step_metrics import first_peak, settling_time, step_metrics
 from dob_control.recording.columns import read_stamped_vectors
 from dob_control.recording.reader import ReadState, read_experiment
-from dob_control.control.step_metrics import first_peak, settling_time, step_metrics
 
 STEADY_START_S = 0.4
 """The steady-state window starts this long after the step, s: past the transient (rise

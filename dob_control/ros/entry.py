@@ -21,8 +21,9 @@ Signals. rclpy's own SIGINT/SIGTERM handlers are not installed
 (``SignalHandlerOptions.NO``): they raise ``KeyboardInterrupt`` in the main thread wherever
 it is, which inside an rclpy C call (``take_message``, node creation) surfaces as a
 ``RuntimeError`` or ``RCLError`` with exit status 1, or shut the context down under a node
-that is being built. Instead this module installs, as soon as a node executable imports it
-(only there: a test session that imports it keeps its Ctrl-C), a Python handler that only
+that is being built. Instead `install_signal_handlers` (called by the executables' launcher,
+`dob_control.ros.launcher`, before the node's module is imported, and by `run_node`; a
+process that only imports this module keeps its Ctrl-C) installs a Python handler that only
 *records* the signal, and wakes the executor through a wake-up pipe
 (``signal.set_wakeup_fd``) read by a small thread. Nothing is ever raised asynchronously:
 the spin loop of `run_node` and the waits of a node (`sleep`, `wait_until`,
@@ -36,9 +37,9 @@ scripts/install_ament_prefix.sh (the venv) start Python with both blocked (``env
 --block-signal``), so that a Ctrl-C during Python's start-up (its ``site`` import, where the
 venv's rclpy wheels re-execute the interpreter) or the executable module's imports stays
 pending until here and then ends the node like any other: quietly, exit status 130 (143).
-Started otherwise (a colcon build's console script), a signal that arrives before this module
-is imported ends the process the default way: by the signal (a shell's 130), with Python's
-``KeyboardInterrupt`` traceback if it came during an import.
+Started otherwise (a colcon build's console script), a signal that arrives before the
+launcher has installed the handlers ends the process the default way: by the signal (a
+shell's 130), with Python's ``KeyboardInterrupt`` traceback if it came during an import.
 """
 from __future__ import annotations
 
@@ -53,11 +54,6 @@ import time
 
 from dob_control.common.arg_parser import OneLineParser
 
-# One BLAS thread per node, set before numpy is imported (this module comes first in every
-# node): the nodes multiply matrices of a few rows per step, and OpenBLAS's worker thread,
-# spinning after each call, took 70-80 % of a core in the emulator; with one thread lockstep
-# ran at 3.4x real time instead of 2.3x. A value the user set is kept.
-os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
 EXIT_DONE = 0
 EXIT_FAILURE = 1
@@ -248,20 +244,6 @@ def spin_until_done(node, future, timeout: float) -> bool:
             return False
         executor.spin_once(timeout_sec=min(left, POLL_S))
     return True
-
-
-NODE_EXECUTABLES = ('robot_emulator', 'dob_controller', 'identification')
-
-
-def _is_node_executable(argv0: str) -> bool:
-    """Whether this process is one of the node executables (their console scripts)."""
-    return os.path.basename(argv0) in NODE_EXECUTABLES
-
-
-# as early as the executable imports this module; a process that only imports it (a test
-# session, a notebook) keeps its own Ctrl-C: run_node installs the handlers itself
-if _is_node_executable(sys.argv[0] if sys.argv else ''):
-    install_signal_handlers()
 
 
 # ---------------------------------------------------------------------------------------------

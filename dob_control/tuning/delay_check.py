@@ -56,9 +56,9 @@ def controller_values(path) -> dict:
 def predict(path) -> dict:
     """Predicted extra delay (s) of the controller parameter file `path`."""
     from dob_control.control import sampled_loop as sl
-    from dob_control.controller.params import validate
     from dob_control.control.nominal_models import QFilter
     from dob_control.control.plant import RobotPlant
+    from dob_control.controller.params import validate
     cfg = validate(controller_values(path))
     plant = RobotPlant()
     obs = sl.sample_observer(cfg.model, QFilter(cfg.q_cutoff_hz), cfg.values['rate_hz'])

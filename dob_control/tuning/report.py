@@ -17,14 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
-from dob_control.identification import model_fit as mf
+from dob_control.common.poses import AXES
 from dob_control.control import paper
 from dob_control.control import sampled_loop as sl
-from dob_control.tuning import search as tu
 from dob_control.control.nominal_models import TAU_N_USABLE_RANGE_S, NoDob, Proposed, QFilter
-from dob_control.common.poses import AXES
 from dob_control.control.plant import freqresp
 from dob_control.control.robust_stability import small_gain
+from dob_control.identification import model_fit as mf
+from dob_control.tuning import search as tu
 
 STEP_VELOCITY = paper.STEP_SLOW_M_S
 """The slow step of the paper (m/s): the predicted step is scaled to it, as the runs are."""

@@ -40,12 +40,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dob_control.identification import model_fit as mf
 from dob_control.control import paper
 from dob_control.control import sampled_loop as sl
 from dob_control.control.nominal_models import FullOrder, Proposed, QFilter, Reduced
 from dob_control.control.plant import RobotPlant, freqresp, inner_loop_tf
 from dob_control.control.robust_stability import inverse_multiplicative_uncertainty, small_gain
+from dob_control.identification import model_fit as mf
 
 MODELS = ('proposed', 'reduced', 'full')
 
