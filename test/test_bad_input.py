@@ -172,7 +172,7 @@ def test_dob_analyze_refuses_in_one_line(scratch, index):
 
 def test_unknown_names_in_a_parameter_file_are_named_not_refused(tmp_path):
     """A file may be shared between nodes: its unknown keys are one warning line each."""
-    from dob_control.ros.entry import unknown_parameter_problem
+    from dob_control.ros.command_line import unknown_parameter_problem
     f = tmp_path / 'p.yaml'
     f.write_text('/**:\n  ros__parameters:\n    tau_nn: 0.1\n    tau_n: 0.05\n'
                  'other_node:\n  ros__parameters:\n    anything: 1\n'

@@ -14,7 +14,8 @@ import pytest
 
 from dob_control.controller.params import TABLE as CONTROLLER
 from dob_control.experiments.identification_params import TABLE as IDENTIFICATION
-from dob_control.ros import entry
+from dob_control.ros import rcl_errors
+from dob_control.ros.command_line import parameter_rule_problem, replaced_rule_warnings
 from dob_control.ros.rcl_yaml import parse_value
 
 CONFIG = str(Path(__file__).resolve().parents[1] / 'config' / 'dob_proposed.yaml')
@@ -96,7 +97,7 @@ def _argv(*ros):
 ])
 def test_a_wrong_p_is_refused_alike_with_or_without_a_file_in_either_order(rule, words):
     file = ['--params-file', CONFIG]
-    lines = {entry.parameter_rule_problem(_argv(*ros), 'dob_controller', CONTROLLER)
+    lines = {parameter_rule_problem(_argv(*ros), 'dob_controller', CONTROLLER)
              for ros in (['-p', rule], file + ['-p', rule], ['-p', rule] + file)}
     assert len(lines) == 1, lines
     line = lines.pop()
@@ -107,23 +108,23 @@ def test_a_wrong_p_is_refused_alike_with_or_without_a_file_in_either_order(rule,
                                   'nominal_model:=reduced', 'other_node:tau_n:=abc',
                                   'use_sim_time:=false'])
 def test_a_right_p_or_another_nodes_passes(rule):
-    assert entry.parameter_rule_problem(_argv('-p', rule), 'dob_controller', CONTROLLER) is None
+    assert parameter_rule_problem(_argv('-p', rule), 'dob_controller', CONTROLLER) is None
 
 
 def test_the_identification_table_is_checked_too():
-    line = entry.parameter_rule_problem(['identification', '--ros-args', '-p', 'axes:=[x]'],
-                                        'identification', IDENTIFICATION)
+    line = parameter_rule_problem(['identification', '--ros-args', '-p', 'axes:=[x]'],
+                                  'identification', IDENTIFICATION)
     assert line.startswith('parameter axes: [x] is string_array'), line
 
 
 def test_a_p_replaced_by_a_later_file_is_named():
     argv = _argv('-p', 'tau_n:=0.03', '-p', 'kin:=400.0', '--params-file',
                  CONFIG)
-    warnings = entry.replaced_rule_warnings(argv, 'dob_controller')
+    warnings = replaced_rule_warnings(argv, 'dob_controller')
     assert len(warnings) == 1 and 'tau_n:=0.03' in warnings[0] and 'dob_proposed.yaml' in \
         warnings[0], warnings                   # the file sets tau_n, not kin
-    assert entry.replaced_rule_warnings(_argv('--params-file', CONFIG,
-                                              '-p', 'tau_n:=0.03'), 'dob_controller') == []
+    assert replaced_rule_warnings(_argv('--params-file', CONFIG,
+                                  '-p', 'tau_n:=0.03'), 'dob_controller') == []
 
 
 def test_a_mixed_boolean_list_is_answered_with_the_parameters_form():
@@ -131,13 +132,13 @@ def test_a_mixed_boolean_list_is_answered_with_the_parameters_form():
     from rclpy.utilities import remove_ros_args
     with pytest.raises(Exception) as err:
         remove_ros_args(_argv('-p', 'axes:=[x,y]'))
-    line = entry.ros_args_message(err.value, CONTROLLER)
+    line = rcl_errors.ros_args_message(err.value, CONTROLLER)
     assert 'e.g. -p axes:=[true,false,false]' in line and 'quote' not in line, line
-    assert 'quote strings' in entry.ros_args_message(err.value)      # no table: as before
+    assert 'quote strings' in rcl_errors.ros_args_message(err.value)      # no table: as before
 
 
 def test_a_dynamically_typed_parameter_is_left_to_its_node():
     """Leave identification's poses to its node: it turns [1,4] into names, refuses [9]."""
     for rule in ('poses:=[1,4]', 'poses:=[9]', 'poses:=2'):
-        assert entry.parameter_rule_problem(['identification', '--ros-args', '-p', rule],
-                                            'identification', IDENTIFICATION) is None, rule
+        assert parameter_rule_problem(['identification', '--ros-args', '-p', rule],
+                                      'identification', IDENTIFICATION) is None, rule

@@ -77,7 +77,7 @@ commands or, in step mode, once its references are ready: a lockstep robot that 
 answers; a recorded topic that does not reach the run's end; robot
 faults); 2 refused plan or bad parameters; 130 interrupted by SIGINT (Ctrl-C), 143 by
 SIGTERM, at any moment (start-up, waiting for the robot, mid-run): the open recordings are
-finalised (see `dob_control.ros.entry`).
+finalised (see `dob_control.ros.signals`).
 """
 from __future__ import annotations
 
@@ -111,7 +111,7 @@ from dob_control.experiments.run_recordings import (Closed, COMMAND_TOPIC, RunCo
 from dob_control.experiments.step_protocol import (REFERENCE_TOPIC, Reference, StepSequencer,
                                                    StepSettings, TOPICS as TOPICS_STEP)
 from dob_control.recording.definitions import message_class
-from dob_control.ros import entry
+from dob_control.ros import entry, signals
 from dob_control.ros.parameters import declare
 
 TOPICS_ROBOT = ('/robot/pose', '/robot/velocity', '/robot/joint_states', '/diagnostics')
@@ -274,7 +274,7 @@ class Identification(Node):
         """
         Return all parameters of ``node_name`` through its parameter services ({} if absent).
 
-        Every wait here looks at Ctrl-C (`entry.Interrupted`), so the node stops at once
+        Every wait here looks at Ctrl-C (`signals.Interrupted`), so the node stops at once
         also while it waits for the graph.
         """
         if not node_name:
@@ -295,20 +295,20 @@ class Identification(Node):
                 return time.monotonic() - seen_robot_at[0] > 3.0
             return False
 
-        entry.wait_until(present, timeout)
+        signals.wait_until(present, timeout)
         client = AsyncParameterClient(self, node_name)
         try:
             left = max(deadline - time.monotonic(), 0.5)
-            if not entry.wait_until(client.services_are_ready, left):
+            if not signals.wait_until(client.services_are_ready, left):
                 self.get_logger().info(f'{node_name} does not answer: its parameters are '
                                        'not used or recorded')
                 return {}
             fut = client.list_parameters()
-            if not entry.spin_until_done(self, fut, timeout) or fut.result() is None:
+            if not signals.spin_until_done(self, fut, timeout) or fut.result() is None:
                 return {}
             names = list(fut.result().result.names)
             fut = client.get_parameters(names)
-            if not entry.spin_until_done(self, fut, timeout) or fut.result() is None:
+            if not signals.spin_until_done(self, fut, timeout) or fut.result() is None:
                 return {}
             return {n: parameter_value_to_python(v)
                     for n, v in zip(names, fut.result().values)}

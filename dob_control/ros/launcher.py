@@ -8,12 +8,12 @@ Pinocchio, and no module acts when it is merely imported:
 - one BLAS thread per node (``OPENBLAS_NUM_THREADS=1`` unless the user set it): the nodes
   multiply matrices of a few rows per step, and OpenBLAS's spinning worker thread costs most
   of a core (docs/reference.md §7.1);
-- the recording SIGINT/SIGTERM handlers of `entry` (`entry.install_signal_handlers`), which
+- the recording SIGINT/SIGTERM handlers (`signals.install_signal_handlers`), which
   also unblock the signals the executables' first line blocks during start-up: a Ctrl-C
   during the node module's imports then ends the node like any other (exit status 130).
 
 The node modules are named here as strings (the table `NODE_MODULES`), not imported: this
-module is the table of executables, and imports only `entry`.
+module is the table of executables, and imports only `signals`.
 """
 import importlib
 import os
@@ -38,8 +38,8 @@ def launch(executable: str) -> int:
 def prepare_process() -> None:
     """One BLAS thread (unless the user set one), then `entry`'s signal handlers."""
     os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
-    from dob_control.ros import entry
-    entry.install_signal_handlers()
+    from dob_control.ros import signals
+    signals.install_signal_handlers()
 
 
 def robot_emulator() -> int:

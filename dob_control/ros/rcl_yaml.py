@@ -12,7 +12,7 @@ in either order, while the same ``-p`` alone is refused by rclpy's type check.
 
 `parse_value` asks rcl_yaml_param_parser (``rcl_parse_yaml_value``, what rcl calls for each
 ``-p``) about one value alone, so that every ``-p`` can be checked as if it came alone
-(`dob_control.ros.entry.parameter_rule_problem`). It reads the libraries rclpy has loaded;
+(`dob_control.ros.command_line.parameter_rule_problem`). It reads the libraries rclpy has loaded;
 where they cannot be found it returns None and the check is left to rclpy.
 """
 from __future__ import annotations
