@@ -86,9 +86,7 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, TwistStamped
 from rclpy.client import Client
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -100,38 +98,25 @@ from rclpy.task import Future
 from std_msgs.msg import String
 
 from dob_control.common.parameter_table import ParameterError
-from dob_control.common.poses import check_axes, load_poses, select_poses
 from dob_control.common.robot_fault import ROBOT_STATUS, status_prefix
-from dob_control.experiments import multisine_plan as plan
-from dob_control.experiments import multisine_protocol as protocol
 from dob_control.experiments import identification_params
 from dob_control.experiments.identification_params import TABLE
-from dob_control.experiments.run_recordings import (Closed, COMMAND_TOPIC, RunComplete,
-                                                    RunRecordings, TimedOut, TYPES)
-from dob_control.experiments.step_protocol import (REFERENCE_TOPIC, Reference, StepSequencer,
-                                                   StepSettings, TOPICS as TOPICS_STEP)
+from dob_control.experiments.run_recordings import (Closed, RunComplete, RunRecordings,
+                                                    TimedOut, TYPES)
+from dob_control.experiments.step_protocol import Reference
+from dob_control.nodes.identification_multisine import MultisineExperiment
+from dob_control.nodes.identification_step import StepExperiment
+from dob_control.nodes.identification_topics import EMULATOR_SETTINGS, EVENTS_TOPIC, GLOBAL_TOPICS
 from dob_control.recording.definitions import message_class
 from dob_control.ros import entry, signals
 from dob_control.ros.parameters import declare
 
-TOPICS_ROBOT = ('/robot/pose', '/robot/velocity', '/robot/joint_states', '/diagnostics')
-EVENTS_TOPIC = '/identification/events'
-GLOBAL_TOPICS = ('/diagnostics',)
-CONTROLLER_SETTINGS = ('nominal_model', 'tau_n', 'q_cutoff_hz', 'kpn', 'kin', 'mrn', 'brn',
-                       'enabled', 'axes', 'reference_timeout_s')
-"""Controller parameters also written as ``controller_<name>`` keys of a step recording."""
-EMULATOR_SETTINGS = ('preset', 'pose', 'seed', 'lockstep', 'rate_hz', 'delay_s', 'kp', 'ki',
-                     'm1', 'b1', 'm2', 'b2', 'k_spring')
-"""Emulator parameters also written as ``emulator_<name>`` keys of every recording."""
+
 END_REFERENCE_ACK_S = 5.0
 """The longest the node waits at its end for every subscriber (the controller) to acknowledge
 the zero reference, s of wall time. A reliable DDS reader acknowledges on the writer's next
 heartbeat: with Fast DDS's defaults one every 3 s (measured here: 2.1-2.8 s after the
 publish, whether the run ended or was interrupted)."""
-
-
-def _stamp_ns(msg) -> int:
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 def _destroy_clients(node, client: AsyncParameterClient) -> None:
@@ -141,7 +126,7 @@ def _destroy_clients(node, client: AsyncParameterClient) -> None:
             node.destroy_client(c)
 
 
-class Identification(Node):
+class Identification(MultisineExperiment, StepExperiment, Node):
     """
     The ``/identification`` node of the module docstring.
 
@@ -432,230 +417,6 @@ class Identification(Node):
                              f"for more than wait_timeout_s {self.p['wait_timeout_s']:g} s: in "
                              'lockstep it steps only when a command answers its step; nothing '
                              f'answers: check {who}')
-
-    # ---- multisine ----------------------------------------------------------------
-    def _limits(self) -> plan.PlanLimits:
-        e = self.emulator_params
-        return plan.PlanLimits(float(e.get('max_speed', self.p['max_speed'])),
-                               tuple(e.get('workspace_min', self.p['workspace_min'])),
-                               tuple(e.get('workspace_max', self.p['workspace_max'])))
-
-    def _setup_multisine(self):
-        p = self.p
-        try:
-            design = identification_params.design(p, self.rate_hz)
-            poses = select_poses(load_poses(), list(p['poses']))
-        except ValueError as err:
-            raise SystemExit(f'bad identification parameters: {err}') from None
-        self.plan = plan.PlanSettings(
-            poses=poses, axes=check_axes(p['axes']), repetitions=int(p['repetitions']),
-            design=design, alternate_drift=bool(p['drift_alternate']),
-            move_speed=float(p['move_speed']), move_rot_speed=float(p['move_rot_speed']),
-            settle_s=float(p['settle_s']), prefix=p['file_prefix'] or 'ident')
-        self.limits = self._limits()
-        problems = plan.check_plan(self.plan, self.limits)
-        if problems:
-            for why in problems:
-                self.get_logger().error(f'refused: {why}')
-            raise SystemExit("the excitation does not fit the robot's limits "
-                             f'(max_speed {self.limits.max_speed:g} m/s, workspace '
-                             f'{list(self.limits.workspace_min)}..'
-                             f'{list(self.limits.workspace_max)}); nothing was moved')
-        emu_pose = self.emulator_params.get('pose')
-        if emu_pose is not None and len(poses) == 1 and str(emu_pose) not in (
-                str(poses[0].number), poses[0].name):
-            self.get_logger().warn(
-                f'the emulator runs pose {emu_pose!r} but the plan is for '
-                f'{poses[0].label} ({poses[0].name}): the files are named after the plan')
-        self.sequencer = protocol.Sequencer(self.plan, self.rate_hz)
-        self.n_exp = len(self.sequencer.experiments)
-        self.cmd_pub = self.create_publisher(PoseStamped, self._ros(COMMAND_TOPIC), self.qos)
-        # only for the end of the run (`close`): a controller listening gets Vr = 0
-        self.ref_pub = self.create_publisher(TwistStamped, self._ros(REFERENCE_TOPIC),
-                                             self.qos)
-        self.create_subscription(PoseStamped, self._ros('/robot/pose'),
-                                 self._on_pose_multisine, self.qos)
-        self._subscribe_raw(TOPICS_ROBOT[1:])   # /robot/pose is recorded from its callback
-        est = self.sequencer.total_steps() / self.rate_hz
-        self.get_logger().info(
-            f'multisine identification: {self.n_exp} experiments ({len(poses)} poses x '
-            f'{len(self.plan.axes)} axes x {self.plan.repetitions}), {design.lines().size} '
-            f'lines {design.frequencies_hz()[0]:g}..{design.frequencies_hz()[-1]:g} Hz, '
-            f'peak {self.sequencer.multisine.peak_velocity():.4g} m/s; about {est:.0f} s of '
-            f'robot time; files in {self.out_dir}/')
-
-    def _first_measurement_problem(self, position) -> tuple[int, str] | None:
-        """Return why the run cannot start from the first measurement (status, line), or None."""
-        n_pub = self.count_publishers(self._ros('/robot/pose'))
-        if n_pub > 1:
-            return 1, (f'{n_pub} publishers on /robot/pose: more than one robot on this ROS '
-                       'domain; refusing to command')
-        why = plan.check_plan(self.plan, self.limits, start_position=position)
-        if why:
-            for w in why:
-                self.get_logger().error(f'refused: {w}')
-            return 2, 'refused before moving'
-        return None
-
-    def _on_pose_multisine(self, msg):
-        self._last_pose_wall = time.monotonic()
-        stamp = _stamp_ns(msg)
-        if self.recordings.recorder is not None:
-            self.recordings.recorder.write('/robot/pose', msg, stamp)
-        if stamp <= self._last_stamp:
-            return                       # a step already answered (resting republish)
-        first = self._last_stamp < 0
-        self._last_stamp = self._latest_stamp = stamp
-        self._last_new_wall = time.monotonic()
-        self._armed = True
-        pos = np.array([msg.pose.position.x, msg.pose.position.y, msg.pose.position.z])
-        quat = np.array([msg.pose.orientation.x, msg.pose.orientation.y,
-                         msg.pose.orientation.z, msg.pose.orientation.w])
-        problem = self._first_measurement_problem(pos) if first else None
-        if problem is not None:
-            self._end_run(*problem)
-            return
-        cmd = self.sequencer.step(stamp, pos, quat)
-        if cmd is None or self.recordings.all_done:
-            return
-        for kind, arg in cmd.actions:
-            if kind == 'begin':
-                self._begin(arg, stamp)
-            elif kind == 'event':
-                self._event(arg)
-        self._publish_command(stamp, cmd)
-        for kind, arg in cmd.actions:
-            if kind == 'end':
-                self._end(arg, stamp)
-            elif kind == 'done':
-                self._done()
-
-    def _publish_command(self, stamp, cmd: protocol.PlannedCommand):
-        out = PoseStamped()
-        out.header.stamp.sec, out.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
-        out.header.frame_id = self.p['frame_id']
-        (out.pose.position.x, out.pose.position.y,
-         out.pose.position.z) = (float(v) for v in cmd.position)
-        (out.pose.orientation.x, out.pose.orientation.y, out.pose.orientation.z,
-         out.pose.orientation.w) = (float(v) for v in cmd.orientation)
-        data = serialize_message(out)
-        self.cmd_pub.publish(data)
-        self._steps += 1
-        self.recordings.record_own(COMMAND_TOPIC, PoseStamped, data, stamp)
-
-    def _begin(self, exp, stamp):
-        path = self.out_dir / (exp.file_stem(self.plan.prefix) + '.mcap')
-        ms = self.sequencer.multisine_for(exp)
-        d = ms.design
-        settings = self._settings(
-            pose=exp.pose.label, pose_name=exp.pose.name, pose_number=exp.pose.number,
-            axis=exp.axis, repetition=exp.repetition, index=exp.index,
-            of=self.n_exp, design={k: getattr(d, k) for k in d.__dataclass_fields__},
-            lines=d.lines().tolist(), line_amplitude=ms.line_amplitude,
-            limits={'max_speed': self.limits.max_speed,
-                    'workspace_min': list(self.limits.workspace_min),
-                    'workspace_max': list(self.limits.workspace_max)})
-        self.recordings.start(path, settings, stamp)
-        rate = self.sequencer.rate_hz
-        left = self.sequencer.total_steps() / rate
-        elapsed = time.monotonic() - self._wall0
-        per_step = elapsed / max(self._steps, 1)
-        remaining_steps = (self.n_exp - (exp.index - 1)) * (
-            self.sequencer.total_steps() / max(self.n_exp, 1))
-        self.get_logger().info(
-            f'experiment {exp.index} of {self.n_exp}: {exp.pose.label} ({exp.pose.name}) '
-            f'axis {exp.axis} repetition {exp.repetition} -> {path}; about '
-            f'{remaining_steps / rate:.0f} s of robot time left'
-            + (f', ~{remaining_steps * per_step:.0f} s wall' if self._steps > 100 else '')
-            + f' (whole run {left:.0f} s robot time)')
-
-    def _end(self, exp, stamp):
-        self.get_logger().info(f'experiment {exp.index} of {self.n_exp} ends at '
-                               f'{stamp * 1e-9:.3f} s')
-        self._finish(stamp, TOPICS_ROBOT[1:])  # /robot/pose is written in step already
-
-    def _done(self):
-        self.get_logger().info(f'all {self.n_exp} experiments done')
-        self.recordings.end_of_run()
-        self._report(self.recordings.close_drained(time.monotonic()))
-
-    # ---- step -----------------------------------------------------------------------
-    def _setup_step(self):
-        p = self.p
-        self.controller_params = self._read_parameters(p['controller_node'],
-                                                       float(p['wait_timeout_s']),
-                                                       early=False)
-        if not self.controller_params and p['controller_node']:
-            self.get_logger().warn(f"{p['controller_node']} did not answer within "
-                                   f"{p['wait_timeout_s']:g} s: its settings are not "
-                                   'recorded')
-        why = plan.reference_timeout_problem(
-            self.controller_params.get('reference_timeout_s'), float(p['duration_s']),
-            p['controller_node'])
-        if why:
-            raise SystemExit(f'refused: {why}')
-        self.step = StepSequencer(StepSettings.from_values(p, self.rate_hz))
-        prefix = p['file_prefix'] or f"step_{p['step_axis']}"
-        path = self.out_dir / f'{prefix}.mcap'
-        self.recordings.start(path, start_ns=-1, metadata=self._settings(
-            controller_node=p['controller_node'],
-            controller_parameters=self.controller_params,
-            step_axis=p['step_axis'], step_velocity=p['step_velocity'],
-            step_time_s=p['step_time_s'], duration_s=p['duration_s'],
-            **{f'controller_{k}': v for k, v in self.controller_params.items()
-               if k in CONTROLLER_SETTINGS}))
-        self.ref_pub = self.create_publisher(TwistStamped, self._ros(REFERENCE_TOPIC),
-                                             self.qos)
-        self._subscribe_raw(TOPICS_STEP)
-        self.create_subscription(PoseStamped, self._ros('/robot/pose'), self._on_pose_step,
-                                 self.qos)
-        self.create_timer(0.2, self._send_references)
-        # from here the run must step within wait_timeout_s (the controller answering)
-        self._armed, self._last_new_wall = True, time.monotonic()
-        self.get_logger().info(
-            f"step experiment: Vr {p['step_velocity']:g} m/s along {p['step_axis']} at "
-            f"{p['step_time_s']:g} s, until {p['duration_s']:g} s -> {path}")
-
-    def _send_references(self):
-        if self.step.step_due:          # nothing more to send: no graph queries either
-            return
-        # the match only matters until the zero reference is out (StepSequencer.references)
-        matched = self.step.zero_sent or all(sub.get_publisher_count() > 0
-                                             for sub in self._raw_subs
-                                             if sub.topic_name not in GLOBAL_TOPICS)
-        for ref in self.step.references(time.monotonic(),
-                                        self.ref_pub.get_subscription_count() > 0, matched):
-            self._publish_reference(ref)
-
-    def _publish_reference(self, ref: Reference) -> None:
-        """Publish `ref` along the run's axis (x in multisine) and record it if a file is open."""
-        msg = TwistStamped()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ref.stamp_ns, 1_000_000_000)
-        msg.header.frame_id = self.p['frame_id']
-        setattr(msg.twist.linear, self.p['step_axis'], float(ref.velocity))
-        data = serialize_message(msg)
-        self.ref_pub.publish(data)
-        if self.recordings is not None:
-            self.recordings.record_own(REFERENCE_TOPIC, TwistStamped, data, ref.stamp_ns)
-
-    def _on_pose_step(self, msg):
-        self._last_pose_wall = time.monotonic()
-        stamp = _stamp_ns(msg)
-        m = self.step.measurement(stamp)
-        if not m.new:
-            return
-        self._last_stamp = self._latest_stamp = stamp
-        self._last_new_wall = time.monotonic()
-        self.recordings.window_end_ns = self.step.window_end_ns
-        if m.warning:
-            self.get_logger().warn(m.warning)
-        if m.failure:
-            self._end_run(1, m.failure)
-        elif m.end_ns is not None:
-            # the run's last stamp: the recording ends when every topic has reached it
-            self.get_logger().info(f'step experiment: run ends at {stamp * 1e-9:.3f} s')
-            self.recordings.end_of_run()
-            self._finish(m.end_ns, TOPICS_STEP)
 
 
 def main(argv=None) -> int:
