@@ -147,7 +147,9 @@ def start(params, probe, **kw):
 def test_ament_index_resolves_the_executable():
     exe = executable_path('robot_emulator')  # prefix/lib/dob_control/robot_emulator
     assert exe.name == 'robot_emulator' and exe.parent.name == 'dob_control'
-    assert 'robot_emulator.node' in exe.resolve().read_text()
+    assert 'from dob_control.ros.launcher import robot_emulator' in exe.resolve().read_text()
+    from dob_control.ros.launcher import NODE_MODULES
+    assert NODE_MODULES['robot_emulator'] == 'robot_emulator.node'
     share = Path(get_package_share_directory('dob_control'))
     assert (share / 'config' / 'poses.yaml').exists()
     assert (share / 'config' / 'emulator_lockstep_linear.yaml').exists()

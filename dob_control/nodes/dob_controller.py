@@ -1,51 +1,23 @@
 """
 `dob_controller`: the DOB of docs/reference.md §2 around the robot's Cartesian position interface.
 
-A thin rclpy shell: the parameters and their validation live in `dob_control.controller.params`
-(``TABLE``, declared through `dob_control.ros.parameters`: validated in ``on_set``,
-applied in ``post_set``), the message policy (pending measurement, watchdog, robot faults) in
-`dob_control.controller.input_policy`, the per-sample logic (stamps, references, DOB, pose-command
-integration, hold, fault) in `dob_control.controller.core`, the /diagnostics status and
-figures in `dob_control.controller.status`. See those modules for the behaviour; this one
-converts messages and time.
+A thin rclpy shell: the parameters and their checks are `dob_control.controller.params`
+(``TABLE``, declared through `dob_control.ros.parameters`: validated in ``on_set``, applied
+in ``post_set``), the message policy (pending measurement, watchdog, robot faults)
+`dob_control.controller.input_policy`, the per-sample logic `dob_control.controller.core`,
+the /diagnostics status and figures `dob_control.controller.status`. This module converts
+messages and time. The three inputs of an answer (pose, velocity, reference) are taken on
+the node's hot path (`dob_control.ros.hot_path`); the executor keeps the parameter services,
+the robot's /diagnostics, the watchdog, logging and this node's status, and both hold
+``lock`` for each call on the loop's state.
 
-Topics
-------
-Names are relative to the node's namespace (``-r __ns:=/arm1`` moves the whole cell: the
-robot's topics become ``/arm1/robot/...``, the controller's ``/arm1/dob_controller/...``); the
-node's own signals are private (``~/``); ``/diagnostics`` is global. In the root namespace:
-Subscribes ``/robot/velocity`` (TwistStamped, measured TCP velocity), ``/robot/pose``
-(PoseStamped; a measurement is answered once the pose of the same stamp has arrived: the
-command is bounded against it), ``/dob_controller/reference_velocity`` (TwistStamped ``Vr``;
-linear part used; takes effect at its header stamp, 0 = now; a stream silent for
-``reference_timeout_s`` ramps to zero) and ``/diagnostics`` (robot faults and status).
-Publishes ``/robot/pose_command`` (PoseStamped in ``frame_id``, stamp = the measurement it
-answers), ``/dob_controller/command_velocity`` (``Vi``), ``/dob_controller/disturbance``
-(Vector3Stamped ``d_hat``) and ``/diagnostics`` (status ``dob_controller: loop``, in a
-namespace ``arm1/dob_controller: loop``; it reads the robot's status ``robot_emulator`` of
-its own namespace; 1 Hz and within 0.2 s of a change of condition: OK ``running``; WARN
-naming the first of a HOLD, waiting for a fresh reference (the robot restarted: its stamps
-went back or a new publisher sends its measurements; or it was reset after a fault: the
-old reference is dropped), ``enabled: false``, a stalled axis (the robot not following: its
-command would lead the measured position by more than ``max_command_lead_m``), a reference
-timeout; ERROR for a robot fault; values: every condition, the robot's own status, state,
-model, counters of `CommandIntegrator.counts`, the measurement-to-command latency
-p50/p99/max over the last 5000 answers, from the measurement's DDS source timestamp to the
-command's publish on the same host clock, ``late_commands`` answered more than one period
-after the measurement was sent, and the callback time).
+The contract is written once, in docs/reference.md:
 
-Threads: the three inputs of an answer (pose, velocity, reference) are taken on the node's
-hot path (`dob_control.ros.hot_path`): a thread of its own waiting on a fixed wait set,
-which answers and publishes the pose command, and ``~/command_velocity``/``~/disturbance``
-with every ``signal_decimation``-th answer while someone subscribes; ``rt_priority`` puts that
-thread and the middleware threads that deliver its messages under SCHED_FIFO, never the
-executor's. The executor (main thread) keeps the parameter services, the
-robot's /diagnostics, the watchdog, logging and this node's status; both hold ``lock`` for
-each call on the loop's state, and the status's percentiles are computed outside it.
-
-With ``require_reference`` (default true) nothing is commanded before a first reference
-message has arrived: in lockstep the run (sim time) starts only when the experiment node
-publishes its first reference.
+- topics (relative names, ``~/`` private signals, global ``/diagnostics``) and QoS: §5.1;
+- the sample, references and lockstep: §5.2;
+- parameters: §5.3; /diagnostics status and values: §5.4;
+- safety (lead bound, stalls, timeouts, robot faults and restarts): §5.5;
+- exit status: `dob_control.ros.exit_status`.
 """
 from __future__ import annotations
 
