@@ -306,3 +306,67 @@ def replaced_rule_warnings(argv, prog: str) -> list[str]:
             out.append(f'warning: -p {name}:={text} comes before --params-file {later[-1]}, '
                        f"which sets {name} too: rcl applies the last, the file's value")
     return out
+
+
+def check_command_line(argv, prog: str, description: str = '', parameters=()):
+    """
+    Check a node's command line as `entry.run_node` does before rclpy starts; print nothing.
+
+    Parameters
+    ----------
+    argv : list of str
+        The whole command line, the executable first.
+    prog, description : str
+        The executable's name and its ``--help`` text.
+    parameters : ParameterTable or sequence of rows
+        As for `entry.run_node`: with the table every ``-p`` is checked.
+
+    Returns
+    -------
+    problem : str or None
+        The one line refusing the command line (without ``PROG: error:``; `entry.run_node`
+        prints it and exits 2), or None.
+    warnings : list of str
+        Warning lines (without ``PROG:``).
+    options : argparse.Namespace or None
+        The parsed options (``check_args``); None when refused.
+
+    Raises
+    ------
+    SystemExit
+        For ``--help`` (0) and an argparse refusal (2, after one line on stderr), as argparse.
+    """
+    import argparse
+
+    from rclpy.utilities import remove_ros_args
+
+    from dob_control.common.arg_parser import OneLineParser
+    from dob_control.common.parameter_table import ParameterTable
+    from dob_control.ros.rcl_errors import ros_args_message
+    table = parameters if isinstance(parameters, ParameterTable) else None
+    if table is not None:
+        parameters = table.help_rows()
+    parser = OneLineParser(
+        prog=prog, description=description, epilog=parameter_epilog(parameters),
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    problem = params_file_problem(argv)
+    if problem:
+        return problem, [], None
+    try:
+        rest = remove_ros_args(argv)
+    except Exception as err:  # noqa: BLE001 - RCLInvalidROSArgsError, UnknownROSArgsError
+        return ros_args_message(err, table), [], None
+    parser.add_argument('--check-args', action='store_true',
+                        help='check the command line and every -p value as at start, then '
+                             'exit: 0, or 2 with the one line; nothing starts (the rules '
+                             'between parameters are checked by the node at start)')
+    options = parser.parse_args(rest[1:])
+    warnings = []
+    if parameters:
+        problem, warnings = unknown_parameter_problem(argv, prog, (p[0] for p in parameters))
+        if problem is None and table is not None:
+            problem = parameter_rule_problem(argv, prog, table)
+            warnings += replaced_rule_warnings(argv, prog)
+        if problem:
+            return problem, [], None
+    return None, warnings, options

@@ -6,15 +6,11 @@ recorded, never raised (`signals`); the exit status is that of `exit_status`.
 """
 from __future__ import annotations
 
-import argparse
 import signal
 import sys
 
-from dob_control.common.arg_parser import OneLineParser
 from dob_control.ros import signals
-from dob_control.ros.command_line import (parameter_epilog, parameter_rule_problem,
-                                          params_file_problem, replaced_rule_warnings,
-                                          unknown_parameter_problem)
+from dob_control.ros.command_line import check_command_line
 from dob_control.ros.exit_status import EXIT_DONE, EXIT_USAGE
 from dob_control.ros.rcl_errors import parameter_exception_message, ros_args_message
 from dob_control.ros.signals import Interrupted, check_stop, exit_code_for, stop_requested
@@ -71,39 +67,14 @@ def _exit_status(prog: str, code) -> int:
 
 def _check_command_line(prog, description, parameters, argv):
     """``(status, table)``: a status to exit with now (a refusal, --check-args) or None."""
-    from rclpy.utilities import remove_ros_args
-
     from dob_control.common.parameter_table import ParameterTable
     table = parameters if isinstance(parameters, ParameterTable) else None
-    if table is not None:
-        parameters = table.help_rows()
-    parser = OneLineParser(
-        prog=prog, description=description, epilog=parameter_epilog(parameters),
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    problem = params_file_problem(argv)
+    problem, warnings, options = check_command_line(argv, prog, description, parameters)
     if problem:
         print(f'{prog}: error: {problem}', file=sys.stderr)
         return EXIT_USAGE, table
-    try:
-        rest = remove_ros_args(argv)
-    except Exception as err:  # noqa: BLE001 - RCLInvalidROSArgsError, UnknownROSArgsError
-        print(f'{prog}: error: {ros_args_message(err, table)}', file=sys.stderr)
-        return EXIT_USAGE, table
-    parser.add_argument('--check-args', action='store_true',
-                        help='check the command line and every -p value as at start, then '
-                             'exit: 0, or 2 with the one line; nothing starts (the rules '
-                             'between parameters are checked by the node at start)')
-    options = parser.parse_args(rest[1:])
-    if parameters:
-        problem, warnings = unknown_parameter_problem(argv, prog, (p[0] for p in parameters))
-        if problem is None and table is not None:
-            problem = parameter_rule_problem(argv, prog, table)
-            warnings += replaced_rule_warnings(argv, prog)
-        if problem:
-            print(f'{prog}: error: {problem}', file=sys.stderr)
-            return EXIT_USAGE, table
-        for line in warnings:
-            print(f'{prog}: {line}', file=sys.stderr)
+    for line in warnings:
+        print(f'{prog}: {line}', file=sys.stderr)
     return (EXIT_DONE if options.check_args else None), table
 
 
