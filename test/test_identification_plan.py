@@ -149,7 +149,7 @@ def test_a_drift_that_the_multisine_still_reverses_is_refused():
 
 
 def test_reference_timeout_problem():
-    from dob_control.experiments.multisine_plan import reference_timeout_problem
+    from dob_control.experiments.step_protocol import reference_timeout_problem
     assert reference_timeout_problem(None, 6.0) is None        # not declared
     assert reference_timeout_problem(0.0, 6.0) is None         # off
     assert reference_timeout_problem(10.0, 6.0) is None        # longer than the run

@@ -214,3 +214,27 @@ class StepSequencer:
 
 __all__ = ['MATCH_WAIT_S', 'REFERENCE_TOPIC', 'TOPICS', 'UNSTEPPED', 'Measurement',
            'Reference', 'StepSequencer', 'StepSettings']
+
+
+def reference_timeout_problem(reference_timeout_s, run_s: float,
+                              controller_node: str = '/dob_controller') -> str | None:
+    """
+    Why a step run cannot go ahead with the controller's ``reference_timeout_s`` (s), or None.
+
+    A step experiment publishes its references ahead of their stamps and then stops sending
+    (lockstep time does not follow the wall clock), so a controller that ramps ``Vr`` to
+    zero after ``reference_timeout_s`` without a new reference would end the step early.
+    ``None`` (the controller does not declare the parameter) and 0 (off) are fine, and so is a
+    timeout no shorter than the whole run of ``run_s`` s.
+    """
+    if reference_timeout_s is None or isinstance(reference_timeout_s, bool):
+        return None
+    try:
+        value = float(reference_timeout_s)
+    except (TypeError, ValueError):
+        return None
+    if value <= 0 or value >= run_s:
+        return None
+    return (f'{controller_node} runs with reference_timeout_s {value:g} s, shorter than this '
+            f'{run_s:g} s step run, whose references are sent ahead of time and not '
+            f'repeated: start the controller with -p reference_timeout_s:=0.0 (0 = off)')

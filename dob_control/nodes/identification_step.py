@@ -12,9 +12,9 @@ import time
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from rclpy.serialization import serialize_message
 
-from dob_control.experiments.multisine_plan import reference_timeout_problem
 from dob_control.experiments.step_protocol import (REFERENCE_TOPIC, Reference, StepSequencer,
-                                                   StepSettings, TOPICS as TOPICS_STEP)
+                                                   StepSettings, TOPICS as TOPICS_STEP,
+                                                   reference_timeout_problem)
 from dob_control.nodes.identification_topics import CONTROLLER_SETTINGS, GLOBAL_TOPICS, stamp_ns
 
 
