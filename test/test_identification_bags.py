@@ -158,7 +158,7 @@ def test_realistic_pose1_fit_within_10_percent_of_the_emulator_figures(tmp_path)
 
 def test_truth_is_read_from_the_recorded_metadata_not_rebuilt():
     """`recorded_truth` on synthetic metadata: the emulator's linear model, or one clear reason."""
-    from dob_control.identification.pipeline import NoRecordedTruth, recorded_truth
+    from dob_control.identification.truth import NoRecordedTruth, recorded_truth
     params = {'delay_s': 0.003, 'linear_model_x': [88.9, 300.4, 22.2, 722.5, 2.2e5],
               'linear_model_y': [1.0, 2.0, 3.0, 4.0, 5.0]}
     assert recorded_truth({'emulator_parameters': params}, 'x') == {

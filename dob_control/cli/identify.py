@@ -74,100 +74,160 @@ class IdentifyVerb:
         parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
 
     def main(self, args) -> int:
-        from dob_control.identification.pipeline import (IdentifyOptions, identify,
-                                                         summary_markdown, to_json, write_plots)
-        from dob_control.recording.output_dir import output_dir_problem
-        from dob_control.recording.reader import read_experiment
-        why = output_dir_problem(args.out)
-        if why:
-            raise CliError(f'--out {args.out}: {why}')
-        paths = multisine_recordings(args.bags)
-        for name, v in (('--kp', args.kp), ('--ki', args.ki), ('--fq', args.fq),
-                        ('--tau-n', args.tau_n), ('--reduced-band', args.reduced_band)):
-            if not v > 0:
-                raise CliError(f'{name} must be positive, got {v}')
-        if args.latency_samples < 0:
-            raise CliError(f'--latency-samples must be >= 0, got {args.latency_samples}')
-        rates, poses = set(), set()
-        for p in paths:                   # the checks before the fit, from metadata
-            try:
-                meta = read_experiment(p)
-            except Exception:  # noqa: BLE001 - identify() says what is wrong with the file
-                meta = {}
-            design = meta.get('design') or {}
-            if isinstance(design, dict) and design.get('rate_hz'):
-                rates.add(float(design['rate_hz']))
-            poses.add(meta.get('pose'))
-        if (args.reference_pose is not None and None not in poses
-                and args.reference_pose not in poses):
-            raise CliError(f'--reference-pose {args.reference_pose}: not among the recorded '
-                           f"poses ({', '.join(sorted(poses))}); choose one of them")
-        if rates and args.fq >= min(rates) / 2:
-            raise CliError(f'--fq {args.fq:g} Hz is at or above the Nyquist frequency of '
-                           f'{min(rates):g} Hz')
-        opts = IdentifyOptions(kp=args.kp, ki=args.ki, output=args.output,
-                               latency_samples=args.latency_samples,
-                               reduced_band_hz=args.reduced_band, fq_hz=args.fq,
-                               tau_n=args.tau_n, reference_pose=args.reference_pose)
+        """Identify the recordings of `args`; exit status 0 (refusals raise `CliError`)."""
+        paths, opts = _checked_arguments(args)
 
         def progress(msg):
             if not args.quiet:
                 print(f'identify: {msg}', file=sys.stderr, flush=True)
 
-        from mcap.exceptions import McapError
-        try:
-            res = identify(paths, opts, progress)
-        except (ValueError, FileNotFoundError, McapError) as err:
-            raise CliError(' '.join(str(err).split())) from None
-        if args.fq >= res.sampling.rate_hz / 2:
-            raise CliError(f'--fq {args.fq:g} Hz is at or above the Nyquist frequency of '
-                           f'{res.sampling.rate_hz:g} Hz')
-        from dob_control.experiments.run_recordings import lockstep_timeouts
-        holds = {str(p): n for p in paths if (n := lockstep_timeouts(p))}
-        for p, n in holds.items():
-            print(f'identify: warning: {p}: {n} lockstep time-out(s): the robot stepped on '
-                  "without this run's command (its 'lockstep' metadata): not the run a quiet "
-                  'machine gives', file=sys.stderr)
+        res, holds = _identify(paths, opts, progress)
         out = Path(args.out)
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as err:           # since the check: another process, a full disk
-            raise CliError(f'--out {out}: cannot create the directory ({err.strerror})'
-                           ) from None
-        progress('plots')
-        plots = write_plots(res, out)
-        truth, no_truth = None, 'the recordings are not from the emulator: no truth to compare'
-        if args.truth:
-            from dob_control.identification.pipeline import NoRecordedTruth, main_truth
-            try:
-                truth = main_truth(res)
-            except NoRecordedTruth as err:
-                no_truth = None          # said once, here, also with --json
-                print(f'identify: --truth: {err}', file=sys.stderr)
-        (out / 'identify_summary.md').write_text(summary_markdown(res, plots, truth),
-                                                 encoding='utf-8')
-        js = to_json(res, plots)
-        js['lockstep_timeouts'] = holds
-        if truth:
-            js['truth'] = truth
-            js['fit_error'] = {k: js['fit'][k] / v - 1 for k, v in truth.items()}
-        (out / 'identify.json').write_text(json.dumps(js, indent=1))
+        plots = _write_plots(res, out, progress)
+        truth, no_truth = _truth(res, args.truth)
+        js = _write_summary(res, plots, holds, truth, out)
         if args.json:
             print(json.dumps(js))
         else:
-            f = js['fit']
-            print(f"{js['fit_of']}: delay {f['delay_s'] * 1e3:.4g} ms, M1 {f['M1']:.5g}, "
-                  f"B1 {f['B1']:.5g}, M2 {f['M2']:.5g}, B2 {f['B2']:.5g}, k {f['k']:.5g}; "
-                  f"Mrn {f['Mrn']:.5g}, Brn {f['Brn']:.5g}, tau_n {f['tau_n']:.4f} s")
-            if truth:
-                se = js.get('fit_std') or {}
-                print(f"{js['fit_of']} against the figures the robot really had (fitted, "
-                      'relative standard error, true, error = fitted/true - 1):')
-                for k, v in truth.items():
-                    if k in f:
-                        print(f"  {k:<8} {f[k]:>12.6g} {se.get(k, float('nan')) / abs(f[k]):>8.2%}"
-                              f' {v:>12.6g} {f[k] / v - 1:>+9.3%}')
-            elif args.truth and no_truth:
-                print(f'--truth: {no_truth}')
-            print(f"summary: {out / 'identify_summary.md'}")
+            _print_fit(js, truth, args.truth and no_truth, out)
         return 0
+
+
+def _checked_arguments(args):
+    """
+    Return ``(paths, IdentifyOptions)`` of `args`, refusing a bad one before any work.
+
+    Raises
+    ------
+    CliError
+        An --out that cannot be written, recordings that are not multisine recordings, a
+        gain, cut-off, band or tau_n that is not positive, a negative latency, a
+        --reference-pose not among the recorded poses, or an --fq at or above the Nyquist
+        frequency of the recordings' design.
+
+    """
+    from dob_control.identification.pipeline import IdentifyOptions
+    from dob_control.recording.output_dir import output_dir_problem
+    from dob_control.recording.reader import read_experiment
+    why = output_dir_problem(args.out)
+    if why:
+        raise CliError(f'--out {args.out}: {why}')
+    paths = multisine_recordings(args.bags)
+    for name, v in (('--kp', args.kp), ('--ki', args.ki), ('--fq', args.fq),
+                    ('--tau-n', args.tau_n), ('--reduced-band', args.reduced_band)):
+        if not v > 0:
+            raise CliError(f'{name} must be positive, got {v}')
+    if args.latency_samples < 0:
+        raise CliError(f'--latency-samples must be >= 0, got {args.latency_samples}')
+    rates, poses = set(), set()
+    for p in paths:                   # the checks before the fit, from metadata
+        try:
+            meta = read_experiment(p)
+        except Exception:  # noqa: BLE001 - identify() says what is wrong with the file
+            meta = {}
+        design = meta.get('design') or {}
+        if isinstance(design, dict) and design.get('rate_hz'):
+            rates.add(float(design['rate_hz']))
+        poses.add(meta.get('pose'))
+    if (args.reference_pose is not None and None not in poses
+            and args.reference_pose not in poses):
+        raise CliError(f'--reference-pose {args.reference_pose}: not among the recorded '
+                       f"poses ({', '.join(sorted(poses))}); choose one of them")
+    if rates and args.fq >= min(rates) / 2:
+        raise CliError(f'--fq {args.fq:g} Hz is at or above the Nyquist frequency of '
+                       f'{min(rates):g} Hz')
+    return paths, IdentifyOptions(kp=args.kp, ki=args.ki, output=args.output,
+                                  latency_samples=args.latency_samples,
+                                  reduced_band_hz=args.reduced_band, fq_hz=args.fq,
+                                  tau_n=args.tau_n, reference_pose=args.reference_pose)
+
+
+def _identify(paths, opts, progress):
+    """
+    Return ``(IdentifyResult, {file: lockstep time-outs})``; warn of each such file on stderr.
+
+    Raises `CliError` for what `identify` refuses and for an fQ at or above the Nyquist
+    frequency of the recorded rate.
+    """
+    from mcap.exceptions import McapError
+
+    from dob_control.experiments.run_recordings import lockstep_timeouts
+    from dob_control.identification.pipeline import identify
+    try:
+        res = identify(paths, opts, progress)
+    except (ValueError, FileNotFoundError, McapError) as err:
+        raise CliError(' '.join(str(err).split())) from None
+    if opts.fq_hz >= res.sampling.rate_hz / 2:
+        raise CliError(f'--fq {opts.fq_hz:g} Hz is at or above the Nyquist frequency of '
+                       f'{res.sampling.rate_hz:g} Hz')
+    holds = {str(p): n for p in paths if (n := lockstep_timeouts(p))}
+    for p, n in holds.items():
+        print(f'identify: warning: {p}: {n} lockstep time-out(s): the robot stepped on '
+              "without this run's command (its 'lockstep' metadata): not the run a quiet "
+              'machine gives', file=sys.stderr)
+    return res, holds
+
+
+_NOT_EMULATOR = 'the recordings are not from the emulator: no truth to compare'
+
+
+def _truth(res, wanted: bool):
+    """
+    Return ``(truth, why_none)`` for --truth: `main_truth`, or why there is none to print.
+
+    A recording without the emulator's linear model is said here, on stderr, once (also with
+    --json); ``why_none`` is then None.
+    """
+    if not wanted:
+        return None, _NOT_EMULATOR
+    from dob_control.identification.truth import NoRecordedTruth, main_truth
+    try:
+        return main_truth(res), _NOT_EMULATOR
+    except NoRecordedTruth as err:
+        print(f'identify: --truth: {err}', file=sys.stderr)
+        return None, None
+
+
+def _write_plots(res, out: Path, progress) -> dict:
+    """Create `out` and write the plots there; return name -> path."""
+    from dob_control.identification.plots import write_plots
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:           # since the check: another process, a full disk
+        raise CliError(f'--out {out}: cannot create the directory ({err.strerror})'
+                       ) from None
+    progress('plots')
+    return write_plots(res, out)
+
+
+def _write_summary(res, plots: dict, holds: dict, truth, out: Path) -> dict:
+    """Write identify_summary.md and identify.json to `out`; return the JSON."""
+    from dob_control.identification.summary import summary_markdown, to_json
+    (out / 'identify_summary.md').write_text(summary_markdown(res, plots, truth),
+                                             encoding='utf-8')
+    js = to_json(res, plots)
+    js['lockstep_timeouts'] = holds
+    if truth:
+        js['truth'] = truth
+        js['fit_error'] = {k: js['fit'][k] / v - 1 for k, v in truth.items()}
+    (out / 'identify.json').write_text(json.dumps(js, indent=1))
+    return js
+
+
+def _print_fit(js: dict, truth, no_truth, out: Path) -> None:
+    """Print the main fit, against the truth when there is one, and the summary's path."""
+    f = js['fit']
+    print(f"{js['fit_of']}: delay {f['delay_s'] * 1e3:.4g} ms, M1 {f['M1']:.5g}, "
+          f"B1 {f['B1']:.5g}, M2 {f['M2']:.5g}, B2 {f['B2']:.5g}, k {f['k']:.5g}; "
+          f"Mrn {f['Mrn']:.5g}, Brn {f['Brn']:.5g}, tau_n {f['tau_n']:.4f} s")
+    if truth:
+        se = js.get('fit_std') or {}
+        print(f"{js['fit_of']} against the figures the robot really had (fitted, "
+              'relative standard error, true, error = fitted/true - 1):')
+        for k, v in truth.items():
+            if k in f:
+                print(f"  {k:<8} {f[k]:>12.6g} {se.get(k, float('nan')) / abs(f[k]):>8.2%}"
+                      f' {v:>12.6g} {f[k] / v - 1:>+9.3%}')
+    elif no_truth:
+        print(f'--truth: {no_truth}')
+    print(f"summary: {out / 'identify_summary.md'}")

@@ -1,7 +1,7 @@
 """
 Tuning of the DOB from identification recordings: the design-space search of `dob-analyze tune`.
 
-Input: an `identification_report.IdentifyResult` (measured responses and fits per pose and
+Input: an `identification.pipeline.IdentifyResult` (measured responses and fits per pose and
 axis). A candidate tuning is a nominal model and a Q cut-off ``fQ`` (for the proposed model
 also ``tau_n``). It is **admissible** when, at every measured pose and axis:
 
@@ -117,11 +117,6 @@ class Prepared:
     f_band: np.ndarray
 
 
-def _ref_key(res, axis):
-    from dob_control.identification.pipeline import _reference_key
-    return _reference_key(res, axis)
-
-
 def fit_plant(fit) -> RobotPlant:
     """Return the fitted ``Td R`` of one (pose, axis) as a `RobotPlant`."""
     return RobotPlant(fit.pi, fit.dynamics, fit.delay_s)
@@ -136,7 +131,7 @@ def prepare(res, opts: TuneOptions) -> Prepared:
     nominal, data = {}, {}
     for key in keys:
         axis = key[1]
-        ref = _ref_key(res, axis)
+        ref = res.reference_key(axis)
         ref_plant = fit_plant(res.fits[ref])
         r = res.responses[key]
         if axis not in nominal:
@@ -171,7 +166,7 @@ def prepare(res, opts: TuneOptions) -> Prepared:
 
 def fixed_models(res, axis: str) -> dict:
     """Build the reduced and full models from the fitted figures of the reference pose."""
-    ref = _ref_key(res, axis)
+    ref = res.reference_key(axis)
     fit, red = res.fits[ref], res.reduced[ref]
     return {'reduced': Reduced(fit.kp, fit.ki, red.Mrn, red.Brn),
             'full': FullOrder(fit.pi, fit.dynamics)}
@@ -350,7 +345,7 @@ def naive_search(prep: Prepared, model_name: str | None = None) -> GridResult:
         for j, x in enumerate(fq):
             q = QFilter(float(x))
             for key in prep.keys:
-                ref = _ref_key(res, key[1])
+                ref = res.reference_key(key[1])
                 model = (Proposed(float(t)) if name == 'proposed'
                          else fixed_models(res, key[1])[name])
                 ref_fit = res.fits[ref]
