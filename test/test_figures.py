@@ -378,7 +378,7 @@ def test_tune_plots_say_what_is_admissible_and_why_not(figures):
 
 
 def test_isolated_dips_are_single_points_not_slopes():
-    from dob_control.tuning.report import isolated_dips
+    from dob_control.tuning.plots import isolated_dips
     ramp = np.add.outer(np.linspace(0, 30, 12), np.linspace(-20, 10, 15))
     assert not isolated_dips(ramp).any()
     specks = ramp.copy()

@@ -66,63 +66,95 @@ class TuneVerb:
         parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
 
     def main(self, args) -> int:
-        from dob_control.recording.output_dir import output_dir_problem
-        if not (math.isfinite(args.margin) and args.margin > 0):
-            raise CliError(f'--margin {args.margin:g}: must be a ratio > 0 (e.g. 2 for 6 dB)')
-        if not (math.isfinite(args.min_delay_margin) and 0 <= args.min_delay_margin <= 0.05):
-            raise CliError(f'--min-delay-margin {args.min_delay_margin:g} s: must be 0 .. '
-                           '0.05 s')
-        if not (math.isfinite(args.max_overshoot) and args.max_overshoot >= 0):
-            raise CliError(f'--max-overshoot {args.max_overshoot:g}: must be a percentage '
-                           '>= 0')
-        try:
-            band = tuple(float(x) for x in args.band.split(','))
-        except ValueError:
-            band = ()
-        if len(band) != 2 or not (0 < band[0] < band[1]):
-            raise CliError(f"--band '{args.band}': must be LO,HI in Hz with 0 < LO < HI")
-        why = output_dir_problem(args.out)
-        if why:
-            raise CliError(f'--out {args.out}: {why}')
+        """Tune from the recordings of `args`; exit status 0, or 1 without an admissible tuning."""
+        band = _checked_arguments(args)
         paths = multisine_recordings(args.bags)
 
         def progress(msg):
             if not args.quiet:
                 print(f'tune: {msg}', file=sys.stderr, flush=True)
 
-        from mcap.exceptions import McapError
-
-        from dob_control.identification.pipeline import IdentifyOptions, identify
-        from dob_control.tuning.report import run, write_outputs
-        from dob_control.tuning.search import TuneOptions
-        try:
-            res = identify(paths, IdentifyOptions(output='velocity'), progress)
-            if band[1] >= res.sampling.rate_hz / 2:
-                raise CliError(f'--band {args.band}: the upper edge must lie below the Nyquist '
-                               f'frequency {res.sampling.rate_hz / 2:g} Hz')
-            opts = TuneOptions(model=args.model, margin=args.margin,
-                               min_delay_margin_s=args.min_delay_margin,
-                               max_overshoot_pct=args.max_overshoot, band_hz=band)
-            result = run(res, opts, progress)
-        except (ValueError, FileNotFoundError, McapError) as err:
-            raise CliError(' '.join(str(err).split())) from None
+        result = _tune(paths, args, band, progress)
         progress('writing plots and summary')
+        from dob_control.tuning.report import write_outputs
         out = Path(args.out)
         js = write_outputs(result, out)
-        c = result['chosen']
-        if args.json:
-            print(json.dumps(js, default=str))
-        elif c:
-            tau = f"tau_n {c['tau_n']:.4g} s, " if c['tau_n'] is not None else ''
-            lim = c['limiting']
-            print(f"{c['model']}: {tau}fQ {c['fq_hz']:.3g} Hz; margin {c['margin']:.3g} "
-                  f"(§2.2 reading {c['margin_spec']:.3g}, loop reading {c['margin_loop']:.3g}) "
-                  f"limited by {lim['pose']} {lim['axis']} at {lim['worst_hz']:.3g} Hz; extra "
-                  f"delay tolerated {c['delay_margin_s'] * 1e3:.2f} ms")
-            print(f"parameters: {out / 'dob_tuned.yaml'}; summary: {out / 'tune_summary.md'}")
-        if c is None:
-            print(f'tune: no admissible tuning with margin {args.margin:g} and '
-                  f'{args.min_delay_margin * 1e3:g} ms of delay margin; see '
-                  f"{out / 'tune_summary.md'}", file=sys.stderr)
-            return 1
-        return 0
+        return _print_result(js, result['chosen'], args, out)
+
+
+def _checked_arguments(args) -> tuple:
+    """
+    Return the objective band (Hz) of `args` after checking every option before any work.
+
+    Raises
+    ------
+    CliError
+        A margin that is not a ratio > 0, a delay margin outside 0 .. 0.05 s, a negative
+        overshoot, a band that is not LO,HI with 0 < LO < HI, or an --out that cannot be
+        written.
+
+    """
+    from dob_control.recording.output_dir import output_dir_problem
+    if not (math.isfinite(args.margin) and args.margin > 0):
+        raise CliError(f'--margin {args.margin:g}: must be a ratio > 0 (e.g. 2 for 6 dB)')
+    if not (math.isfinite(args.min_delay_margin) and 0 <= args.min_delay_margin <= 0.05):
+        raise CliError(f'--min-delay-margin {args.min_delay_margin:g} s: must be 0 .. '
+                       '0.05 s')
+    if not (math.isfinite(args.max_overshoot) and args.max_overshoot >= 0):
+        raise CliError(f'--max-overshoot {args.max_overshoot:g}: must be a percentage '
+                       '>= 0')
+    try:
+        band = tuple(float(x) for x in args.band.split(','))
+    except ValueError:
+        band = ()
+    if len(band) != 2 or not (0 < band[0] < band[1]):
+        raise CliError(f"--band '{args.band}': must be LO,HI in Hz with 0 < LO < HI")
+    why = output_dir_problem(args.out)
+    if why:
+        raise CliError(f'--out {args.out}: {why}')
+    return band
+
+
+def _tune(paths, args, band: tuple, progress) -> dict:
+    """
+    Identify `paths` on the velocity output and search; return `tuning.evaluation.run`'s result.
+
+    Raises `CliError` for what the identification refuses and for a band that reaches the
+    Nyquist frequency of the recordings.
+    """
+    from mcap.exceptions import McapError
+
+    from dob_control.identification.pipeline import IdentifyOptions, identify
+    from dob_control.tuning.evaluation import run
+    from dob_control.tuning.search import TuneOptions
+    try:
+        res = identify(paths, IdentifyOptions(output='velocity'), progress)
+        if band[1] >= res.sampling.rate_hz / 2:
+            raise CliError(f'--band {args.band}: the upper edge must lie below the Nyquist '
+                           f'frequency {res.sampling.rate_hz / 2:g} Hz')
+        opts = TuneOptions(model=args.model, margin=args.margin,
+                           min_delay_margin_s=args.min_delay_margin,
+                           max_overshoot_pct=args.max_overshoot, band_hz=band)
+        return run(res, opts, progress)
+    except (ValueError, FileNotFoundError, McapError) as err:
+        raise CliError(' '.join(str(err).split())) from None
+
+
+def _print_result(js: dict, c, args, out: Path) -> int:
+    """Print the chosen tuning (or the JSON); say on stderr when there is none; exit status."""
+    if args.json:
+        print(json.dumps(js, default=str))
+    elif c:
+        tau = f"tau_n {c['tau_n']:.4g} s, " if c['tau_n'] is not None else ''
+        lim = c['limiting']
+        print(f"{c['model']}: {tau}fQ {c['fq_hz']:.3g} Hz; margin {c['margin']:.3g} "
+              f"(§2.2 reading {c['margin_spec']:.3g}, loop reading {c['margin_loop']:.3g}) "
+              f"limited by {lim['pose']} {lim['axis']} at {lim['worst_hz']:.3g} Hz; extra "
+              f"delay tolerated {c['delay_margin_s'] * 1e3:.2f} ms")
+        print(f"parameters: {out / 'dob_tuned.yaml'}; summary: {out / 'tune_summary.md'}")
+    if c is None:
+        print(f'tune: no admissible tuning with margin {args.margin:g} and '
+              f'{args.min_delay_margin * 1e3:g} ms of delay margin; see '
+              f"{out / 'tune_summary.md'}", file=sys.stderr)
+        return 1
+    return 0

@@ -45,7 +45,7 @@ def write_plots(res: IdentifyResult, out_dir: Path) -> dict:
 
 
 def _plot_frf(res: IdentifyResult, axis: str, keys: list, path: Path) -> None:
-    """Measured responses of `keys` (magnitude and phase), their mean and the reference fit."""
+    """Draw the responses of `keys` (magnitude, phase), their mean and the reference fit."""
     ref = res.reference_key(axis)
     fit = res.fits[ref]
     with ps.figure(path, (8, 7), 2, 1, sharex=True) as (fig, (am, ap)):
@@ -86,7 +86,7 @@ def _plot_frf(res: IdentifyResult, axis: str, keys: list, path: Path) -> None:
 
 
 def _plot_small_gain(res: IdentifyResult, axis: str, keys: list, path: Path) -> None:
-    """``|Delta^-1|`` of every pose but the reference against each model's two loop gains."""
+    """Draw ``|Delta^-1|`` of every pose but the reference against each model's loop gains."""
     ref = res.reference_key(axis)
     fit = res.fits[ref]
     with ps.figure(path, (8, 5)) as (fig, ax):
