@@ -59,86 +59,113 @@ class StepsVerb:
         parser.add_argument('--no-plots', action='store_true', help='skip the plots')
 
     def main(self, args) -> int:
-        from dob_control.recording.output_dir import output_dir_problem
-        from dob_control.recording.reader import mcap_problem
-        from dob_control.reports.step_results import (BANDS_DEFINITION, RunError,
-                                                      TABLE_DEFINITIONS, bands_table,
-                                                      definitions_markdown, load_run,
-                                                      markdown_table, summarise)
-        why = output_dir_problem(args.out)
-        if why:
-            raise CliError(f'--out {args.out}: {why}')
-        for b in args.bags:
-            why = mcap_problem(b)
-            if why:
-                raise CliError(f'{why}; give step recordings of the identification node')
-        refuse_duplicates(args.bags)
-        runs = []
-        for b in args.bags:
-            try:
-                runs.append(load_run(b))
-            except RunError as err:
-                raise CliError(str(err)) from None
-        try:
-            rows = summarise(runs)
-        except RunError as err:
-            raise CliError(str(err)) from None
+        """Analyse the step recordings of `args`; exit status 0 (refusals raise `CliError`)."""
+        runs, rows = _load(args)
         out = Path(args.out)
         try:
             out.mkdir(parents=True, exist_ok=True)
         except OSError as err:
             raise CliError(f'cannot create {out}: {err.strerror}') from None
-        ends = {str(run.path): float(run.t[-1]) for run in runs}
-        from dob_control.experiments.run_recordings import lockstep_timeouts
-        holds = {str(run.path): lockstep_timeouts(run.path) for run in runs}
-        for r in rows:               # one line per run that is not whole
-            r['lockstep_timeouts'] = holds.get(r['file'])
-            why = []
-            if r['lockstep_timeouts']:
-                why.append(f"{r['lockstep_timeouts']} lockstep time-out(s): the robot stepped "
-                           "on without the controller's answer (recorded in the file's "
-                           "'lockstep' metadata): not the run a quiet machine gives")
-            if r['truncated']:
-                why.append('truncated file (not finalised: its completed chunks are read, up '
-                           f"to {ends.get(r['file'], float('nan')):.3f} s)")
-            if r['gaps']:
-                why.append(f"{r['gaps']} gap(s) in the measurements")
-            if r['stopped_at'] is not None:
-                why.append(f"the robot stopped following the reference {r['stopped_at']:.3f} s "
-                           'after the step (a limit? the emulator says why on /diagnostics, '
-                           'recorded): its steady metrics describe no step response; '
-                           'shorten the run')
-            if why:
-                print(f"warning: {r['file']}: {'; '.join(why)}", file=sys.stderr)
-        table = markdown_table(rows)
-        bands = bands_table(rows)
-        plots = []
-        if not args.no_plots:
-            from dob_control.reports.step_plots import write_plots
-            plots = [str(p) for p in write_plots(runs, rows, out)]
-        doc = {'runs': _clean(rows), 'plots': plots, 'table_markdown': table,
-               'bands_markdown': bands,
-               'definitions': dict(TABLE_DEFINITIONS, bands=BANDS_DEFINITION)}
-        (out / 'steps.md').write_text(
-            '# Closed-loop step experiments\n\n' + table + '\n\n' + ''.join(
-                f"**{Path(r['file']).name}: the robot stopped following the reference "
-                f"{r['stopped_at']:.3f} s after the step** (a limit); its steady metrics "
-                'describe no step response.\n\n' for r in rows if r['stopped_at'] is not None)
-            + ''.join(f"**{Path(r['file']).name}: {r['lockstep_timeouts']} lockstep "
-                      "time-out(s)**: the robot stepped on without the controller's answer; "
-                      'not the run a quiet machine gives.\n\n'
-                      for r in rows if r['lockstep_timeouts'])
-            + 'Columns:\n\n'
-            + definitions_markdown() + '\n\n## Steady RMS error by frequency band (mm/s)\n\n'
-            + bands + '\n\n' + BANDS_DEFINITION + ' "-": not applicable (no fQ for No DOB).\n'
-            + ''.join(f'\n![{Path(p).stem}]({Path(p).name})\n' for p in plots))
-        (out / 'steps.json').write_text(json.dumps(doc, indent=1))
+        _warn(runs, rows)
+        doc = _write(runs, rows, out, not args.no_plots)
         if args.json:
             print(json.dumps(doc))
         else:
-            print(table)
+            print(doc['table_markdown'])
             print('\nsteady RMS error by frequency band (mm/s):')
-            print(bands)
+            print(doc['bands_markdown'])
             print(f'\nwritten: {out / "steps.md"}, {out / "steps.json"}'
-                  + (f', {len(plots)} plots in {out}' if plots else ''))
+                  + (f', {len(doc["plots"])} plots in {out}' if doc['plots'] else ''))
         return 0
+
+
+def _load(args):
+    """
+    Return ``(runs, rows)``: the `StepRun` of each recording and its table row.
+
+    Raises
+    ------
+    CliError
+        An --out that cannot be written, a file that is not an MCAP recording, a file given
+        twice, or a recording that is not a step run (`RunError`).
+
+    """
+    from dob_control.recording.output_dir import output_dir_problem
+    from dob_control.recording.reader import mcap_problem
+    from dob_control.reports.step_results import RunError, load_run, summarise
+    why = output_dir_problem(args.out)
+    if why:
+        raise CliError(f'--out {args.out}: {why}')
+    for b in args.bags:
+        why = mcap_problem(b)
+        if why:
+            raise CliError(f'{why}; give step recordings of the identification node')
+    refuse_duplicates(args.bags)
+    runs = []
+    for b in args.bags:
+        try:
+            runs.append(load_run(b))
+        except RunError as err:
+            raise CliError(str(err)) from None
+    try:
+        rows = summarise(runs)
+    except RunError as err:
+        raise CliError(str(err)) from None
+    return runs, rows
+
+
+def _warn(runs, rows) -> None:
+    """Set each row's ``lockstep_timeouts``; print one warning line per run that is not whole."""
+    from dob_control.experiments.run_recordings import lockstep_timeouts
+    ends = {str(run.path): float(run.t[-1]) for run in runs}
+    holds = {str(run.path): lockstep_timeouts(run.path) for run in runs}
+    for r in rows:
+        r['lockstep_timeouts'] = holds.get(r['file'])
+        why = []
+        if r['lockstep_timeouts']:
+            why.append(f"{r['lockstep_timeouts']} lockstep time-out(s): the robot stepped "
+                       "on without the controller's answer (recorded in the file's "
+                       "'lockstep' metadata): not the run a quiet machine gives")
+        if r['truncated']:
+            why.append('truncated file (not finalised: its completed chunks are read, up '
+                       f"to {ends.get(r['file'], float('nan')):.3f} s)")
+        if r['gaps']:
+            why.append(f"{r['gaps']} gap(s) in the measurements")
+        if r['stopped_at'] is not None:
+            why.append(f"the robot stopped following the reference {r['stopped_at']:.3f} s "
+                       'after the step (a limit? the emulator says why on /diagnostics, '
+                       'recorded): its steady metrics describe no step response; '
+                       'shorten the run')
+        if why:
+            print(f"warning: {r['file']}: {'; '.join(why)}", file=sys.stderr)
+
+
+def _write(runs, rows, out: Path, plots: bool) -> dict:
+    """Write the plots (when `plots`), steps.md and steps.json to `out`; return the JSON."""
+    from dob_control.reports.step_results import (BANDS_DEFINITION, TABLE_DEFINITIONS,
+                                                  bands_table, definitions_markdown,
+                                                  markdown_table)
+    table = markdown_table(rows)
+    bands = bands_table(rows)
+    written = []
+    if plots:
+        from dob_control.reports.step_plots import write_plots
+        written = [str(p) for p in write_plots(runs, rows, out)]
+    doc = {'runs': _clean(rows), 'plots': written, 'table_markdown': table,
+           'bands_markdown': bands,
+           'definitions': dict(TABLE_DEFINITIONS, bands=BANDS_DEFINITION)}
+    (out / 'steps.md').write_text(
+        '# Closed-loop step experiments\n\n' + table + '\n\n' + ''.join(
+            f"**{Path(r['file']).name}: the robot stopped following the reference "
+            f"{r['stopped_at']:.3f} s after the step** (a limit); its steady metrics "
+            'describe no step response.\n\n' for r in rows if r['stopped_at'] is not None)
+        + ''.join(f"**{Path(r['file']).name}: {r['lockstep_timeouts']} lockstep "
+                  "time-out(s)**: the robot stepped on without the controller's answer; "
+                  'not the run a quiet machine gives.\n\n'
+                  for r in rows if r['lockstep_timeouts'])
+        + 'Columns:\n\n'
+        + definitions_markdown() + '\n\n## Steady RMS error by frequency band (mm/s)\n\n'
+        + bands + '\n\n' + BANDS_DEFINITION + ' "-": not applicable (no fQ for No DOB).\n'
+        + ''.join(f'\n![{Path(p).stem}]({Path(p).name})\n' for p in written))
+    (out / 'steps.json').write_text(json.dumps(doc, indent=1))
+    return doc

@@ -81,7 +81,7 @@ def _styles(runs) -> list[dict]:
 
 def plot_velocity(runs, path: Path, title: str, with_fq: bool = False) -> None:
     """
-    Step response (left) and steady-state error of each run in its own panel (right).
+    Write the step response (left) and the steady-state error of each run (right) to `path`.
 
     The error panels share one y scale in mm/s, so their ripple compares by eye; each
     panel's title names the run and its steady RMS. `with_fq` adds fQ to the run names.
@@ -89,75 +89,94 @@ def plot_velocity(runs, path: Path, title: str, with_fq: bool = False) -> None:
     runs = sorted(runs, key=_order)
     styles = _styles(runs)
     labels = [run_label(r, with_fq) for r in runs]
-    vr = runs[0].step_velocity
-    ts = runs[0].step_time_s
-    t_end = max(r.t[-1] for r in runs) - ts
+    t_end = max(r.t[-1] for r in runs) - runs[0].step_time_s
     n = len(runs)
     mosaic = [['step', f'e{i}'] for i in range(n)]
     with ps.figure(path, (10, max(4.4, 1.35 * n + 0.8)), mosaic=mosaic,
                    width_ratios=[1, 1.3]) as (fig, axd):
-        ax = axd['step']
-        grid = np.arange(0.0, min(1.0, t_end), 0.002)
-        on_grid = {}
-        for r, st, lab in zip(runs, styles, labels):
-            t = r.t - ts
-            ax.plot(t, r.v * 1e3, label=lab, **st)
-            on_grid[lab] = np.interp(grid, t, r.v * 1e3)
-        ax.axhline(vr * 1e3, label='Vr (reference)', **ps.REFERENCE_STYLE)
-        ax.axvspan(0, TRANSIENT_S, color=ps.GREY, alpha=0.12, lw=0,
-                   label=f'transient window ({TRANSIENT_S:g} s)')
-        ps.call_out_overlap(ax, grid, on_grid, tol=0.01 * abs(vr) * 1e3, unit='mm/s',
-                            where=(0.35, 0.04))
-        ax.set_xlim(-0.1, min(1.0, t_end))
-        ax.set_xlabel('time after the step (s)')
-        ax.set_ylabel('velocity V (mm/s)')
-        ax.set_title('step response')
-        ps.legend(ax, loc='lower right', fontsize=7)
-        # steady state: V - Vr of each run, one panel each on a common scale
-        errs, stops = [], []
-        for r in runs:
-            t = r.t - ts
-            s = t >= STEADY_START_S
-            stop = stopped_at(t[t >= 0], r.v[t >= 0], vr)
-            stops.append(stop)
-            errs.append((t[s], (r.v[s] - vr) * 1e3))
-        # a run that stopped following (a limit) is drawn up to its stop, and marked there
-        # (up to where V last was within 10 % of Vr before the stop)
-        cuts = []
-        for (t, e), stop in zip(errs, stops):
-            near = np.flatnonzero((t < stop) & (np.abs(e) <= 100 * abs(vr))) \
-                if stop is not None else np.arange(t.size)
-            cuts.append(t[near[-1]] if near.size else -np.inf)
-        shown = [e[t <= cut] for (t, e), cut in zip(errs, cuts)]
-        peak = max([float(np.max(np.abs(e))) for e in shown if e.size] or [0.0])
-        lim = 1.15 * peak if peak > 0 else 0.1
-        first = axd['e0']
-        rows = zip(errs, runs, styles, stops, cuts, labels)
-        for i, ((t, e), r, st, stop, cut, lab) in enumerate(rows):
-            az = axd[f'e{i}']
-            if i:
-                az.sharex(first)
-                az.sharey(first)
-            az.axhline(0.0, color=ps.GREY, lw=0.6, ls=':')
-            keep = t <= cut
-            az.plot(t[keep], e[keep], label='_' + lab, **st)
-            stopped = ''
-            if stop is not None:
-                az.plot([stop], [0.0], marker='X', ms=8, color=st['color'], ls='none',
-                        label='_stop')
-                az.annotate(f'stopped following at {stop:.2f} s (a limit)', (stop, 0.0),
-                            xytext=(-6, 8), textcoords='offset points', fontsize=7,
-                            ha='right', color=st['color'])
-                stopped = ', stopped'
-            az.set_title(f'{lab}: steady RMS {np.sqrt(np.mean(e ** 2)):.3f} mm/s{stopped}',
-                         loc='left', fontsize=7.5, color=st['color'], pad=2)
-            az.set_ylabel('V - Vr (mm/s)', fontsize=7.5)
-            if i < n - 1:
-                az.tick_params(labelbottom=False)
-        first.set_ylim(-lim, lim)
-        axd[f'e{n - 1}'].set_xlabel(f'time after the step (s), steady state from '
-                                    f'{STEADY_START_S:g} s')
+        _plot_steps(axd['step'], runs, styles, labels, t_end)
+        _plot_steady_errors(axd, runs, styles, labels)
         fig.suptitle(title)
+
+
+def _plot_steps(ax, runs, styles, labels, t_end: float) -> None:
+    """Draw the runs' velocity (mm/s) over the first second after the step (s)."""
+    vr = runs[0].step_velocity
+    ts = runs[0].step_time_s
+    grid = np.arange(0.0, min(1.0, t_end), 0.002)
+    on_grid = {}
+    for r, st, lab in zip(runs, styles, labels):
+        t = r.t - ts
+        ax.plot(t, r.v * 1e3, label=lab, **st)
+        on_grid[lab] = np.interp(grid, t, r.v * 1e3)
+    ax.axhline(vr * 1e3, label='Vr (reference)', **ps.REFERENCE_STYLE)
+    ax.axvspan(0, TRANSIENT_S, color=ps.GREY, alpha=0.12, lw=0,
+               label=f'transient window ({TRANSIENT_S:g} s)')
+    ps.call_out_overlap(ax, grid, on_grid, tol=0.01 * abs(vr) * 1e3, unit='mm/s',
+                        where=(0.35, 0.04))
+    ax.set_xlim(-0.1, min(1.0, t_end))
+    ax.set_xlabel('time after the step (s)')
+    ax.set_ylabel('velocity V (mm/s)')
+    ax.set_title('step response')
+    ps.legend(ax, loc='lower right', fontsize=7)
+
+
+def _steady_errors(runs):
+    """
+    Return per run ``(t, e)`` from `STEADY_START_S` (s, mm/s), where it stopped and the cut.
+
+    A run that stopped following (a limit) is drawn up to where V last was within 10 % of
+    Vr before the stop (the cut, s; -inf when never), and marked at the stop.
+    """
+    vr = runs[0].step_velocity
+    ts = runs[0].step_time_s
+    errs, stops = [], []
+    for r in runs:
+        t = r.t - ts
+        s = t >= STEADY_START_S
+        stops.append(stopped_at(t[t >= 0], r.v[t >= 0], vr))
+        errs.append((t[s], (r.v[s] - vr) * 1e3))
+    cuts = []
+    for (t, e), stop in zip(errs, stops):
+        near = np.flatnonzero((t < stop) & (np.abs(e) <= 100 * abs(vr))) \
+            if stop is not None else np.arange(t.size)
+        cuts.append(t[near[-1]] if near.size else -np.inf)
+    return errs, stops, cuts
+
+
+def _plot_steady_errors(axd, runs, styles, labels) -> None:
+    """Draw each run's V - Vr (mm/s) in its own panel ``e<i>``, on one common scale."""
+    errs, stops, cuts = _steady_errors(runs)
+    shown = [e[t <= cut] for (t, e), cut in zip(errs, cuts)]
+    peak = max([float(np.max(np.abs(e))) for e in shown if e.size] or [0.0])
+    lim = 1.15 * peak if peak > 0 else 0.1
+    first = axd['e0']
+    n = len(runs)
+    rows = zip(errs, runs, styles, stops, cuts, labels)
+    for i, ((t, e), r, st, stop, cut, lab) in enumerate(rows):
+        az = axd[f'e{i}']
+        if i:
+            az.sharex(first)
+            az.sharey(first)
+        az.axhline(0.0, color=ps.GREY, lw=0.6, ls=':')
+        keep = t <= cut
+        az.plot(t[keep], e[keep], label='_' + lab, **st)
+        stopped = ''
+        if stop is not None:
+            az.plot([stop], [0.0], marker='X', ms=8, color=st['color'], ls='none',
+                    label='_stop')
+            az.annotate(f'stopped following at {stop:.2f} s (a limit)', (stop, 0.0),
+                        xytext=(-6, 8), textcoords='offset points', fontsize=7,
+                        ha='right', color=st['color'])
+            stopped = ', stopped'
+        az.set_title(f'{lab}: steady RMS {np.sqrt(np.mean(e ** 2)):.3f} mm/s{stopped}',
+                     loc='left', fontsize=7.5, color=st['color'], pad=2)
+        az.set_ylabel('V - Vr (mm/s)', fontsize=7.5)
+        if i < n - 1:
+            az.tick_params(labelbottom=False)
+    first.set_ylim(-lim, lim)
+    axd[f'e{n - 1}'].set_xlabel(f'time after the step (s), steady state from '
+                                f'{STEADY_START_S:g} s')
 
 
 def _bar_label(row) -> str:
