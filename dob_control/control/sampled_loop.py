@@ -315,21 +315,7 @@ def gain_margin_db(plant: SampledPlant, obs: SampledObserver,
         with np.errstate(all='ignore'):
             return np.polyval(D, z) / np.polyval(N, z)
 
-    w = np.linspace(0.0, np.pi, n_grid)
-    r = ratio(w)
-    im = r.imag
-    cands = [w[0], w[-1]]                   # z = 1 and z = -1: D / N is real there
-    for i in np.flatnonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0):
-        a, b, fa, fb = w[i], w[i + 1], im[i], im[i + 1]
-        for _ in range(4):                  # secant steps inside the bracket
-            with np.errstate(all='ignore'):
-                c = b - fb * (b - a) / (fb - fa)
-            fc = ratio(c).imag
-            if not (np.isfinite(c) and np.isfinite(fc)) or c == b:
-                break
-            a, fa, b, fb = b, fb, c, fc
-        cands.append(b)
-    cands = np.asarray(cands)
+    cands = _real_ratio_frequencies(ratio, n_grid)
     k = ratio(cands)
     ok = np.isfinite(k) & (k.real > 0) & (np.abs(k.imag) <= 1e-6 * np.abs(k))
     k, wk = k.real[ok], cands[ok]
@@ -347,3 +333,26 @@ def gain_margin_db(plant: SampledPlant, obs: SampledObserver,
             dist = abs(float(db[i]))
             return GainMargin(dist if stable0 else -dist, side, rho0, float(hz[i]))
     return GainMargin(float('inf') if stable0 else float('-inf'), '', rho0)
+
+
+def _real_ratio_frequencies(ratio, n_grid: int) -> np.ndarray:
+    """
+    Return the normalised frequencies (rad/sample, 0 .. pi) where ``ratio(w)`` is real.
+
+    Both ends, and each sign change of its imaginary part on `n_grid` points refined by
+    four secant steps inside the bracket.
+    """
+    w = np.linspace(0.0, np.pi, n_grid)
+    im = ratio(w).imag
+    cands = [w[0], w[-1]]                   # z = 1 and z = -1: D / N is real there
+    for i in np.flatnonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0):
+        a, b, fa, fb = w[i], w[i + 1], im[i], im[i + 1]
+        for _ in range(4):                  # secant steps inside the bracket
+            with np.errstate(all='ignore'):
+                c = b - fb * (b - a) / (fb - fa)
+            fc = ratio(c).imag
+            if not (np.isfinite(c) and np.isfinite(fc)) or c == b:
+                break
+            a, fa, b, fb = b, fb, c, fc
+        cands.append(b)
+    return np.asarray(cands)

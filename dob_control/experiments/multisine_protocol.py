@@ -116,50 +116,64 @@ class Sequencer:
                 stamp = yield PlannedCommand(p, q, acts)
             pos, quat = goal, q_goal
             for exp in (e for e in self.experiments if e.pose == pose):
-                self.current = exp
-                axis = AXIS_INDEX[exp.axis]
-                ms = self.multisine_for(exp)
-                d = ms.design
-                base = goal.copy()
-                base[axis] += ms.centre_offset()   # centre a drifting run
-                acts = [('begin', exp)]
-                to_base = MovePath.plan(goal, q_goal, base, q_goal, self.rate_hz,
-                                        s.move_speed, s.move_rot_speed)
-                if np.any(base != goal):
-                    for i in range(to_base.n_steps):
-                        p, q = to_base.at(i)
-                        stamp = yield PlannedCommand(p, q, acts)
-                        acts = []
-                for i in range(self._settle_steps):
-                    stamp = yield PlannedCommand(base, q_goal, acts)
-                    acts = []
-                start = dict(event='excitation_start', stamp_ns=stamp, pose=pose.label,
-                             pose_name=pose.name, axis=exp.axis, repetition=exp.repetition,
-                             index=exp.index, rate_hz=d.rate_hz,
-                             period_samples=d.period_samples, n_periods=d.n_periods,
-                             transient_periods=d.transient_periods,
-                             fadeout_periods=d.fadeout_periods,
-                             drift_velocity=d.drift_velocity,
-                             lines=d.lines().tolist(),
-                             line_amplitude=ms.line_amplitude,
-                             base_position=base.tolist())
-                acts = [('event', start)]
-                for offset in ms.position:
-                    p = base.copy()
-                    p[axis] += offset
-                    stamp = yield PlannedCommand(p, q_goal, acts)
-                    acts = []
-                # back to the pose (a drifting run ends away from it)
-                last = base.copy()
-                last[axis] += ms.position[-1]
-                back = MovePath.plan(last, q_goal, goal, q_goal, self.rate_hz, s.move_speed,
-                                     s.move_rot_speed)
-                acts = [('event', dict(event='excitation_end', stamp_ns=stamp,
-                                       index=exp.index))]
-                for i in range(back.n_steps):
-                    p, q = back.at(i)
-                    stamp = yield PlannedCommand(p, q, acts)
-                    acts = []
-                stamp = yield PlannedCommand(goal, q_goal, [('end', exp)])
-                self.current = None
+                stamp = yield from self._experiment(exp, goal, q_goal, stamp)
         yield PlannedCommand(pos, quat, [('done', None)])
+
+    def _experiment(self, exp: MultisineRun, goal, q_goal, stamp):
+        """
+        Generate one experiment from the pose `goal` and back; return the next step's stamp.
+
+        To the base (the pose, or off it for a drifting run), settle, the multisine, back to
+        the pose; `current` is `exp` meanwhile.
+        """
+        s = self.settings
+        self.current = exp
+        axis = AXIS_INDEX[exp.axis]
+        ms = self.multisine_for(exp)
+        base = goal.copy()
+        base[axis] += ms.centre_offset()   # centre a drifting run
+        acts = [('begin', exp)]
+        to_base = MovePath.plan(goal, q_goal, base, q_goal, self.rate_hz,
+                                s.move_speed, s.move_rot_speed)
+        if np.any(base != goal):
+            for i in range(to_base.n_steps):
+                p, q = to_base.at(i)
+                stamp = yield PlannedCommand(p, q, acts)
+                acts = []
+        for i in range(self._settle_steps):
+            stamp = yield PlannedCommand(base, q_goal, acts)
+            acts = []
+        acts = [('event', _excitation_start(exp, ms, base, stamp))]
+        for offset in ms.position:
+            p = base.copy()
+            p[axis] += offset
+            stamp = yield PlannedCommand(p, q_goal, acts)
+            acts = []
+        # back to the pose (a drifting run ends away from it)
+        last = base.copy()
+        last[axis] += ms.position[-1]
+        back = MovePath.plan(last, q_goal, goal, q_goal, self.rate_hz, s.move_speed,
+                             s.move_rot_speed)
+        acts = [('event', dict(event='excitation_end', stamp_ns=stamp, index=exp.index))]
+        for i in range(back.n_steps):
+            p, q = back.at(i)
+            stamp = yield PlannedCommand(p, q, acts)
+            acts = []
+        stamp = yield PlannedCommand(goal, q_goal, [('end', exp)])
+        self.current = None
+        return stamp
+
+
+def _excitation_start(exp: MultisineRun, ms: Multisine, base, stamp: int) -> dict:
+    """Return the ``excitation_start`` event of `exp` (docs/reference.md §3, "Protocol")."""
+    d = ms.design
+    return dict(event='excitation_start', stamp_ns=stamp, pose=exp.pose.label,
+                pose_name=exp.pose.name, axis=exp.axis, repetition=exp.repetition,
+                index=exp.index, rate_hz=d.rate_hz,
+                period_samples=d.period_samples, n_periods=d.n_periods,
+                transient_periods=d.transient_periods,
+                fadeout_periods=d.fadeout_periods,
+                drift_velocity=d.drift_velocity,
+                lines=d.lines().tolist(),
+                line_amplitude=ms.line_amplitude,
+                base_position=base.tolist())

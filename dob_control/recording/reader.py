@@ -68,30 +68,58 @@ def _read_inner(cls, data: bytes, start: int, end: int):
     return cls.read(ReadDataStream(io.BytesIO(data[start:end])))
 
 
+class _Catalogue:
+    """The schemas and channels of a file seen so far, and the ids of the wanted channels."""
+
+    def __init__(self, topics: Iterable[str] | None):
+        self.wanted = set(topics) if topics is not None else None
+        self.schemas: dict[int, Schema] = {}
+        self.channels: dict[int, Channel] = {}
+        self.wanted_ids: set[int] = set()
+
+    def add_channel(self, ch: Channel) -> None:
+        self.channels[ch.id] = ch
+        if self.wanted is None or ch.topic in self.wanted:
+            self.wanted_ids.add(ch.id)
+
+
+def _walk_chunk(data: bytes, cat: _Catalogue) -> Iterator[tuple[Channel, Schema, Message]]:
+    """Yield the wanted messages of one decompressed chunk; record its schemas and channels."""
+    op_message, op_schema, op_channel = (int(Opcode.MESSAGE), int(Opcode.SCHEMA),
+                                         int(Opcode.CHANNEL))
+    unpack = struct.unpack_from
+    channels, schemas, wanted_ids = cat.channels, cat.schemas, cat.wanted_ids
+    pos, n = 0, len(data)
+    while pos + 9 <= n:
+        op = data[pos]
+        (length,) = unpack('<Q', data, pos + 1)
+        body, end = pos + 9, pos + 9 + length
+        if op == op_message:
+            cid, seq, lt, pt = unpack('<HIQQ', data, body)
+            if cid in wanted_ids:
+                ch = channels[cid]
+                yield ch, schemas.get(ch.schema_id), Message(
+                    channel_id=cid, sequence=seq, log_time=lt,
+                    publish_time=pt, data=data[body + 22:end])
+        elif op == op_schema:
+            sc = _read_inner(Schema, data, body, end)
+            schemas[sc.id] = sc
+        elif op == op_channel:
+            cat.add_channel(_read_inner(Channel, data, body, end))
+        pos = end
+
+
 def iter_raw(path, topics: Iterable[str] | None = None,
              state: ReadState | None = None) -> Iterator[tuple[Channel, Schema, Message]]:
     """
-    Every message record of ``path`` in file order as ``(channel, schema, message)``, undecoded.
+    Yield every message record of `path` in file order as ``(channel, schema, message)``.
 
-    A truncated file (no footer, e.g. a killed recorder) yields what its complete chunks hold and
-    sets ``state.truncated``.
-
-    Chunks are decompressed whole and walked with ``struct`` (records of unwanted topics are
-    skipped without building objects), several times faster than the generic record parser.
+    Undecoded; only the channels of `topics` (all when None). A truncated file (no footer,
+    e.g. a killed recorder) yields what its complete chunks hold and sets
+    ``state.truncated``. Chunks are walked with ``struct``, skipping the records of unwanted
+    topics without building objects.
     """
-    wanted = set(topics) if topics is not None else None
-    op_message, op_schema, op_channel = (int(Opcode.MESSAGE), int(Opcode.SCHEMA),
-                                         int(Opcode.CHANNEL))
-    schemas: dict[int, Schema] = {}
-    channels: dict[int, Channel] = {}
-    wanted_ids: set[int] = set()
-    unpack = struct.unpack_from
-
-    def add_channel(ch: Channel):
-        channels[ch.id] = ch
-        if wanted is None or ch.topic in wanted:
-            wanted_ids.add(ch.id)
-
+    cat = _Catalogue(topics)
     with open(path, 'rb') as f:
         reader = StreamReader(f, emit_chunks=True, record_size_limit=None)
         try:
@@ -103,32 +131,15 @@ def iter_raw(path, topics: Iterable[str] | None = None,
                         if state is not None:
                             state.truncated = True
                         return
-                    pos, n = 0, len(data)
-                    while pos + 9 <= n:
-                        op = data[pos]
-                        (length,) = unpack('<Q', data, pos + 1)
-                        body, end = pos + 9, pos + 9 + length
-                        if op == op_message:
-                            cid, seq, lt, pt = unpack('<HIQQ', data, body)
-                            if cid in wanted_ids:
-                                ch = channels[cid]
-                                yield ch, schemas.get(ch.schema_id), Message(
-                                    channel_id=cid, sequence=seq, log_time=lt,
-                                    publish_time=pt, data=data[body + 22:end])
-                        elif op == op_schema:
-                            sc = _read_inner(Schema, data, body, end)
-                            schemas[sc.id] = sc
-                        elif op == op_channel:
-                            add_channel(_read_inner(Channel, data, body, end))
-                        pos = end
+                    yield from _walk_chunk(data, cat)
                 elif isinstance(rec, Message):
-                    if rec.channel_id in wanted_ids:
-                        ch = channels[rec.channel_id]
-                        yield ch, schemas.get(ch.schema_id), rec
+                    if rec.channel_id in cat.wanted_ids:
+                        ch = cat.channels[rec.channel_id]
+                        yield ch, cat.schemas.get(ch.schema_id), rec
                 elif isinstance(rec, Schema):
-                    schemas[rec.id] = rec
+                    cat.schemas[rec.id] = rec
                 elif isinstance(rec, Channel):
-                    add_channel(rec)
+                    cat.add_channel(rec)
         except _TRUNCATED:  # no footer: the file ends inside (or right after) a record
             if state is not None:
                 state.truncated = True
