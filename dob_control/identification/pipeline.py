@@ -186,14 +186,7 @@ def identify(paths, opts: IdentifyOptions = IdentifyOptions(), progress=None) ->
                          f"poses ({', '.join(poses)}); choose one of them")
     responses = {k: fre.average(per[k], label=f'{k[0]} {k[1]} mean of {len(per[k])}')
                  for k in keys}
-    fits, reduced = {}, {}
-    for i, key in enumerate(keys):
-        say(f'fitting {i + 1}/{len(keys)}: {key[0]} {key[1]}')
-        r = responses[key]
-        fits[key] = mf.fit_two_mass(r.f_hz, r.H, r.std, opts.kp, opts.ki, sampling)
-        reduced[key] = mf.fit_reduced(r.f_hz, r.H, r.std, opts.kp, opts.ki, sampling,
-                                      band_hz=opts.reduced_band_hz,
-                                      delay_s=fits[key].delay_s)
+    fits, reduced = _fit(responses, opts, sampling, say)
     res = IdentifyResult(opts, [str(p) for p in paths], exps, responses, per, fits, reduced,
                          sampling)
     ref = opts.reference_pose
@@ -202,6 +195,19 @@ def identify(paths, opts: IdentifyOptions = IdentifyOptions(), progress=None) ->
     _check_small_gain(res)
     res.tau_n_feasible = None if res.only_reference() else feasible_tau_n(res)
     return res
+
+
+def _fit(responses: dict, opts: IdentifyOptions, sampling, say) -> tuple[dict, dict]:
+    """Return the `model_fit.TwoMassFit` and the `model_fit.ReducedFit` of each response."""
+    fits, reduced = {}, {}
+    for i, key in enumerate(responses):
+        say(f'fitting {i + 1}/{len(responses)}: {key[0]} {key[1]}')
+        r = responses[key]
+        fits[key] = mf.fit_two_mass(r.f_hz, r.H, r.std, opts.kp, opts.ki, sampling)
+        reduced[key] = mf.fit_reduced(r.f_hz, r.H, r.std, opts.kp, opts.ki, sampling,
+                                      band_hz=opts.reduced_band_hz,
+                                      delay_s=fits[key].delay_s)
+    return fits, reduced
 
 
 def nominal_models(res: IdentifyResult, axis: str, tau_n: float | None = None) -> dict:
