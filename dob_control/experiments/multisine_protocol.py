@@ -1,28 +1,13 @@
 """
-Sequencing of the multisine identification protocol (docs/reference.md §3), ROS-free.
+Sequencing of the multisine identification protocol (docs/reference.md §3, "Protocol"), ROS-free.
 
 The identification node is a thin shell around `Sequencer`: for every measurement step of the
 robot (a distinct stamp) it calls `Sequencer.step` with the measured pose and publishes the
-one command it returns. The protocol, for each pose of the list:
-
-1. **move** from where the robot is to the pose's TCP position and orientation along a
-   minimum-jerk path (position) with a matching spherical interpolation (orientation), at a
-   peak speed of ``move_speed`` (m/s; rotation at ``move_rot_speed`` rad/s);
-2. for each axis and each repetition:
-   a. **settle**: hold the pose for ``settle_s``;
-   b. **excite**: play the multisine of `dob_control.identification.multisine` along the axis as
-      the desired position around the pose (faded in, whole periods, faded out). With a
-      ``drift_velocity`` the run moves at that speed underneath, so that the joints keep
-      sliding and Coulomb friction is a constant force instead of a nonlinearity; the run is
-      centred on the pose and, with ``alternate_drift``, even repetitions go the other way.
-
-Each (pose, axis, repetition) is one *experiment* and one recording (``begin``/``end``
-actions tell the node when to open and close it). Moving with commands, rather than asking an
-emulator to jump, is what a real robot allows, keeps the arm's configuration continuous for
-the emulator's inverse kinematics, and is checked like any other command against the limits.
-
-`multisine_plan.check_plan` refuses, before anything moves, a plan whose excitation or moves
-would exceed the speed limit or leave the workspace box.
+one command it returns. Each (pose, axis, repetition) is one *experiment* and one recording:
+the ``begin`` and ``end`` actions tell the node when to open and close it, ``event`` actions
+what to announce on ``/identification/events``. `multisine_plan.check_plan` refuses, before
+anything moves, a plan whose excitation or moves would exceed the speed limit or leave the
+workspace box.
 """
 from __future__ import annotations
 

@@ -19,9 +19,7 @@ also ``tau_n``). It is **admissible** when, at every measured pose and axis:
    rate, the pose's fitted ``Td R``) is stable, and still stable with ``min_delay_margin_s``
    of extra delay (the explicit delay margin);
 3. its predicted step response overshoots by at most ``max_overshoot_pct`` (the largest
-   value in the first `OVERSHOOT_WINDOW_S` after the step). Without this, the attenuation
-   objective alone picks loops that are robustly stable but ring (50 % overshoot at fQ
-   27 Hz on the linear example recordings).
+   value in the first `OVERSHOOT_WINDOW_S` after the step; docs/tuning.md says why).
 
 Among admissible tunings the one with the **most disturbance attenuation** is chosen: the
 smallest worst-pose mean of ``20 log10 |S|`` over log-spaced frequencies of ``band_hz``, with
