@@ -255,6 +255,7 @@ def run(res, opts: tu.TuneOptions, progress=None) -> dict:
     res : identification.pipeline.IdentifyResult
         The recordings identified on the velocity output.
     opts : search.TuneOptions
+        What the search looks for.
     progress : callable, optional
         Called with one line of text per stage.
 
