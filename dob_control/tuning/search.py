@@ -48,7 +48,7 @@ from dob_control.identification import model_fit as mf
 MODELS = ('proposed', 'reduced', 'full')
 
 OVERSHOOT_WINDOW_S = 0.4
-"""The transient window of the measured runs (`step_recordings.TRANSIENT_S`), s."""
+"""The transient window of the measured runs (`reports.step_results.TRANSIENT_S`), s."""
 
 PAPER_SETTINGS = {
     'config/dob_proposed.yaml': {'tau_n': paper.EXPERIMENT_TAU_N_S,
