@@ -1,28 +1,13 @@
 """
-Sequencing of the multisine identification protocol (docs/reference.md §3), ROS-free.
+Sequencing of the multisine identification protocol (docs/reference.md §3, "Protocol"), ROS-free.
 
 The identification node is a thin shell around `Sequencer`: for every measurement step of the
 robot (a distinct stamp) it calls `Sequencer.step` with the measured pose and publishes the
-one command it returns. The protocol, for each pose of the list:
-
-1. **move** from where the robot is to the pose's TCP position and orientation along a
-   minimum-jerk path (position) with a matching spherical interpolation (orientation), at a
-   peak speed of ``move_speed`` (m/s; rotation at ``move_rot_speed`` rad/s);
-2. for each axis and each repetition:
-   a. **settle**: hold the pose for ``settle_s``;
-   b. **excite**: play the multisine of `dob_control.identification.multisine` along the axis as
-      the desired position around the pose (faded in, whole periods, faded out). With a
-      ``drift_velocity`` the run moves at that speed underneath, so that the joints keep
-      sliding and Coulomb friction is a constant force instead of a nonlinearity; the run is
-      centred on the pose and, with ``alternate_drift``, even repetitions go the other way.
-
-Each (pose, axis, repetition) is one *experiment* and one recording (``begin``/``end``
-actions tell the node when to open and close it). Moving with commands, rather than asking an
-emulator to jump, is what a real robot allows, keeps the arm's configuration continuous for
-the emulator's inverse kinematics, and is checked like any other command against the limits.
-
-`multisine_plan.check_plan` refuses, before anything moves, a plan whose excitation or moves
-would exceed the speed limit or leave the workspace box.
+one command it returns. Each (pose, axis, repetition) is one *experiment* and one recording:
+the ``begin`` and ``end`` actions tell the node when to open and close it, ``event`` actions
+what to announce on ``/identification/events``. `multisine_plan.check_plan` refuses, before
+anything moves, a plan whose excitation or moves would exceed the speed limit or leave the
+workspace box.
 """
 from __future__ import annotations
 
@@ -116,50 +101,64 @@ class Sequencer:
                 stamp = yield PlannedCommand(p, q, acts)
             pos, quat = goal, q_goal
             for exp in (e for e in self.experiments if e.pose == pose):
-                self.current = exp
-                axis = AXIS_INDEX[exp.axis]
-                ms = self.multisine_for(exp)
-                d = ms.design
-                base = goal.copy()
-                base[axis] += ms.centre_offset()   # centre a drifting run
-                acts = [('begin', exp)]
-                to_base = MovePath.plan(goal, q_goal, base, q_goal, self.rate_hz,
-                                        s.move_speed, s.move_rot_speed)
-                if np.any(base != goal):
-                    for i in range(to_base.n_steps):
-                        p, q = to_base.at(i)
-                        stamp = yield PlannedCommand(p, q, acts)
-                        acts = []
-                for i in range(self._settle_steps):
-                    stamp = yield PlannedCommand(base, q_goal, acts)
-                    acts = []
-                start = dict(event='excitation_start', stamp_ns=stamp, pose=pose.label,
-                             pose_name=pose.name, axis=exp.axis, repetition=exp.repetition,
-                             index=exp.index, rate_hz=d.rate_hz,
-                             period_samples=d.period_samples, n_periods=d.n_periods,
-                             transient_periods=d.transient_periods,
-                             fadeout_periods=d.fadeout_periods,
-                             drift_velocity=d.drift_velocity,
-                             lines=d.lines().tolist(),
-                             line_amplitude=ms.line_amplitude,
-                             base_position=base.tolist())
-                acts = [('event', start)]
-                for offset in ms.position:
-                    p = base.copy()
-                    p[axis] += offset
-                    stamp = yield PlannedCommand(p, q_goal, acts)
-                    acts = []
-                # back to the pose (a drifting run ends away from it)
-                last = base.copy()
-                last[axis] += ms.position[-1]
-                back = MovePath.plan(last, q_goal, goal, q_goal, self.rate_hz, s.move_speed,
-                                     s.move_rot_speed)
-                acts = [('event', dict(event='excitation_end', stamp_ns=stamp,
-                                       index=exp.index))]
-                for i in range(back.n_steps):
-                    p, q = back.at(i)
-                    stamp = yield PlannedCommand(p, q, acts)
-                    acts = []
-                stamp = yield PlannedCommand(goal, q_goal, [('end', exp)])
-                self.current = None
+                stamp = yield from self._experiment(exp, goal, q_goal, stamp)
         yield PlannedCommand(pos, quat, [('done', None)])
+
+    def _experiment(self, exp: MultisineRun, goal, q_goal, stamp):
+        """
+        Generate one experiment from the pose `goal` and back; return the next step's stamp.
+
+        To the base (the pose, or off it for a drifting run), settle, the multisine, back to
+        the pose; `current` is `exp` meanwhile.
+        """
+        s = self.settings
+        self.current = exp
+        axis = AXIS_INDEX[exp.axis]
+        ms = self.multisine_for(exp)
+        base = goal.copy()
+        base[axis] += ms.centre_offset()   # centre a drifting run
+        acts = [('begin', exp)]
+        to_base = MovePath.plan(goal, q_goal, base, q_goal, self.rate_hz,
+                                s.move_speed, s.move_rot_speed)
+        if np.any(base != goal):
+            for i in range(to_base.n_steps):
+                p, q = to_base.at(i)
+                stamp = yield PlannedCommand(p, q, acts)
+                acts = []
+        for i in range(self._settle_steps):
+            stamp = yield PlannedCommand(base, q_goal, acts)
+            acts = []
+        acts = [('event', _excitation_start(exp, ms, base, stamp))]
+        for offset in ms.position:
+            p = base.copy()
+            p[axis] += offset
+            stamp = yield PlannedCommand(p, q_goal, acts)
+            acts = []
+        # back to the pose (a drifting run ends away from it)
+        last = base.copy()
+        last[axis] += ms.position[-1]
+        back = MovePath.plan(last, q_goal, goal, q_goal, self.rate_hz, s.move_speed,
+                             s.move_rot_speed)
+        acts = [('event', dict(event='excitation_end', stamp_ns=stamp, index=exp.index))]
+        for i in range(back.n_steps):
+            p, q = back.at(i)
+            stamp = yield PlannedCommand(p, q, acts)
+            acts = []
+        stamp = yield PlannedCommand(goal, q_goal, [('end', exp)])
+        self.current = None
+        return stamp
+
+
+def _excitation_start(exp: MultisineRun, ms: Multisine, base, stamp: int) -> dict:
+    """Return the ``excitation_start`` event of `exp` (docs/reference.md §3, "Protocol")."""
+    d = ms.design
+    return dict(event='excitation_start', stamp_ns=stamp, pose=exp.pose.label,
+                pose_name=exp.pose.name, axis=exp.axis, repetition=exp.repetition,
+                index=exp.index, rate_hz=d.rate_hz,
+                period_samples=d.period_samples, n_periods=d.n_periods,
+                transient_periods=d.transient_periods,
+                fadeout_periods=d.fadeout_periods,
+                drift_velocity=d.drift_velocity,
+                lines=d.lines().tolist(),
+                line_amplitude=ms.line_amplitude,
+                base_position=base.tolist())

@@ -1,7 +1,7 @@
 """
 Tuning of the DOB from identification recordings: the design-space search of `dob-analyze tune`.
 
-Input: an `identification_report.IdentifyResult` (measured responses and fits per pose and
+Input: an `identification.pipeline.IdentifyResult` (measured responses and fits per pose and
 axis). A candidate tuning is a nominal model and a Q cut-off ``fQ`` (for the proposed model
 also ``tau_n``). It is **admissible** when, at every measured pose and axis:
 
@@ -19,9 +19,7 @@ also ``tau_n``). It is **admissible** when, at every measured pose and axis:
    rate, the pose's fitted ``Td R``) is stable, and still stable with ``min_delay_margin_s``
    of extra delay (the explicit delay margin);
 3. its predicted step response overshoots by at most ``max_overshoot_pct`` (the largest
-   value in the first `OVERSHOOT_WINDOW_S` after the step). Without this, the attenuation
-   objective alone picks loops that are robustly stable but ring (50 % overshoot at fQ
-   27 Hz on the linear example recordings).
+   value in the first `OVERSHOOT_WINDOW_S` after the step; docs/tuning.md says why).
 
 Among admissible tunings the one with the **most disturbance attenuation** is chosen: the
 smallest worst-pose mean of ``20 log10 |S|`` over log-spaced frequencies of ``band_hz``, with
@@ -50,7 +48,7 @@ from dob_control.identification import model_fit as mf
 MODELS = ('proposed', 'reduced', 'full')
 
 OVERSHOOT_WINDOW_S = 0.4
-"""The transient window of the measured runs (`step_recordings.TRANSIENT_S`), s."""
+"""The transient window of the measured runs (`reports.step_results.TRANSIENT_S`), s."""
 
 PAPER_SETTINGS = {
     'config/dob_proposed.yaml': {'tau_n': paper.EXPERIMENT_TAU_N_S,
@@ -117,11 +115,6 @@ class Prepared:
     f_band: np.ndarray
 
 
-def _ref_key(res, axis):
-    from dob_control.identification.pipeline import _reference_key
-    return _reference_key(res, axis)
-
-
 def fit_plant(fit) -> RobotPlant:
     """Return the fitted ``Td R`` of one (pose, axis) as a `RobotPlant`."""
     return RobotPlant(fit.pi, fit.dynamics, fit.delay_s)
@@ -136,7 +129,7 @@ def prepare(res, opts: TuneOptions) -> Prepared:
     nominal, data = {}, {}
     for key in keys:
         axis = key[1]
-        ref = _ref_key(res, axis)
+        ref = res.reference_key(axis)
         ref_plant = fit_plant(res.fits[ref])
         r = res.responses[key]
         if axis not in nominal:
@@ -171,7 +164,7 @@ def prepare(res, opts: TuneOptions) -> Prepared:
 
 def fixed_models(res, axis: str) -> dict:
     """Build the reduced and full models from the fitted figures of the reference pose."""
-    ref = _ref_key(res, axis)
+    ref = res.reference_key(axis)
     fit, red = res.fits[ref], res.reduced[ref]
     return {'reduced': Reduced(fit.kp, fit.ki, red.Mrn, red.Brn),
             'full': FullOrder(fit.pi, fit.dynamics)}
@@ -350,7 +343,7 @@ def naive_search(prep: Prepared, model_name: str | None = None) -> GridResult:
         for j, x in enumerate(fq):
             q = QFilter(float(x))
             for key in prep.keys:
-                ref = _ref_key(res, key[1])
+                ref = res.reference_key(key[1])
                 model = (Proposed(float(t)) if name == 'proposed'
                          else fixed_models(res, key[1])[name])
                 ref_fit = res.fits[ref]
