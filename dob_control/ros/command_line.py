@@ -335,6 +335,7 @@ def check_command_line(argv, prog: str, description: str = '', parameters=()):
     ------
     SystemExit
         For ``--help`` (0) and an argparse refusal (2, after one line on stderr), as argparse.
+
     """
     import argparse
 

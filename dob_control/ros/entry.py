@@ -43,6 +43,7 @@ def run_node(node_factory, prog: str, description: str, parameters=(), argv=None
     -------
     int
         The exit status (`exit_status`).
+
     """
     try:
         signals.install_signal_handlers()
