@@ -3,81 +3,22 @@
 
 A thin rclpy shell over ROS-free modules: the parameters and their checks are
 `dob_control.experiments.identification_params`, the multisine protocol
-`dob_control.experiment_plan` (with the excitation of `dob_control.identification.multisine`), the
-step protocol `dob_control.experiments.step_protocol`, which recording each message goes into and
-when one closes `dob_control.experiments.run_recordings`, the files `dob_control.recording`.
+`dob_control.experiments.multisine_protocol` (its plan `multisine_plan`, the excitation
+`dob_control.identification.multisine`), the step protocol
+`dob_control.experiments.step_protocol`, which recording each message goes into and when one
+closes `dob_control.experiments.run_recordings`, the files `dob_control.recording`. The two
+runs' rclpy sides are `identification_multisine` and `identification_step`.
 
-``experiment:=multisine`` (default)
-    Commands the robot on ``/robot/pose_command``. For each pose of ``poses`` (numbers or names
-    of config/poses.yaml), moves there smoothly (minimum-jerk, ``move_speed``), then for each
-    axis and repetition settles ``settle_s`` and plays the Schroeder multisine as the desired
-    position (faded-in transient period, ``n_periods`` measured periods, faded-out period).
-    Every measurement step (a distinct stamp of ``/robot/pose``) is answered with exactly one
-    command stamped with that step's stamp, so the same code runs the emulator in lockstep or
-    in real time, and a real robot. One MCAP file per (pose, axis, repetition):
-    ``<output_dir>/<file_prefix>_pose<N>_<axis>_rep<R>.mcap``. Before anything moves the plan
-    is checked against the speed limit and workspace box (read from the emulator's parameters
-    when ``emulator_node`` answers, else this node's ``max_speed``/``workspace_*``); a plan
-    that does not fit is refused with the reason and exit status 2.
+``experiment:=multisine`` (default) commands the robot on ``robot/pose_command``: every
+measurement step is answered with one command, one MCAP file per (pose, axis, repetition).
+``experiment:=step`` does not command the robot: it publishes the reference steps of the
+controller and records the robot's and the controller's topics into one file.
 
-    The emulator's ``pose`` is fixed at its start (read-only), and with ``preset:=linear`` its
-    dynamics do not follow the TCP; so on the emulator each pose is a run of its own (start
-    the emulator with ``pose:=N`` and this node with ``poses:=[N]``;
-    scripts/record_identification.sh does this). With a real robot, one run moves through all
-    poses.
-
-``experiment:=step``
-    Does not command the robot. Publishes the reference velocity on
-    ``/dob_controller/reference_velocity``: zero stamped 0 ("now") once, and a step of
-    ``step_velocity`` m/s along ``step_direction`` stamped ``step_time_s`` (simulated time),
-    sent in advance and repeated until it is due, since the controller applies the newest
-    reference whose stamp is not after the measurement's. Records the robot's and the controller's
-    topics and ``/diagnostics``, with the controller's and emulator's parameters in the
-    ``experiment`` metadata, into ``<output_dir>/<file_prefix>.mcap``, and exits 0 once a
-    measurement stamped after ``duration_s`` arrives and every recorded topic has caught up
-    with it. Start it before the controller (in lockstep, simulated time starts when the
-    controller answers the first step). The references are sent ahead and not repeated, so a
-    controller whose ``reference_timeout_s`` is on and shorter than the run is refused (exit
-    2): start it with ``-p reference_timeout_s:=0.0``.
-
-End of a recording: it ends on the run's last stamp, not on a wall-clock grace. The node's
-subscriptions deliver each topic in order but not in step with each other (on a busy machine
-one lags the others), so after the last step a recording stays open until every recorded
-per-step topic (``/diagnostics`` excepted) has delivered that stamp; later stamps are not
-written. If one has not within ``wait_timeout_s`` (wall), the file is finalised with what
-arrived and the node exits 1 naming the topics and the last stamp each reached.
-
-End of a run: the reference. However the run ends (exit 0, 1, or Ctrl-C / SIGTERM: 130,
-143), the reference it set does not stay in force: a step run that sent references publishes
-a zero stamped with its step's stamp and a zero stamped 0 ("now"), so ``Vr = 0`` from the
-controller's next measurement on (`dob_control.experiments.step_protocol`); a multisine run
-publishes a zero stamped 0 when a controller listens on ``dob_controller/reference_velocity`` in
-its namespace. The node then waits, at most 5 s, until every subscriber has acknowledged it
-(DDS reliable delivery: the controller has it; the acknowledgement comes with the writer's
-next heartbeat, within 3 s with Fast DDS's defaults, so the node takes up to 3 s longer to
-exit), and logs ``end of run: reference set to zero ...`` (a warning when it was not
-acknowledged in time).
-
-Lockstep time-outs: the robot's count of its lockstep holds (``lockstep_timeouts`` of its
-``/diagnostics`` status in this namespace) is followed all along; a hold is a warning, and
-every recording closes with a ``lockstep`` metadata record, ``lockstep_timeouts`` the holds
-while it was open (`dob_control.experiments.run_recordings`; ``dob-analyze steps`` and
-``identify`` say so).
-
-Every parameter is checked before the node waits for any robot or controller: a bad value is
-one line and exit status 2 at once.
-
-Time is the emulator's stamps (simulated time in lockstep). Step times count from 0 when the
-first stamp seen is earlier than ``step_time_s`` (lockstep), else from the first stamp
-(real-time mode on the wall clock). Every recorded message's log time is its header stamp.
-
-Exit status: 0 done; 1 failure (no measurements within ``wait_timeout_s``, or none for that
-long once the run started, or the robot's stamp not advancing for that long once this node
-commands or, in step mode, once its references are ready: a lockstep robot that nothing
-answers; a recorded topic that does not reach the run's end; robot
-faults); 2 refused plan or bad parameters; 130 interrupted by SIGINT (Ctrl-C), 143 by
-SIGTERM, at any moment (start-up, waiting for the robot, mid-run): the open recordings are
-finalised (see `dob_control.ros.signals`).
+The contract is written once, in docs/reference.md: the multisine protocol §3, the step
+experiments and the end of a run (the reference set to zero however it ends) §4, the
+recordings and when one is complete §6; the exit status (0 done; 1 failure; 2 a refused
+plan or bad parameters; 130/143 SIGINT/SIGTERM, open recordings finalised) in reference §5
+and `dob_control.ros.exit_status`.
 """
 from __future__ import annotations
 

@@ -337,19 +337,13 @@ def check_command_line(argv, prog: str, description: str = '', parameters=()):
         For ``--help`` (0) and an argparse refusal (2, after one line on stderr), as argparse.
 
     """
-    import argparse
-
     from rclpy.utilities import remove_ros_args
 
-    from dob_control.common.arg_parser import OneLineParser
     from dob_control.common.parameter_table import ParameterTable
     from dob_control.ros.rcl_errors import ros_args_message
     table = parameters if isinstance(parameters, ParameterTable) else None
     if table is not None:
         parameters = table.help_rows()
-    parser = OneLineParser(
-        prog=prog, description=description, epilog=parameter_epilog(parameters),
-        formatter_class=argparse.RawDescriptionHelpFormatter)
     problem = params_file_problem(argv)
     if problem:
         return problem, [], None
@@ -357,11 +351,7 @@ def check_command_line(argv, prog: str, description: str = '', parameters=()):
         rest = remove_ros_args(argv)
     except Exception as err:  # noqa: BLE001 - RCLInvalidROSArgsError, UnknownROSArgsError
         return ros_args_message(err, table), [], None
-    parser.add_argument('--check-args', action='store_true',
-                        help='check the command line and every -p value as at start, then '
-                             'exit: 0, or 2 with the one line; nothing starts (the rules '
-                             'between parameters are checked by the node at start)')
-    options = parser.parse_args(rest[1:])
+    options = _parser(prog, description, parameters).parse_args(rest[1:])
     warnings = []
     if parameters:
         problem, warnings = unknown_parameter_problem(argv, prog, (p[0] for p in parameters))
@@ -371,3 +361,18 @@ def check_command_line(argv, prog: str, description: str = '', parameters=()):
         if problem:
             return problem, [], None
     return None, warnings, options
+
+
+def _parser(prog: str, description: str, rows):
+    """Return the executable's argument parser: ``--help`` with `rows`, ``--check-args``."""
+    import argparse
+
+    from dob_control.common.arg_parser import OneLineParser
+    parser = OneLineParser(
+        prog=prog, description=description, epilog=parameter_epilog(rows),
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--check-args', action='store_true',
+                        help='check the command line and every -p value as at start, then '
+                             'exit: 0, or 2 with the one line; nothing starts (the rules '
+                             'between parameters are checked by the node at start)')
+    return parser
