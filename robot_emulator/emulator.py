@@ -6,37 +6,16 @@ The emulator's step core: arm + loop + effects + safety, without ROS.
 applies the command for ``[t_k, t_{k+1})`` (None: hold the previous command) and moves to
 step ``k + 1``. The node (``node.py``) only moves messages in and out.
 
-Calibration (docs/reference.md §1.2). With ``q`` the pose's joint configuration and ``q1`` pose
-1's:
-
-- motor side ``M1 = m1``, ``B1 = b1`` on every axis (pose independent: the rotor inertia
-  reflected to the TCP is folded into the identified M1 of reference §1);
-- link side ``M2 = m2 Lambda_1^-1/2 Lambda(q) Lambda_1^-1/2`` with ``Lambda`` the
-  translational operational-space inertia of the links (``arm_model``) and ``Lambda_1`` its
-  value at pose 1 (symmetric square roots);
-- spring ``K = k_spring Kt_1^-1/2 Kt(q) Kt_1^-1/2`` with ``Kt`` the joint stiffness seen
-  through the Jacobian, ``Kt_1`` at pose 1;
-- ``B2 = b2`` on every axis.
-So the arm model gives how the link side changes *relative to pose 1*, and pose 1 itself is exactly
-reference §1 on each axis, uncoupled, whatever the arm estimates are: reference §1.2 asks that pose
-1 reproduce reference §1 "with all nonlinear effects off", and the coupling is linear. (Taking the
-absolute correlations of ``Lambda`` and ``Kt`` at pose 1 instead would make them rest on the rough
-rotor-inertia and joint-stiffness estimates: with ours, a normalised xz stiffness coupling of 0.81
-at pose 1 splits the x axis into two modes a factor ~3 apart in frequency, unlike the single
-two-mass system reference §1 identifies on each axis of the real robot.) Away from pose 1 the
-matrices are full: ``coupling`` on keeps their off-diagonal terms (the largest normalised coupling
-is 0.31..0.60 at poses 2..6), off keeps the diagonal only.
-
-Pose tracking (``pose_tracking``, realistic preset): the joint configuration follows the TCP
-by one damped-least-squares IK iteration every ``kinematics_update_steps`` steps (in between,
-``q = q_ref + J^-1 (p - p_ref)``); every ``dynamics_update_steps`` steps, if the TCP moved by
-more than 1 mm since the last rebuild, ``M2`` and ``K`` are recomputed at the new ``q`` and
-the discretisation is rebuilt keeping the state. Off (linear preset): the loop is LTI.
+The calibration of the pose-dependent link side and spring (relative to pose 1, which is
+reference §1 on each axis) and pose tracking (one damped-least-squares IK iteration every
+``kinematics_update_steps``, ``M2`` and ``K`` rebuilt every ``dynamics_update_steps`` when
+the TCP moved by more than 1 mm; off in the linear preset, where the loop is LTI) are
+docs/reference.md §1.2.
 """
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -47,9 +26,9 @@ from .arm_model import ArmModel, damped_inverse
 from .axis_dynamics import LoopDynamics, LoopFigures
 from .kinematic_limits import JACOBIAN_LIPSCHITZ, back_out_verdict, joint_excess
 from .parameters import NODE_POLICY, TABLE, Config, resolve_pose
-from .safety import LIMIT_CODES, Command, Limits, Verdict, check_command
+from .safety import LIMIT_CODES, Command, Limits, Status, Verdict, check_command
 
-__all__ = ['Emulator', 'Outputs', 'Status', 'Config']
+__all__ = ['Emulator', 'Outputs', 'Config']
 
 
 @dataclass
@@ -61,41 +40,6 @@ class Outputs:
     velocity: np.ndarray
     joint_positions: np.ndarray
     joint_velocities: np.ndarray
-
-
-@dataclass
-class Status:
-    fault: str | None = None  # latched fault message (fault_reaction 'fault')
-    counts: dict = field(default_factory=dict)
-    last_code: str | None = None
-    last_message: str = ''
-    # the last limit refusal (workspace, joint_limits, singularity) while the robot has not
-    # had a command accepted inside every limit since: at a limit, a client whose command
-    # moves on is refused for 'speed' (a jump from the held command), which alone hides why
-    limit_code: str | None = None
-    limit_message: str = ''
-    rebuilds: int = 0
-    # the stamp (ns) of the step at which the latest refusal was noted; None before the
-    # first and after ~/reset (the level on /diagnostics counts only recent ones, loop_status)
-    last_rejection_ns: int | None = None
-
-    def rejection_summary(self, age_s: float | None = None) -> str:
-        """
-        One line for the latest refusal, naming the limit the robot is held at, if any.
-
-        `age_s`: how long ago (s of robot time) the latest refusal was noted, if given. A
-        lockstep hold or a watchdog stop is no refused command and is named as what it is.
-        """
-        what = _NOT_REFUSALS.get(self.last_code, 'rejected commands')
-        when = f', the last {age_s:.2f} s ago' if age_s is not None else ''
-        line = f'{what}{when} ({self.last_code}: {self.last_message})'
-        if self.limit_code and self.last_code != self.limit_code:
-            line += f'; held at a limit since ({self.limit_code}: {self.limit_message})'
-        return line
-
-
-_NOT_REFUSALS = {'lockstep_timeout': 'lockstep holds', 'watchdog': 'command stream stopped'}
-"""What `Status.rejection_summary` calls the noted events that are no refused command."""
 
 
 class Emulator:

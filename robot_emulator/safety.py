@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -150,3 +150,38 @@ class RateLimiter:
             return True
         self.suppressed[key] += 1
         return False
+
+
+@dataclass
+class Status:
+    fault: str | None = None  # latched fault message (fault_reaction 'fault')
+    counts: dict = field(default_factory=dict)
+    last_code: str | None = None
+    last_message: str = ''
+    # the last limit refusal (workspace, joint_limits, singularity) while the robot has not
+    # had a command accepted inside every limit since: at a limit, a client whose command
+    # moves on is refused for 'speed' (a jump from the held command), which alone hides why
+    limit_code: str | None = None
+    limit_message: str = ''
+    rebuilds: int = 0
+    # the stamp (ns) of the step at which the latest refusal was noted; None before the
+    # first and after ~/reset (the level on /diagnostics counts only recent ones, loop_status)
+    last_rejection_ns: int | None = None
+
+    def rejection_summary(self, age_s: float | None = None) -> str:
+        """
+        One line for the latest refusal, naming the limit the robot is held at, if any.
+
+        `age_s`: how long ago (s of robot time) the latest refusal was noted, if given. A
+        lockstep hold or a watchdog stop is no refused command and is named as what it is.
+        """
+        what = _NOT_REFUSALS.get(self.last_code, 'rejected commands')
+        when = f', the last {age_s:.2f} s ago' if age_s is not None else ''
+        line = f'{what}{when} ({self.last_code}: {self.last_message})'
+        if self.limit_code and self.last_code != self.limit_code:
+            line += f'; held at a limit since ({self.limit_code}: {self.limit_message})'
+        return line
+
+
+_NOT_REFUSALS = {'lockstep_timeout': 'lockstep holds', 'watchdog': 'command stream stopped'}
+"""What `Status.rejection_summary` calls the noted events that are no refused command."""

@@ -21,39 +21,10 @@ converts messages. Per measurement of the TCP velocity ``V`` with stamp ``t_k``:
    command velocity it sees is exactly the ``Vi`` computed here. The orientation is held at
    the first measured orientation. The answer carries ``t_k`` as its stamp.
 
-``enabled: false`` stops commanding motion at once: ``Vi = 0`` on every axis (the robot comes
-to rest at the last command, within ``max_command_lead_m`` of its measured position),
-observers restarted; ``enabled: true`` resumes from there with fresh observers. A stopped
-reference stream (``reference_timeout_s``) is held the same way once ``Vr`` has ramped to
-zero, until the next reference arrives.
-
-Reactions (each counted, the node reports them on /diagnostics):
-
-- non-finite velocity: the observer is reset and the answer holds the position (``Vi = 0``);
-- HOLD (``hold()``, called by the node's watchdog when measurements stop for
-  ``measurement_timeout_s`` wall time): nothing is sent (there is nothing to answer); the
-  first newer measurement after it resets the observer and continues from the last command
-  (the robot holds that command: its next command velocity is the difference to it). The
-  command is not re-anchored at the measured position then: the two differ legitimately by
-  the integral of ``d_hat`` (the DOB moves the command away from the position to cancel the
-  disturbance), and a re-anchor would be a jump. A HOLD keeps the reference: measurements
-  that stop for a moment (a loaded machine, a network hiccup) are the same run of the same
-  robot, and a lockstep experiment that sent its plan ahead would never send it again;
-- robot restart (`restart`: a measurement OLDER than the last answered one, e.g. a lockstep
-  emulator starting again at 0, or the node's report of a new publisher of the
-  measurements): a new session, as at start-up. It waits for a pose of the new session,
-  starts from the measured position with a fresh observer, and the references of the old
-  run, current and pending, are dropped (`ReferenceSchedule.invalidate`): with
-  ``require_reference`` nothing is answered until a reference arrives after the restart
-  (without it, ``Vr = 0`` until then);
-- robot fault (``set_fault(True)``): the observer is reset and, while the fault lasts, each
-  answer commands the measured position (``Vi = 0``); when it clears (the robot was reset)
-  the integrator restarts from the measured position with a fresh observer and the
-  references are dropped as on a restart: with ``require_reference`` each answer holds
-  (``Vi = 0``, observer restarted) until a reference arrives after the reset, then moves on
-  it (without it, ``Vr = 0`` until then);
-- rate mismatch (`_check_rate`: the robot's stamps come at another period than ``1/rate_hz``):
-  the last command is held (``Vi = 0``, observer restarted) until they agree.
+``enabled: false``, a stopped reference stream, HOLD (``hold()``: measurements stopped for
+``measurement_timeout_s``), a robot restart (`restart`), a robot fault (`set_fault`) and a
+rate mismatch (`_check_rate`) are the reactions of docs/reference.md §5.4-§5.5; each is counted
+and the node reports it on /diagnostics.
 """
 from __future__ import annotations
 
