@@ -5,7 +5,7 @@ One reference run first (``scripts/run_step_experiments.sh -d 3 -s slow -f 7.5 -
 robot_emulator, dob_controller, identification in step mode, every timeout at its default),
 then rounds of ``--parallel`` such runs side by side (each on its own ROS domain) beside
 ``--busy`` busy loops, for ``--minutes`` of wall time (3 in ``make bench``). Every loaded
-recording is compared with the reference message by message (test/test_two_hosts.py's
+recording is compared with the reference message by message (test/integration/test_two_hosts.py's
 ``assert_same_recording``: header stamps, decoded payloads and, for the per-step topics, the
 CDR bytes; the experiment metadata), and for each run are counted: the emulator's lockstep
 holds (the recording's ``lockstep`` metadata) and the controller's HOLDs (``holds`` of its
@@ -27,6 +27,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / 'test'))
+sys.path.insert(0, str(ROOT / 'test' / 'integration'))
 RUN = 'step_slow_proposed_tau0.05_fq7.5.mcap'
 DOMAINS = range(201, 233)
 """ROS domains of the runs (the test sessions lock 1..200, the scripts default to 30..179)."""

@@ -12,9 +12,9 @@ DDS discovery time and lockstep speed, measured in the same run.
    Variants: one host; two hosts, multicast discovery (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET);
    two hosts with multicast blackholed and ROS_STATIC_PEERS=<both addresses>, with SUBNET
    and with LOCALHOST.
-2. The lockstep step experiment of test/test_two_hosts.py (emulator on host A, controller
-   and identification on host B, against all three on one host; UDP only with 4 MB buffers
-   as the test runs it, and one host also on Fast DDS's default shared memory): simulated
+2. The lockstep step experiment of test/integration/test_two_hosts.py (emulator on host A,
+   controller and identification on host B, against all three on one host; UDP only with 4 MB
+   buffers as the test runs it, and one host also on Fast DDS's default shared memory): simulated
    steps per wall second, from identification's "step experiment: Vr" line (both nodes
    found) to its "run ends at" line.
 

@@ -18,7 +18,7 @@ pyplot and no change to the global ``rcParams`` (font sizes are given per figure
   and file names alike;
 - legends sit inside the axes (``loc='best'``, framed), never outside the canvas.
 
-`capture` lets a test collect every figure a verb saves (test/test_figures.py checks them).
+`capture` lets a test collect every figure a verb saves (test/unit/test_figures.py checks them).
 """
 from __future__ import annotations
 

@@ -31,7 +31,7 @@
 # DOB_DOMAIN_ID (default: one no other run on this machine holds, see lib.sh).
 # Exit status: 0 all runs ok, 1 a run failed, 2 bad usage, 130 / 143 SIGINT / SIGTERM (every
 # node it started is stopped first).
-# The closed-loop tests (test/test_step_experiments.py) run it short: -d 3 or 6 -s slow -f 7.5.
+# The closed-loop tests (test/integration/test_step_experiments.py) run it short: -d 3 or 6 -s slow -f 7.5.
 set -u
 . "$(dirname "$0")/lib.sh"
 

@@ -7,10 +7,14 @@ one no other test session on this machine holds: each session takes an exclusive
 ``/tmp/dob_control-domain-N.lock`` for its whole life (released by the kernel when it ends,
 also on a crash), so two suites side by side never share a domain.
 
-Every test that starts a ROS node (an installed executable that creates one, or a script that
-starts them) or a DDS participant of its own is marked ``ros``: ``pytest -m "not ros"`` runs
-the ROS-free rest (the control mathematics, the analysis, the recordings, the cores of the
-nodes) in a minute or two.
+Two folders. ``test/unit/``: no ROS node, no DDS participant, in-process (the control
+mathematics, the analysis, the recordings, the cores of the nodes, the refusals' wording);
+``pytest test/unit`` runs in about a minute. ``test/integration/``: the installed executables
+and scripts, nodes over DDS, participants of the test process. The ``ros`` marker follows the
+folder: every test under test/integration/ has it (``pytest -m "not ros"`` is ``pytest
+test/unit``), and a test under test/unit/ that starts a node or a probe fails, naming the
+folder. Shared helpers (`ros_harness`, `netns`, ``fake_ros2/``) stay here, importable from
+both folders (this directory is put on ``sys.path``).
 """
 import fcntl
 import os
@@ -67,40 +71,34 @@ def _stop_started_nodes():
     stop_all()
 
 
-ROS_FIXTURES = {'probe', 'node_log_dir'}
-"""Fixtures of tests that start nodes or a participant (the graph probe, the nodes' logs)."""
-ROS_MODULES = {'test_bad_input', 'test_scripts', 'test_signals', 'test_step_experiments',
-               'test_identification_node', 'test_controller_node', 'test_emulator_ros',
-               'test_two_hosts', 'test_namespaces'}
-"""Modules whose every test starts executables that create a node (or scripts that start
-them) without those fixtures."""
+INTEGRATION = Path(__file__).resolve().parent / 'integration'
+"""The folder whose tests start nodes, executables or participants (marked ``ros``)."""
 
 
 def pytest_configure(config):
-    config.addinivalue_line('markers', 'ros: starts ROS nodes or a DDS participant '
-                                       '(pytest -m "not ros" runs the rest)')
+    config.addinivalue_line('markers', 'ros: a test of test/integration/ (nodes, executables, '
+                                       'DDS participants; pytest -m "not ros" runs the rest)')
 
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        module = item.module.__name__.rsplit('.', 1)[-1] if item.module else ''
-        if ROS_FIXTURES & set(getattr(item, 'fixturenames', ())) or module in ROS_MODULES:
+        if INTEGRATION in Path(str(item.path)).resolve().parents:
             item.add_marker(pytest.mark.ros)
 
 
 @pytest.fixture(autouse=True)
 def _unmarked_tests_start_no_node(request, monkeypatch):
     """
-    Fail a test without the ``ros`` marker that starts a node or a probe, naming the marker.
+    Fail a test without the ``ros`` marker that starts a node or a probe, naming the folder.
 
-    So ``pytest -m "not ros"`` stays free of ROS traffic as tests are added.
+    So ``pytest test/unit`` stays free of ROS traffic as tests are added.
     """
     if request.node.get_closest_marker('ros') is not None:
         return
     import ros_harness
 
     def refuse(*_args, **_kwargs):
-        pytest.fail(f'{request.node.nodeid} starts a ROS node or participant: mark it '
-                    '@pytest.mark.ros (see test/conftest.py)', pytrace=False)
+        pytest.fail(f'{request.node.nodeid} starts a ROS node or participant: move it to '
+                    'test/integration/ (see test/conftest.py)', pytrace=False)
     monkeypatch.setattr(ros_harness.NodeProcess, '__init__', refuse)
     monkeypatch.setattr(ros_harness.GraphProbe, '__init__', refuse)

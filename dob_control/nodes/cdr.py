@@ -6,7 +6,7 @@ take (`rclpy.serialization.serialize_message`: about 17 us for a PoseStamped her
 generated setters' checks on each field assigned before it); these two layouts are fixed, so
 `struct` does the same in about 1-2 us. A publisher takes the bytes as they are
 (``Publisher.publish(bytes)``: rclpy's public serialized path) and a take returns them
-(``take_message(type, raw=True)``). `test/test_cdr.py` checks both directions against
+(``take_message(type, raw=True)``). `test/unit/test_cdr.py` checks both directions against
 rclpy's own serialization, for frame ids of every alignment.
 
 Layout (ROS 2's CDR, little endian, XCDR1; alignment counted from the end of the 4-byte

@@ -681,9 +681,16 @@ def _exit_status(prog: str, code) -> int:
     return int(code or 0)
 
 
-def _run_node(node_factory, prog, description, parameters, argv) -> int:
-    install_signal_handlers()
-    argv = list(sys.argv if argv is None else argv)
+def check_command_line(argv, prog: str, description: str = '', parameters=()):
+    """
+    Check a node's command line as `run_node` does before rclpy starts; print nothing.
+
+    ``parameters``: as for `run_node`. Returns ``(problem, warnings, options)``: the one line
+    refusing it (without ``PROG: error:``; `run_node` prints it and exits 2) or None, the
+    warning lines (without ``PROG:``), and the parsed options (None when refused). ``--help``
+    and an argparse refusal raise ``SystemExit`` as argparse does (0; 2 after one line on
+    stderr). The checks between parameters are the node's, at start.
+    """
     from rclpy.utilities import remove_ros_args
 
     from dob_control.parameters import ParameterTable
@@ -695,28 +702,38 @@ def _run_node(node_factory, prog, description, parameters, argv) -> int:
         formatter_class=argparse.RawDescriptionHelpFormatter)
     problem = params_file_problem(argv)
     if problem:
-        print(f'{prog}: error: {problem}', file=sys.stderr)
-        return EXIT_USAGE
+        return problem, [], None
     try:
         rest = remove_ros_args(argv)
     except Exception as err:  # noqa: BLE001 - RCLInvalidROSArgsError, UnknownROSArgsError
-        print(f'{prog}: error: {ros_args_message(err, table)}', file=sys.stderr)
-        return EXIT_USAGE
+        return ros_args_message(err, table), [], None
     parser.add_argument('--check-args', action='store_true',
                         help='check the command line and every -p value as at start, then '
                              'exit: 0, or 2 with the one line; nothing starts (the rules '
                              'between parameters are checked by the node at start)')
     options = parser.parse_args(rest[1:])
+    warnings = []
     if parameters:
         problem, warnings = unknown_parameter_problem(argv, prog, (p[0] for p in parameters))
         if problem is None and table is not None:
             problem = parameter_rule_problem(argv, prog, table)
             warnings += replaced_rule_warnings(argv, prog)
         if problem:
-            print(f'{prog}: error: {problem}', file=sys.stderr)
-            return EXIT_USAGE
-        for line in warnings:
-            print(f'{prog}: {line}', file=sys.stderr)
+            return problem, [], None
+    return None, warnings, options
+
+
+def _run_node(node_factory, prog, description, parameters, argv) -> int:
+    install_signal_handlers()
+    argv = list(sys.argv if argv is None else argv)
+    from dob_control.parameters import ParameterTable
+    table = parameters if isinstance(parameters, ParameterTable) else None
+    problem, warnings, options = check_command_line(argv, prog, description, parameters)
+    if problem:
+        print(f'{prog}: error: {problem}', file=sys.stderr)
+        return EXIT_USAGE
+    for line in warnings:
+        print(f'{prog}: {line}', file=sys.stderr)
     if options.check_args:
         return EXIT_DONE
     if stop_requested() is not None:

@@ -24,7 +24,7 @@ Private rclpy API
 rclpy has no public wait set: the wait set and the take are the ones its executors use
 (``rclpy.impl.implementation_singleton.rclpy_implementation``: ``WaitSet``,
 ``Subscription.take_message``; ``Context.handle``, ``Subscription.handle``). They are used
-here and nowhere else; ``test/test_hot_path.py`` exercises each of them, so an rclpy upgrade
+here and nowhere else; ``test/unit/test_hot_path.py`` exercises each of them, so an rclpy upgrade
 that changes them fails that test by name rather than a node at run time.
 """
 from __future__ import annotations

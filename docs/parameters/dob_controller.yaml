@@ -1,4 +1,4 @@
-# generated from the dob_controller TABLE by test/test_parameter_docs.py
+# generated from the dob_controller TABLE by test/unit/test_parameter_docs.py
 dob_controller:
   nominal_model:
     type: string

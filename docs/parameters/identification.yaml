@@ -1,4 +1,4 @@
-# generated from the identification TABLE by test/test_parameter_docs.py
+# generated from the identification TABLE by test/unit/test_parameter_docs.py
 identification:
   experiment:
     type: string

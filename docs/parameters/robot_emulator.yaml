@@ -1,4 +1,4 @@
-# generated from the robot_emulator TABLE by test/test_parameter_docs.py
+# generated from the robot_emulator TABLE by test/unit/test_parameter_docs.py
 robot_emulator:
   rate_hz:
     type: double

@@ -1,44 +1,52 @@
 """
-Bad input to the executables.
+The wording of every refusal of a bad command line, checked in-process.
 
-Exit status 2, exactly one line on stderr, nothing written, and for the nodes before any waiting
-(no robot runs on the domain here, so a node that waited for one would sit out its 30 s
-wait_timeout_s and then exit 1 naming the robot: the exit code and the line tell, not the time).
-The subprocess time-out only ends a hang: a refusal can take tens of seconds on a loaded machine
-(one took more than 25 s beside a second suite and a pip install: the executable's imports).
+Each case runs the functions the executables run on their command line, in their order:
+`dob_control.nodes.entry.check_command_line` (what ``run_node`` checks before rclpy starts:
+the parameter files, rcl's argument parser, argparse, the names and every ``-p`` value alone),
+then the node's own start-up check of its values (``validate`` of
+`dob_control.controller_params`, `dob_control.identification_params`, and of
+`robot_emulator.parameters` as the emulator node calls them), and for ``dob-analyze`` its
+``main(argv)``. The line is the one ``run_node`` would print (``PROG: error: WHAT``): exactly one
+line, the words the user needs, nothing written in the working directory. That the
+executables print that line, exit with status 2 and write nothing is checked end to end, once
+per executable, in test/integration/test_bad_input.py.
 """
 from __future__ import annotations
 
-import os
-import subprocess
 from pathlib import Path
 
 import pytest
+import yaml
 
-from ros_harness import executable_path
+from dob_control import controller_params, identification_params
+from dob_control.cli import main as cli
+from dob_control.nodes import entry
+from dob_control.nodes.rcl_yaml import parse_value
+from dob_control.parameters import ParameterError
+from robot_emulator import parameters as emulator_params
+from robot_emulator.emulator import Emulator
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 BAG = ROOT / 'bags' / 'identification' / 'linear_pose1_x_rep1.mcap'
 README = ROOT / 'README.md'
+TABLES = {'dob_controller': controller_params.TABLE,
+          'identification': identification_params.TABLE,
+          'robot_emulator': emulator_params.TABLE}
 
 
-def _run(exe, *args, cwd, timeout=180.0):
-    proc = subprocess.run([str(executable_path(exe)), *args], cwd=cwd, capture_output=True,
-                          text=True, timeout=timeout, stdin=subprocess.DEVNULL,
-                          env=dict(os.environ, RCUTILS_LOGGING_BUFFERED_STREAM='0'))
-    return proc.returncode, proc.stdout, proc.stderr
-
-
-def _files(directory: Path) -> set:
+def files(directory: Path) -> set:
     return {p.relative_to(directory) for p in directory.rglob('*')}
 
 
 @pytest.fixture
-def scratch(tmp_path):
+def scratch(tmp_path, monkeypatch):
+    """Make a working directory with the files the cases name; the cases run in it."""
     (tmp_path / 'bad.yaml').write_text('foo: [\n')
     (tmp_path / 'a_file').write_text('not a directory\n')
     (tmp_path / 'scalar.yaml').write_text('hi\n')                       # rcl: no parameters
     (tmp_path / 'typo.yaml').write_text('/**:\n  ros_parameters:\n    tau_n: 0.05\n')
+    monkeypatch.chdir(tmp_path)
     return tmp_path
 
 
@@ -91,6 +99,12 @@ NODE_CASES = [
      "error: invalid start-up parameters: nominal_model = 'fourth'"),
     ('robot_emulator', ['--ros-args', '-p', 'pose:=pose9'],
      "error: invalid parameters: unknown pose 'pose9'"),
+    # the emulator owns the clock; it reports its linear model, which no one sets
+    ('robot_emulator', ['--ros-args', '-p', 'lockstep:=true', '-p', 'use_sim_time:=true'],
+     'invalid parameters: use_sim_time = true is not allowed: robot_emulator owns the clock'),
+    ('robot_emulator', ['--ros-args', '-p', 'lockstep:=true', '-p',
+                        'linear_model_x:=[1.0,2.0,3.0,4.0,5.0]'],
+     'linear_model_x = [1, 2, 3, 4, 5]: reported by the emulator, not settable'),
     # a -p of another type than the parameter file's value: rcl keeps both and rclpy hands the
     # node the file's, in either order; refused as without the file
     *[('dob_controller', args, 'parameter axes: [x] is string_array, axes is bool_array (3 '
@@ -117,20 +131,94 @@ NODE_CASES = [
 ]
 
 
+def _start_values(exe: str, argv: list[str], defaults: dict) -> dict:
+    """
+    Return the values a node starts with: `defaults`, each ``-p`` as rcl parses it on top.
+
+    ``parse_value`` gives None for an empty string (``-p "output_dir:=''"``): YAML's value.
+    """
+    assert '--params-file' not in entry.ros_section(argv), 'cases refused at start: -p only'
+    values = dict(defaults)
+    for node, name, text, _ in entry.parameter_rules(argv):
+        if entry.rule_applies(node, exe):
+            parsed = parse_value(text)
+            values[name] = parsed[1] if parsed else yaml.safe_load(text)
+    return values
+
+
+def _node_start_problem(exe: str, argv: list[str]) -> str | None:
+    """
+    Return what the node's constructor refuses (``SystemExit(text)``), worded as it does.
+
+    dob_controller: 'invalid start-up parameters: ' + `controller_params.validate`'s reason;
+    identification: `identification_params.validate`'s; robot_emulator: 'invalid parameters:
+    ' + `sim_time_problem`, ``FIGURES_TABLE.validate`` under the preset's defaults, or
+    `reported_problem` (a ``linear_model_*`` given unlike the emulator's own figures).
+    """
+    try:
+        if exe == 'dob_controller':
+            controller_params.validate(
+                _start_values(exe, argv, controller_params.TABLE.defaults()))
+        elif exe == 'identification':
+            identification_params.validate(
+                _start_values(exe, argv, identification_params.TABLE.defaults()))
+        else:
+            preset = _start_values(exe, argv, emulator_params.TABLE.defaults())['preset']
+            defaults = emulator_params.preset_defaults(preset)
+            values = _start_values(exe, argv, defaults)
+            why = emulator_params.sim_time_problem(values.get('use_sim_time', False))
+            if why:
+                return f'invalid parameters: {why}'
+            figures = emulator_params.FIGURES_TABLE.validate(
+                {k: values[k] for k in emulator_params.FIGURES_TABLE.names}, defaults)
+            emu = Emulator(emulator_params.Config.from_parameters(figures))
+            reported = emulator_params.reported_linear_model(emu.linear_axis_figures())
+            why = emulator_params.reported_problem(
+                _start_values(exe, argv, {**defaults, **reported}), reported)
+            if why:
+                return f'invalid parameters: {why}'
+    except ParameterError as err:
+        return (f'invalid start-up parameters: {err}' if exe == 'dob_controller' else
+                str(err) if exe == 'identification' else f'invalid parameters: {err}')
+    return None
+
+
+def refusal(exe: str, args: list[str], capsys) -> list[str]:
+    """Return the lines a node executable given ``args`` prints on stderr before exiting 2."""
+    argv = [exe, *args]
+    try:
+        problem, _, _ = entry.check_command_line(argv, exe, '', TABLES[exe])
+    except SystemExit as stop:                      # argparse: one line on stderr
+        assert stop.code == entry.EXIT_USAGE
+        return capsys.readouterr().err.splitlines()
+    problem = problem or _node_start_problem(exe, argv)
+    assert problem, f'{exe} {" ".join(args)} is not refused'
+    return f'{exe}: error: {problem}'.splitlines()
+
+
 @pytest.mark.parametrize('exe,args,words', NODE_CASES,
                          ids=[f'{c[0]}:{" ".join(c[1])}' for c in NODE_CASES])
-def test_node_refuses_in_one_line(scratch, exe, args, words):
-    before = _files(scratch)
-    code, out, err = _run(exe, *args, cwd=scratch)
-    lines = err.splitlines()
-    assert code == 2, (code, err)
-    assert len(lines) == 1, err
+def test_node_refuses_in_one_line(scratch, capsys, exe, args, words):
+    before = files(scratch)
+    lines = refusal(exe, args, capsys)
+    assert len(lines) == 1, lines
     assert words in lines[0], lines[0]
-    assert 'Traceback' not in err + out
-    assert _files(scratch) == before
+    assert 'Traceback' not in lines[0]
+    assert files(scratch) == before
 
 
-def _cli_cases(d: Path):
+def test_a_good_command_line_is_not_refused(scratch):
+    """The cases' refusals come from their bad value: the same lines with good ones pass."""
+    for exe, args in [('dob_controller', ['--ros-args', '-p', 'tau_n:=0.02']),
+                      ('identification', ['--ros-args', '-p', 'experiment:=step', '-p',
+                                          'duration_s:=3.0', '-p', 'step_time_s:=2.0']),
+                      ('robot_emulator', ['--ros-args', '-p', 'pose:=left_high'])]:
+        problem, _, options = entry.check_command_line([exe, *args], exe, '', TABLES[exe])
+        assert problem is None and not options.check_args
+        assert _node_start_problem(exe, [exe, *args]) is None, (exe, args)
+
+
+def cli_cases(d: Path):
     out = str(d / 'out')
     under_file = str(d / 'a_file' / 'sub')
     return [
@@ -157,29 +245,32 @@ def _cli_cases(d: Path):
     ]
 
 
-@pytest.mark.parametrize('index', range(len(_cli_cases(Path('/x')))))
-def test_dob_analyze_refuses_in_one_line(scratch, index):
-    args, words = _cli_cases(scratch)[index]
-    before = _files(scratch)
-    code, out, err = _run('dob-analyze', *args, cwd=scratch, timeout=120.0)
+@pytest.mark.parametrize('index', range(len(cli_cases(Path('/x')))))
+def test_dob_analyze_refuses_in_one_line(scratch, capsys, index):
+    args, words = cli_cases(scratch)[index]
+    before = files(scratch)
+    try:
+        code = cli.main(args)
+    except SystemExit as stop:                      # argparse
+        code = stop.code
+    out, err = capsys.readouterr()
     lines = err.splitlines()
     assert code == 2, (args, code, err)
     assert len(lines) == 1, (args, err)
     assert words in lines[0], (args, lines[0])
     assert out == ''
-    assert _files(scratch) == before, args
+    assert files(scratch) == before, args
 
 
 def test_unknown_names_in_a_parameter_file_are_named_not_refused(tmp_path):
     """A file may be shared between nodes: its unknown keys are one warning line each."""
-    from dob_control.nodes.entry import unknown_parameter_problem
     f = tmp_path / 'p.yaml'
     f.write_text('/**:\n  ros__parameters:\n    tau_nn: 0.1\n    tau_n: 0.05\n'
                  'other_node:\n  ros__parameters:\n    anything: 1\n'
                  '/**/dob_controller:\n  ros__parameters:\n    q_cutof_hz: 7.5\n')
     argv = ['dob_controller', '--ros-args', '--params-file', str(f), '-p', 'tau_n:=0.02']
-    problem, warnings = unknown_parameter_problem(argv, 'dob_controller',
-                                                  ['tau_n', 'q_cutoff_hz'])
+    problem, warnings = entry.unknown_parameter_problem(argv, 'dob_controller',
+                                                        ['tau_n', 'q_cutoff_hz'])
     assert problem is None
     assert len(warnings) == 2 and 'tau_nn' in warnings[0] and 'did you mean tau_n' in warnings[0]
     assert 'q_cutof_hz' in warnings[1] and 'anything' not in ' '.join(warnings)

@@ -333,3 +333,85 @@ def test_restart_clock_restamps_the_current_outputs_and_the_steps_after():
     assert e.outputs().stamp_ns == 5_000_000_000
     assert np.array_equal(e.outputs().position, before)      # only the stamp moves
     assert e.advance(None).stamp_ns == 5_000_000_000 + e.T_ns
+
+
+# -- the step core driven as the lockstep node drives it --------------------------------------
+# (the same runs over DDS, with the installed executable: test/integration/test_emulator_ros.py)
+
+T_S = 0.002
+
+
+def multisine(N, lines, rms):
+    """Schroeder-phased multisine, one period of N samples, on the given DFT lines."""
+    K = len(lines)
+    phases = -np.pi * np.arange(K) * (np.arange(K) + 1) / K
+    k = np.arange(N)
+    x = sum(np.cos(2 * np.pi * ln * k / N + ph) for ln, ph in zip(lines, phases))
+    return x * rms / np.std(x)
+
+
+def stepped(emu, vi):
+    """
+    Drive `emu` with command velocities ``vi`` (n, 3) as a lockstep client does, m/s.
+
+    ``P_k = p_{k-1} + vi_k T``, ``p_{-1}`` the resting reported position. Returns the reported
+    velocities (n + 1, 3), m/s: the resting one, then one per step.
+    """
+    p = emu.outputs().position.copy()
+    vs = [emu.outputs().velocity.copy()]
+    for v in vi:
+        p = p + v * emu.T
+        vs.append(emu.advance(p).velocity.copy())
+    return np.array(vs)
+
+
+def test_stepped_frequency_response_linear_pose1_matches_exact_tdr():
+    """
+    Multisine on x, linear preset, pose 1.
+
+    Measured (finite-difference command velocity -> reported velocity) equals the sampled
+    continuous Td R for the same ZOH input, within 1 % and 1 degree up to 40 Hz, with Vi_k
+    indexed by the stamp t_k it answers (the documented convention). Indexed as 'p_k reached at
+    t_k' it is one whole sample later (z^-1).
+    """
+    from test_axis_dynamics import sampled_tdr
+    N, periods = 1000, 3
+    lines = np.arange(1, 81)  # 0.5 .. 40 Hz
+    vi = np.zeros((N * periods, 3))
+    vi[:, 0] = np.tile(multisine(N, lines, 0.01), periods)
+    vs = stepped(Emulator(Config.from_preset('linear', lockstep=True)), vi)
+    w = slice(N, N * periods)        # v[n] at stamp t_n, vi[n] answered t_n: the last two periods
+    U = np.fft.fft(vi[w, 0].reshape(-1, N), axis=1).mean(axis=0)
+    Y = np.fft.fft(vs[:-1][w, 0].reshape(-1, N), axis=1).mean(axis=0)
+    f = lines / (N * T_S)
+    H = Y[lines] / U[lines]
+    ref = sampled_tdr(f)
+    assert np.abs(np.abs(H) / np.abs(ref) - 1).max() < 0.01
+    assert np.degrees(np.abs(np.angle(H / ref))).max() < 1.0
+    # the other indexing convention: the same data are ref * exp(-j w T)
+    shifted = np.degrees(np.abs(np.angle(H / (ref * np.exp(-2j * np.pi * f * T_S)))))
+    assert shifted[-1] > 10  # 14.4 degrees at 40 Hz: the whole sample is real
+    assert np.all(vs[:, 1:] == 0.0)  # no coupling in the linear preset: y and z do not move
+
+
+def test_six_poses_stepped_agree_below_5hz_and_spread_above_13hz():
+    """
+    Interleaved multisines on x, y, z, linear preset, each of the six poses, stepped.
+
+    Lines 3m+1, 3m+2, 3m+3 of a 1 s period; the response at each pose against pose 1's.
+    """
+    N = 500
+    lines = {ax: np.arange(1 + ax, 41, 3) for ax in range(3)}
+    vi = np.zeros((2 * N, 3))
+    for ax in range(3):
+        vi[:, ax] = np.tile(multisine(N, lines[ax], 0.006), 2)
+    H = {}
+    for pose in range(1, 7):
+        vs = stepped(Emulator(Config.from_preset('linear', lockstep=True, pose=str(pose))), vi)
+        H[pose] = {ax: np.fft.fft(vs[:-1][N:, ax])[lines[ax]] / np.fft.fft(vi[N:, ax])[lines[ax]]
+                   for ax in range(3)}
+    for pose in range(2, 7):
+        lo = max(np.abs(H[pose][ax] / H[1][ax] - 1)[lines[ax] <= 5].max() for ax in range(3))
+        hi = max(np.abs(H[pose][ax] / H[1][ax] - 1)[lines[ax] >= 13].max() for ax in range(3))
+        assert lo < 0.12, (pose, lo)
+        assert hi > 0.3, (pose, hi)

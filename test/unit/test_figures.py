@@ -32,7 +32,7 @@ from matplotlib.colors import to_rgba
 from dob_control import plot_style
 from dob_control.cli.main import main
 
-BAGS = Path(__file__).resolve().parents[1] / 'bags' / 'identification'
+BAGS = Path(__file__).resolve().parents[2] / 'bags' / 'identification'
 UNIT = re.compile(r'\([^()]+\)')
 VR = 0.0393
 TUNED_FQ = 6.507477754901005

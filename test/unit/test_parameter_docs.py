@@ -3,14 +3,14 @@ docs/parameters.md and docs/parameters/*.yaml are the nodes' parameter tables, u
 
 Each node's `TABLE` (a `dob_control.parameters.ParameterTable`) is the one source of its
 descriptors, ``--help`` and these documents. Regenerate them after changing a table with
-``.venv/bin/python test/test_parameter_docs.py`` (this file as a script writes them).
+``.venv/bin/python test/unit/test_parameter_docs.py`` (this file as a script writes them).
 """
 import sys
 from pathlib import Path
 
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / 'docs' / 'parameters.md'
 YAML_DIR = ROOT / 'docs' / 'parameters'
 
@@ -19,7 +19,7 @@ INTRO = """\
 
 Generated from each node's `TABLE` (`dob_control/controller_params.py`,
 `robot_emulator/parameters.py`, `dob_control/identification_params.py`) by
-`test/test_parameter_docs.py`, which fails when this file is out of date; `<exe> --help` and
+`test/unit/test_parameter_docs.py`, which fails when this file is out of date; `<exe> --help` and
 the ROS descriptors (`ros2 param describe`) come from the same tables. Types are ROS parameter
 types (`-p tau_n:=1` is an integer and refused for a double: write `1.0`); read-only parameters
 are set at start only. The same tables in the YAML schema of generate_parameter_library are in
@@ -49,7 +49,7 @@ def render() -> dict:
             parts.append(f'{note}\n')
         parts.append('\n' + table.markdown(defaults) + '\n')
         out[YAML_DIR / f'{node}.yaml'] = (
-            f'# generated from the {node} TABLE by test/test_parameter_docs.py\n'
+            f'# generated from the {node} TABLE by test/unit/test_parameter_docs.py\n'
             + yaml.safe_dump(table.gpl_yaml(), sort_keys=False, width=99))
     out[DOC] = ''.join(parts)
     return out
@@ -59,7 +59,7 @@ def test_parameter_documents_are_current():
     stale = [str(p.relative_to(ROOT)) for p, text in render().items()
              if not p.exists() or p.read_text() != text]
     assert not stale, (f'out of date: {", ".join(stale)}; regenerate with '
-                       '.venv/bin/python test/test_parameter_docs.py')
+                       '.venv/bin/python test/unit/test_parameter_docs.py')
 
 
 def test_yaml_follows_generate_parameter_library_schema():

@@ -296,7 +296,7 @@ def test_invalid_startup_parameters_exit_with_a_reason(node_log_dir):
 
 def test_params_file_is_read(probe, node_log_dir):
     from pathlib import Path
-    cfg = Path(__file__).resolve().parents[1] / 'config' / 'dob_reduced.yaml'
+    cfg = Path(__file__).resolve().parents[2] / 'config' / 'dob_reduced.yaml'
     NodeProcess('dob_controller', log_dir=node_log_dir, ros_args=['--params-file', str(cfg)])
     robot = Robot(probe)
     robot.wait_connected()

@@ -3,21 +3,19 @@
 
 The recordings are made by scripts/record_identification.sh from the emulator. Checked: the fit,
 the small-gain claims, the CLI contract, and that an independent reader decodes every message of
-every bag.
+every bag. The CLI runs in-process (`analyze.run`).
 """
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-BAGS = Path(__file__).resolve().parent.parent / 'bags' / 'identification'
+import analyze
+
+BAGS = Path(__file__).resolve().parents[2] / 'bags' / 'identification'
 LINEAR = sorted(BAGS.glob('linear_pose*_x_rep1.mcap'))
-CLI = [sys.executable, '-c', 'import sys; from dob_control.cli.main import main; sys.exit(main())',
-       'identify']
 
 
 def _truth(js, stderr, bag, axis='x'):
@@ -41,9 +39,7 @@ def _truth(js, stderr, bag, axis='x'):
 @pytest.fixture(scope='module')
 def linear_result(tmp_path_factory):
     out = tmp_path_factory.mktemp('identify')
-    proc = subprocess.run(CLI + [str(p) for p in LINEAR] + ['--out', str(out), '--json',
-                                                            '--truth'],
-                          capture_output=True, text=True, timeout=600)
+    proc = analyze.run('identify', *LINEAR, '--out', out, '--json', '--truth')
     assert proc.returncode == 0, proc.stderr[-3000:]
     return json.loads(proc.stdout), out, proc.stderr
 
@@ -110,7 +106,7 @@ def test_progress_goes_to_stderr(linear_result):
     ([str(LINEAR[0]), '--out', '/tmp/x', '--fq', '-3'], '--fq must be positive'),
 ])
 def test_bad_arguments_exit_non_zero_with_one_line(args, words):
-    proc = subprocess.run(CLI + args, capture_output=True, text=True, timeout=120)
+    proc = analyze.run('identify', *args)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and words in lines[0], proc.stderr
@@ -134,9 +130,8 @@ def test_realistic_pose1_fit_within_10_percent_of_the_emulator_figures(tmp_path)
     reads about -20 % with a 30 % standard error; the other figures stay within 2.3 %.
     """
     assert len(REALISTIC) >= 2
-    proc = subprocess.run(CLI + [str(p) for p in REALISTIC] + [
-        '--out', str(tmp_path), '--json', '--truth', '--quiet'],
-        capture_output=True, text=True, timeout=300)
+    proc = analyze.run('identify', *REALISTIC, '--out', tmp_path, '--json', '--truth',
+                       '--quiet')
     assert proc.returncode == 0, proc.stderr[-2000:]
     js = json.loads(proc.stdout)
     truth, err = _truth(js, proc.stderr, REALISTIC[0])

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SCRIPTS = ROOT / 'scripts'
 FAKE_ROS2 = ROOT / 'test' / 'fake_ros2'
 ROS2_MODES = ('no-ros2', 'ros2-stand-in')

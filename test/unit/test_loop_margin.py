@@ -3,19 +3,18 @@ The controller refuses a setting whose DOB loop would ring (`controller_params.c
 
 ROS-free: the signed gain margin of `sampled_loop.gain_margin_db` against the spectral radius
 of the robot scaled another way (its numerator, through `sample_plant`), the refusal's
-wording, `min_gain_margin_db`, and the shipped settings. Over DDS: a start-up with a refused
-combination exits 2 with one line, and a live ``ros2 param set`` is refused and changes
-nothing.
+wording (also of a refused start-up), `min_gain_margin_db`, and the shipped settings. Over
+DDS (test/integration/test_loop_margin_node.py): a live ``ros2 param set`` is refused and
+changes nothing.
 """
 from __future__ import annotations
 
-import os
 import re
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from dob_control import sampled_loop as sl
 from dob_control.controller_params import (DEFAULTS, ParamError, build_model, loop_margin,
@@ -24,7 +23,7 @@ from dob_control.delay_check import controller_values
 from dob_control.nominal_models import QFilter
 from dob_control.plant import RobotPlant
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = sorted((ROOT / 'config').glob('dob_*.yaml'))
 
 
@@ -154,60 +153,26 @@ def _literal(text: str):
         return text
 
 
-# -- over DDS --------------------------------------------------------------------------------
+def test_a_refused_combination_at_start_up_is_one_line():
+    """
+    A refused pair at start-up is one line (what ``dob_controller`` prints; exit 2).
 
-def _run_controller(*ros_args, timeout=180.0):
-    from ros_harness import executable_path
-    proc = subprocess.run([str(executable_path('dob_controller')), '--ros-args', *ros_args],
-                          capture_output=True, text=True, timeout=timeout,
-                          stdin=subprocess.DEVNULL,
-                          env=dict(os.environ, RCUTILS_LOGGING_BUFFERED_STREAM='0'))
-    return proc.returncode, proc.stderr
-
-
-@pytest.mark.ros
-def test_a_refused_combination_at_start_up_is_one_line_and_exit_2():
-    code, err = _run_controller('--params-file', str(ROOT / 'config' / 'dob_proposed.yaml'),
-                                '-p', 'q_cutoff_hz:=249.9')
-    lines = err.splitlines()
-    assert code == 2, (code, err)
-    assert len(lines) == 1, err
+    ``--params-file dob_proposed.yaml -p q_cutoff_hz:=249.9``: each value alone passes the
+    command-line check, the node's `validate` refuses the pair in its constructor
+    (test/integration/test_bad_input.py runs this command line end to end).
+    """
+    from dob_control.controller_params import TABLE
+    from dob_control.nodes import entry
+    config = ROOT / 'config' / 'dob_proposed.yaml'
+    argv = ['dob_controller', '--ros-args', '--params-file', str(config),
+            '-p', 'q_cutoff_hz:=249.9']
+    problem, _, _ = entry.check_command_line(argv, 'dob_controller', '', TABLE)
+    assert problem is None
+    values = {**DEFAULTS, **yaml.safe_load(config.read_text())['/**']['ros__parameters'],
+              'q_cutoff_hz': 249.9}
+    with pytest.raises(ParamError) as refused:
+        validate(values)
+    lines = f'dob_controller: error: invalid start-up parameters: {refused.value}'.splitlines()
+    assert len(lines) == 1, lines
     assert 'q_cutoff_hz = 249.9 Hz' in lines[0] and 'unstable' in lines[0], lines[0]
     assert 'min_gain_margin_db = 6 dB' in lines[0], lines[0]
-
-
-def test_a_live_change_is_refused_with_its_margin_and_changes_nothing(probe, node_log_dir):
-    from rclpy.parameter import Parameter, parameter_value_to_python
-    from rclpy.parameter_client import AsyncParameterClient
-
-    from ros_harness import NodeProcess
-    ctl = NodeProcess('dob_controller', log_dir=node_log_dir,
-                      ros_args=['--params-file', str(ROOT / 'config' / 'dob_proposed.yaml')])
-    client = AsyncParameterClient(probe.node, 'dob_controller')
-    probe.wait_for_node('/dob_controller')
-    probe.spin_until(lambda: client.wait_for_services(0.01), 30, 'parameter services')
-
-    def set_(**values):
-        fut = client.set_parameters([Parameter(k, value=x) for k, x in values.items()])
-        probe.spin_until(fut.done, 10, 'set_parameters')
-        return fut.result().results[0]
-
-    def get(name):
-        fut = client.get_parameters([name])
-        probe.spin_until(fut.done, 10, 'get_parameters')
-        return parameter_value_to_python(fut.result().values[0])
-
-    r = set_(q_cutoff_hz=249.9)
-    assert not r.successful
-    assert r.reason.startswith('refused: ') and r.reason.endswith('; nothing changed')
-    assert 'q_cutoff_hz = 249.9 Hz' in r.reason and 'gain margin -' in r.reason, r.reason
-    assert get('q_cutoff_hz') == 7.5
-    r = set_(tau_n=0.0265)                          # a good change still goes through
-    assert r.successful, r.reason
-    # lowered, the margin lets an experiment past the boundary; raised again, refused
-    assert set_(min_gain_margin_db=-40.0).successful
-    assert set_(q_cutoff_hz=249.9).successful
-    r = set_(min_gain_margin_db=6.0)
-    assert not r.successful and 'min_gain_margin_db = 6 dB' in r.reason, r.reason
-    assert get('min_gain_margin_db') == -40.0
-    assert ctl.alive()

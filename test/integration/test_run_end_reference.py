@@ -22,7 +22,7 @@ import pytest
 
 from ros_harness import NodeProcess
 
-CONFIG = Path(__file__).resolve().parents[1] / 'config'
+CONFIG = Path(__file__).resolve().parents[2] / 'config'
 VR = 0.03                           # m/s along +y
 S = 1_000_000_000
 SETTLE_NS = 1 * S                   # robot time from the exit to the checked window

@@ -214,16 +214,10 @@ def test_step_mode_publishes_the_reference_ahead_and_records(tmp_path, probe):
     node.destroy_node()
 
 
-@pytest.mark.parametrize('params,words', [
-    (dict(repetitions=0), 'repetitions: 0 is outside the allowed range 1 .. 1000'),
-    (dict(experiment='sweep'), "experiment = 'sweep': unknown; allowed one of multisine, step"),
-    (dict(poses=['9']), 'unknown pose'),
-])
-def test_bad_parameters_exit_2_with_the_reason(tmp_path, params, words):
-    ident = NodeProcess('identification', params=dict(output_dir=str(tmp_path),
-                                                      emulator_node="''", **params))
-    assert ident.proc.wait(60) == 2
-    assert words in ident.log()
+# A bad start-up parameter (repetitions 0, an unknown experiment or pose) ends the node with
+# one line and exit 2 before it waits for anything: its wording is test/unit/test_refusals.py's
+# (the functions the node runs), the exit status and the line end to end
+# test/integration/test_bad_input.py's.
 
 
 def test_step_mode_without_a_controller_ends_after_wait_timeout_s(tmp_path):

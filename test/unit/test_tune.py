@@ -2,18 +2,18 @@
 `dob-analyze tune` and its core, checked against computations that do not share its code.
 
 The search runs on two of the shipped linear recordings (poses 1 and 4: 4 has the least
-margin of the six) with a coarse grid, to stay fast; one CLI run writes the files.
+margin of the six) with a coarse grid, to stay fast; one CLI run (in-process) writes the
+files. The scripts over it refuse bad arguments: test/integration/test_tune_scripts.py.
 """
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
+import analyze
 from dob_control import model_fit as mf
 from dob_control import sampled_loop as sl
 from dob_control import tuning as tu
@@ -21,11 +21,9 @@ from dob_control.closed_loop import step_response as continuous_step
 from dob_control.nominal_models import NoDob, Proposed, QFilter
 from dob_control.plant import RobotPlant
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 BAGS = ROOT / 'bags' / 'identification'
 TWO = [BAGS / 'linear_pose1_x_rep1.mcap', BAGS / 'linear_pose4_x_rep1.mcap']
-SCRIPTS = ROOT / 'scripts'
-DOB_ANALYZE = str(Path(sys.executable).with_name('dob-analyze'))
 
 
 @pytest.fixture(scope='module')
@@ -45,9 +43,7 @@ def coarse(res):
 @pytest.fixture(scope='module')
 def cli_out(tmp_path_factory):
     out = tmp_path_factory.mktemp('tune') / 'out'
-    p = subprocess.run([DOB_ANALYZE, 'tune', *map(str, TWO),
-                        '--out', str(out), '--json', '--quiet'],
-                       capture_output=True, text=True, timeout=600)
+    p = analyze.run('tune', *TWO, '--out', out, '--json', '--quiet')
     assert p.returncode == 0, p.stderr
     return out, json.loads(p.stdout)
 
@@ -192,9 +188,7 @@ def test_cli_writes_a_parameter_file_rcl_and_the_controller_accept(cli_out):
 
 def test_one_pose_says_what_it_does_not_cover(tmp_path):
     out = tmp_path / 'o'
-    p = subprocess.run([DOB_ANALYZE, 'tune', str(TWO[0]),
-                        '--out', str(out), '--quiet'], capture_output=True, text=True,
-                       timeout=600)
+    p = analyze.run('tune', TWO[0], '--out', out, '--quiet')
     assert p.returncode == 0, p.stderr
     assert 'Only pose1 was measured' in (out / 'tune_summary.md').read_text()
 
@@ -235,8 +229,7 @@ def test_bad_input_is_one_line_and_exit_2_and_nothing_written(tmp_path, case):
     # every refusal comes before any work, so without --quiet too no progress line precedes
     # it; only a truncated file is found while its data are read (after 'reading 1/1')
     quiet = ['--quiet'] if case == 'truncated' else []
-    p = subprocess.run([DOB_ANALYZE, 'tune', *args, '--out', str(out), *quiet],
-                       capture_output=True, text=True, timeout=300)
+    p = analyze.run('tune', *args, '--out', out, *quiet)
     assert p.returncode == 2, (p.stdout, p.stderr)
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith('dob-analyze tune: error:'), p.stderr
@@ -244,25 +237,3 @@ def test_bad_input_is_one_line_and_exit_2_and_nothing_written(tmp_path, case):
     words = {'presets': 'presets', 'step': 'multisine', 'truncated': 'recording',
              'margin0': '--margin', 'margin-1': '--margin', 'nan': '--margin'}[case]
     assert words in lines[0]
-
-
-@pytest.mark.parametrize('script,args,words', [
-    ('delay_margin.sh', ['-x'], 'unknown option'),
-    ('delay_margin.sh', ['--bogus'], 'unknown option'),
-    ('delay_margin.sh', ['-p', 'bogus'], 'preset'),
-    ('delay_margin.sh', ['-t', '0'], 'out of range'),
-    ('delay_margin.sh', ['-y', 'nope'], 'not found'),
-    ('tune_and_verify.sh', ['-p', 'bogus'], 'preset'),
-    ('tune_and_verify.sh', ['-m', '-1'], '-m -1: negative'),
-    ('tune_and_verify.sh', ['-m', '0'], 'out of range'),
-    ('tune_and_verify.sh', ['extra'], 'unexpected argument'),
-])
-def test_scripts_refuse_bad_arguments_in_one_line_before_any_work(tmp_path, script, args,
-                                                                  words):
-    out = tmp_path / 'never'
-    p = subprocess.run(['sh', str(SCRIPTS / script), '-o', str(out), *args],
-                       capture_output=True, text=True, timeout=60)
-    assert p.returncode == 2, (p.stdout, p.stderr)
-    lines = p.stderr.strip().splitlines()
-    assert len(lines) == 1 and words in lines[0], p.stderr
-    assert not out.exists()

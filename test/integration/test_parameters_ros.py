@@ -1,11 +1,12 @@
 """
-Parameters as ROS users keep them: files through rcl's own parser, dump and reload, load.
+Parameters as ROS users keep them, over DDS: dump and reload, load; use_sim_time.
 
 `ros2 param dump` lists a node's parameters and writes them with PyYAML
 (``yaml.dump({node: {'ros__parameters': values}}, default_flow_style=False)``); a restart
 with ``--params-file`` of that file goes through rcl's YAML parser; `ros2 param load` sets
 every parameter of the file through the node's parameter services. The ros2 tools are not
 installed here: these tests do what they do with the same services and the same libraries.
+That every shipped file goes through rcl's parser is test/unit/test_parameters.py's.
 """
 from pathlib import Path
 
@@ -16,19 +17,16 @@ from ros_harness import NodeProcess
 
 from dob_control.parameters import RCLPY_OWN
 
-CONFIG = Path(__file__).resolve().parents[1] / 'config'
-PARAM_FILES = sorted(p for p in CONFIG.glob('*.yaml') if p.name != 'poses.yaml')
+CONFIG = Path(__file__).resolve().parents[2] / 'config'
 
-
-@pytest.mark.parametrize('path', PARAM_FILES, ids=lambda p: p.name)
-def test_every_config_file_loads_through_rcl(path):
-    import rclpy
-    from rclpy.context import Context
-    ctx = Context()
-    rclpy.init(args=['check', '--ros-args', '--params-file', str(path)], context=ctx)
-    rclpy.shutdown(context=ctx)
-    data = yaml.safe_load(path.read_text())
-    assert list(data) == ['/**'], f'{path.name}: keyed {list(data)}, not /** (any namespace)'
+NODES = {
+    'dob_controller': dict(ros_args=['--params-file', str(CONFIG / 'dob_proposed.yaml')]),
+    'robot_emulator': dict(params=dict(lockstep=True, preset='linear')),
+    # waits for a robot that never comes (its parameters are served meanwhile)
+    'identification': dict(ros_args=['--params-file', str(CONFIG / 'identification.yaml'),
+                                     '-p', "emulator_node:=''", '-p', 'wait_timeout_s:=600.0',
+                                     '-p', 'output_dir:=/tmp']),
+}
 
 
 class Params:
@@ -101,16 +99,6 @@ def _write_dump(tmp_path, node_name, values):
     return path
 
 
-NODES = {
-    'dob_controller': dict(ros_args=['--params-file', str(CONFIG / 'dob_proposed.yaml')]),
-    'robot_emulator': dict(params=dict(lockstep=True, preset='linear')),
-    # waits for a robot that never comes (its parameters are served meanwhile)
-    'identification': dict(ros_args=['--params-file', str(CONFIG / 'identification.yaml'),
-                                     '-p', "emulator_node:=''", '-p', 'wait_timeout_s:=600.0',
-                                     '-p', 'output_dir:=/tmp']),
-}
-
-
 @pytest.mark.parametrize('exe', sorted(NODES))
 def test_dump_restart_and_load_round_trip(exe, probe, node_log_dir, tmp_path):
     first = NodeProcess(exe, log_dir=node_log_dir, **NODES[exe])
@@ -157,8 +145,8 @@ def test_use_sim_time_on_the_controller_and_experiment_is_accepted(exe, probe, n
 def test_use_sim_time_on_the_emulator_is_refused_with_a_reason(probe, node_log_dir):
     NodeProcess('robot_emulator', log_dir=node_log_dir, params=dict(lockstep=True))
     p = Params(probe, '/robot_emulator')
-    (r,) = p.load({'use_sim_time': True})
-    assert not r.successful and 'clock' in r.reason
+    (r,) = p.load({'use_sim_time': True})        # refused at start too: test_refusals.py
+    assert not r.successful and 'use_sim_time' in r.reason and 'clock' in r.reason, r.reason
     (r,) = p.load({'use_sim_time': False})
     assert r.successful, r.reason
     # a refusal names the offending element and prints values as a user writes them

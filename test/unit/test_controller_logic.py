@@ -224,7 +224,7 @@ def test_reduced_paper_figures_and_switch_values():
 def test_parameter_files_validate(name):
     import yaml
     from pathlib import Path
-    path = Path(__file__).resolve().parents[1] / 'config' / f'{name}.yaml'
+    path = Path(__file__).resolve().parents[2] / 'config' / f'{name}.yaml'
     values = yaml.safe_load(path.read_text())['/**']['ros__parameters']
     cfg = validate(values)
     assert cfg.values['nominal_model'] == name.split('_')[1]

@@ -22,10 +22,9 @@ from std_srvs.srv import Trigger
 from robot_emulator.loop_status import RECENT_REJECTION_S
 from ros_harness import NodeProcess, executable_path
 from dob_control.nodes.hot_path import HotPath
-from test_axis_dynamics import sampled_tdr
 
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-CONFIG = Path(__file__).resolve().parent.parent / 'config'
+CONFIG = Path(__file__).resolve().parents[2] / 'config'
 T = 0.002
 
 
@@ -153,77 +152,35 @@ def test_ament_index_resolves_the_executable():
     assert (share / 'config' / 'emulator_lockstep_linear.yaml').exists()
 
 
-def test_frequency_response_linear_pose1_matches_exact_tdr(probe, node_log_dir):
+def test_lockstep_over_dds_is_the_step_core_sample_for_sample(probe, node_log_dir):
     """
-    Multisine on x, linear preset, pose 1.
+    Multisine on x, linear preset, pose 1: the node's outputs are the ROS-free core's.
 
-    Measured (finite-difference command velocity -> reported velocity) equals the sampled
-    continuous Td R for the same ZOH input, within 1 % and 1 degree up to 40 Hz, with Vi_k indexed
-    by the stamp t_k it answers (the documented convention). Indexed as 'p_k reached at t_k' it is
-    one whole sample later (z^-1).
+    The velocities reported over DDS, with Vi_k answering the stamp t_k (the documented
+    convention), equal bit for bit those of `robot_emulator.emulator.Emulator` stepped
+    in-process with the same commands; the core's response is the exact sampled Td R and its
+    six poses' spread (test/unit/test_emulator_core.py, ``stepped``). One sample off, or a
+    command lost or applied twice, and they differ.
     """
+    from robot_emulator.emulator import Config, Emulator
     proc = start({'lockstep': True, 'preset': 'linear'}, probe)
     client = LockstepClient(probe)
     client.connect()
     N, periods = 1000, 3
     lines = np.arange(1, 81)  # 0.5 .. 40 Hz
-    vx = multisine(N, lines, 0.01)
     vi = np.zeros((N * periods, 3))
-    vi[:, 0] = np.tile(vx, periods)
+    vi[:, 0] = np.tile(multisine(N, lines, 0.01), periods)
     stamps, vs, _, _ = run_lockstep(client, vi)
     assert np.all(np.diff(stamps) == 2_000_000)
     assert proc.alive()
-    # v[n] is at stamp t_n, vi[n] answered stamp t_n: use the last two periods
-    w = slice(N, N * periods)
-    U = np.fft.fft(vi[w, 0].reshape(-1, N), axis=1).mean(axis=0)
-    Y = np.fft.fft(vs[:-1][w, 0].reshape(-1, N), axis=1).mean(axis=0)
-    f = lines / (N * T)
-    H = Y[lines] / U[lines]
-    ref = sampled_tdr(f)
-    mag_err = np.abs(np.abs(H) / np.abs(ref) - 1)
-    ph_err = np.degrees(np.abs(np.angle(H / ref)))
-    print(f'FR error up to 40 Hz: magnitude {mag_err.max() * 100:.2e} %, phase '
-          f'{ph_err.max():.2e} deg')
-    assert mag_err.max() < 0.01 and ph_err.max() < 1.0
-    # the other indexing convention: the same data are ref * exp(-j w T)
-    shifted = np.degrees(np.abs(np.angle(H / (ref * np.exp(-2j * np.pi * f * T)))))
-    assert shifted[-1] > 10  # 14.4 degrees at 40 Hz: the whole sample is real
-    # no coupling in the linear preset: y and z do not move
-    assert np.all(vs[:, 1:] == 0.0)
-
-
-def test_six_poses_agree_below_5hz_and_spread_above_13hz_over_dds(probe, node_log_dir):
-    """
-    Interleaved multisines on x, y, z, linear preset, each of the six poses.
-
-    Lines 3m+1, 3m+2, 3m+3 of a 1 s period.
-    """
-    N = 500
-    lines = {ax: np.arange(1 + ax, 41, 3) for ax in range(3)}
-    vi = np.zeros((2 * N, 3))
-    for ax in range(3):
-        vi[:, ax] = np.tile(multisine(N, lines[ax], 0.006), 2)
-    H = {}
-    for pose in range(1, 7):
-        proc = start({'lockstep': True, 'preset': 'linear', 'pose': str(pose)}, probe)
-        client = LockstepClient(probe)
-        client.connect()
-        _, vs, _, _ = run_lockstep(client, vi)
-        proc.stop()
-        H[pose] = {}
-        for ax in range(3):
-            U = np.fft.fft(vi[N:, ax])
-            Y = np.fft.fft(vs[:-1][N:, ax])
-            H[pose][ax] = Y[lines[ax]] / U[lines[ax]]
-        probe.node.destroy_publisher(client.pub)
-        for s in client.hot.subscriptions:
-            probe.node.destroy_subscription(s)
-    for pose in range(2, 7):
-        lo = max(np.abs(H[pose][ax] / H[1][ax] - 1)[lines[ax] <= 5].max() for ax in range(3))
-        hi = max(np.abs(H[pose][ax] / H[1][ax] - 1)[lines[ax] >= 13].max() for ax in range(3))
-        print(f'pose {pose}: max deviation from pose 1 below 5 Hz {lo:.3f}, 13..40 Hz {hi:.3f}')
-        assert lo < 0.12
-        assert hi > 0.3
+    emu = Emulator(Config.from_preset('linear', lockstep=True))
+    p = emu.outputs().position.copy()
+    core = [emu.outputs().velocity.copy()]
+    for v in vi:
+        p = p + v * emu.T
+        core.append(emu.advance(p).velocity.copy())
+    np.testing.assert_array_equal(vs, np.array(core))
+    assert np.std(vs[:, 0]) > 0 and np.all(vs[:, 1:] == 0.0)
 
 
 def test_two_lockstep_runs_are_identical(probe, node_log_dir):
@@ -551,48 +508,15 @@ def test_stop_at_the_singularity_and_back_out_over_dds(probe, node_log_dir):
             probe.node.destroy_subscription(sub)
 
 
-def test_use_sim_time_is_refused(probe, node_log_dir):
-    """
-    The emulator owns the clock.
-
-    With use_sim_time true the start ends with one line (exit 2), and it is refused at run time
-    with a reason.
-    """
-    proc = NodeProcess('robot_emulator', params={'use_sim_time': True, 'lockstep': True})
-    assert proc.proc.wait(60) == 2
-    lines = [ln for ln in proc.log().strip().splitlines() if ln.strip()]
-    assert len(lines) == 1 and 'use_sim_time' in lines[0] and 'clock' in lines[0], lines
-    proc = start({'lockstep': True, 'preset': 'linear'}, probe)
-    cli = probe.node.create_client(SetParameters, '/robot_emulator/set_parameters')
-    assert cli.wait_for_service(timeout_sec=10)
-    pv = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=True)
-    fut = cli.call_async(SetParameters.Request(
-        parameters=[Parameter(name='use_sim_time', value=pv)]))
-    probe.spin_until(fut.done, 10, 'set use_sim_time')
-    r = fut.result().results[0]
-    assert not r.successful and 'use_sim_time' in r.reason and 'clock' in r.reason
-    pv = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=False)
-    fut = cli.call_async(SetParameters.Request(
-        parameters=[Parameter(name='use_sim_time', value=pv)]))
-    probe.spin_until(fut.done, 10, 'set use_sim_time false')
-    assert fut.result().results[0].successful
-    assert proc.alive()
-
-
 def test_linear_model_is_reported_not_settable(probe, node_log_dir):
     """
     linear_model_x/y/z are the emulator's two-mass figures at its start pose, set by itself.
 
-    A start with a value of its own ends with one line (exit 2); at run time they are
-    read-only. The figures are those of the ROS-free core with the same parameters.
+    At run time they are read-only (a start with a value of its own ends with one line:
+    test/unit/test_refusals.py). The figures are those of the ROS-free core with the same
+    parameters.
     """
     from robot_emulator.emulator import Config, Emulator
-    proc = NodeProcess('robot_emulator', params={'lockstep': True,
-                                                 'linear_model_x': [1.0, 2.0, 3.0, 4.0, 5.0]})
-    assert proc.proc.wait(60) == 2
-    lines = [ln for ln in proc.log().strip().splitlines() if ln.strip()]
-    assert len(lines) == 1 and 'linear_model_x = [1, 2, 3, 4, 5]: reported by the emulator, ' \
-        'not settable' in lines[0], lines
     proc = start({'lockstep': True, 'pose': 3}, probe)
     cli = probe.node.create_client(GetParameters, '/robot_emulator/get_parameters')
     assert cli.wait_for_service(timeout_sec=10)

@@ -168,7 +168,7 @@ def test_step_out_writes_the_figure_and_the_table_with_its_definitions(tmp_path,
 
 def test_identify_refuses_an_unknown_reference_pose_before_any_work(tmp_path, capsys):
     from pathlib import Path
-    bag = Path(__file__).resolve().parents[1] / 'bags' / 'identification' / \
+    bag = Path(__file__).resolve().parents[2] / 'bags' / 'identification' / \
         'linear_pose1_x_rep1.mcap'
     status, out, err = run(capsys, 'identify', str(bag), '--out', str(tmp_path / 'o'),
                            '--reference-pose', 'pose9')
@@ -238,7 +238,7 @@ def test_step_is_the_hidden_former_name_of_predict(capsys):
     assert 'predict' in verbs and 'steps' in verbs and 'step' not in verbs, listing
 
 
-BAGS = __import__('pathlib').Path(__file__).resolve().parents[1] / 'bags' / 'identification'
+BAGS = __import__('pathlib').Path(__file__).resolve().parents[2] / 'bags' / 'identification'
 NOT_CREATABLE = '/proc/dob_control_nope'
 """A directory no process may make, root included (os.access alone says /proc is writable)."""
 

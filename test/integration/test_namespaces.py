@@ -16,7 +16,7 @@ from pathlib import Path
 
 from ros_harness import NodeProcess
 
-CONFIG = Path(__file__).resolve().parents[1] / 'config'
+CONFIG = Path(__file__).resolve().parents[2] / 'config'
 PER_STEP = ('/robot/pose', '/robot/velocity', '/robot/joint_states', '/robot/pose_command',
             '/dob_controller/command_velocity', '/dob_controller/disturbance',
             '/dob_controller/reference_velocity')

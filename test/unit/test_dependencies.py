@@ -8,7 +8,7 @@ scanning the sources (every import statement, also those inside functions), not 
 import ast
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent / 'dob_control'
+ROOT = Path(__file__).resolve().parents[2] / 'dob_control'
 
 
 def _imported_modules(path: Path):
