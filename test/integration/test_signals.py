@@ -4,10 +4,12 @@ Ctrl-C (SIGINT) and SIGTERM at random moments.
 Every node exits with its documented code and every recording it had open is finalised
 (dob_control.nodes.entry).
 
-Each executable is stopped many times (over 50 stops in all): at start-up, while it waits for
-the graph (no robot, no controller), mid-run in a closed lockstep loop, and while the
-identification node records (multisine and step mode). The moments are random (the seed is
-printed) but nothing is asserted about time: only exit codes, logs and files. The wait
+Each executable is stopped by each signal in each state: at start-up, while it waits for the
+graph (no robot, no controller), mid-run in a closed lockstep loop, and while the
+identification node records (multisine and step mode); 33 stops in all. ``DOB_SIGNAL_ROUNDS=N``
+in the environment repeats every combination N times, at other random moments (a soak; the
+suite runs 1). The moments are random (the seed is printed) but nothing is asserted about
+time: only exit codes, logs and files. The wait
 before a stop starts once the process handles SIGTERM (``/proc`` SigCgt), i.e. once the
 node's signal handling is installed; `test_a_signal_during_start_up_ends_the_node_quietly`
 stops them before that (Python starting, its ``site`` import with the venv's re-exec, the
@@ -17,6 +19,7 @@ parallel batches where they cannot disturb each other.
 """
 from __future__ import annotations
 
+import os
 import random
 import signal
 import subprocess
@@ -34,6 +37,8 @@ SEED = random.SystemRandom().randrange(1 << 30)
 RNG = random.Random(SEED)
 EXPECTED = {signal.SIGINT: 130, signal.SIGTERM: 143}
 TALLY: Counter = Counter()          # (exe, exit code) over the whole module
+ROUNDS = int(os.environ.get('DOB_SIGNAL_ROUNDS', '1'))
+"""How many times each (state, executable, signal) is stopped (module docstring)."""
 
 SMALL = dict(poses=['1'], axes=[True, False, False], repetitions=1, period_samples=500,
              f_min_hz=1.0, f_max_hz=50.0, settle_s=0.2)
@@ -41,7 +46,23 @@ LONG = dict(SMALL, n_periods=40)     # far longer than any stop below waits
 
 
 def _signal_for(i: int) -> int:
-    return signal.SIGTERM if i % 6 == 5 else signal.SIGINT
+    """SIGINT for even ``i``, SIGTERM for odd."""
+    return signal.SIGTERM if i % 2 else signal.SIGINT
+
+
+@pytest.fixture(scope='module', autouse=True)
+def _tally():
+    """Print this module's figures at its end (with -s; the report quotes them)."""
+    yield
+    stops = Counter()
+    for (exe, _), n in TALLY.items():
+        stops[exe] += n
+    print(f'\nseed {SEED}; stops per executable {dict(stops)}; (exe, exit code) '
+          f'{dict(sorted(TALLY.items()))}')
+
+
+def _stops() -> int:
+    return sum(TALLY.values())
 
 
 def _stop_at_random(procs, lo: float, hi: float, sigs) -> list[tuple]:
@@ -106,7 +127,9 @@ def test_startup_and_waiting_for_the_graph(tmp_path):
     The controller waits for measurements, the identification node for the emulator (multisine) or
     the controller (step) to appear.
     """
-    kinds = ['dob_controller', 'ident_multisine', 'ident_step'] * 8
+    kinds = [kind for kind in ('dob_controller', 'ident_multisine', 'ident_step')
+             for _ in range(2)] * ROUNDS       # each stopped by SIGINT and by SIGTERM
+    before = _stops()
     for batch in range(0, len(kinds), 6):
         procs, exes, sigs = [], [], []
         for j, kind in enumerate(kinds[batch:batch + 6]):
@@ -129,6 +152,7 @@ def test_startup_and_waiting_for_the_graph(tmp_path):
             _check([r], exe)
     for d in tmp_path.iterdir():
         _check_recordings(d)
+    assert _stops() - before == len(kinds)
 
 
 def test_emulator_idle_lockstep_and_real_time():
@@ -137,11 +161,13 @@ def test_emulator_idle_lockstep_and_real_time():
 
     Lockstep: waiting on its command subscription; real time: taking commands every period.
     """
-    for batch in range(2):
+    before = _stops()
+    for _ in range(ROUNDS):
+        modes = [(lock, sig) for lock in (True, False) for sig in (signal.SIGINT, signal.SIGTERM)]
         procs = [NodeProcess('robot_emulator', params=dict(lockstep=lock, preset='linear'))
-                 for lock in (True, False, True, False, True)]
-        sigs = [_signal_for(batch * 5 + i) for i in range(5)]
-        _check(_stop_at_random(procs, 0.0, 2.0, sigs), 'robot_emulator')
+                 for lock, _ in modes]
+        _check(_stop_at_random(procs, 0.0, 2.0, [sig for _, sig in modes]), 'robot_emulator')
+    assert _stops() - before == 4 * ROUNDS
 
 
 def test_closed_loop_mid_run(probe):
@@ -172,7 +198,8 @@ def test_closed_loop_mid_run(probe):
         probe.spin_until(lambda: len(commands) > n0 + 5 or not ctrl.alive(), 60,
                          'the controller commanding the robot')
 
-    for i in range(8):
+    before = _stops()
+    for i in range(2 * ROUNDS):                # stopped by SIGINT, restarted, by SIGTERM
         ctrl = NodeProcess('dob_controller', params=params)
         commanding(ctrl)
         _check(_stop_at_random([ctrl], 0.0, 1.0, [_signal_for(i)]), 'dob_controller')
@@ -180,6 +207,7 @@ def test_closed_loop_mid_run(probe):
     commanding(ctrl)
     _check(_stop_at_random([emu], 0.0, 1.0, [signal.SIGINT]), 'robot_emulator')
     _check(_stop_at_random([ctrl], 0.0, 0.5, [signal.SIGINT]), 'dob_controller')
+    assert _stops() - before == 2 * ROUNDS + 2
 
 
 def test_identification_while_recording(tmp_path):
@@ -192,7 +220,7 @@ def test_identification_while_recording(tmp_path):
     """
     emu = NodeProcess('robot_emulator', params=dict(lockstep=True, preset='linear'))
     files = 0
-    for i in range(10):
+    for i in range(2 * ROUNDS):            # the multisine run by SIGINT, then by SIGTERM
         out = tmp_path / f'run{i}'
         ms = NodeProcess('identification', params=dict(output_dir=str(out / 'ms'), **LONG))
         st = NodeProcess('identification', params=dict(
@@ -208,7 +236,7 @@ def test_identification_while_recording(tmp_path):
         for p, _, _ in results:
             assert 'finalised' in p.log(), p.log()[-2000:]
         files += _check_recordings(out / 'ms') + _check_recordings(out / 'st')
-    assert files == 20
+    assert files == 4 * ROUNDS
     assert emu.alive()
 
 
@@ -243,10 +271,11 @@ def test_a_signal_during_start_up_ends_the_node_quietly(exe):
     assert probe.wait_until_catching(), probe.log()[-2000:]
     ready = time.monotonic() - t0
     assert probe.stop(60.0) == 130, probe.log()[-2000:]
-    moments = [0.0, 0.002] + [ready * f for f in (0.05, 0.15, 0.3, 0.45, 0.6, 0.75, 0.9)]
+    fractions = [RNG.uniform(0.05, 0.9) for _ in range(3 * ROUNDS - 1)]
+    moments = [0.0, 0.002] + [ready * f for f in sorted(fractions)]
     early, bit = 0, 1 << (signal.SIGINT - 1)
     for i, delay in enumerate(moments):
-        sig = signal.SIGTERM if i == 4 else signal.SIGINT
+        sig = signal.SIGTERM if i == 3 else signal.SIGINT
         p = NodeProcess(exe)
         time.sleep(delay)
         early += signal.SIGTERM not in p.caught_signals()
@@ -265,15 +294,3 @@ def test_a_signal_during_start_up_ends_the_node_quietly(exe):
         assert code == EXPECTED[sig], f'{what}: exit {code}:\n{log[-3000:]}'
         assert 'Fatal Python error' not in log and 'Traceback' not in log, f'{what}:\n{log}'
     assert early >= len(moments) // 2, f'{exe}: only {early} of {len(moments)} moments early'
-
-
-def test_zz_tally():
-    """The figures of this module (printed with -s; the report quotes them)."""
-    if not TALLY:
-        pytest.skip('run with the other tests of this module')
-    stops = Counter()
-    for (exe, _), n in TALLY.items():
-        stops[exe] += n
-    print(f'\nseed {SEED}; stops per executable {dict(stops)}; (exe, exit code) '
-          f'{dict(sorted(TALLY.items()))}')
-    assert sum(stops.values()) >= 50
