@@ -13,10 +13,10 @@ Where the `ros2` tool exists (any ROS 2 machine) the scripts start their nodes t
 does (the real tools are on no package registry, so CI cannot install them; its docstring says
 how it follows ros2run). What a run leaves behind is every process that carries the run's own
 marker in its environment (/proc/PID/environ), whatever started it, not only the PIDs the
-script printed. Which cases run in both modes: the cheap ones (a node dying at start, a
-normal end of the shortest run, SIGTERM and SIGINT of the step script); the rest of the
-signal cases run once each, split between the modes; the demo-like run to its end runs with
-the stand-in (the mode that left nodes behind).
+script printed. Each case runs in one mode, the modes split between them so that each kind
+of run (a node dying at start, a run to its end, each signal to the script or its group)
+meets both: the step script's SIGINT runs in both (the stand-in swallows SIGINT); the
+demo-like run to its end runs with the stand-in (the mode that left nodes behind).
 """
 from __future__ import annotations
 
@@ -33,7 +33,6 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPTS = ROOT / 'scripts'
 FAKE_ROS2 = ROOT / 'test' / 'fake_ros2'
-ROS2_MODES = ('no-ros2', 'ros2-stand-in')
 ALL_SCRIPTS = ['demo.sh', 'run_step_experiments.sh', 'run_tau_sweep.sh',
                'record_identification.sh', 'install_ament_prefix.sh']
 NODES = ('robot_emulator', 'dob_controller', 'identification')
@@ -262,8 +261,7 @@ def _running(pid: int) -> bool:
     ('run_step_experiments.sh', ['-d', '3', '-s', 'slow', '-f', '7.5', '-m', 'proposed'],
      {'DOB_CONTROLLER_ARGS': '-p tau_n:=abc'},
      'DOB_CONTROLLER_ARGS: parameter tau_n: abc is string, tau_n is double'),
-    ('run_step_experiments.sh', ['-d', '3', '-s', 'slow', '-f', '7.5', '-m', 'proposed'],
-     {'DOB_CONTROLLER_ARGS': '-p axes:=[x]'}, 'e.g. -p axes:=[true,false,false]'),
+    # (one case per variable: the node's wording of each value is test_refusals.py's)
     ('run_step_experiments.sh', ['-d', '3', '-s', 'slow', '-f', '7.5', '-m', 'none'],
      {'DOB_EMULATOR_ARGS': '-p delay_s:=1.0'}, 'delay_s: 1.0 is outside the allowed range'),
     ('record_identification.sh', [], {'IDENT_EXTRA': '-p axes:=[x]'},
@@ -284,12 +282,12 @@ def test_extra_node_arguments_are_refused_by_the_node_before_anything(tmp_path, 
     assert not out.exists() and not _started_pids(proc.stderr)
 
 
-@pytest.mark.parametrize('ros2', ROS2_MODES)
-@pytest.mark.parametrize('node,env', [
+@pytest.mark.parametrize('node,env,ros2', [
     # values each alone allowed (the scripts' check passes them) that the node refuses at
-    # start: q_cutoff_hz above the Nyquist rate of the file's rate_hz, a pose it does not have
-    ('dob_controller', {'DOB_CONTROLLER_ARGS': '-p q_cutoff_hz:=300.0'}),
-    ('robot_emulator', {'DOB_EMULATOR_ARGS': '-p pose:=pose9'}),
+    # start: q_cutoff_hz above the Nyquist rate of the file's rate_hz, a pose it does not
+    # have; each node once, each ros2 mode once
+    ('dob_controller', {'DOB_CONTROLLER_ARGS': '-p q_cutoff_hz:=300.0'}, 'no-ros2'),
+    ('robot_emulator', {'DOB_EMULATOR_ARGS': '-p pose:=pose9'}, 'ros2-stand-in'),
 ])
 def test_a_node_dying_at_start_is_named_with_its_log(tmp_path, node, env, ros2):
     out = tmp_path / 'out'
@@ -308,8 +306,6 @@ def test_a_node_dying_at_start_is_named_with_its_log(tmp_path, node, env, ros2):
 END_RUNS = [
     ('run_step_experiments.sh', ['-o', '{out}', '-d', '3', '-s', 'slow', '-f', '7.5', '-m',
                                  'none'], {}, 'no-ros2', ['step_slow_none.mcap']),
-    ('run_step_experiments.sh', ['-o', '{out}', '-d', '3', '-s', 'slow', '-f', '7.5', '-m',
-                                 'none'], {}, 'ros2-stand-in', ['step_slow_none.mcap']),
     # `make demo` cut short: its three runs (a step at 0.5 s, 1 s each) and the analysis
     ('demo.sh', ['{out}'], {'DOB_STEP_TIME_S': '0.5', 'DOB_DEMO_DURATION_S': '1'},
      'ros2-stand-in', ['demo/step_slow_none.mcap', 'demo/step_slow_reduced_fq7.5.mcap',
@@ -361,8 +357,9 @@ IDENT = (['{out}', 'x', '1'], {'POSES': '1', 'PRESETS': 'linear'})
 # (script, args, env, signal, exit status, ros2 mode, to the process group as a terminal's
 # Ctrl-C does, or to the script's PID)
 SIGNAL_RUNS = [
-    ('run_step_experiments.sh', STEP_ARGS, {}, signal.SIGTERM, 143, 'no-ros2', False),
-    ('run_step_experiments.sh', STEP_ARGS, {}, signal.SIGTERM, 143, 'ros2-stand-in', False),
+    # every script stops on a signal through the same lib.sh dob_on_signal: each (signal,
+    # ros2 mode, PID or group) once, spread over the scripts (their starts differ: demo.sh
+    # nests run_step_experiments.sh, record_identification.sh starts no controller)
     ('run_step_experiments.sh', STEP_ARGS, {}, signal.SIGINT, 130, 'no-ros2', False),
     ('run_step_experiments.sh', STEP_ARGS, {}, signal.SIGINT, 130, 'ros2-stand-in', False),
     ('demo.sh', ['{out}'], {}, signal.SIGTERM, 143, 'no-ros2', False),
@@ -370,7 +367,6 @@ SIGNAL_RUNS = [
     ('run_tau_sweep.sh', TAU_ARGS, {}, signal.SIGTERM, 143, 'ros2-stand-in', False),
     ('run_tau_sweep.sh', TAU_ARGS, {}, signal.SIGINT, 130, 'no-ros2', True),
     ('record_identification.sh', *IDENT, signal.SIGTERM, 143, 'no-ros2', False),
-    ('record_identification.sh', *IDENT, signal.SIGTERM, 143, 'ros2-stand-in', False),
     # the reader of its output went away (`script 2>&1 | head`)
     ('run_step_experiments.sh', STEP_ARGS, {}, signal.SIGPIPE, 141, 'ros2-stand-in', False),
 ]
