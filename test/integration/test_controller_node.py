@@ -287,11 +287,9 @@ def test_future_reference_takes_effect_at_its_stamp(probe, node_log_dir):
     assert vx[49] == 0.0 and vx[50] == pytest.approx(VR)
 
 
-def test_invalid_startup_parameters_exit_with_a_reason(node_log_dir):
-    ctl = _controller(node_log_dir, q_cutoff_hz=300.0)
-    ctl.proc.wait(30)
-    assert ctl.proc.returncode != 0
-    assert 'q_cutoff_hz' in ctl.log()
+# A start-up value the node refuses (q_cutoff_hz 300 Hz at 500 Hz) ends it with one line and
+# exit 2: the wording is test/unit/test_refusals.py's, the exit end to end
+# test/integration/test_bad_input.py's.
 
 
 def test_params_file_is_read(probe, node_log_dir):

@@ -78,11 +78,20 @@ class Params:
 
 
 def _help_read_only(exe) -> set:
-    """Return the parameters that ``exe --help`` marks read-only."""
-    import subprocess
-    from ros_harness import executable_path
-    out = subprocess.run([str(executable_path(exe)), '--help'], capture_output=True, text=True,
-                         timeout=120).stdout
+    """
+    Return the parameters that ``exe --help`` marks read-only.
+
+    The parameter list of ``--help`` is `entry.parameter_epilog` of the node's table, as
+    `entry.check_command_line` builds it (read in-process; that the executables print their
+    --help is test_package.py's).
+    """
+    from dob_control import controller_params, identification_params
+    from dob_control.nodes import entry
+    from robot_emulator import parameters as emulator_params
+    table = {'dob_controller': controller_params.TABLE,
+             'identification': identification_params.TABLE,
+             'robot_emulator': emulator_params.TABLE}[exe]
+    out = entry.parameter_epilog(table.help_rows())
     rows = out[out.index('parameters ('):].splitlines()[1:]
     return {line.split()[0] for line in rows
             if line.startswith('  ') and line.rstrip().endswith('read-only)')}

@@ -244,7 +244,8 @@ def _probe_siblings(args):
 def test_output_dir_probes_of_sibling_folders_side_by_side_never_refuse(tmp_path):
     """Nodes given run<k>/ms and run<k>/st at once: parents made and removed by the others."""
     import multiprocessing
-    with multiprocessing.get_context('spawn').Pool(4) as pool:
+    # forked, not spawned: four processes racing on one file system, no new interpreters
+    with multiprocessing.get_context('fork').Pool(4) as pool:
         results = pool.map(_probe_siblings, [(str(tmp_path), i, 400) for i in range(4)])
     problems = sorted({r for rs in results for r in rs if r is not None})
     assert problems == []

@@ -97,6 +97,9 @@ NODE_CASES = [
      'parameter delay_s: abc is string, delay_s is double'),
     ('dob_controller', ['--ros-args', '-p', 'nominal_model:=fourth'],
      "error: invalid start-up parameters: nominal_model = 'fourth'"),
+    # each value alone allowed, the pair refused by the node: Q above the Nyquist rate
+    ('dob_controller', ['--ros-args', '-p', 'q_cutoff_hz:=300.0'],
+     'error: invalid start-up parameters: q_cutoff_hz'),
     ('robot_emulator', ['--ros-args', '-p', 'pose:=pose9'],
      "error: invalid parameters: unknown pose 'pose9'"),
     # the emulator owns the clock; it reports its linear model, which no one sets
