@@ -12,9 +12,8 @@ metrics. Both run in the same process; the table difference is printed to show t
 Then the figure the paper states for its slow-step experiment and no test asserts: the
 steady RMS velocity error of the proposed DOB against No DOB (the paper: about 1/5), on the
 realistic emulator, pose 1, seed 1, the step of 0.0393 m/s at 2 s, 6 s in all: the run of
-test/integration/test_step_experiments.py, stepped in-process (emulator core and controller
-core, each controller at its config/dob_<model>.yaml; that test shows the DDS run of the
-proposed model gives the same samples).
+test/integration/test_step_experiments.py, stepped in-process (test/stepped_cell.py; that
+test shows the DDS run of the proposed model gives the same samples).
 
 Run: ``python bench/bench_step.py`` (or ``make bench``).
 """
@@ -22,6 +21,7 @@ from __future__ import annotations
 
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy import signal
@@ -31,6 +31,8 @@ from dob_control.closed_loop import _loop_system
 from dob_control.nominal_models import MODEL_NAMES, QFilter
 from dob_control.step_metrics import METRIC_KEYS, step_metrics
 from dob_control.step_prediction import AnalysisSetup, step_table
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))   # stepped_cell
 
 FQ = paper.STEP_TABLE_TABULATED_FQ_HZ
 DT = 2e-5
@@ -69,49 +71,10 @@ def best(fn, repeats):
     return min(times), result
 
 
-def stepped_run(model: str, fq_hz: float = 7.5, duration_s: float = 6.0, step_s: float = 2.0):
-    """
-    Return the slow step run of `model` on the realistic emulator, stepped in-process.
-
-    A `dob_control.step_recordings.StepRun` as `load_run` reads a recording of
-    scripts/run_step_experiments.sh (seed 1, lockstep, pose 1), times in s, velocities in m/s.
-    """
-    from pathlib import Path
-
-    import yaml
-
-    from dob_control.command_integrator import CommandIntegrator
-    from dob_control.controller_params import DEFAULTS, validate
-    from dob_control.step_recordings import StepRun
-    from robot_emulator.emulator import Config, Emulator
-    from robot_emulator.safety import Command
-    config = Path(__file__).resolve().parents[1] / 'config' / f'dob_{model}.yaml'
-    values = dict(DEFAULTS, **yaml.safe_load(config.read_text())['/**']['ros__parameters'],
-                  reference_timeout_s=0.0)             # as scripts/lib.sh starts it
-    if model != 'none':
-        values['q_cutoff_hz'] = fq_hz
-    ig = CommandIntegrator(validate(values))
-    emu = Emulator(Config.from_preset('realistic', seed=1, lockstep=True))
-    vr = paper.STEP_SLOW_M_S
-    ig.add_reference(0, [0.0, 0.0, 0.0])
-    ig.add_reference(int(step_s * 1e9), [vr, 0.0, 0.0])
-    out = emu.outputs()
-    t, v = [], []
-    while out.stamp_ns <= duration_s * 1e9:
-        ig.on_pose(out.position, out.orientation)
-        a = ig.on_velocity(out.stamp_ns, out.velocity)
-        t.append(out.stamp_ns * 1e-9)
-        v.append(out.velocity[0])
-        emu.submit(Command('base_link', out.stamp_ns, a.position, a.orientation))
-        out = emu.advance(a.position)
-    return StepRun(path=Path(f'in-process {model}'), model=model, tau_n=values.get('tau_n'),
-                   q_cutoff_hz=fq_hz, step_velocity=vr, step_time_s=step_s, axis='x',
-                   t=np.array(t), v=np.array(v))
-
-
 def paper_ratio() -> None:
     """Print the proposed/No-DOB steady RMS error ratio of the slow step against the paper's."""
     from dob_control.step_recordings import run_metrics
+    from stepped_cell import stepped_run
     rms = {m: run_metrics(stepped_run(m))['rms_error'] for m in ('none', 'proposed')}
     print('slow step, realistic emulator (seed 1), fQ 7.5 Hz: steady RMS error '
           f"No DOB {rms['none'] * 1e3:.3f} mm/s, proposed {rms['proposed'] * 1e3:.3f} mm/s; "

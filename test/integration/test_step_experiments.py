@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from dob_control.parameters import RCLPY_OWN
 from dob_control.step_recordings import load_run, summarise
+from stepped_cell import stepped_run
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / 'scripts' / 'run_step_experiments.sh'
@@ -50,12 +50,23 @@ def test_linear_emulator_and_controller_reproduce_the_exact_delay_theory(tmp_pat
 
 
 def test_realistic_step_comparison(tmp_path):
-    _run_script(tmp_path, '-d', '6', '-s', 'slow', '-f', '7.5', '-m', 'none,reduced,proposed')
+    """
+    The three models' slow step on the realistic emulator: what the controller is responsible for.
+
+    The proposed model runs over DDS (the script, three nodes in lockstep) and gives the same
+    samples as stepped in-process (test/stepped_cell.py): the lockstep DDS run is
+    deterministic and adds nothing, so No DOB and the reduced model are compared stepped
+    in-process with the same code (two cells of three nodes fewer).
+    """
+    _run_script(tmp_path, '-d', '6', '-s', 'slow', '-f', '7.5', '-m', 'proposed')
     files = sorted(tmp_path.glob('step_slow_*.mcap'))
-    assert [f.name for f in files] == ['step_slow_none.mcap',
-                                       'step_slow_proposed_tau0.05_fq7.5.mcap',
-                                       'step_slow_reduced_fq7.5.mcap']
-    runs = [load_run(f) for f in files]
+    assert [f.name for f in files] == ['step_slow_proposed_tau0.05_fq7.5.mcap']
+    over_dds = load_run(files[0])
+    stepped = stepped_run('proposed', n=len(over_dds.t))
+    np.testing.assert_array_equal(stepped.v, over_dds.v)
+    np.testing.assert_allclose(stepped.t, over_dds.t, rtol=0, atol=1e-9)
+    runs = [over_dds, stepped_run('none', n=len(over_dds.t)),
+            stepped_run('reduced', n=len(over_dds.t))]
     rows = {r['model']: r for r in summarise(runs)}
     none, red, prop = rows['none'], rows['reduced'], rows['proposed']
     # what the controller is responsible for and what holds on this emulator:
@@ -67,34 +78,8 @@ def test_realistic_step_comparison(tmp_path):
     # (the mean alone is a few um/s for both at this pose: a ratio of two near-zeros)
     slow_none, slow_prop = (next(iter(r['error_bands'].values())) for r in (none, prop))
     assert slow_prop < 0.2 * slow_none, (none['error_bands'], prop['error_bands'])
-    by_model = {r.model: r for r in runs}
-    # the same run in-process (emulator core + controller core) gives the same samples:
-    # the lockstep DDS run is deterministic and adds nothing
-    _compare_in_process(by_model['proposed'])
     # not asserted: the paper's proposed/No-DOB steady RMS ratio of about 1/5 (0.34 on this
     # emulator, which is not tuned toward it: what the DOB leaves is in the position-periodic
     # gear and cogging lines near 1.0-1.2 and 3.9-5.0 Hz, which a first-order Q at fQ 7.5 Hz
     # attenuates only by |1 - Q| = f/sqrt(f^2 + fQ^2) = 0.13-0.16 and 0.46-0.55): a figure of
     # bench/bench_step.py, computed from these same samples in-process
-
-
-def _compare_in_process(run):
-    from robot_emulator.emulator import Config, Emulator
-    from robot_emulator.safety import Command
-    from dob_control.command_integrator import CommandIntegrator
-    from dob_control.controller_params import validate
-    params = {k: v for k, v in run.params.items()
-              if k not in RCLPY_OWN}
-    ig = CommandIntegrator(validate(params))
-    emu = Emulator(Config.from_preset('realistic', seed=1, lockstep=True))
-    out = emu.outputs()
-    ig.add_reference(0, [0.0, 0.0, 0.0])
-    ig.add_reference(2_000_000_000, [VR, 0.0, 0.0])
-    v = []
-    for _ in range(len(run.t)):
-        ig.on_pose(out.position, out.orientation)
-        a = ig.on_velocity(out.stamp_ns, out.velocity)
-        v.append(out.velocity[0])
-        emu.submit(Command('base_link', out.stamp_ns, a.position, a.orientation))
-        out = emu.advance(a.position)
-    np.testing.assert_array_equal(np.array(v), run.v)
