@@ -9,12 +9,19 @@ Python with a ring buffer for the 3 ms delay, over the same 1 s horizon, then th
 metrics. Both run in the same process; the table difference is printed to show they agree
 (to the ZOH grid's O(dt) accuracy).
 
+Then the figure the paper states for its slow-step experiment and no test asserts: the
+steady RMS velocity error of the proposed DOB against No DOB (the paper: about 1/5), on the
+realistic emulator, pose 1, seed 1, the step of 0.0393 m/s at 2 s, 6 s in all: the run of
+test/integration/test_step_experiments.py, stepped in-process (test/stepped_cell.py; that
+test shows the DDS run of the proposed model gives the same samples).
+
 Run: ``python bench/bench_step.py`` (or ``make bench``).
 """
 from __future__ import annotations
 
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy import signal
@@ -24,6 +31,8 @@ from dob_control.control.closed_loop import _loop_system
 from dob_control.control.nominal_models import MODEL_NAMES, QFilter
 from dob_control.control.step_metrics import METRIC_KEYS, step_metrics
 from dob_control.control.step_prediction import AnalysisSetup, step_table
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))   # stepped_cell
 
 FQ = paper.STEP_TABLE_TABULATED_FQ_HZ
 DT = 2e-5
@@ -62,6 +71,16 @@ def best(fn, repeats):
     return min(times), result
 
 
+def paper_ratio() -> None:
+    """Print the proposed/No-DOB steady RMS error ratio of the slow step against the paper's."""
+    from dob_control.reports.step_results import run_metrics
+    from stepped_cell import stepped_run
+    rms = {m: run_metrics(stepped_run(m))['rms_error'] for m in ('none', 'proposed')}
+    print('slow step, realistic emulator (seed 1), fQ 7.5 Hz: steady RMS error '
+          f"No DOB {rms['none'] * 1e3:.3f} mm/s, proposed {rms['proposed'] * 1e3:.3f} mm/s; "
+          f"proposed/No DOB {rms['proposed'] / rms['none']:.2f} (the paper: about 1/5 = 0.20)")
+
+
 def main() -> int:
     setup = AnalysisSetup(tau_n=paper.STEP_TABLE_TAU_N_S)
     t_fast, table = best(lambda: step_table(FQ, setup), REPEATS)
@@ -80,6 +99,7 @@ def main() -> int:
                 worst[k] = max(worst[k], abs(a - b))
     print('  largest table difference: '
           + ', '.join(f'{k} {v:.1e}' for k, v in worst.items()))
+    paper_ratio()
     return 0
 
 

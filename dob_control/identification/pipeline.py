@@ -3,7 +3,7 @@ Offline identification from multisine recordings: responses, fits, robust stabil
 
 `identify` runs the chain of docs/reference.md §3 and the small-gain check of §2.2 (its
 ``dob-analyze identify`` item) on MCAP recordings, ROS-free; its result feeds
-`identification.summary`, `identification.plots` and `dob_control.tuning`.
+`identification.summary`, `identification.plots` and `dob_control.tuning.search`.
 """
 from __future__ import annotations
 
