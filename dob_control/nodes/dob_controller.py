@@ -135,6 +135,9 @@ class DobController(Node):
                 events = self.loop.integrator.take_events()
             if events:
                 self.handoff.post(self._session_events, events)
+            if not self.loop.is_finite(v):  # also when its answer waits for the sample's pose
+                self._log_limited('nonfinite', f'non-finite measured velocity {v}: '
+                                  'observer reset, holding position')
             if answer is None:
                 return
             t_cmd = self._publish(answer, signals)
@@ -143,9 +146,6 @@ class DobController(Node):
             # src: the robot's publish time (same host, same clock)
             self._after_answer(answer.stamp_ns, callback_us,
                                (t_cmd - src) * 1e-3 if src else None)
-            if not self.loop.is_finite(v):
-                self._log_limited('nonfinite', f'non-finite measured velocity {v}: '
-                                  'observer reset, holding position')
         except Exception as err:    # never die on a message
             if self.context.ok():   # (publishing fails harmlessly during shutdown)
                 self._log_limited('velocity', f'measurement dropped: {err!r}')
