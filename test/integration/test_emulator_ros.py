@@ -22,6 +22,7 @@ from std_srvs.srv import Trigger
 from robot_emulator.loop_status import RECENT_REJECTION_S
 from ros_harness import NodeProcess, executable_path
 from dob_control.ros.hot_path import HotPath
+from excitation import multisine
 
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
@@ -103,15 +104,6 @@ def quat(m):
 def vel(m):
     v = m.twist.linear
     return np.array([v.x, v.y, v.z])
-
-
-def multisine(N, lines, rms):
-    """Schroeder-phased multisine, one period of N samples, on the given DFT lines."""
-    K = len(lines)
-    phases = -np.pi * np.arange(K) * (np.arange(K) + 1) / K
-    k = np.arange(N)
-    x = sum(np.cos(2 * np.pi * ln * k / N + ph) for ln, ph in zip(lines, phases))
-    return x * rms / np.std(x)
 
 
 def run_lockstep(client, vi, timeout=10.0):

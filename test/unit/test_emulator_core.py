@@ -8,6 +8,7 @@ from dob_control.control.plant import PIController, TwoMass, freqresp, inner_loo
 from robot_emulator import effects as fx
 from robot_emulator.emulator import Config, Emulator
 from robot_emulator.safety import Command
+from excitation import multisine
 
 NOM = TwoMass()
 
@@ -339,15 +340,6 @@ def test_restart_clock_restamps_the_current_outputs_and_the_steps_after():
 # (the same runs over DDS, with the installed executable: test/integration/test_emulator_ros.py)
 
 T_S = 0.002
-
-
-def multisine(N, lines, rms):
-    """Schroeder-phased multisine, one period of N samples, on the given DFT lines."""
-    K = len(lines)
-    phases = -np.pi * np.arange(K) * (np.arange(K) + 1) / K
-    k = np.arange(N)
-    x = sum(np.cos(2 * np.pi * ln * k / N + ph) for ln, ph in zip(lines, phases))
-    return x * rms / np.std(x)
 
 
 def stepped(emu, vi):
