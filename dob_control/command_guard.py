@@ -137,21 +137,26 @@ class LeadGuard:
         """
         command = np.asarray(command, float)
         measured = np.asarray(measured, float)
-        vr = np.asarray(vr, float)
         resumed = np.zeros(self.n_axes, bool)
-        rest = (np.ones(self.n_axes, bool) if velocity is None else
-                np.abs(np.asarray(velocity, float)) < REST_SPEED)
-        if not hold and self.stalled.any():
-            resumed = self._resume(stamp_ns, command, measured, vr, retry_s, rest)
+        stalled = self.stalled.any()
+        if not hold and stalled:
+            rest = (np.ones(self.n_axes, bool) if velocity is None else
+                    np.abs(np.asarray(velocity, float)) < REST_SPEED)
+            resumed = self._resume(stamp_ns, command, measured, np.asarray(vr, float),
+                                   retry_s, rest)
+            stalled = self.stalled.any()
         if hold:
             zero = np.zeros(self.n_axes)
             return zero, zero, resumed
-        centre = np.where(self.stalled, self.anchor, measured)
-        width = np.where(self.stalled, 0.0, max_lead)
+        if stalled:
+            centre = np.where(self.stalled, self.anchor, measured)
+            width = np.where(self.stalled, 0.0, max_lead)
+        else:                     # the common case: the same numbers, fewer calls
+            centre, width = measured, max_lead
         lo = (centre - width - command) / period_s
         hi = (centre + width - command) / period_s
-        lo = np.minimum(np.maximum(lo, -max_speed), max_speed)
-        hi = np.minimum(np.maximum(hi, -max_speed), max_speed)
+        np.minimum(np.maximum(lo, -max_speed, out=lo), max_speed, out=lo)
+        np.minimum(np.maximum(hi, -max_speed, out=hi), max_speed, out=hi)
         return lo, hi, resumed
 
     def _resume(self, stamp_ns, command, measured, vr, retry_s, rest) -> np.ndarray:

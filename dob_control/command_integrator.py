@@ -57,6 +57,8 @@ Reactions (each counted, the node reports them on /diagnostics):
 """
 from __future__ import annotations
 
+import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,6 +68,34 @@ from dob_control.controller_params import ControllerConfig
 from dob_control.dob import DiscreteDob
 from dob_control.plant import AXES
 from dob_control.reference_schedule import ReferenceSchedule
+
+
+def _finite(a: np.ndarray) -> bool:
+    """Whether every element of the small float array `a` is finite (np.isfinite(a).all())."""
+    return all(map(math.isfinite, a.tolist()))
+
+
+def _reaches(a: np.ndarray, limit: float) -> bool:
+    """Whether any element of the finite array `a` is at least `limit` in magnitude."""
+    return any(abs(x) >= limit for x in a.tolist())
+
+
+def rate_quantile(intervals_ns) -> float:
+    """
+    ``numpy.quantile(intervals_ns, 0.1)`` (ns) of `CommandIntegrator.RATE_WINDOW` intervals.
+
+    The same number, cheaply in the common case: with 32 values the 0.1 quantile interpolates
+    linearly between the 4th and 5th smallest, and where those are equal (a steady robot:
+    every interval one period) it is that value exactly; numpy computes the rest.
+    """
+    s = sorted(intervals_ns)
+    if len(s) == _FAST_QUANTILE_N and s[3] == s[4]:
+        return float(s[3])
+    return float(np.quantile(s, CommandIntegrator.RATE_QUANTILE))
+
+
+_FAST_QUANTILE_N = 32
+"""Window size for which `rate_quantile`'s shortcut holds (0.1 * 31 = 3.1: between s[3], s[4])."""
 
 
 @dataclass
@@ -109,7 +139,8 @@ class CommandIntegrator:
                            stalls=0, reference_timeouts=0, references_dropped=0)
         self.events: list[str] = []         # restarts and resets, for the node to log
         self.last_answer: Answer | None = None
-        self._intervals_ns: list[int] = []       # between answered stamps (`_check_rate`)
+        # between answered stamps (`_check_rate`), the newest RATE_WINDOW
+        self._intervals_ns: deque[int] = deque(maxlen=self.RATE_WINDOW)
         self.rate_problem: str | None = None
         self._rate_said_s = 0.0                  # the interval rate_problem names, s
 
@@ -136,7 +167,7 @@ class CommandIntegrator:
         """
         p = np.asarray(position, float)
         q = np.asarray(orientation, float)
-        if p.shape != (3,) or not np.isfinite(p).all():
+        if p.shape != (3,) or not _finite(p):
             self.counts['bad_pose'] += 1
             return False
         self.measured_position = p
@@ -283,10 +314,10 @@ class CommandIntegrator:
         if last is None or stamp_ns <= last:
             self._intervals_ns.clear()
             return
-        self._intervals_ns = (self._intervals_ns + [stamp_ns - last])[-self.RATE_WINDOW:]
+        self._intervals_ns.append(stamp_ns - last)
         if len(self._intervals_ns) < self.RATE_WINDOW:
             return
-        measured = float(np.quantile(self._intervals_ns, self.RATE_QUANTILE)) * 1e-9
+        measured = rate_quantile(self._intervals_ns) * 1e-9
         was, said = self.rate_problem, self._rate_said_s
         if abs(measured - self.period_s) > self.RATE_TOLERANCE * self.period_s:
             if was is not None and abs(measured - said) <= self.RATE_TOLERANCE * said:
@@ -324,24 +355,26 @@ class CommandIntegrator:
 
     def _answer(self, stamp_ns: int, v: np.ndarray, vr: np.ndarray) -> Answer:
         """Rules 3 and 4, or the measured position (fault) or the last command (non-finite)."""
-        zero = np.zeros(3)
         if self.faulted:
+            zero = np.zeros(3)
             self.position_cmd = self.measured_position.copy()
             return Answer(stamp_ns, self.position_cmd.copy(), self.orientation, zero, zero, vr)
         if self.rate_problem:               # the last command held: the robot settles on it
+            zero = np.zeros(3)
             return Answer(stamp_ns, self.position_cmd.copy(), self.orientation, zero, zero, vr)
-        if v.shape != (3,) or not np.isfinite(v).all():
+        if v.shape != (3,) or not _finite(v):
+            zero = np.zeros(3)
             self.counts['nonfinite'] += 1
             self.reset_observer()
             return Answer(stamp_ns, self.position_cmd.copy(), self.orientation, zero, zero, vr)
         vi, d = self._guarded_update(stamp_ns, v, vr)
-        if not (np.isfinite(vi).all() and np.isfinite(d).all()):   # defensive
+        if not (_finite(vi) and _finite(d)):   # defensive
             self.counts['nonfinite'] += 1
             self.reset_observer()
-            vi, d = zero, zero
-        if self.dob.d_limit < np.inf and (np.abs(d) >= self.dob.d_limit).any():
+            vi, d = np.zeros(3), np.zeros(3)
+        if self.dob.d_limit < math.inf and _reaches(d, self.dob.d_limit):
             self.counts['d_clamped'] += 1
-        if self.dob.vi_limit < np.inf and (np.abs(vi) >= self.dob.vi_limit).any():
+        if self.dob.vi_limit < math.inf and _reaches(vi, self.dob.vi_limit):
             self.counts['vi_clamped'] += 1
         self.position_cmd = self.position_cmd + vi * self.period_s
         return Answer(stamp_ns, self.position_cmd, self.orientation, vi, d, vr)
