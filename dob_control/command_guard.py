@@ -68,6 +68,13 @@ AT_ANCHOR = 1e-4
 """Distance from the anchor within which a stalled axis's command counts as arrived, m."""
 
 
+def _clip(x: float, lo: float, hi: float) -> float:
+    """``np.minimum(np.maximum(x, lo), hi)`` of one float (NaN stays NaN)."""
+    if x != x:
+        return x
+    return min(max(x, lo), hi)
+
+
 class LeadGuard:
     """
     Per-axis lead bound, stall detection and re-anchoring (see the module docstring).
@@ -148,15 +155,19 @@ class LeadGuard:
         if hold:
             zero = np.zeros(self.n_axes)
             return zero, zero, resumed
-        if stalled:
-            centre = np.where(self.stalled, self.anchor, measured)
-            width = np.where(self.stalled, 0.0, max_lead)
-        else:                     # the common case: the same numbers, fewer calls
-            centre, width = measured, max_lead
+        if not stalled and command.shape == measured.shape == (self.n_axes,):
+            # the common case on the axes' floats: the same operations in the same order
+            lo, hi, neg = [], [], -max_speed
+            for c, m in zip(command.tolist(), measured.tolist()):
+                lo.append(_clip((m - max_lead - c) / period_s, neg, max_speed))
+                hi.append(_clip((m + max_lead - c) / period_s, neg, max_speed))
+            return np.array(lo), np.array(hi), resumed
+        centre = np.where(self.stalled, self.anchor, measured)
+        width = np.where(self.stalled, 0.0, max_lead)
         lo = (centre - width - command) / period_s
         hi = (centre + width - command) / period_s
-        np.minimum(np.maximum(lo, -max_speed, out=lo), max_speed, out=lo)
-        np.minimum(np.maximum(hi, -max_speed, out=hi), max_speed, out=hi)
+        lo = np.minimum(np.maximum(lo, -max_speed), max_speed)
+        hi = np.minimum(np.maximum(hi, -max_speed), max_speed)
         return lo, hi, resumed
 
     def _resume(self, stamp_ns, command, measured, vr, retry_s, rest) -> np.ndarray:
@@ -188,6 +199,11 @@ class LeadGuard:
         Returns the axes that stalled now on their own.
         """
         requested_vi = np.asarray(requested_vi, float)
+        if hold or not any(r > h or r < lo for r, lo, h in zip(
+                requested_vi.tolist(), np.asarray(vi_low).tolist(),
+                np.asarray(vi_high).tolist())):     # nothing crossed a bound: no stall
+            self.last_lead = np.asarray(command, float) - np.asarray(measured, float)
+            return np.zeros(self.n_axes, bool)
         over = requested_vi > vi_high
         under = requested_vi < vi_low
         new = (over | under) & ~self.stalled

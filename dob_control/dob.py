@@ -208,6 +208,11 @@ class DiscreteDob:
         """
         v = np.asarray(v, float)
         vr = np.asarray(vr, float)
+        if (self._x is not None and self._all_enabled and self._pending is None
+                and self._pending_mask is None and vi_low is not None
+                and not self._disc.decay_only and v.shape == vr.shape == (self.n_axes,)
+                and not self._reset_mask.any()):
+            return self._update_floats(v, vr, vi_low, vi_high)
         if self._x is None:
             self._x = self._initial_state(self._disc, v, np.zeros(self.n_axes))
             self._reset_mask[:] = False
@@ -233,6 +238,40 @@ class DiscreteDob:
             vi = np.minimum(np.maximum(vi, vi_low), vi_high)
         self._advance(disc, v, vi, d)
         return vi, d
+
+    def _update_floats(self, v, vr, vi_low, vi_high):
+        """
+        `update` in the common case, on the axes' floats: the same operations, same order.
+
+        Every axis enabled, no pending change or reset, bounds given, a model with an H
+        path or not but not ``none``. Only the state update ``M @ z`` stays a matrix product.
+        """
+        disc, n = self._disc, self._disc.M.shape[0]
+        d_v, d_lim, vi_lim = disc.d_v, self.d_limit, self.vi_limit
+        x_last = self._x[-1].tolist()
+        d, vi, req, e = [], [], [], []
+        for xe, vk, rk, lo, hi in zip(x_last, v.tolist(), vr.tolist(), vi_low.tolist(),
+                                      vi_high.tolist()):
+            dv = d_v * vk
+            dk = xe + dv
+            if d_lim < np.inf:
+                dk = _clip(dk, -d_lim, d_lim)
+            ik = rk - dk
+            if vi_lim < np.inf:
+                ik = _clip(ik, -vi_lim, vi_lim)
+            req.append(ik)
+            vi.append(_clip(ik, lo, hi))
+            d.append(dk)
+            e.append(dk - dv)
+        z = self._z if self._z.shape[0] == n + 2 else np.empty((n + 2, self.n_axes))
+        z[:n] = self._x
+        z[n - 1] = e                    # no change unless d was clamped
+        z[n] = v
+        z[n + 1] = vi
+        self._z = z
+        self._x = disc.M @ z
+        self.last_vi_request = np.array(req)
+        return z[n + 1].copy(), np.array(d)
 
     def _apply_changes(self, v, d):
         """Swap in a pending model and/or axis mask, continuing from the current d_hat."""
@@ -275,6 +314,13 @@ class DiscreteDob:
         if not self._all_enabled:
             self._x_off = self._disc_off.M[:, :1] @ self._x_off
             self._x_off[0, self.enabled] = 0.0
+
+
+def _clip(x: float, lo: float, hi: float) -> float:
+    """``np.minimum(np.maximum(x, lo), hi)`` of one float (NaN stays NaN)."""
+    if x != x:
+        return x
+    return min(max(x, lo), hi)
 
 
 def check_observer_stable(model, q: QFilter) -> None:

@@ -114,6 +114,7 @@ class LoopDynamics:
         self.x = np.zeros(NX)
         # Vi history: hist[0] = Vi_{k-n-1}, hist[1] = Vi_{k-n}, ..., hist[-1] = Vi_k
         self.hist = [np.zeros(3) for _ in range(self.n_delay + 2)]
+        self._w = np.zeros(NW)   # work buffer of `step`: [vc, F1, F2]
         self.set_figures(fig)
 
     # ---- set-up -----------------------------------------------------------------------
@@ -167,13 +168,14 @@ class LoopDynamics:
         ``forces(x, t_in_period) -> (F1, F2)`` gives the nonlinear forces at the start of
         each piece (or None: linear, one exact matrix map per period).
         """
-        self.hist.pop(0)
-        self.hist.append(np.array(vi, float))
-        u_old, u_new = self.hist[0], self.hist[1]
+        hist = self.hist
+        hist.pop(0)
+        hist.append(np.array(vi, float))
+        u_old, u_new = hist[0], hist[1]
         if forces is None:
             self.x = self.Phi_T @ self.x + self.G_old @ u_old + self.G_new @ u_new
             return
-        w = np.zeros(NW)
+        w = self._w          # every element is written before each use
         t = 0.0
         x = self.x
         for p in self.pieces:
@@ -181,6 +183,7 @@ class LoopDynamics:
             w[0:3] = u_new if p.new else u_old
             w[3:6] = F1
             w[6:9] = F2
-            x = p.Phi @ x + p.Gamma @ w
+            x = p.Phi @ x
+            x += p.Gamma @ w
             t += p.h
         self.x = x

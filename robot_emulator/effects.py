@@ -135,17 +135,20 @@ class VelocityDisturbance:
     frequency_hz: float
     phase: tuple = (0.0, 2.0944, 4.1888)  # 0, 120, 240 degrees per axis
 
+    def __post_init__(self):
+        self._w = 2 * np.pi * self.frequency_hz
+        self._ph = np.asarray(self.phase, float)
+        self._cos_ph = np.cos(self._ph)
+        self._a_w = self.amplitude / self._w if self._w != 0 else 0.0
+
     def velocity(self, t: float) -> np.ndarray:
-        w = 2 * np.pi * self.frequency_hz
-        return self.amplitude * np.sin(w * t + np.asarray(self.phase))
+        return self.amplitude * np.sin(self._w * t + self._ph)
 
     def displacement(self, t: float) -> np.ndarray:
         """Integral of ``velocity`` from 0 to ``t`` (exact)."""
-        w = 2 * np.pi * self.frequency_hz
-        if w == 0:
-            return self.amplitude * np.sin(np.asarray(self.phase)) * t
-        ph = np.asarray(self.phase)
-        return self.amplitude / w * (np.cos(ph) - np.cos(w * t + ph))
+        if self._w == 0:
+            return self.amplitude * np.sin(self._ph) * t
+        return self._a_w * (self._cos_ph - np.cos(self._w * t + self._ph))
 
 
 class Measurement:
@@ -157,6 +160,7 @@ class Measurement:
         self.noise_m, self.quantum_m = noise_m, quantum_m
         self.noise_on, self.quant_on, self.filter_on = noise_on, quant_on, filter_on
         self.a = float(np.exp(-2 * np.pi * filter_hz * period_s)) if filter_hz > 0 else 0.0
+        self._one_minus_a = 1 - self.a
         self.rng = rng
         self.prev = None
         self.vel = np.zeros(3)
@@ -169,7 +173,9 @@ class Measurement:
         if self.noise_on and self.noise_m > 0:
             p = p + self.rng.normal(0.0, self.noise_m, 3)
         if self.quant_on and self.quantum_m > 0:
-            p = np.round(p / self.quantum_m) * self.quantum_m
+            p = p / self.quantum_m
+            np.rint(p, out=p)            # what np.round(p) computes, without its wrapper
+            p *= self.quantum_m
         return p
 
     def velocity(self, p_meas: np.ndarray, v_true: np.ndarray) -> np.ndarray:
@@ -183,5 +189,6 @@ class Measurement:
             return self.vel
         raw = (p_meas - self.prev) / self.T
         self.prev = p_meas
-        self.vel = self.a * self.vel + (1 - self.a) * raw
+        raw *= self._one_minus_a
+        self.vel = self.a * self.vel + raw
         return self.vel

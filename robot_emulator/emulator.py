@@ -260,9 +260,10 @@ class Emulator:
     def _compute_outputs(self, p_true=None) -> Outputs:
         if p_true is None:
             p_true = self._true_position()
-        v_true = self.loop.velocity.copy()
         if self.cfg.disturbance:
-            v_true = v_true + self.dist.velocity(self.k * self.T)
+            v_true = self.loop.velocity + self.dist.velocity(self.k * self.T)
+        else:
+            v_true = self.loop.velocity.copy()
         p_meas = self.meas.position(p_true)
         v_meas = self.meas.velocity(p_meas, v_true)
         return Outputs(self.k, self.stamp_ns, p_meas, self.orientation, np.array(v_meas),

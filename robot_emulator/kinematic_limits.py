@@ -87,6 +87,17 @@ class JointExcess:
         return self.joints == 0.0 and self.sigma == 0.0
 
 
+def _bounds(arm: ArmModel, margin_rad: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(lower + margin_rad, upper - margin_rad)`` of `arm`, rad, kept for the last margin."""
+    cached = getattr(arm, '_margin_bounds', None)
+    if cached is None or cached[0] != margin_rad or cached[1] is not arm.lower \
+            or cached[2] is not arm.upper:
+        cached = (margin_rad, arm.lower, arm.upper, arm.lower + margin_rad,
+                  arm.upper - margin_rad)
+        arm._margin_bounds = cached
+    return cached[3], cached[4]
+
+
 def joint_excess(arm: ArmModel, q, margin_rad: float, min_sigma: float,
                  sigma_lower_bound: float | None = None) -> JointExcess:
     """
@@ -96,8 +107,10 @@ def joint_excess(arm: ArmModel, q, margin_rad: float, min_sigma: float,
     ``JACOBIAN_LIPSCHITZ``) the Jacobian is not evaluated and ``sigma_min`` is that bound.
     """
     q = np.asarray(q, float)
-    over = np.maximum(np.maximum(arm.lower + margin_rad - q, q - (arm.upper - margin_rad)), 0.0)
-    worst = int(np.argmax(over))
+    lo, hi = _bounds(arm, margin_rad)
+    over = np.maximum(lo - q, q - hi)
+    np.maximum(over, 0.0, out=over)
+    worst = int(over.argmax())
     jx = float(over[worst])
     if sigma_lower_bound is not None and sigma_lower_bound >= min_sigma:
         s = float(sigma_lower_bound)
