@@ -31,9 +31,19 @@ cores would distort them):
 Lockstep (`--lockstep-seconds`): emulator (``lockstep:=true``) + controller; speed as
 simulated time per wall time (the emulator's ``sim_time_s`` on /diagnostics); against the same
 emulator answered by an echo on the nodes' hot path (``--echo hot``: the DDS round-trip bound
-of this machine) and the same loop in one process without DDS (the compute ceiling).
+of this machine) and the same loop in one process without DDS (the compute ceiling), with
+beside it each core's cost per step (the controller's sample, the emulator's step: mean and
+p50, us; ``bench_core.py``).
+
+Every case also reports its window's ``/proc/loadavg`` (start, end) and the share of CPU time
+stolen by the hypervisor (``/proc/stat``), so that a miss can be told apart as the code's or
+the machine's. ``--only`` runs some of the cases; ``--baseline REV`` runs the in-process
+loop, the lockstep controller case and the ``rt`` cases a second time, right after, on the
+packages of git revision ``REV`` (``<case>_baseline_code``), for ratios measured in the same
+run.
 
 Usage: python bench/bench_closed_loop.py [--seconds S] [--lockstep-seconds S] [--json FILE]
+                                         [--only CASE,...] [--baseline REV]
 """
 from __future__ import annotations
 
@@ -44,6 +54,7 @@ import random
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -52,6 +63,7 @@ from dob_control import paper
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
+sys.path.insert(0, str(ROOT / 'bench'))
 RT_PRIORITY = 80
 SETTLE_S = 3.0
 
@@ -153,6 +165,25 @@ def echo_main(kind: str, rate_hz: float, settle_s: float, out: Path) -> int:
                        late=int((a > period_us).sum()))
     out.write_text(json.dumps(figures))
     os._exit(0)     # no clean-up races with the hot thread: the figures are written
+
+
+class _code:
+    """Start the nodes (and echoes) of this block on the packages in `src` (None: current)."""
+
+    def __init__(self, src):
+        self.src = src
+
+    def __enter__(self):
+        self.old = os.environ.get('PYTHONPATH')
+        if self.src is not None:
+            os.environ['PYTHONPATH'] = os.pathsep.join(
+                [str(self.src)] + ([self.old] if self.old else []))
+
+    def __exit__(self, *exc):
+        if self.old is None:
+            os.environ.pop('PYTHONPATH', None)
+        else:
+            os.environ['PYTHONPATH'] = self.old
 
 
 class Echo:
@@ -337,29 +368,43 @@ def bench_lockstep(seconds, log_dir, answerer='controller'):
             'cpu_pct_of_one_core': {n: round(100 * (c1[n] - c0[n]) / wall, 1) for n in c0}}
 
 
-def bench_in_process(steps=3000):
-    from robot_emulator.emulator import Config, Emulator
-    from robot_emulator.safety import Command
-    from dob_control.command_integrator import CommandIntegrator
-    from dob_control.controller_params import validate
-    emu = Emulator(Config.from_preset('realistic', seed=1, lockstep=True))
-    ig = CommandIntegrator(validate(dict(nominal_model='proposed', tau_n=paper.EXPERIMENT_TAU_N_S,
-                                         q_cutoff_hz=paper.TAU_SWEEP_FQ_HZ)))
-    ig.add_reference(0, [paper.STEP_SLOW_M_S, 0, 0])
-    out = emu.outputs()
-    t_ctl = 0.0
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        a0 = time.perf_counter()
-        ig.on_pose(out.position, out.orientation)
-        a = ig.on_velocity(out.stamp_ns, out.velocity)
-        t_ctl += time.perf_counter() - a0
-        emu.submit(Command('base_link', out.stamp_ns, a.position, a.orientation))
-        out = emu.advance(a.position)
-    total = time.perf_counter() - t0
-    return {'steps_per_s': round(steps / total, 1), 'x_real_time': round(steps / total / 500, 2),
-            'controller_core_us_per_step': round(t_ctl / steps * 1e6, 1),
-            'emulator_core_us_per_step': round((total - t_ctl) / steps * 1e6, 1)}
+def bench_in_process(steps=3000, src=None):
+    """
+    Run the same loop in one process without DDS (`bench_core.worker`, one BLAS thread).
+
+    Its speed and, per step, each core's cost (mean and p50, us); `src`: a folder of other
+    ``dob_control`` / ``robot_emulator`` packages to run instead (``--baseline``).
+    """
+    from bench_core import _run
+    r = _run(src, steps)
+    mean_s = (r['controller_sample']['mean_us'] + r['emulator_step']['mean_us']) * 1e-6
+    return {'steps_per_s': round(1 / mean_s, 1), 'x_real_time': round(1 / mean_s / 500, 2),
+            'controller_core_us_per_step': r['controller_sample']['mean_us'],
+            'emulator_core_us_per_step': r['emulator_step']['mean_us'],
+            'controller_core_p50_us': r['controller_sample']['p50_us'],
+            'emulator_core_p50_us': r['emulator_step']['p50_us']}
+
+
+class Window:
+    """``/proc/loadavg`` at both ends of a measured window and the CPU share stolen in it."""
+
+    def __init__(self):
+        self.load0, self.cpu0 = _loadavg(), _stat_cpu()
+
+    def figures(self) -> dict:
+        d = [b - a for a, b in zip(self.cpu0, _stat_cpu())]
+        return {'loadavg': [self.load0, _loadavg()],
+                'steal_pct': round(100 * d[7] / max(1, sum(d)), 2)}
+
+
+def _stat_cpu():
+    with open('/proc/stat') as f:
+        return [int(v) for v in f.readline().split()[1:]]
+
+
+def _loadavg():
+    with open('/proc/loadavg') as f:
+        return ' '.join(f.read().split()[:4])
 
 
 TARGETS = {500: (800.0, 0.1), 1000: (800.0, 0.5)}
@@ -370,23 +415,38 @@ LOCKSTEP_TARGET_X = 4.0
 def _verdicts(res) -> list[str]:
     lines = []
     for rate, (p99, late) in TARGETS.items():
-        r = res[f'realtime_{rate}hz_rt']
+        r = res.get(f'realtime_{rate}hz_rt')
+        if r is None:
+            continue
         got = r['latency_us'].get('p99', float('inf'))
         ok = got < p99 and r['late_pct'] <= late
         lines.append(f'{rate} Hz with rt_priority: p99 {got:.0f} us (target < {p99:.0f}), '
                      f"late {r['late_pct']:.3f} % (target <= {late}): "
                      f"{'met' if ok else 'NOT met'}")
-        n, b = res[f'realtime_{rate}hz_normal'], res[f'realtime_{rate}hz_baseline']
-        if n['latency_us'].get('p99') and b['latency_us'].get('p99'):
+        n, b = res.get(f'realtime_{rate}hz_normal'), res.get(f'realtime_{rate}hz_baseline')
+        if n and b and n['latency_us'].get('p99') and b['latency_us'].get('p99'):
             lines.append(f"{rate} Hz without priority: p99 {n['latency_us']['p99']:.0f} us, "
                          f"late {n['late_pct']:.3f} %; plain rclpy echo p99 "
                          f"{b['latency_us']['p99']:.0f} us, late {b['late_pct']:.3f} %: ratio "
                          f"{n['latency_us']['p99'] / b['latency_us']['p99']:.2f}")
-    x, bound = res['lockstep']['x_real_time'], res['lockstep_echo']['x_real_time']
-    lines.append(f'lockstep over DDS: {x:.2f}x real time (target >= {LOCKSTEP_TARGET_X:g}): '
-                 f"{'met' if x >= LOCKSTEP_TARGET_X else 'NOT met'}; hot-path echo {bound:.2f}x "
-                 f'(ratio {x / bound:.2f}); in one process {res["in_process"]["x_real_time"]}x')
+    if 'lockstep' in res and 'lockstep_echo' in res:
+        x, bound = res['lockstep']['x_real_time'], res['lockstep_echo']['x_real_time']
+        lines.append(f'lockstep over DDS: {x:.2f}x real time (target >= {LOCKSTEP_TARGET_X:g}): '
+                     f"{'met' if x >= LOCKSTEP_TARGET_X else 'NOT met'}; hot-path echo "
+                     f'{bound:.2f}x (ratio {x / bound:.2f})'
+                     + (f'; in one process {res["in_process"]["x_real_time"]}x'
+                        if 'in_process' in res else ''))
+    for case in [k for k in res if k.endswith('_baseline_code')]:
+        now, then = res[case[:-len('_baseline_code')]], res[case]
+        key = 'x_real_time' if 'x_real_time' in now else None
+        if key:
+            lines.append(f'{case[:-14]}: {now[key]}x against {then[key]}x with the baseline '
+                         f'code (ratio {now[key] / then[key]:.2f})')
     return lines
+
+
+CASES = ('in_process', 'lockstep', 'lockstep_echo') + tuple(
+    f'realtime_{rate}hz_{case}' for rate in (500, 1000) for case in ('rt', 'normal', 'baseline'))
 
 
 def main(argv=None):
@@ -396,28 +456,55 @@ def main(argv=None):
     ap.add_argument('--lockstep-seconds', type=float, default=15.0,
                     help='measured window per lockstep case (s, default 15)')
     ap.add_argument('--json', type=Path, help='also write the figures to this file')
+    ap.add_argument('--only', default=','.join(CASES),
+                    help='comma list of the cases to run (default all: ' + ', '.join(CASES) + ')')
+    ap.add_argument('--baseline', metavar='REV',
+                    help='also run in_process, lockstep and the rt cases on the packages of git '
+                    "revision REV (each right after the current code's, same settings)")
     ap.add_argument('--echo', choices=('stock', 'hot'), help=argparse.SUPPRESS)
     ap.add_argument('--rate', type=float, default=paper.RATE_HZ, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.seconds <= 0 or args.lockstep_seconds <= 0:
         ap.error('--seconds and --lockstep-seconds must be > 0')
+    only = args.only.split(',')
+    bad = [c for c in only if c not in CASES]
+    if bad or not only:
+        ap.error(f"--only {args.only!r}: unknown case {bad[0] if bad else ''!r} "
+                 f"(allowed: {', '.join(CASES)})")
+    if args.baseline and subprocess.run(
+            ['git', '-C', str(ROOT), 'rev-parse', '--verify', '-q', args.baseline + '^{commit}'],
+            capture_output=True).returncode != 0:
+        ap.error(f'--baseline {args.baseline}: not a git revision of {ROOT}')
     if args.echo:
         return echo_main(args.echo, args.rate, SETTLE_S, Path(os.environ['BENCH_ECHO_OUT']))
     _env()
     log_dir = Path(os.environ.get('BENCH_LOG_DIR', '/tmp/bench_closed_loop'))
     log_dir.mkdir(parents=True, exist_ok=True)
-    res = {'machine_cpus': os.cpu_count(), 'root': os.geteuid() == 0}
-    res['in_process'] = bench_in_process()
-    print('in process (no DDS):', res['in_process'], flush=True)
-    res['lockstep'] = bench_lockstep(args.lockstep_seconds, log_dir)
-    print('lockstep over DDS, controller:', res['lockstep'], flush=True)
-    res['lockstep_echo'] = bench_lockstep(args.lockstep_seconds, log_dir, 'echo')
-    print('lockstep over DDS, hot-path echo:', res['lockstep_echo'], flush=True)
-    for rate in (500, 1000):
-        for case in ('rt', 'normal', 'baseline'):
-            r = bench_realtime(rate, args.seconds, log_dir, case)
-            res[f'realtime_{rate}hz_{case}'] = r
-            print(f'real time {rate} Hz, {case}:', json.dumps(r), flush=True)
+    res = {'machine_cpus': os.cpu_count(), 'root': os.geteuid() == 0,
+           'baseline': args.baseline}
+    with tempfile.TemporaryDirectory(prefix='bench_closed_loop_') as tmp:
+        src = None
+        if args.baseline:
+            from bench_core import _export
+            src = Path(tmp)
+            _export(args.baseline, src)
+        for name in [c for c in CASES if c in only]:
+            runs = [(name, None)] + ([(name + '_baseline_code', src)] if src and (
+                name in ('in_process', 'lockstep') or name.endswith('_rt')) else [])
+            for key, code in runs:
+                with _code(code):
+                    w = Window()
+                    if name == 'in_process':
+                        r = bench_in_process(src=code)
+                    elif name.startswith('lockstep'):
+                        r = bench_lockstep(args.lockstep_seconds, log_dir,
+                                           'echo' if name == 'lockstep_echo' else 'controller')
+                    else:
+                        _, rate, case = name.split('_')
+                        r = bench_realtime(int(rate[:-2]), args.seconds, log_dir, case)
+                    r['window'] = w.figures()
+                res[key] = r
+                print(f'{key}:', json.dumps(r), flush=True)
     for line in _verdicts(res):
         print(line)
     if args.json:

@@ -10,7 +10,8 @@ so that the controller moves the robot the whole run rather than holding it afte
 time-out. With ``--baseline REV`` the same loop also runs on the
 ``dob_control`` and ``robot_emulator`` packages of git revision ``REV`` (exported to a
 temporary folder), in alternating rounds in separate processes, so that both are measured
-in the same window of a shared machine; the ratios are what to read. Each round also
+in the same window of a shared machine; the ratios are what to read. Both run with one
+BLAS thread (``OPENBLAS_NUM_THREADS=1`` unless set), as every node does. Each round also
 digests every answer and output of the run (bytes of the float64 arrays), so that the two
 revisions are shown to compute the same numbers bit for bit.
 
@@ -85,6 +86,7 @@ def worker(steps: int) -> dict:
 
 def _run(src: Path | None, steps: int) -> dict:
     env = dict(os.environ)
+    env.setdefault('OPENBLAS_NUM_THREADS', '1')   # as the nodes run (dob_control.nodes.entry)
     if src is not None:   # the exported packages come first on the path
         env['PYTHONPATH'] = os.pathsep.join([str(src)] + [p for p in [env.get('PYTHONPATH')]
                                                           if p])
