@@ -5,10 +5,12 @@ The lockstep loop of ``bench_closed_loop.py``'s in-process ceiling (realistic em
 1; proposed model, tau_n 0.05 s, fQ 7.5 Hz; a 0.0393 m/s reference along x): each step the
 controller's sample (``CommandIntegrator.on_pose`` + ``on_velocity``) and the emulator's step
 (``Emulator.submit`` + ``advance``, its pose-tracking housekeeping included) are timed on
-their own (``perf_counter_ns``); ``reference_timeout_s`` is 0 as in the step experiments,
-so that the controller moves the robot the whole run rather than holding it after the
-time-out. With ``--baseline REV`` the same loop also runs on the
-``dob_control`` and ``robot_emulator`` packages of git revision ``REV`` (exported to a
+their own, in wall time (``perf_counter_ns``) and in the thread's CPU time
+(``thread_time_ns``: what a loaded machine's preemption does not inflate);
+``reference_timeout_s`` is 0 as in the step experiments, so that the controller moves the
+robot the whole run rather than holding it after the time-out. With ``--baseline REV`` the
+same loop also runs on the ``dob_control`` and ``robot_emulator`` packages of git revision
+``REV`` (exported to a
 temporary folder), in alternating rounds in separate processes, so that both are measured
 in the same window of a shared machine; the ratios are what to read. Both run with one
 BLAS thread (``OPENBLAS_NUM_THREADS=1`` unless set), as every node does. Each round also
@@ -63,23 +65,28 @@ def worker(steps: int) -> dict:
     digest = hashlib.sha256()
     t_ctl = np.empty(steps, np.int64)
     t_emu = np.empty(steps, np.int64)
-    clock = time.perf_counter_ns
+    c_ctl = np.empty(steps, np.int64)
+    c_emu = np.empty(steps, np.int64)
+    clock, cpu = time.perf_counter_ns, time.thread_time_ns
     for k in range(steps):
-        a0 = clock()
+        c0, a0 = cpu(), clock()
         ig.on_pose(out.position, out.orientation)
         a = ig.on_velocity(out.stamp_ns, out.velocity)
-        a1 = clock()
+        a1, c1 = clock(), cpu()
         emu.submit(Command('base_link', out.stamp_ns, a.position, a.orientation))
         out = emu.advance(a.position)
-        a2 = clock()
-        t_ctl[k], t_emu[k] = a1 - a0, a2 - a1
+        a2, c2 = clock(), cpu()
+        t_ctl[k], t_emu[k], c_ctl[k], c_emu[k] = a1 - a0, a2 - a1, c1 - c0, c2 - c1
         for v in (a.position, a.vi, a.d_hat, out.position, out.velocity, out.joint_positions,
                   out.joint_velocities):
             digest.update(np.asarray(v, np.float64).tobytes())
     return {name: {'p50_us': round(float(np.percentile(t, 50)) * 1e-3, 2),
                    'p90_us': round(float(np.percentile(t, 90)) * 1e-3, 2),
-                   'mean_us': round(float(t.mean()) * 1e-3, 2)}
-            for name, t in (('controller_sample', t_ctl), ('emulator_step', t_emu))} | {
+                   'mean_us': round(float(t.mean()) * 1e-3, 2),
+                   'cpu_p50_us': round(float(np.percentile(c, 50)) * 1e-3, 2),
+                   'cpu_mean_us': round(float(c.mean()) * 1e-3, 2)}
+            for name, t, c in (('controller_sample', t_ctl, c_ctl),
+                               ('emulator_step', t_emu, c_emu))} | {
         'digest': digest.hexdigest()[:16], 'rebuilds': emu.status.rebuilds,
         'source': str(Path(dob_control.__file__).parent.parent)}
 
@@ -151,12 +158,16 @@ def main(argv=None) -> int:
               f'{",".join(res[name]["digests"])} ({res[name]["source"]})')
     if runs['baseline']:
         for part in ('controller_sample', 'emulator_step'):
-            res[f'{part}_p50_ratio'] = round(res['current'][part]['p50_us']
-                                             / res['baseline'][part]['p50_us'], 3)
+            for q in ('p50_us', 'cpu_p50_us', 'mean_us', 'cpu_mean_us'):
+                res[f'{part}_{q[:-3]}_ratio'] = round(res['current'][part][q]
+                                                      / res['baseline'][part][q], 3)
         res['same_numbers'] = res['current']['digests'] == res['baseline']['digests']
-        print(f"p50 current/baseline: controller sample {res['controller_sample_p50_ratio']}, "
-              f"emulator step {res['emulator_step_p50_ratio']}; same numbers bit for bit: "
-              f"{res['same_numbers']}")
+        print('current/baseline: ' + '; '.join(
+            f"{part.replace('_', ' ')} p50 {res[f'{part}_p50_ratio']} (CPU time "
+            f"{res[f'{part}_cpu_p50_ratio']}), mean {res[f'{part}_mean_ratio']} (CPU time "
+            f"{res[f'{part}_cpu_mean_ratio']})" for part in ('controller_sample',
+                                                             'emulator_step'))
+              + f"; same numbers bit for bit: {res['same_numbers']}")
     print(f"window {res['wall_s']} s: loadavg {load0} -> {load1}, steal {res['steal_pct']} %")
     if a.json:
         a.json.write_text(json.dumps(res, indent=1))

@@ -79,8 +79,19 @@ class JointFriction:
         self._neg_visc = -self.viscous
 
     def torque(self, qd: np.ndarray) -> np.ndarray:
-        mag = self.coulomb + self._extra * np.exp(qd * qd * self._neg_inv_vs2)
-        return self._neg_visc * qd - mag * np.tanh(qd * self._inv_eps)
+        """Return the friction torque at joint speeds `qd` (rad/s), N m per joint."""
+        # mag = coulomb + extra exp(-(qd/vs)^2); tau = -visc qd - mag tanh(qd/eps), in place
+        mag = qd * qd
+        mag *= self._neg_inv_vs2
+        np.exp(mag, out=mag)
+        mag *= self._extra
+        mag += self.coulomb
+        th = qd * self._inv_eps
+        np.tanh(th, out=th)
+        th *= mag
+        tau = self._neg_visc * qd
+        tau -= th
+        return tau
 
 
 @dataclass
@@ -113,14 +124,19 @@ class Cogging:
         q = np.asarray(q, float)
         return self.torque_at_phases(self.slopes * np.concatenate([q, q]) + self.offsets)
 
-    def torque_at_phases(self, phases: np.ndarray) -> np.ndarray:
+    def torque_at_phases(self, phases: np.ndarray, overwrite: bool = False) -> np.ndarray:
         """
         Return the ripple torque from the 12 phases ``slopes * [q, q] + offsets`` (rad), N m.
 
         The emulator computes the phases from its state with one matrix product
         (``Emulator._build_force_map``) and calls this; `torque` is the same from ``q``.
+        `overwrite`: `phases` (float64) may be used as the work array (the same numbers).
         """
-        r = np.sin(phases) * self._amplitudes
+        if overwrite:
+            r = np.sin(phases, out=phases)
+            r *= self._amplitudes
+        else:
+            r = np.sin(phases) * self._amplitudes
         return r[:6] + r[6:]
 
     def frequency_hz(self, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -36,6 +36,7 @@ the discretisation is rebuilt keeping the state. Off (linear preset): the loop i
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -287,10 +288,12 @@ class Emulator:
 
     def _forces(self, x, t):
         """Nonlinear forces on the motor-side mass: friction and cogging through J^-T."""
-        z = self._S @ x + self._c
-        if self.cfg.cogging:
-            tau = self.cog.torque_at_phases(z[6:])
-            if self.cfg.friction:
+        z = self._S @ x
+        z += self._c
+        c = self.cfg
+        if c.cogging:
+            tau = self.cog.torque_at_phases(z[6:], overwrite=True)
+            if c.friction:
                 tau += self.friction.torque(z[:6])
         else:
             tau = self.friction.torque(z[:6])
@@ -348,7 +351,7 @@ class Emulator:
         """
         q = self.joints_for(p)
         d = q - self.q_ref
-        bound = self.sigma_min - JACOBIAN_LIPSCHITZ * float(np.sqrt(d @ d))
+        bound = self.sigma_min - JACOBIAN_LIPSCHITZ * math.sqrt(d @ d)
         return joint_excess(self.arm, q, self.cfg.joint_limit_margin_rad, self.cfg.min_sigma,
                             bound)
 
