@@ -68,13 +68,6 @@ AT_ANCHOR = 1e-4
 """Distance from the anchor within which a stalled axis's command counts as arrived, m."""
 
 
-def _clip(x: float, lo: float, hi: float) -> float:
-    """``np.minimum(np.maximum(x, lo), hi)`` of one float (NaN stays NaN)."""
-    if x != x:
-        return x
-    return min(max(x, lo), hi)
-
-
 class LeadGuard:
     """
     Per-axis lead bound, stall detection and re-anchoring (see the module docstring).
@@ -145,13 +138,13 @@ class LeadGuard:
         command = np.asarray(command, float)
         measured = np.asarray(measured, float)
         resumed = np.zeros(self.n_axes, bool)
-        stalled = self.stalled.any()
+        stalled = True in self.stalled.tolist()
         if not hold and stalled:
             rest = (np.ones(self.n_axes, bool) if velocity is None else
                     np.abs(np.asarray(velocity, float)) < REST_SPEED)
             resumed = self._resume(stamp_ns, command, measured, np.asarray(vr, float),
                                    retry_s, rest)
-            stalled = self.stalled.any()
+            stalled = True in self.stalled.tolist()
         if hold:
             zero = np.zeros(self.n_axes)
             return zero, zero, resumed
@@ -159,8 +152,10 @@ class LeadGuard:
             # the common case on the axes' floats: the same operations in the same order
             lo, hi, neg = [], [], -max_speed
             for c, m in zip(command.tolist(), measured.tolist()):
-                lo.append(_clip((m - max_lead - c) / period_s, neg, max_speed))
-                hi.append(_clip((m + max_lead - c) / period_s, neg, max_speed))
+                a = (m - max_lead - c) / period_s
+                b = (m + max_lead - c) / period_s
+                lo.append(a if a != a else min(max(a, neg), max_speed))   # NaN stays NaN
+                hi.append(b if b != b else min(max(b, neg), max_speed))
             return np.array(lo), np.array(hi), resumed
         centre = np.where(self.stalled, self.anchor, measured)
         width = np.where(self.stalled, 0.0, max_lead)

@@ -397,13 +397,12 @@ class CommandIntegrator:
             period_s=self.period_s, max_lead=values['max_command_lead_m'],
             max_speed=values['max_command_speed'], retry_s=values['stall_retry_s'],
             hold=hold, velocity=v)
-        restart = resumed | guard.stalled
         if hold or self._was_disabled:
-            restart[:] = True
             guard.clear()
+            self.dob.reset_axes(np.ones(3, bool))
+        elif True in resumed.tolist() or True in guard.stalled.tolist():
+            self.dob.reset_axes(resumed | guard.stalled)
         self._was_disabled = hold
-        if restart.any():
-            self.dob.reset_axes(restart)
         vi, d = self.dob.update(v, vr, lo, hi)
         guard.after(stamp_ns, self.dob.last_vi_request, lo, hi,
                     self.position_cmd + vi * self.period_s, self.measured_position, hold, vr)

@@ -39,6 +39,7 @@ starts from the decaying value. The command therefore never jumps on a change.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -250,17 +251,19 @@ class DiscreteDob:
         d_v, d_lim, vi_lim = disc.d_v, self.d_limit, self.vi_limit
         x_last = self._x[-1].tolist()
         d, vi, req, e = [], [], [], []
+        clip_d, clip_vi = d_lim < np.inf, vi_lim < np.inf
         for xe, vk, rk, lo, hi in zip(x_last, v.tolist(), vr.tolist(), vi_low.tolist(),
                                       vi_high.tolist()):
+            # np.minimum(np.maximum(a, lo), hi) of one float: min(max(...)), NaN stays NaN
             dv = d_v * vk
             dk = xe + dv
-            if d_lim < np.inf:
-                dk = _clip(dk, -d_lim, d_lim)
+            if clip_d and dk == dk:
+                dk = min(max(dk, -d_lim), d_lim)
             ik = rk - dk
-            if vi_lim < np.inf:
-                ik = _clip(ik, -vi_lim, vi_lim)
+            if clip_vi and ik == ik:
+                ik = min(max(ik, -vi_lim), vi_lim)
             req.append(ik)
-            vi.append(_clip(ik, lo, hi))
+            vi.append(min(max(ik, lo), hi) if ik == ik and lo == lo and hi == hi else math.nan)
             d.append(dk)
             e.append(dk - dv)
         z = self._z if self._z.shape[0] == n + 2 else np.empty((n + 2, self.n_axes))
@@ -314,13 +317,6 @@ class DiscreteDob:
         if not self._all_enabled:
             self._x_off = self._disc_off.M[:, :1] @ self._x_off
             self._x_off[0, self.enabled] = 0.0
-
-
-def _clip(x: float, lo: float, hi: float) -> float:
-    """``np.minimum(np.maximum(x, lo), hi)`` of one float (NaN stays NaN)."""
-    if x != x:
-        return x
-    return min(max(x, lo), hi)
 
 
 def check_observer_stable(model, q: QFilter) -> None:
